@@ -1,0 +1,5 @@
+"""`python -m tactcli` runs the command-line interface."""
+
+from tactcli.cli import main
+
+main()

@@ -1,0 +1,1 @@
+"""`tactcli collect`: the paper's tapping grid (Sec. 3.3) to a dataset file."""

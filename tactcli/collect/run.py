@@ -1,0 +1,184 @@
+"""Run a tapping grid on a rig and write it to a dataset file, row by row."""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from tactcli.collect.grid import GridConfig
+from tactcli.errors import OutputExistsError, UsageError
+from tactcli.formats import dataset
+from tactcli.formats.common import check_output, provenance_attrs, utc_now
+from tactcli.robot.rig import Rig, make_rig
+from tactcli.sensor import fingertip
+from tactcli.sensor.simulator import SimConfig
+from tactcli.shapes.outline import Circle
+
+#: Radius of the paper's circle: one 2 mm step along it turns one 5 deg class.
+PAPER_CIRCLE_RADIUS_MM = 2.0 / np.radians(5.0)
+
+
+@dataclass
+class CollectConfig:
+    out: Path
+    grid: GridConfig = field(default_factory=GridConfig)
+    seed: int = 1
+    robot: str = "sim"
+    object_radius_mm: float = PAPER_CIRCLE_RADIUS_MM
+    sim: SimConfig = field(default_factory=SimConfig)
+    force: bool = False
+    resume: bool = False
+
+    def options(self) -> dict[str, Any]:
+        """What must match for `--resume` to continue a file."""
+        return {
+            "grid": self.grid.to_dict(),
+            "seed": self.seed,
+            "robot": self.robot,
+            "object_radius_mm": self.object_radius_mm,
+            "sim": self.sim.to_dict() if self.robot == "sim" else None,
+        }
+
+
+@dataclass
+class CollectResult:
+    path: Path
+    n_taps: int
+    rows_resumed: int
+    seconds: float
+
+
+def partial_path(out: Path) -> Path:
+    return out.with_name(out.name + ".partial")
+
+
+def _rig(cfg: CollectConfig) -> Rig:
+    if cfg.robot == "sim":
+        return make_rig("sim", outline=Circle(cfg.object_radius_mm), run_seed=cfg.seed, sim=cfg.sim)
+    return make_rig(cfg.robot)
+
+
+def _diff(stored: dict[str, Any], wanted: dict[str, Any], prefix: str = "") -> str | None:
+    for key in sorted(set(stored) | set(wanted)):
+        a, b = stored.get(key), wanted.get(key)
+        if isinstance(a, dict) and isinstance(b, dict):
+            d = _diff(a, b, f"{prefix}{key}.")
+            if d:
+                return d
+        elif a != b and not (isinstance(a, list) and tuple(a) == b):
+            return f"{prefix}{key} (file {a!r}, now {b!r})"
+    return None
+
+
+def run(
+    cfg: CollectConfig,
+    progress: Callable[[int, int], None] | None = None,
+    stop_after_rows: int | None = None,
+) -> CollectResult:
+    """Collect the grid into `cfg.out`; `progress(rows_done, rows_total)` after each row.
+
+    `stop_after_rows` ends the run early, leaving a resumable partial file (tests).
+    """
+    import json
+    import time
+
+    grid = cfg.grid
+    grid.validate()
+    if cfg.object_radius_mm <= 0:
+        raise UsageError("--object-radius must be positive (mm)")
+    out = Path(cfg.out)
+    part = partial_path(out)
+    if cfg.resume:
+        if not part.exists():
+            if out.exists():
+                raise UsageError(f"{out} is already complete; nothing to resume")
+            raise UsageError(f"no interrupted run to resume ({part} not found); drop --resume")
+    else:
+        check_output(out, cfg.force)
+        if part.exists() and not cfg.force:
+            raise OutputExistsError(
+                f"{part} holds an interrupted run; pass --resume to continue it or --force to restart"
+            )
+    t0 = time.perf_counter()
+    rig = _rig(cfg)
+    options = cfg.options()
+    angles = grid.angles_deg()
+    positions = grid.tap_positions_mm()
+    pclass = grid.tap_position_class()
+    outline = Circle(cfg.object_radius_mm)
+    try:
+        if cfg.resume:
+            writer = dataset.DatasetWriter.reopen(part)
+            stored = json.loads(str(writer.f.attrs.get("collect_options_json", "{}")))
+            mismatch = _diff(stored, json.loads(json.dumps(options, default=str)))
+            if mismatch:
+                writer.close()
+                raise UsageError(
+                    f"cannot resume {part}: option {mismatch} differs; rerun with the original "
+                    "options or use --force to restart"
+                )
+            start = writer.rows_complete
+            writer.truncate(start * grid.taps_per_row)
+        else:
+            attrs = {
+                "sample_rate_hz": rig.sample_rate_hz,
+                "sensor": "icub-fingertip-sim" if cfg.robot == "sim" else "icub-fingertip",
+                "source": "simulator" if cfg.robot == "sim" else f"robot:{cfg.robot}",
+                "seed": cfg.seed,
+                "collect_options_json": json.dumps(options, default=str),
+                "rig_json": json.dumps(rig.describe(), default=str),
+                "started_utc": utc_now(),
+                "object": f"circle radius {cfg.object_radius_mm:.4f} mm",
+                "position_convention": "signed distance of the fingertip centre from the edge "
+                "along the outward normal; negative = over the object (full contact), "
+                "positive = off it (air)",
+                "angle_convention": "edge tangent direction, deg counter-clockwise from +x, "
+                "object on the left",
+                **provenance_attrs(options),
+            }
+            writer = dataset.DatasetWriter.create(
+                part,
+                n_samples=rig.n_samples,
+                n_taxels=rig.n_taxels,
+                class_angle_deg=angles,
+                class_position_mm=grid.class_positions_mm(),
+                attrs=attrs,
+                taps_per_row=grid.taps_per_row,
+            )
+            g = writer.f.create_group("taxels")
+            g.create_dataset("position_mm", data=fingertip.TAXEL_POSITIONS_MM)
+            g.create_dataset("normal", data=fingertip.TAXEL_NORMALS)
+            g.attrs["frame"] = "fingertip frame (FTX2): x along the fingertip, pad faces +y"
+            start = 0
+        try:
+            for row in range(start, grid.n_angles):
+                if stop_after_rows is not None and row - start >= stop_after_rows:
+                    return CollectResult(part, writer.n_taps, start, time.perf_counter() - t0)
+                ang = angles[row]
+                edge = outline.edge_point(float(ang))
+                nrm = np.radians(ang - 90.0)
+                xy = edge + positions[:, None] * np.array([np.cos(nrm), np.sin(nrm)])
+                rng = np.random.default_rng([cfg.seed, 2, row])
+                taps = rig.taps_at(xy, rng)
+                writer.append_row(
+                    taps,
+                    np.full(grid.taps_per_row, ang),
+                    positions.copy(),
+                    np.full(grid.taps_per_row, row, dtype=np.int64),
+                    pclass,
+                )
+                if progress:
+                    progress(row + 1, grid.n_angles)
+            writer.finish({"finished_utc": utc_now()})
+            n_taps = writer.n_taps
+        finally:
+            writer.close()
+    finally:
+        rig.close()
+    os.replace(part, out)
+    return CollectResult(out, n_taps, start, time.perf_counter() - t0)

@@ -1,0 +1,166 @@
+"""What every tactcli file shares: identity, provenance, validation, atomic writes."""
+
+from __future__ import annotations
+
+import contextlib
+import datetime as _dt
+import hashlib
+import json
+import os
+import sys
+import tempfile
+from collections.abc import Iterator
+from pathlib import Path
+from typing import Any
+
+import h5py
+import numpy as np
+
+from tactcli import __version__
+from tactcli.errors import FormatError, OutputExistsError, UsageError
+
+
+def utc_now() -> str:
+    return _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds")
+
+
+def sha256_file(path: str | Path) -> str:
+    h = hashlib.sha256()
+    with open(path, "rb") as f:
+        for block in iter(lambda: f.read(1 << 20), b""):
+            h.update(block)
+    return h.hexdigest()
+
+
+def provenance_attrs(options: dict[str, Any], inputs: dict[str, str | Path] | None = None) -> dict[str, Any]:
+    """Root attributes saying where a file came from: options, input hashes, versions, time."""
+    attrs: dict[str, Any] = {
+        "tactcli_version": __version__,
+        "created_utc": utc_now(),
+        "command": " ".join(Path(a).name if i == 0 else a for i, a in enumerate(sys.argv)),
+        "options_json": json.dumps(options, sort_keys=True, default=str),
+    }
+    for name, path in (inputs or {}).items():
+        attrs[f"input_{name}_path"] = str(path)
+        attrs[f"input_{name}_sha256"] = sha256_file(path)
+    return attrs
+
+
+def check_output(path: str | Path, force: bool) -> Path:
+    """Refuse to overwrite without --force and check the folder is writable, before any work."""
+    p = Path(path)
+    if p.exists() and not force:
+        raise OutputExistsError(f"{p} exists; pass --force to overwrite it or choose another --out")
+    parent = p.parent if str(p.parent) else Path(".")
+    if not parent.exists():
+        try:
+            parent.mkdir(parents=True, exist_ok=True)
+        except OSError as e:
+            raise UsageError(f"cannot create the folder {parent} ({e.strerror}); choose another --out") from e
+    if not os.access(parent, os.W_OK):
+        raise UsageError(f"cannot write to {parent}; choose another --out")
+    return p
+
+
+@contextlib.contextmanager
+def atomic_h5(path: str | Path) -> Iterator[h5py.File]:
+    """Write an HDF5 file beside `path` and rename it into place only when complete."""
+    p = Path(path)
+    fd, tmp = tempfile.mkstemp(prefix=f".{p.name}.", suffix=".tmp", dir=p.parent or ".")
+    os.close(fd)
+    try:
+        with h5py.File(tmp, "w") as f:
+            yield f
+        os.replace(tmp, p)
+    except BaseException:
+        with contextlib.suppress(FileNotFoundError):
+            os.unlink(tmp)
+        raise
+
+
+def open_h5(path: str | Path, fmt: str, max_version: int) -> h5py.File:
+    """Open a tactcli file for reading and check its format name and version."""
+    p = Path(path)
+    if not p.exists():
+        raise UsageError(f"{p} does not exist; check the path")
+    try:
+        f = h5py.File(p, "r")
+    except OSError as e:
+        raise FormatError(f"{p} is not a readable HDF5 file ({e}); give a tactcli '{fmt}' file") from e
+    got = f.attrs.get("tactcli_format")
+    if isinstance(got, bytes):
+        got = got.decode()
+    if got != fmt:
+        f.close()
+        what = f"a '{got}' file" if got is not None else "not a tactcli file (no tactcli_format)"
+        raise FormatError(f"{p} is {what}; this needs a '{fmt}' file")
+    version = f.attrs.get("format_version")
+    if version is None:
+        f.close()
+        raise FormatError(f"{p}: attribute format_version is missing; add format_version = 1")
+    if int(version) > max_version:
+        f.close()
+        raise FormatError(
+            f"{p}: format_version {int(version)} is newer than this tactcli reads "
+            f"({max_version}); upgrade tactcli"
+        )
+    return f
+
+
+def read_array(
+    f: h5py.File,
+    name: str,
+    *,
+    ndim: int,
+    kind: str,
+    shape: tuple[int | None, ...] | None = None,
+    finite: bool = True,
+) -> np.ndarray:
+    """Read dataset `name`, checking its rank, dtype kind ('u', 'i', 'f', 'iu', ...) and shape."""
+    src = Path(f.filename).name
+    if name not in f:
+        raise FormatError(f"{src}: dataset '{name}' is missing")
+    obj = f[name]
+    if not isinstance(obj, h5py.Dataset):
+        raise FormatError(f"{src}: '{name}' is a group, expected a dataset")
+    if obj.ndim != ndim:
+        raise FormatError(f"{src}: '{name}' has {obj.ndim} dimensions, expected {ndim}")
+    if obj.dtype.kind not in kind:
+        raise FormatError(f"{src}: '{name}' has dtype {obj.dtype}, expected kind {kind!r}")
+    if shape is not None:
+        for axis, (got, want) in enumerate(zip(obj.shape, shape, strict=True)):
+            if want is not None and got != want:
+                raise FormatError(
+                    f"{src}: '{name}' has shape {obj.shape}, expected {want} along axis {axis}"
+                )
+    arr = np.asarray(obj[()])
+    if finite and arr.dtype.kind == "f" and not np.all(np.isfinite(arr)):
+        raise FormatError(f"{src}: '{name}' holds NaN or infinite values")
+    return arr
+
+
+def attr_str(f: h5py.File, name: str, default: str | None = None) -> str:
+    value = f.attrs.get(name, default)
+    if value is None:
+        raise FormatError(f"{Path(f.filename).name}: attribute '{name}' is missing")
+    return value.decode() if isinstance(value, bytes) else str(value)
+
+
+def attr_float(f: h5py.File, name: str) -> float:
+    if name not in f.attrs:
+        raise FormatError(f"{Path(f.filename).name}: attribute '{name}' is missing")
+    try:
+        value = float(f.attrs[name])
+    except (TypeError, ValueError) as e:
+        raise FormatError(f"{Path(f.filename).name}: attribute '{name}' is not a number") from e
+    if not np.isfinite(value):
+        raise FormatError(f"{Path(f.filename).name}: attribute '{name}' is not finite")
+    return value
+
+
+def write_attrs(obj: h5py.File | h5py.Group | h5py.Dataset, attrs: dict[str, Any]) -> None:
+    for k, v in attrs.items():
+        if isinstance(v, dict | list | tuple) and not isinstance(v, np.ndarray):
+            obj.attrs[k] = json.dumps(v, default=str)
+        else:
+            obj.attrs[k] = v

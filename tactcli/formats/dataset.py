@@ -1,0 +1,233 @@
+"""Format 'dataset' version 1: a grid of taps with their poses and classes.
+
+Written by `tactcli collect`, read by `train`, `evaluate` and `explore --replay`.
+The writer appends one angle row at a time and flushes, so an interrupted
+collection leaves a readable file of completed rows that `--resume` continues.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import h5py
+import numpy as np
+
+from tactcli.errors import FormatError
+from tactcli.formats.common import attr_float, attr_str, open_h5, read_array, write_attrs
+
+FORMAT = "dataset"
+VERSION = 1
+
+
+@dataclass
+class Dataset:
+    """A tapping grid in memory. `taps` is (n_taps, n_samples, n_taxels)."""
+
+    taps: np.ndarray
+    angle_deg: np.ndarray
+    position_mm: np.ndarray
+    angle_class: np.ndarray
+    position_class: np.ndarray
+    class_angle_deg: np.ndarray
+    class_position_mm: np.ndarray
+    sample_rate_hz: float = 50.0
+    sensor: str = "unknown"
+    source: str = "unknown"
+    attrs: dict[str, Any] = field(default_factory=dict)
+    path: Path | None = None
+
+    @property
+    def n_angles(self) -> int:
+        return len(self.class_angle_deg)
+
+    @property
+    def n_positions(self) -> int:
+        return len(self.class_position_mm)
+
+    @property
+    def n_classes(self) -> int:
+        return self.n_angles * self.n_positions
+
+    @property
+    def class_index(self) -> np.ndarray:
+        """Flat class index of each tap: angle_class * n_positions + position_class."""
+        return self.angle_class * self.n_positions + self.position_class
+
+    def taps_by_class(self) -> tuple[np.ndarray, np.ndarray]:
+        """(order, starts): tap indices sorted by class and each class's start in `order`."""
+        idx = self.class_index
+        order = np.argsort(idx, kind="stable")
+        starts = np.searchsorted(idx[order], np.arange(self.n_classes + 1))
+        return order, starts
+
+
+def read(path: str | Path) -> Dataset:
+    """Read and validate a dataset file; errors name the field at fault."""
+    with open_h5(path, FORMAT, VERSION) as f:
+        taps = read_array(f, "taps", ndim=3, kind="uif")
+        n = taps.shape[0]
+        if n == 0:
+            raise FormatError(f"{Path(path).name}: 'taps' holds no taps")
+        angle_deg = read_array(f, "angle_deg", ndim=1, kind="if", shape=(n,))
+        position_mm = read_array(f, "position_mm", ndim=1, kind="if", shape=(n,))
+        angle_class = read_array(f, "angle_class", ndim=1, kind="iu", shape=(n,)).astype(np.int64)
+        position_class = read_array(f, "position_class", ndim=1, kind="iu", shape=(n,)).astype(
+            np.int64
+        )
+        class_angle = read_array(f, "classes/angle_deg", ndim=1, kind="if").astype(np.float64)
+        class_pos = read_array(f, "classes/position_mm", ndim=1, kind="if").astype(np.float64)
+        for name, cls, limit in (
+            ("angle_class", angle_class, len(class_angle)),
+            ("position_class", position_class, len(class_pos)),
+        ):
+            if cls.min() < 0 or cls.max() >= limit:
+                raise FormatError(
+                    f"{Path(path).name}: '{name}' has values outside 0..{limit - 1} "
+                    f"(the number of class centres in classes/)"
+                )
+        if taps.dtype.kind == "f" and not np.all(np.isfinite(taps)):
+            raise FormatError(f"{Path(path).name}: 'taps' holds NaN or infinite values")
+        attrs = {k: (v.decode() if isinstance(v, bytes) else v) for k, v in f.attrs.items()}
+        return Dataset(
+            taps=taps,
+            angle_deg=angle_deg.astype(np.float64),
+            position_mm=position_mm.astype(np.float64),
+            angle_class=angle_class,
+            position_class=position_class,
+            class_angle_deg=class_angle,
+            class_position_mm=class_pos,
+            sample_rate_hz=attr_float(f, "sample_rate_hz"),
+            sensor=attr_str(f, "sensor"),
+            source=attr_str(f, "source"),
+            attrs=attrs,
+            path=Path(path),
+        )
+
+
+def write(path: str | Path, ds: Dataset) -> None:
+    """Write a whole dataset at once (tests, conversions); use DatasetWriter for collection."""
+    from tactcli.formats.common import atomic_h5
+
+    with atomic_h5(path) as f:
+        _create(f, ds.taps.shape[1], ds.taps.shape[2], ds.class_angle_deg, ds.class_position_mm,
+                {"sample_rate_hz": ds.sample_rate_hz, "sensor": ds.sensor, "source": ds.source,
+                 **ds.attrs}, len(ds.taps))
+        _append(f, ds.taps, ds.angle_deg, ds.position_mm, ds.angle_class, ds.position_class)
+        f.attrs["complete"] = True
+
+
+_UNITS = {
+    "taps": ("counts", "8-bit taxel pressure, 0 = no load, rises with pressure; "
+             "axes (tap, sample, taxel)"),
+    "angle_deg": ("deg", "edge angle at the tap: direction of the edge tangent, "
+                  "counter-clockwise from +x, object on the left"),
+    "position_mm": ("mm", "signed distance of the fingertip centre from the edge along the "
+                    "outward normal: negative over the object, positive off it"),
+    "angle_class": ("", "index into classes/angle_deg"),
+    "position_class": ("", "index into classes/position_mm"),
+}
+
+
+def _create(
+    f: h5py.File,
+    n_samples: int,
+    n_taxels: int,
+    class_angle: np.ndarray,
+    class_pos: np.ndarray,
+    attrs: dict[str, Any],
+    chunk_taps: int,
+) -> None:
+    f.attrs["tactcli_format"] = FORMAT
+    f.attrs["format_version"] = VERSION
+    write_attrs(f, attrs)
+    f.attrs["complete"] = False
+    chunk = max(1, min(chunk_taps, 256))
+    f.create_dataset("taps", shape=(0, n_samples, n_taxels), maxshape=(None, n_samples, n_taxels),
+                     dtype=np.uint8, chunks=(chunk, n_samples, n_taxels), compression="gzip",
+                     compression_opts=4, shuffle=True)
+    for name, dtype in (("angle_deg", np.float64), ("position_mm", np.float64),
+                        ("angle_class", np.int64), ("position_class", np.int64)):
+        f.create_dataset(name, shape=(0,), maxshape=(None,), dtype=dtype, chunks=(max(chunk, 64),),
+                         compression="gzip")
+    for name, (unit, desc) in _UNITS.items():
+        f[name].attrs["units"] = unit
+        f[name].attrs["description"] = desc
+    g = f.create_group("classes")
+    g.create_dataset("angle_deg", data=np.asarray(class_angle, dtype=np.float64))
+    g.create_dataset("position_mm", data=np.asarray(class_pos, dtype=np.float64))
+    g["angle_deg"].attrs["units"] = "deg"
+    g["position_mm"].attrs["units"] = "mm"
+
+
+def _append(f: h5py.File, taps: np.ndarray, angle: np.ndarray, pos: np.ndarray,
+            aclass: np.ndarray, pclass: np.ndarray) -> None:
+    n0 = f["taps"].shape[0]
+    n1 = n0 + len(taps)
+    for name, data in (("angle_deg", angle), ("position_mm", pos), ("angle_class", aclass),
+                       ("position_class", pclass), ("taps", taps)):
+        ds = f[name]
+        ds.resize(n1, axis=0)
+        ds[n0:n1] = data
+
+
+class DatasetWriter:
+    """Appends angle rows to a dataset file, flushing after each so nothing is lost."""
+
+    def __init__(self, f: h5py.File) -> None:
+        self.f = f
+
+    @classmethod
+    def create(
+        cls,
+        path: str | Path,
+        *,
+        n_samples: int,
+        n_taxels: int,
+        class_angle_deg: np.ndarray,
+        class_position_mm: np.ndarray,
+        attrs: dict[str, Any],
+        taps_per_row: int,
+    ) -> DatasetWriter:
+        f = h5py.File(path, "w")
+        _create(f, n_samples, n_taxels, class_angle_deg, class_position_mm, attrs, taps_per_row)
+        f.attrs["rows_complete"] = 0
+        f.flush()
+        return cls(f)
+
+    @classmethod
+    def reopen(cls, path: str | Path) -> DatasetWriter:
+        return cls(h5py.File(path, "a"))
+
+    @property
+    def rows_complete(self) -> int:
+        return int(self.f.attrs.get("rows_complete", 0))
+
+    @property
+    def n_taps(self) -> int:
+        return int(self.f["taps"].shape[0])
+
+    def stored_options(self) -> dict[str, Any]:
+        return dict(json.loads(self.f.attrs.get("collect_options_json", "{}")))
+
+    def truncate(self, n_taps: int) -> None:
+        """Drop taps past `n_taps` (a row interrupted between resize and flag)."""
+        for name in ("taps", "angle_deg", "position_mm", "angle_class", "position_class"):
+            self.f[name].resize(n_taps, axis=0)
+
+    def append_row(self, taps: np.ndarray, angle_deg: np.ndarray, position_mm: np.ndarray,
+                   angle_class: np.ndarray, position_class: np.ndarray) -> None:
+        _append(self.f, taps, angle_deg, position_mm, angle_class, position_class)
+        self.f.attrs["rows_complete"] = self.rows_complete + 1
+        self.f.flush()
+
+    def finish(self, attrs: dict[str, Any]) -> None:
+        write_attrs(self.f, attrs)
+        self.f.attrs["complete"] = True
+        self.f.flush()
+
+    def close(self) -> None:
+        if self.f.id.valid:
+            self.f.close()

@@ -1,0 +1,76 @@
+"""The histogram measurement model (paper Sec. 3.4.2, eqs. 1-2).
+
+Classes are flat indices c = angle_class * n_positions + position_class.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import NDArray
+
+F64 = NDArray[np.float64]
+I64 = NDArray[np.int64]
+
+
+def uniform_bin_edges(lo: float, hi: float, n_bins: int) -> F64:
+    """`n_bins + 1` equally spaced edges from `lo` to `hi` (the training data's range)."""
+    if n_bins < 1:
+        raise ValueError("n_bins must be at least 1")
+    if not hi > lo:
+        hi = lo + 1.0  # constant data: one-unit-wide bins keep the model defined
+    return np.linspace(lo, hi, n_bins + 1)
+
+
+def bin_index(samples: NDArray[np.generic], edges: F64) -> I64:
+    """Bin of each sample; values outside the edges go to the end bins."""
+    n_bins = len(edges) - 1
+    idx = np.searchsorted(edges, samples, side="right") - 1
+    return np.clip(idx, 0, n_bins - 1).astype(np.int64)
+
+
+def tap_bin_counts(taps: NDArray[np.generic], edges: F64) -> I64:
+    """Per-tap histogram counts (n_taps, n_taxels, n_bins) of each taxel's samples."""
+    n, _, k = taps.shape
+    n_bins = len(edges) - 1
+    b = bin_index(taps, edges)  # (n, S, K)
+    flat = (np.arange(n)[:, None, None] * k + np.arange(k)[None, None, :]) * n_bins + b
+    return np.bincount(flat.ravel(), minlength=n * k * n_bins).reshape(n, k, n_bins)
+
+
+def class_histograms(
+    taps: NDArray[np.generic], class_index: I64, n_classes: int, edges: F64
+) -> I64:
+    """h_kn(b) of eq. 1: sample counts per class, taxel and bin (n_classes, n_taxels, n_bins)."""
+    _, _, k = taps.shape
+    n_bins = len(edges) - 1
+    b = bin_index(taps, edges)  # (n, S, K)
+    flat = (class_index[:, None, None] * k + np.arange(k)[None, None, :]) * n_bins + b
+    counts = np.bincount(flat.ravel(), minlength=n_classes * k * n_bins)
+    return counts.reshape(n_classes, k, n_bins).astype(np.int64)
+
+
+def log_probabilities(counts: I64, epsilon: float) -> F64:
+    """log P_k(b|c) of eq. 1, regularised: (h + eps) / (sum_b h + n_bins * eps)."""
+    if epsilon <= 0:
+        raise ValueError("epsilon must be positive: empty bins would give log 0")
+    h = counts.astype(np.float64)
+    n_bins = h.shape[-1]
+    total = h.sum(axis=-1, keepdims=True) + n_bins * epsilon
+    return np.asarray(np.log(h + epsilon) - np.log(total))
+
+
+def log_likelihood(taps: NDArray[np.generic], log_p: F64, edges: F64) -> F64:
+    """log P(z|c) of eq. 2 for each tap and class (n_taps, n_classes).
+
+    The mean over samples and taxels of log P_k(s_k(j)|c), computed as each tap's
+    bin counts times the log table: one matrix product for all classes.
+    """
+    n, s, k = taps.shape
+    counts = tap_bin_counts(taps, edges).reshape(n, -1).astype(np.float64)
+    table = log_p.reshape(log_p.shape[0], -1)
+    if table.shape[1] != counts.shape[1]:
+        raise ValueError(
+            f"taps give {k} taxels x {len(edges) - 1} bins but the model has "
+            f"{log_p.shape[1]} x {log_p.shape[2]}"
+        )
+    return np.asarray((counts @ table.T) / (s * k))

@@ -1,0 +1,96 @@
+"""The histogram likelihood model as an object: fit, save, load, log-likelihood of taps."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from tactcli.perception import likelihood as lk
+
+DEFAULT_BINS = 100
+DEFAULT_EPSILON = 1.0
+
+
+@dataclass
+class HistogramModel:
+    """log P_k(b|c) over classes (angle, position), taxels and bins (eqs. 1-2)."""
+
+    log_p: NDArray[np.float64]  # (n_angles, n_positions, n_taxels, n_bins)
+    edges: NDArray[np.float64]
+    class_angle_deg: NDArray[np.float64]
+    class_position_mm: NDArray[np.float64]
+    epsilon: float
+    counts: NDArray[np.int64] | None = None
+
+    @property
+    def n_angles(self) -> int:
+        return int(self.log_p.shape[0])
+
+    @property
+    def n_positions(self) -> int:
+        return int(self.log_p.shape[1])
+
+    @property
+    def n_classes(self) -> int:
+        return self.n_angles * self.n_positions
+
+    @property
+    def n_taxels(self) -> int:
+        return int(self.log_p.shape[2])
+
+    @property
+    def n_bins(self) -> int:
+        return int(self.log_p.shape[3])
+
+    @classmethod
+    def fit(
+        cls,
+        taps: NDArray[np.generic],
+        angle_class: NDArray[np.int64],
+        position_class: NDArray[np.int64],
+        class_angle_deg: NDArray[np.float64],
+        class_position_mm: NDArray[np.float64],
+        n_bins: int = DEFAULT_BINS,
+        epsilon: float = DEFAULT_EPSILON,
+        value_range: tuple[float, float] | None = None,
+    ) -> HistogramModel:
+        """Fit eq. 1 on training taps; bins span the data's range unless `value_range` is given."""
+        lo, hi = value_range if value_range else (float(taps.min()), float(taps.max()))
+        edges = lk.uniform_bin_edges(lo, hi, n_bins)
+        n_a, n_p = len(class_angle_deg), len(class_position_mm)
+        idx = np.asarray(angle_class, dtype=np.int64) * n_p + np.asarray(position_class)
+        counts = lk.class_histograms(taps, idx, n_a * n_p, edges)
+        log_p = lk.log_probabilities(counts, epsilon)
+        k = taps.shape[2]
+        return cls(
+            log_p=log_p.reshape(n_a, n_p, k, n_bins),
+            edges=edges,
+            class_angle_deg=np.asarray(class_angle_deg, dtype=np.float64),
+            class_position_mm=np.asarray(class_position_mm, dtype=np.float64),
+            epsilon=float(epsilon),
+            counts=counts.reshape(n_a, n_p, k, n_bins),
+        )
+
+    def log_likelihood(self, taps: NDArray[np.generic]) -> NDArray[np.float64]:
+        """Eq. 2 for a batch of taps (n, n_samples, n_taxels): (n, n_classes)."""
+        return lk.log_likelihood(taps, self.log_p.reshape(self.n_classes, *self.log_p.shape[2:]),
+                                 self.edges)
+
+    def save(self, path: str | Path, attrs: dict[str, Any] | None = None) -> None:
+        from tactcli.formats import model as fmt
+
+        fmt.write(path, fmt.ModelFile(self.log_p, self.edges, self.class_angle_deg,
+                                      self.class_position_mm, self.epsilon, self.counts,
+                                      attrs or {}))
+
+    @classmethod
+    def load(cls, path: str | Path) -> HistogramModel:
+        from tactcli.formats import model as fmt
+
+        m = fmt.read(path)
+        return cls(m.log_likelihood, m.bin_edges, m.class_angle_deg, m.class_position_mm,
+                   m.epsilon, m.counts)

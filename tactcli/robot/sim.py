@@ -1,0 +1,33 @@
+"""The simulated rig: a perfect Cartesian robot over the tap simulator."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from tactcli.robot.rig import Rig
+from tactcli.sensor.simulator import RunEffects, SimConfig, TapSimulator
+from tactcli.shapes.outline import Outline
+
+
+class SimRig(Rig):
+    """Taps a simulated outline; run-to-run effects come from `run_seed`."""
+
+    name = "sim"
+
+    def __init__(self, outline: Outline, run_seed: int, sim: SimConfig | None = None) -> None:
+        self.simulator = TapSimulator(sim)
+        self.outline = outline
+        self.run_seed = run_seed
+        self.run: RunEffects = self.simulator.run_effects(run_seed)
+        self.n_samples = self.simulator.cfg.n_samples
+        self.sample_rate_hz = self.simulator.cfg.sample_rate_hz
+
+    def _taps_at(self, xy: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+        return self.simulator.simulate(self.outline, xy, rng, self.run)
+
+    def describe(self) -> dict[str, object]:
+        return {
+            "robot": self.name,
+            "simulator": self.simulator.cfg.to_dict(),
+            "run_effects": self.run.to_dict(),
+        }

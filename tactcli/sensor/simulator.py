@@ -1,0 +1,237 @@
+"""A physical model of one tap of the iCub fingertip on a flat object's edge.
+
+docs/simulator.md gives the equations and the reasoning behind each default.
+In short, for a tap at fingertip position x (world x-y, mm):
+
+1. Indentation. The pad's outer skin, sampled at points u with height h(u) above
+   its lowest point, descends to depth delta(t) below the object's top surface:
+   i(u, t) = max(0, delta(t) - h(u)) where u lies over the object, else 0.
+2. Surface pressure. p(u, t) = E * i(u, t) * (1 + kappa * exp(sd(u) / lambda)),
+   sd(u) <= 0 the signed distance to the outline: pressure concentrates at the edge.
+3. Spreading and integration. The foam spreads each surface load to the PCB with
+   the Boussinesq kernel of a layer of thickness T, 3 T^3 / (2 pi D^5), and taxel k
+   averages the stress over its disc: r_k(t) = sum_u W_ku p(u, t) A_u.
+4. Output. counts_k(t) = clip(round(o_k + g_k r_k(t) + noise), 0, 255) with a
+   per-taxel gain g_k and offset o_k, sample noise, jerk spikes.
+
+Randomness comes at three levels, each a documented parameter: the sensor (fixed
+per physical fingertip, `sensor_seed`), the collection run (object placement,
+tap-depth zero and sensor drift, drawn once per run seed), and the tap (robot
+repeatability in x-y and z, sample noise, jerks).
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, field
+
+import numpy as np
+
+from tactcli.sensor import fingertip
+from tactcli.shapes.outline import Outline
+
+SAMPLE_RATE_HZ = 50.0
+N_SAMPLES = 100
+OUTPUT_MAX = 255
+
+
+@dataclass(frozen=True)
+class SimConfig:
+    """Every parameter of the tap simulator, with the defaults tactcli is calibrated on."""
+
+    # Geometry and pose
+    pitch_deg: float = 0.0  # fingertip axis tilt; 0 = pad facing the object
+    roll_deg: float = 0.0  # pad roll about the fingertip axis
+    centre_mm: tuple[float, float] = (-14.0, 0.0)  # fingertip-frame (x, z) of position 0
+    surface_spacing_mm: float = 0.4  # skin sampling for the contact computation
+    # Tap time course (2 s at 50 Hz)
+    n_samples: int = N_SAMPLES
+    sample_rate_hz: float = SAMPLE_RATE_HZ
+    descend_s: float = 0.4  # before contact
+    press_s: float = 0.3  # ramp down to full depth
+    hold_s: float = 0.8
+    release_s: float = 0.3
+    press_depth_mm: float = 1.0  # nominal indentation of the pad's lowest point
+    # Mechanics
+    stiffness_counts_per_mm: float = 120.0  # E: output counts per mm of indentation
+    edge_gain: float = 1.5  # kappa: extra pressure at the edge line
+    edge_length_mm: float = 0.6  # lambda: how far the edge concentration reaches
+    dielectric_mm: float = fingertip.DIELECTRIC_MM  # T in the Boussinesq kernel
+    taxel_diameter_mm: float = fingertip.TAXEL_DIAMETER_MM
+    # Sensor (fixed for one physical fingertip)
+    sensor_seed: int = 0
+    gain_spread: float = 0.10  # relative sd of per-taxel gain
+    offset_counts: float = 3.0  # mean no-load output
+    offset_spread_counts: float = 1.5
+    sample_noise_counts: float = 1.2  # sd of each sample's noise
+    # Tap-to-tap (robot repeatability)
+    xy_repeatability_mm: float = 0.02
+    z_repeatability_mm: float = 0.06
+    jerk_probability: float = 0.03  # per tap, mechanical jerk of the z-axis gears
+    jerk_counts: float = 25.0
+    # Run-to-run (differences between two collection runs)
+    run_object_offset_mm: float = 0.08  # object placement / robot zero, sd per axis
+    run_depth_offset_mm: float = 0.05  # z zero of the tapping axis
+    run_gain_drift: float = 0.03  # relative sd of per-taxel gain drift
+    run_offset_drift_counts: float = 0.7
+
+    def to_dict(self) -> dict[str, object]:
+        return asdict(self)
+
+
+@dataclass(frozen=True)
+class RunEffects:
+    """What differs between two collection runs, drawn once from the run's seed."""
+
+    object_offset_mm: tuple[float, float] = (0.0, 0.0)
+    depth_offset_mm: float = 0.0
+    gain: np.ndarray = field(default_factory=lambda: np.ones(fingertip.N_TAXELS))
+    offset: np.ndarray = field(default_factory=lambda: np.zeros(fingertip.N_TAXELS))
+
+    def to_dict(self) -> dict[str, object]:
+        return {
+            "object_offset_mm": list(self.object_offset_mm),
+            "depth_offset_mm": self.depth_offset_mm,
+            "gain": self.gain.tolist(),
+            "offset": self.offset.tolist(),
+        }
+
+
+def press_profile(cfg: SimConfig) -> np.ndarray:
+    """Fraction of the full press depth at each sample (n_samples,): descend, press, hold, release."""
+    t = np.arange(cfg.n_samples) / cfg.sample_rate_hz
+    t1 = cfg.descend_s
+    t2 = t1 + cfg.press_s
+    t3 = t2 + cfg.hold_s
+    t4 = t3 + cfg.release_s
+    s = np.zeros_like(t)
+    ramp = (t >= t1) & (t < t2)
+    s[ramp] = 0.5 - 0.5 * np.cos(np.pi * (t[ramp] - t1) / cfg.press_s)
+    s[(t >= t2) & (t < t3)] = 1.0
+    rel = (t >= t3) & (t < t4)
+    s[rel] = 0.5 + 0.5 * np.cos(np.pi * (t[rel] - t3) / cfg.release_s)
+    return s
+
+
+def _disc_points(radius: float) -> np.ndarray:
+    """Unit-area quadrature points of a disc in its own plane (n, 2)."""
+    pts = [np.zeros((1, 2))]
+    for ring, n in ((0.35, 6), (0.65, 12), (0.9, 18)):
+        a = 2 * np.pi * (np.arange(n) + 0.5 * (n % 12 == 0)) / n
+        pts.append(ring * radius * np.column_stack([np.cos(a), np.sin(a)]))
+    return np.vstack(pts)
+
+
+class TapSimulator:
+    """Simulates taps of the fingertip at given world positions against an outline.
+
+    The sensor's fixed properties (gain, offset) and the skin-to-taxel weights are
+    computed once; `simulate` is vectorised over taps.
+    """
+
+    def __init__(self, cfg: SimConfig | None = None) -> None:
+        self.cfg = cfg or SimConfig()
+        c = self.cfg
+        rot = fingertip.pad_down_rotation(c.pitch_deg, c.roll_deg)
+        pts, nrm, area = fingertip.outer_surface(c.surface_spacing_mm)
+        world = pts @ rot.T
+        z = world[:, 2]
+        h = z - z.min()
+        reach = c.press_depth_mm + 6 * c.z_repeatability_mm + 4 * c.run_depth_offset_mm + 0.5
+        keep = h < reach
+        centre = np.array([c.centre_mm[0], 0.0, c.centre_mm[1]]) @ rot.T
+        #: Skin points that can touch: x-y offsets from position 0 (G, 2) and heights (G,)
+        self.footprint = world[keep, :2] - centre[:2]
+        self.height = h[keep]
+        self.area = area[keep]
+        self.weights = self._taxel_weights(world[keep], rot)  # (G, K)
+        self.profile = press_profile(c)
+        self.active_samples = np.flatnonzero(self.profile > 0)
+        rng = np.random.default_rng([c.sensor_seed, 7])
+        k = fingertip.N_TAXELS
+        self.gain = np.clip(1.0 + c.gain_spread * rng.standard_normal(k), 0.5, 1.5)
+        self.offset = np.clip(
+            c.offset_counts + c.offset_spread_counts * rng.standard_normal(k), 0.0, 20.0
+        )
+
+    def _taxel_weights(self, skin_world: np.ndarray, rot: np.ndarray) -> np.ndarray:
+        """W (G, K): stress on each taxel disc per unit surface pressure, eq. step 3."""
+        c = self.cfg
+        t = c.dielectric_mm
+        disc = _disc_points(0.5 * c.taxel_diameter_mm)
+        normals = fingertip.TAXEL_NORMALS / np.linalg.norm(
+            fingertip.TAXEL_NORMALS, axis=1, keepdims=True
+        )
+        w = np.zeros((len(skin_world), fingertip.N_TAXELS))
+        for k in range(fingertip.N_TAXELS):
+            n = normals[k]
+            e1 = np.cross(n, [1.0, 0.0, 0.0])
+            if np.linalg.norm(e1) < 1e-6:
+                e1 = np.cross(n, [0.0, 1.0, 0.0])
+            e1 /= np.linalg.norm(e1)
+            e2 = np.cross(n, e1)
+            on_pcb = fingertip.TAXEL_POSITIONS_MM[k] + disc[:, :1] * e1 + disc[:, 1:] * e2
+            pcb_world = on_pcb @ rot.T
+            d = np.linalg.norm(skin_world[:, None, :] - pcb_world[None, :, :], axis=2)
+            d = np.maximum(d, 0.5 * t)
+            kernel = 3.0 * t**3 / (2.0 * np.pi * d**5)
+            w[:, k] = kernel.mean(axis=1) * self.area
+        return w
+
+    def run_effects(self, seed: int) -> RunEffects:
+        """The run-to-run differences for the collection run with this seed."""
+        c = self.cfg
+        rng = np.random.default_rng([seed, 1])
+        k = fingertip.N_TAXELS
+        off = c.run_object_offset_mm * rng.standard_normal(2)
+        return RunEffects(
+            object_offset_mm=(float(off[0]), float(off[1])),
+            depth_offset_mm=float(c.run_depth_offset_mm * rng.standard_normal()),
+            gain=1.0 + c.run_gain_drift * rng.standard_normal(k),
+            offset=c.run_offset_drift_counts * rng.standard_normal(k),
+        )
+
+    def pressure(
+        self, outline: Outline, xy: np.ndarray, depth_mm: np.ndarray, run: RunEffects
+    ) -> np.ndarray:
+        """Noise-free taxel stress (n, n_samples, K) in counts for taps at xy (n, 2)."""
+        c = self.cfg
+        pts = xy[:, None, :] + self.footprint[None] - np.asarray(run.object_offset_mm)
+        sd = outline.signed_distance(pts)  # (n, G)
+        inside = sd < 0.0
+        load = np.where(inside, 1.0 + c.edge_gain * np.exp(np.minimum(sd, 0.0) / c.edge_length_mm), 0)
+        out = np.zeros((len(xy), c.n_samples, fingertip.N_TAXELS))
+        prof = self.profile[self.active_samples]
+        for i in range(len(xy)):
+            touching = np.flatnonzero(inside[i] & (self.height < depth_mm[i]))
+            if touching.size == 0:
+                continue
+            indent = np.maximum(depth_mm[i] * prof[:, None] - self.height[touching][None], 0.0)
+            wk = self.weights[touching] * load[i, touching, None]
+            out[i, self.active_samples] = indent @ wk
+        return out * c.stiffness_counts_per_mm
+
+    def simulate(
+        self, outline: Outline, xy: np.ndarray, rng: np.random.Generator, run: RunEffects
+    ) -> np.ndarray:
+        """Taps (n, n_samples, K) uint8 at commanded positions xy (n, 2); also returns nothing else.
+
+        `rng` supplies the tap-to-tap randomness; `run` the run-to-run effects.
+        """
+        c = self.cfg
+        xy = np.asarray(xy, dtype=np.float64).reshape(-1, 2)
+        n = len(xy)
+        k = fingertip.N_TAXELS
+        actual = xy + c.xy_repeatability_mm * rng.standard_normal((n, 2))
+        depth = c.press_depth_mm + run.depth_offset_mm + c.z_repeatability_mm * rng.standard_normal(n)
+        stress = self.pressure(outline, actual, np.maximum(depth, 0.0), run)
+        gain = self.gain * run.gain
+        counts = self.offset + run.offset + gain * stress
+        counts = counts + c.sample_noise_counts * rng.standard_normal((n, c.n_samples, k))
+        jerk = rng.random(n) < c.jerk_probability
+        for i in np.flatnonzero(jerk):
+            start = int(rng.integers(0, c.n_samples - 3))
+            taxels = rng.choice(k, size=int(rng.integers(1, 5)), replace=False)
+            amp = c.jerk_counts * rng.uniform(0.5, 1.0)
+            decay = amp * np.array([1.0, 0.6, 0.3])
+            counts[i, start : start + 3, taxels] += decay[None, :]
+        return np.clip(np.rint(counts), 0, OUTPUT_MAX).astype(np.uint8)

@@ -1,0 +1,136 @@
+"""2-D object outlines with signed distance and local edge angle.
+
+Conventions, used everywhere in tactcli (docs/conventions.md):
+- Coordinates are world x-y in mm, seen from above.
+- The signed distance is negative over the object and positive off it.
+- An edge angle names the direction of the edge tangent, in degrees
+  counter-clockwise from +x, with the object on the left. The outward normal is
+  then the edge angle minus 90 degrees, and moving along the edge angle travels
+  counter-clockwise round a convex object.
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from dataclasses import dataclass
+
+import numpy as np
+
+
+class Outline(ABC):
+    """A closed object outline."""
+
+    @abstractmethod
+    def signed_distance(self, points: np.ndarray) -> np.ndarray:
+        """Signed distance (mm) of points (..., 2) to the outline; negative inside."""
+
+    @abstractmethod
+    def nearest(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Nearest outline points (..., 2) and the edge angle there (..., ) in degrees."""
+
+    @abstractmethod
+    def boundary(self, n: int = 720) -> np.ndarray:
+        """Points along the outline (n, 2), counter-clockwise."""
+
+    def edge_point(self, angle_deg: float) -> np.ndarray:
+        """A point of the outline whose edge angle is `angle_deg` (for tapping grids)."""
+        pts = self.boundary(4096)
+        _, ang = self.nearest(pts)
+        diff = np.abs((ang - angle_deg + 180.0) % 360.0 - 180.0)
+        return np.asarray(pts[int(np.argmin(diff))])
+
+
+@dataclass(frozen=True)
+class Circle(Outline):
+    """A circular object; the paper's data come from one."""
+
+    radius_mm: float
+    centre: tuple[float, float] = (0.0, 0.0)
+
+    def signed_distance(self, points: np.ndarray) -> np.ndarray:
+        d = np.asarray(points, dtype=np.float64) - np.asarray(self.centre)
+        return np.asarray(np.hypot(d[..., 0], d[..., 1]) - self.radius_mm)
+
+    def nearest(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        d = np.asarray(points, dtype=np.float64) - np.asarray(self.centre)
+        phi = np.arctan2(d[..., 1], d[..., 0])
+        near = np.asarray(self.centre) + self.radius_mm * np.stack(
+            [np.cos(phi), np.sin(phi)], axis=-1
+        )
+        return near, (np.degrees(phi) + 90.0) % 360.0
+
+    def boundary(self, n: int = 720) -> np.ndarray:
+        phi = np.linspace(0.0, 2 * np.pi, n, endpoint=False)
+        return np.asarray(self.centre) + self.radius_mm * np.column_stack(
+            [np.cos(phi), np.sin(phi)]
+        )
+
+    def edge_point(self, angle_deg: float) -> np.ndarray:
+        phi = np.radians(angle_deg - 90.0)
+        return np.asarray(self.centre) + self.radius_mm * np.array([np.cos(phi), np.sin(phi)])
+
+
+class Polygon(Outline):
+    """A simple polygon given by its vertices (any winding; stored counter-clockwise)."""
+
+    def __init__(self, vertices: np.ndarray) -> None:
+        v = np.asarray(vertices, dtype=np.float64)
+        if v.ndim != 2 or v.shape[1] != 2 or len(v) < 3:
+            raise ValueError("a polygon needs at least 3 vertices given as (x, y) pairs")
+        if np.allclose(v[0], v[-1]):
+            v = v[:-1]
+        x, y = v[:, 0], v[:, 1]
+        area2 = float(np.sum(x * np.roll(y, -1) - np.roll(x, -1) * y))
+        if abs(area2) < 1e-12:
+            raise ValueError("the polygon has zero area")
+        self.vertices = v if area2 > 0 else v[::-1].copy()
+        self._a = self.vertices
+        self._b = np.roll(self.vertices, -1, axis=0)
+        seg = self._b - self._a
+        self._seg = seg
+        self._len2 = np.maximum(np.sum(seg * seg, axis=1), 1e-300)
+        self._angle = np.degrees(np.arctan2(seg[:, 1], seg[:, 0])) % 360.0
+
+    def _project(self, p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Distances (n, m) and segment parameters t (n, m) for flat points p (n, 2)."""
+        rel = p[:, None, :] - self._a[None, :, :]
+        t = np.clip(np.sum(rel * self._seg[None], axis=2) / self._len2[None], 0.0, 1.0)
+        closest = self._a[None] + t[..., None] * self._seg[None]
+        return np.hypot(p[:, None, 0] - closest[..., 0], p[:, None, 1] - closest[..., 1]), t
+
+    def _inside(self, p: np.ndarray) -> np.ndarray:
+        ya, yb = self._a[:, 1][None], self._b[:, 1][None]
+        xa, xb = self._a[:, 0][None], self._b[:, 0][None]
+        px, py = p[:, 0:1], p[:, 1:2]
+        crosses = (ya > py) != (yb > py)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            x_at = xa + (py - ya) * (xb - xa) / (yb - ya)
+        return np.asarray(np.sum(crosses & (px < x_at), axis=1) % 2 == 1)
+
+    def signed_distance(self, points: np.ndarray) -> np.ndarray:
+        pts = np.asarray(points, dtype=np.float64)
+        flat = pts.reshape(-1, 2)
+        out = np.empty(len(flat))
+        for s in range(0, len(flat), 4096):  # bound memory: chunks x segments
+            p = flat[s : s + 4096]
+            dist, _ = self._project(p)
+            d = dist.min(axis=1)
+            out[s : s + 4096] = np.where(self._inside(p), -d, d)
+        return out.reshape(pts.shape[:-1])
+
+    def nearest(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        pts = np.asarray(points, dtype=np.float64)
+        flat = pts.reshape(-1, 2)
+        dist, t = self._project(flat)
+        k = np.argmin(dist, axis=1)
+        tk = t[np.arange(len(flat)), k]
+        near = self._a[k] + tk[:, None] * self._seg[k]
+        return near.reshape(pts.shape), self._angle[k].reshape(pts.shape[:-1])
+
+    def boundary(self, n: int = 720) -> np.ndarray:
+        lengths = np.sqrt(self._len2)
+        s = np.linspace(0.0, lengths.sum(), n, endpoint=False)
+        cum = np.concatenate([[0.0], np.cumsum(lengths)])
+        k = np.clip(np.searchsorted(cum, s, side="right") - 1, 0, len(lengths) - 1)
+        t = (s - cum[k]) / lengths[k]
+        return np.asarray(self._a[k] + t[:, None] * self._seg[k])
