@@ -33,6 +33,7 @@ class CollectConfig:
     sim: SimConfig = field(default_factory=SimConfig)
     force: bool = False
     resume: bool = False
+    sim_tap_seconds: float = 0.0
 
     def options(self) -> dict[str, Any]:
         """What must match for `--resume` to continue a file."""
@@ -59,7 +60,8 @@ def partial_path(out: Path) -> Path:
 
 def _rig(cfg: CollectConfig) -> Rig:
     if cfg.robot == "sim":
-        return make_rig("sim", outline=Circle(cfg.object_radius_mm), run_seed=cfg.seed, sim=cfg.sim)
+        return make_rig("sim", outline=Circle(cfg.object_radius_mm), run_seed=cfg.seed, sim=cfg.sim,
+                        tap_seconds=cfg.sim_tap_seconds)
     return make_rig(cfg.robot)
 
 
@@ -75,20 +77,13 @@ def _diff(stored: dict[str, Any], wanted: dict[str, Any], prefix: str = "") -> s
     return None
 
 
-def run(
-    cfg: CollectConfig,
-    progress: Callable[[int, int], None] | None = None,
-    stop_after_rows: int | None = None,
-) -> CollectResult:
-    """Collect the grid into `cfg.out`; `progress(rows_done, rows_total)` after each row.
+def check(cfg: CollectConfig) -> None:
+    """Everything that can be said about the options before any tap is made."""
+    cfg.grid.validate()
+    from tactcli.robot.rig import BACKENDS
 
-    `stop_after_rows` ends the run early, leaving a resumable partial file (tests).
-    """
-    import json
-    import time
-
-    grid = cfg.grid
-    grid.validate()
+    if cfg.robot not in BACKENDS:
+        raise UsageError(f"unknown robot '{cfg.robot}'; choose one of: {', '.join(sorted(BACKENDS))}")
     if cfg.object_radius_mm <= 0:
         raise UsageError("--object-radius must be positive (mm)")
     out = Path(cfg.out)
@@ -104,6 +99,24 @@ def run(
             raise OutputExistsError(
                 f"{part} holds an interrupted run; pass --resume to continue it or --force to restart"
             )
+
+
+def run(
+    cfg: CollectConfig,
+    progress: Callable[[int, int], None] | None = None,
+    stop_after_rows: int | None = None,
+) -> CollectResult:
+    """Collect the grid into `cfg.out`; `progress(rows_done, rows_total)` after each row.
+
+    `stop_after_rows` ends the run early, leaving a resumable partial file (tests).
+    """
+    import json
+    import time
+
+    check(cfg)
+    grid = cfg.grid
+    out = Path(cfg.out)
+    part = partial_path(out)
     t0 = time.perf_counter()
     rig = _rig(cfg)
     options = cfg.options()
@@ -114,7 +127,7 @@ def run(
     try:
         if cfg.resume:
             writer = dataset.DatasetWriter.reopen(part)
-            stored = json.loads(str(writer.f.attrs.get("collect_options_json", "{}")))
+            stored = json.loads(str(writer.f.attrs.get("options_json", "{}")))
             mismatch = _diff(stored, json.loads(json.dumps(options, default=str)))
             if mismatch:
                 writer.close()
@@ -130,7 +143,6 @@ def run(
                 "sensor": "icub-fingertip-sim" if cfg.robot == "sim" else "icub-fingertip",
                 "source": "simulator" if cfg.robot == "sim" else f"robot:{cfg.robot}",
                 "seed": cfg.seed,
-                "collect_options_json": json.dumps(options, default=str),
                 "rig_json": json.dumps(rig.describe(), default=str),
                 "started_utc": utc_now(),
                 "object": f"circle radius {cfg.object_radius_mm:.4f} mm",

@@ -7,7 +7,6 @@ collection leaves a readable file of completed rows that `--resume` continues.
 
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -208,9 +207,6 @@ class DatasetWriter:
     @property
     def n_taps(self) -> int:
         return int(self.f["taps"].shape[0])
-
-    def stored_options(self) -> dict[str, Any]:
-        return dict(json.loads(self.f.attrs.get("collect_options_json", "{}")))
 
     def truncate(self, n_taps: int) -> None:
         """Drop taps past `n_taps` (a row interrupted between resize and flag)."""

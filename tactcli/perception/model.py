@@ -12,7 +12,7 @@ from numpy.typing import NDArray
 from tactcli.perception import likelihood as lk
 
 DEFAULT_BINS = 100
-DEFAULT_EPSILON = 1.0
+DEFAULT_EPSILON = 0.01
 
 
 @dataclass

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import time
+
 import numpy as np
 
 from tactcli.robot.rig import Rig
@@ -14,7 +16,9 @@ class SimRig(Rig):
 
     name = "sim"
 
-    def __init__(self, outline: Outline, run_seed: int, sim: SimConfig | None = None) -> None:
+    def __init__(self, outline: Outline, run_seed: int, sim: SimConfig | None = None,
+                 tap_seconds: float = 0.0) -> None:
+        self.tap_seconds = tap_seconds
         self.simulator = TapSimulator(sim)
         self.outline = outline
         self.run_seed = run_seed
@@ -23,6 +27,8 @@ class SimRig(Rig):
         self.sample_rate_hz = self.simulator.cfg.sample_rate_hz
 
     def _taps_at(self, xy: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+        if self.tap_seconds > 0:  # pace like a real rig (demos, interruption tests)
+            time.sleep(self.tap_seconds * len(xy))
         return self.simulator.simulate(self.outline, xy, rng, self.run)
 
     def describe(self) -> dict[str, object]:

@@ -41,18 +41,18 @@ class SimConfig:
     # Geometry and pose
     pitch_deg: float = 0.0  # fingertip axis tilt; 0 = pad facing the object
     roll_deg: float = 0.0  # pad roll about the fingertip axis
-    centre_mm: tuple[float, float] = (-14.0, 0.0)  # fingertip-frame (x, z) of position 0
+    centre_mm: tuple[float, float] = (-12.0, 0.0)  # fingertip-frame (x, z) of position 0
     surface_spacing_mm: float = 0.4  # skin sampling for the contact computation
     # Tap time course (2 s at 50 Hz)
     n_samples: int = N_SAMPLES
     sample_rate_hz: float = SAMPLE_RATE_HZ
-    descend_s: float = 0.4  # before contact
-    press_s: float = 0.3  # ramp down to full depth
-    hold_s: float = 0.8
-    release_s: float = 0.3
-    press_depth_mm: float = 1.0  # nominal indentation of the pad's lowest point
+    descend_s: float = 0.1  # before contact
+    press_s: float = 0.2  # ramp down to full depth
+    hold_s: float = 1.4
+    release_s: float = 0.2
+    press_depth_mm: float = 2.0  # nominal indentation of the pad's lowest point
     # Mechanics
-    stiffness_counts_per_mm: float = 120.0  # E: output counts per mm of indentation
+    stiffness_counts_per_mm: float = 70.0  # E: output counts per mm of indentation
     edge_gain: float = 1.5  # kappa: extra pressure at the edge line
     edge_length_mm: float = 0.6  # lambda: how far the edge concentration reaches
     dielectric_mm: float = fingertip.DIELECTRIC_MM  # T in the Boussinesq kernel
@@ -65,14 +65,14 @@ class SimConfig:
     sample_noise_counts: float = 1.2  # sd of each sample's noise
     # Tap-to-tap (robot repeatability)
     xy_repeatability_mm: float = 0.02
-    z_repeatability_mm: float = 0.06
+    z_repeatability_mm: float = 0.03
     jerk_probability: float = 0.03  # per tap, mechanical jerk of the z-axis gears
     jerk_counts: float = 25.0
     # Run-to-run (differences between two collection runs)
-    run_object_offset_mm: float = 0.08  # object placement / robot zero, sd per axis
-    run_depth_offset_mm: float = 0.05  # z zero of the tapping axis
-    run_gain_drift: float = 0.03  # relative sd of per-taxel gain drift
-    run_offset_drift_counts: float = 0.7
+    run_object_offset_mm: float = 0.02  # object placement / robot zero, sd per axis
+    run_depth_offset_mm: float = 0.02  # z zero of the tapping axis
+    run_gain_drift: float = 0.01  # relative sd of per-taxel gain drift
+    run_offset_drift_counts: float = 0.3
 
     def to_dict(self) -> dict[str, object]:
         return asdict(self)

@@ -1,0 +1,43 @@
+"""The `tactcli` command line: one thin module per subcommand over a pure `run(cfg)`."""
+
+from __future__ import annotations
+
+import typer
+
+from tactcli import __version__
+from tactcli.cli import collect, evaluate, info, train
+from tactcli.cli.common import state
+
+app = typer.Typer(
+    name="tactcli",
+    help="Active tactile perception and contour following with robot fingertips.",
+    no_args_is_help=True,
+    add_completion=False,
+    pretty_exceptions_enable=False,
+)
+
+
+def _version(value: bool) -> None:
+    if value:
+        typer.echo(f"tactcli {__version__}")
+        raise typer.Exit()
+
+
+@app.callback()
+def _root(
+    debug: bool = typer.Option(False, "--debug", help="Show tracebacks for errors."),
+    version: bool = typer.Option(
+        False, "--version", callback=_version, is_eager=True, help="Print the version."
+    ),
+) -> None:
+    state.debug = debug
+
+
+app.command("collect")(collect.collect)
+app.command("train")(train.train)
+app.command("evaluate")(evaluate.evaluate)
+app.command("info")(info.info)
+
+
+def main() -> None:
+    app()

@@ -1,0 +1,63 @@
+"""`tactcli info`: summarise any tactcli file (format, shapes, grid, provenance)."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Annotated
+
+import h5py
+import numpy as np
+import typer
+from rich.table import Table
+
+from tactcli.cli.common import handle_errors, out
+from tactcli.errors import FormatError, UsageError
+
+
+def _fmt(v: object) -> str:
+    if isinstance(v, bytes):
+        v = v.decode()
+    s = str(v)
+    if isinstance(v, str) and s.startswith("{"):
+        try:
+            s = json.dumps(json.loads(s), sort_keys=True)
+        except ValueError:
+            pass
+    return s if len(s) <= 160 else s[:157] + "..."
+
+
+@handle_errors
+def info(
+    path: Annotated[Path, typer.Argument(help="A tactcli file (.h5 or .h5.partial).")],
+) -> None:
+    """Show what a tactcli file holds and where it came from."""
+    if not path.exists():
+        raise UsageError(f"{path} does not exist; check the path")
+    try:
+        f = h5py.File(path, "r")
+    except OSError as e:
+        raise FormatError(f"{path} is not a readable HDF5 file; give a tactcli file") from e
+    with f:
+        fmt = _fmt(f.attrs.get("tactcli_format", "(none: not a tactcli file)"))
+        out.print(f"[bold]{path}[/bold]: format {fmt}, version {_fmt(f.attrs.get('format_version', '?'))}")
+        t = Table("dataset", "shape", "dtype", "units")
+        f.visititems(lambda name, obj: t.add_row(
+            name, str(obj.shape), str(obj.dtype), _fmt(obj.attrs.get("units", "")))
+            if isinstance(obj, h5py.Dataset) else None)
+        out.print(t)
+        if fmt == "dataset" and "angle_class" in f and "classes/angle_deg" in f:
+            n_a = len(f["classes/angle_deg"])
+            n_p = len(f["classes/position_mm"])
+            n = f["angle_class"].shape[0]
+            rows = len(np.unique(f["angle_class"][()])) if n else 0
+            ang = f["classes/angle_deg"][()]
+            pos = f["classes/position_mm"][()]
+            done = "complete" if bool(f.attrs.get("complete", True)) else "INCOMPLETE (resumable)"
+            out.print(f"grid: {n_a} angles ({ang.min():g}..{ang.max():g} deg) x {n_p} positions "
+                      f"({pos.min():g}..{pos.max():g} mm); {n} taps, {rows} angle rows: {done}")
+        a = Table("attribute", "value")
+        for k in sorted(f.attrs):
+            if k not in ("tactcli_format", "format_version"):
+                a.add_row(k, _fmt(f.attrs[k]))
+        out.print(a)

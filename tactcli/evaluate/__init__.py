@@ -1,0 +1,1 @@
+"""`tactcli evaluate`: the paper's off-line Monte Carlo of passive and active perception."""

@@ -1,0 +1,217 @@
+"""`evaluate`: passive and active Monte Carlo over thresholds, to an evaluation file."""
+
+from __future__ import annotations
+
+import csv
+import os
+import tempfile
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from tactcli.errors import UsageError
+from tactcli.evaluate import draws
+from tactcli.evaluate.montecarlo import EvidenceBank, TrialResults, run_batched
+from tactcli.formats import dataset, evaluation
+from tactcli.formats.common import check_output, provenance_attrs
+from tactcli.perception.model import HistogramModel
+from tactcli.train.run import check_compatible
+
+PAPER_THRESHOLDS = tuple([round(0.05 * i, 2) for i in range(20)] + [0.99])
+DEFAULT_TRIALS = 10_000
+DEFAULT_MAX_TAPS = 50
+MODE_LABEL = {"passive": 1, "active": 2}
+
+
+@dataclass
+class EvaluateConfig:
+    test: Path
+    model: Path
+    out: Path
+    thresholds: tuple[float, ...] = PAPER_THRESHOLDS
+    trials: int = DEFAULT_TRIALS
+    max_taps: int = DEFAULT_MAX_TAPS
+    fixation_mm: float | None = None
+    seed: int = 0
+    batch: int = 1024
+    independent_thresholds: bool = False
+    csv: Path | None = None
+    force: bool = False
+
+    def options(self) -> dict[str, object]:
+        return {"thresholds": list(self.thresholds), "trials": self.trials,
+                "max_taps": self.max_taps, "fixation_mm": self.fixation_mm, "seed": self.seed,
+                "batch": self.batch, "independent_thresholds": self.independent_thresholds}
+
+
+@dataclass
+class EvaluateResult:
+    file: evaluation.EvaluationFile
+    seconds: float
+    timings: dict[str, float] = field(default_factory=dict)
+
+
+def validate(cfg: EvaluateConfig) -> None:
+    if not cfg.thresholds:
+        raise UsageError("no thresholds given; pass --thresholds like 0,0.5,0.99")
+    bad = [t for t in cfg.thresholds if not 0.0 <= t < 1.0]
+    if bad:
+        raise UsageError(f"threshold {bad[0]} is outside [0, 1); thresholds must be in [0, 1)")
+    if cfg.trials < 1:
+        raise UsageError("--trials must be at least 1")
+    if cfg.max_taps < 1:
+        raise UsageError("--max-taps must be at least 1")
+    if cfg.batch < 1:
+        raise UsageError("--batch must be at least 1")
+
+
+def build_bank(model: HistogramModel, test: dataset.Dataset, chunk: int = 2048) -> EvidenceBank:
+    """Each test tap's eq. 2 log-likelihood against all classes, computed once."""
+    ll = np.vstack([model.log_likelihood(test.taps[s : s + chunk])
+                    for s in range(0, len(test.taps), chunk)])
+    order, starts = test.taps_by_class()
+    return EvidenceBank(ll, order, starts, model.n_angles, model.n_positions,
+                    model.class_angle_deg, model.class_position_mm)
+
+
+def fixation_class(model: HistogramModel, fixation_mm: float) -> int:
+    """The position class whose centre is nearest `fixation_mm`; off the grid is an error."""
+    pos = model.class_position_mm
+    half = 0.5 * (np.median(np.diff(pos)) if len(pos) > 1 else 1.0)
+    if not pos.min() - half <= fixation_mm <= pos.max() + half:
+        raise UsageError(
+            f"--fixation {fixation_mm} mm is off the grid ({pos.min() - half:g}..{pos.max() + half:g}"
+            " mm); choose a position inside it"
+        )
+    return int(np.argmin(np.abs(pos - fixation_mm)))
+
+
+def run_mode(bank: EvidenceBank, cfg: EvaluateConfig, mode: str, fix: int,
+             progress: Callable[[int], None] | None = None) -> TrialResults:
+    th = np.asarray(cfg.thresholds, dtype=np.float64)
+    ids = np.arange(cfg.trials)
+    if not cfg.independent_thresholds:
+        parts = []
+        for s in range(0, cfg.trials, cfg.batch):
+            parts.append(run_batched(bank, ids[s : s + cfg.batch], th, mode, cfg.max_taps, fix,
+                                     draws.key(cfg.seed, MODE_LABEL[mode]), cfg.batch))
+            if progress:
+                progress(min(cfg.batch, cfg.trials - s) * len(th))
+        return TrialResults.concat(parts)
+    cols = []
+    for i, t in enumerate(th):
+        r = run_batched(bank, ids, th[i : i + 1], mode, cfg.max_taps, fix,
+                        draws.key(cfg.seed, MODE_LABEL[mode], i + 1), cfg.batch)
+        cols.append(r)
+        if progress:
+            progress(cfg.trials)
+        del t
+    return TrialResults(cols[0].true_class,
+                        *(np.hstack([getattr(c, f) for c in cols]) for f in
+                          ("angle_error_deg", "position_error_mm", "decision_taps", "capped")))
+
+
+def summarise(r: TrialResults, thresholds: np.ndarray, n_angles: int,
+              n_positions: int) -> evaluation.ModeResults:
+    n = r.angle_error_deg.shape[0]
+    se = np.sqrt(max(n - 1, 1))
+
+    def mean_se(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        x = x.astype(np.float64)
+        return x.mean(axis=0), x.std(axis=0, ddof=1 if n > 1 else 0) / se
+
+    summary = {}
+    for name, arr in (("angle_error", r.angle_error_deg), ("position_error", r.position_error_mm),
+                      ("decision_taps", r.decision_taps)):
+        m, s = mean_se(arr)
+        key = {"angle_error": "angle_error_deg", "position_error": "position_error_mm"}.get(name,
+                                                                                             name)
+        summary[key] = m
+        summary[f"{name}_se"] = s
+    summary["capped_fraction"] = r.capped.mean(axis=0)
+    n_cls = n_angles * n_positions
+    trials = np.bincount(r.true_class, minlength=n_cls).astype(np.float64)
+    per_class = {"per_class_trials": np.repeat(trials.reshape(1, n_angles, n_positions),
+                                               len(thresholds), axis=0)}
+    for name, arr in (("per_class_angle_error_deg", r.angle_error_deg),
+                      ("per_class_position_error_mm", r.position_error_mm)):
+        sums = np.stack([np.bincount(r.true_class, weights=arr[:, i], minlength=n_cls)
+                         for i in range(len(thresholds))])
+        with np.errstate(invalid="ignore", divide="ignore"):
+            per_class[name] = (sums / trials[None, :]).reshape(len(thresholds), n_angles,
+                                                               n_positions)
+    return evaluation.ModeResults(thresholds, summary, per_class)
+
+
+def best_position_class(res: evaluation.ModeResults) -> int:
+    """The position class with the smallest angle error, pooled over thresholds and angles."""
+    err = np.nan_to_num(res.per_class["per_class_angle_error_deg"], nan=0.0)
+    n = res.per_class["per_class_trials"]
+    per_pos = (err * n).sum(axis=(0, 1)) / np.maximum(n.sum(axis=(0, 1)), 1)
+    per_pos[n.sum(axis=(0, 1)) == 0] = np.inf
+    return int(np.argmin(per_pos))
+
+
+def write_csv(path: Path, ev: evaluation.EvaluationFile) -> None:
+    fields = ["mode", "threshold", *evaluation.SUMMARY_FIELDS]
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent or ".")
+    with os.fdopen(fd, "w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(fields)
+        for mode, res in ev.modes.items():
+            for i, th in enumerate(res.thresholds):
+                w.writerow([mode, f"{th:g}", *(f"{res.summary[k][i]:.6g}"
+                                               for k in evaluation.SUMMARY_FIELDS)])
+    os.replace(tmp, path)
+
+
+def run(cfg: EvaluateConfig, progress: Callable[[int, int], None] | None = None) -> EvaluateResult:
+    """Run passive then active Monte Carlo; `progress(done, total)` counts trial-thresholds."""
+    validate(cfg)
+    out = check_output(cfg.out, cfg.force)
+    t0 = time.perf_counter()
+    model = HistogramModel.load(cfg.model)
+    test = dataset.read(cfg.test)
+    check_compatible(model, test)
+    fix_given = None if cfg.fixation_mm is None else fixation_class(model, cfg.fixation_mm)
+    timings: dict[str, float] = {}
+    bank = build_bank(model, test)
+    missing = np.flatnonzero(bank.counts == 0)
+    if missing.size:
+        raise UsageError(
+            f"{cfg.test} has no taps for {missing.size} classes; active trials move between "
+            "classes and need every class: evaluate on a full grid"
+        )
+    timings["log_likelihood_s"] = time.perf_counter() - t0
+    total = 2 * cfg.trials * len(cfg.thresholds)
+    done = [0]
+
+    def step(n: int) -> None:
+        done[0] += n
+        if progress:
+            progress(done[0], total)
+
+    th = np.asarray(cfg.thresholds, dtype=np.float64)
+    t1 = time.perf_counter()
+    # The fixation does not affect passive trials; any class will do there.
+    passive = summarise(run_mode(bank, cfg, "passive", 0, step), th, model.n_angles,
+                        model.n_positions)
+    timings["passive_s"] = time.perf_counter() - t1
+    fix = best_position_class(passive) if fix_given is None else fix_given
+    t2 = time.perf_counter()
+    active = summarise(run_mode(bank, cfg, "active", fix, step), th, model.n_angles,
+                       model.n_positions)
+    timings["active_s"] = time.perf_counter() - t2
+    attrs = provenance_attrs(cfg.options(), {"test": cfg.test, "model": cfg.model})
+    attrs.update({"fixation_source": "given" if fix_given is not None else
+                  "best passive position class", **{f"timing_{k}": v for k, v in timings.items()}})
+    ev = evaluation.EvaluationFile({"passive": passive, "active": active}, model.class_angle_deg,
+                                   model.class_position_mm, fix,
+                                   float(model.class_position_mm[fix]), attrs)
+    evaluation.write(out, ev)
+    if cfg.csv:
+        write_csv(cfg.csv, ev)
+    return EvaluateResult(ev, time.perf_counter() - t0, timings)

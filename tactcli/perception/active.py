@@ -1,0 +1,22 @@
+"""The active layer: reposition toward a fixation point (paper eqs. 8-9)."""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import NDArray
+
+
+def move_mm(x_fix_mm: float, x_loc_mm: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Eq. 9's policy pi(x_loc) = x_fix - x_loc: the move along the edge normal, mm."""
+    return np.asarray(x_fix_mm - np.asarray(x_loc_mm, dtype=np.float64))
+
+
+def reposition_class(
+    position_class: NDArray[np.int64],
+    x_loc_class: NDArray[np.int64],
+    fix_class: int,
+    n_positions: int,
+) -> NDArray[np.int64]:
+    """Eqs. 8-9 on a grid of position classes: x <- x + (x_fix - x_loc), clipped to the grid."""
+    moved = np.asarray(position_class) + (fix_class - np.asarray(x_loc_class))
+    return np.asarray(np.clip(moved, 0, n_positions - 1), dtype=np.int64)

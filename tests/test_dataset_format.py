@@ -1,0 +1,83 @@
+"""The dataset format: round trip, and one clear error for each kind of bad file."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import h5py
+import numpy as np
+import pytest
+
+from tactcli.errors import FormatError
+from tactcli.formats import dataset
+
+
+def toy(n_angles: int = 2, n_positions: int = 3, taps_per_class: int = 2) -> dataset.Dataset:
+    rng = np.random.default_rng(0)
+    a, p = np.meshgrid(np.arange(n_angles), np.arange(n_positions), indexing="ij")
+    ac = np.repeat(a.ravel(), taps_per_class)
+    pc = np.repeat(p.ravel(), taps_per_class)
+    return dataset.Dataset(
+        taps=rng.integers(0, 255, (len(ac), 10, 4), dtype=np.uint8),
+        angle_deg=ac * 90.0, position_mm=pc - 1.0, angle_class=ac, position_class=pc,
+        class_angle_deg=np.arange(n_angles) * 90.0, class_position_mm=np.arange(n_positions) - 1.0,
+        sample_rate_hz=50.0, sensor="toy", source="test",
+    )
+
+
+def test_round_trip(tmp_path: Path) -> None:
+    ds = toy()
+    dataset.write(tmp_path / "d.h5", ds)
+    back = dataset.read(tmp_path / "d.h5")
+    np.testing.assert_array_equal(back.taps, ds.taps)
+    np.testing.assert_array_equal(back.class_index, ds.class_index)
+    assert back.sensor == "toy" and back.sample_rate_hz == 50.0
+    with h5py.File(tmp_path / "d.h5") as f:
+        assert f.attrs["tactcli_format"] == "dataset" and f.attrs["format_version"] == 1
+        assert f["taps"].dtype == np.uint8
+        assert f["position_mm"].attrs["units"] == "mm"
+
+
+def _break(path: Path, how: str) -> None:
+    with h5py.File(path, "a") as f:
+        if how == "missing":
+            del f["position_class"]
+        elif how == "dtype":
+            del f["angle_class"]
+            f["angle_class"] = np.array(["a"] * f["taps"].shape[0], dtype="S1")
+        elif how == "shape":
+            del f["angle_deg"]
+            f["angle_deg"] = np.zeros(3)
+        elif how == "nan":
+            x = f["position_mm"][()]
+            x[0] = np.nan
+            f["position_mm"][...] = x
+        elif how == "version":
+            f.attrs["format_version"] = 99
+        elif how == "format":
+            f.attrs["tactcli_format"] = "model"
+        elif how == "class_range":
+            x = f["angle_class"][()]
+            x[0] = 7
+            f["angle_class"][...] = x
+
+
+@pytest.mark.parametrize(
+    ("how", "message"),
+    [("missing", "position_class"), ("dtype", "angle_class"), ("shape", "angle_deg"),
+     ("nan", "NaN"), ("version", "newer"), ("format", "'model' file"),
+     ("class_range", "outside")],
+)
+def test_bad_files_name_the_field(tmp_path: Path, how: str, message: str) -> None:
+    p = tmp_path / "d.h5"
+    dataset.write(p, toy())
+    _break(p, how)
+    with pytest.raises(FormatError, match=message):
+        dataset.read(p)
+
+
+def test_not_hdf5(tmp_path: Path) -> None:
+    p = tmp_path / "x.h5"
+    p.write_text("hello")
+    with pytest.raises(FormatError, match="not a readable HDF5"):
+        dataset.read(p)

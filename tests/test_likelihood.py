@@ -1,0 +1,149 @@
+"""The histogram model (eqs. 1-2) against plain loops, its file, and `train`'s errors."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import h5py
+import numpy as np
+import pytest
+from typer.testing import CliRunner
+
+from tactcli.cli import app
+from tactcli.formats import dataset
+from tactcli.perception import likelihood as lk
+from tactcli.perception.model import HistogramModel
+
+runner = CliRunner()
+
+
+def plain_log_likelihood(tap: np.ndarray, log_p: np.ndarray, edges: np.ndarray) -> np.ndarray:
+    """Eq. 2 written from its definition: loop over classes, taxels and samples."""
+    n_cls, n_tax, n_bins = log_p.shape
+    out = np.zeros(n_cls)
+    s_n = tap.shape[0]
+    for c in range(n_cls):
+        total = 0.0
+        for k in range(n_tax):
+            for j in range(s_n):
+                b = int(np.searchsorted(edges, tap[j, k], side="right")) - 1
+                b = min(max(b, 0), n_bins - 1)
+                total += log_p[c, k, b]
+        out[c] = total / (s_n * n_tax)
+    return out
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_vectorised_equals_plain_loop(seed: int) -> None:
+    rng = np.random.default_rng(seed)
+    taps = rng.integers(0, 60, (12, 7, 3)).astype(np.uint8)
+    cls = rng.integers(0, 4, 12)
+    edges = lk.uniform_bin_edges(5, 50, 9)  # data overflow both ends
+    log_p = lk.log_probabilities(lk.class_histograms(taps, cls, 4, edges), 0.5)
+    test = rng.integers(0, 60, (3, 7, 3)).astype(np.uint8)
+    fast = lk.log_likelihood(test, log_p, edges)
+    for i in range(3):
+        np.testing.assert_allclose(fast[i], plain_log_likelihood(test[i], log_p, edges),
+                                   rtol=1e-12)
+
+
+def test_counts_sum_to_samples_and_probabilities_normalise() -> None:
+    rng = np.random.default_rng(3)
+    taps = rng.integers(0, 255, (20, 10, 4)).astype(np.uint8)
+    cls = np.repeat(np.arange(5), 4)
+    edges = lk.uniform_bin_edges(taps.min(), taps.max(), 16)
+    h = lk.class_histograms(taps, cls, 5, edges)
+    assert h.shape == (5, 4, 16)
+    assert np.all(h.sum(axis=2) == 4 * 10)
+    p = np.exp(lk.log_probabilities(h, 0.1))
+    np.testing.assert_allclose(p.sum(axis=2), 1.0)
+
+
+def test_out_of_range_samples_go_to_end_bins() -> None:
+    edges = lk.uniform_bin_edges(10.0, 20.0, 5)
+    idx = lk.bin_index(np.array([-5.0, 10.0, 12.1, 19.99, 20.0, 300.0]), edges)
+    assert idx.tolist() == [0, 0, 1, 4, 4, 4]
+
+
+def test_model_file_round_trip(small_data: dict[str, Path], tmp_path: Path) -> None:
+    m = HistogramModel.load(small_data["model"])
+    m.save(tmp_path / "m2.h5")
+    m2 = HistogramModel.load(tmp_path / "m2.h5")
+    np.testing.assert_array_equal(m.log_p, m2.log_p)
+    np.testing.assert_array_equal(m.edges, m2.edges)
+    with h5py.File(small_data["model"]) as f:
+        assert f.attrs["tactcli_format"] == "model" and f.attrs["format_version"] == 1
+        assert f["log_likelihood"].shape == (12, 18, 12, 100)
+        assert f.attrs["input_dataset_sha256"]
+    ds = dataset.read(small_data["train"])
+    ll = m.log_likelihood(ds.taps[:50])
+    np.testing.assert_allclose(ll, m2.log_likelihood(ds.taps[:50]))
+
+
+def test_train_on_another_grid_and_sensor_shape(tmp_path: Path) -> None:
+    """Any schema-conforming file works: 2 angles x 3 positions, 4 taxels, 10 samples."""
+    from .test_dataset_format import toy
+
+    dataset.write(tmp_path / "toy.h5", toy())
+    res = runner.invoke(app, ["train", str(tmp_path / "toy.h5"), "--out", str(tmp_path / "m.h5"),
+                              "--bins", "8"])
+    assert res.exit_code == 0, res.output
+    m = HistogramModel.load(tmp_path / "m.h5")
+    assert m.log_p.shape == (2, 3, 4, 8)
+
+
+def test_train_cli_summary(small_data: dict[str, Path], tmp_path: Path) -> None:
+    res = runner.invoke(app, ["train", str(small_data["train"]), "--out", str(tmp_path / "m.h5"),
+                              "--test", str(small_data["test"])])
+    assert res.exit_code == 0, res.output
+    assert "216" in res.stdout and "single-tap MAP accuracy (test)" in res.stdout
+
+
+def _copy_and(path: Path, dst: Path, fn: object) -> Path:
+    import shutil
+
+    shutil.copy(path, dst)
+    with h5py.File(dst, "a") as f:
+        fn(f)  # type: ignore[operator]
+    return dst
+
+
+def _drop_class(f: h5py.File) -> None:
+    ac = f["angle_class"][()]
+    keep = ~((ac == 0) & (f["position_class"][()] == 0))
+    for name in ("taps", "angle_deg", "position_mm", "angle_class", "position_class"):
+        data = f[name][()][keep]
+        del f[name]
+        f[name] = data
+
+
+@pytest.mark.parametrize(
+    ("mutate", "words"),
+    [
+        (lambda f: f.__delitem__("taps"), "'taps' is missing"),
+        (_drop_class, "has no taps"),
+        (lambda f: f.attrs.__setitem__("format_version", 2), "newer"),
+        (lambda f: f.attrs.__setitem__("tactcli_format", "evaluation"), "'evaluation' file"),
+    ],
+)
+def test_train_bad_input_one_line_exit_2(small_data: dict[str, Path], tmp_path: Path,
+                                         mutate: object, words: str) -> None:
+    bad = _copy_and(small_data["train"], tmp_path / "bad.h5", mutate)
+    out = tmp_path / "m.h5"
+    res = runner.invoke(app, ["train", str(bad), "--out", str(out)])
+    assert res.exit_code == 2, res.output
+    assert len(res.stderr.strip().splitlines()) == 1 and words in res.stderr
+    assert not out.exists() and not list(tmp_path.glob(".m.h5*"))
+
+
+def test_train_nan_taps(tmp_path: Path) -> None:
+    from .test_dataset_format import toy
+
+    dataset.write(tmp_path / "nan.h5", toy())
+    with h5py.File(tmp_path / "nan.h5", "a") as f:  # another sensor's float taps, one NaN
+        taps = f["taps"][()].astype(np.float64)
+        taps[0, 0, 0] = np.nan
+        del f["taps"]
+        f["taps"] = taps
+    res = runner.invoke(app, ["train", str(tmp_path / "nan.h5"), "--out", str(tmp_path / "m.h5")])
+    assert res.exit_code == 2 and "NaN" in res.stderr

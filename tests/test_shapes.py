@@ -1,0 +1,39 @@
+"""Outlines: signed distance and the edge-angle convention."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from tactcli.shapes import Circle, Polygon
+
+
+def test_circle_signed_distance_and_edge_angle() -> None:
+    c = Circle(10.0)
+    d = c.signed_distance(np.array([[0.0, 0.0], [12.0, 0.0], [0.0, -7.0]]))
+    np.testing.assert_allclose(d, [-10.0, 2.0, -3.0])
+    # At the rightmost point the edge runs up (+y): angle 90, object on the left.
+    _, ang = c.nearest(np.array([[11.0, 0.0]]))
+    assert ang[0] == pytest.approx(90.0)
+    np.testing.assert_allclose(c.edge_point(90.0), [10.0, 0.0], atol=1e-12)
+
+
+def test_polygon_matches_square_geometry_and_winding() -> None:
+    sq = Polygon(np.array([[0, 0], [0, 10], [10, 10], [10, 0]], dtype=float))  # clockwise given
+    d = sq.signed_distance(np.array([[5.0, 5.0], [12.0, 5.0], [5.0, -1.0], [13.0, 14.0]]))
+    np.testing.assert_allclose(d, [-5.0, 2.0, 1.0, 5.0])
+    _, ang = sq.nearest(np.array([[5.0, -0.5], [10.5, 5.0]]))
+    np.testing.assert_allclose(ang, [0.0, 90.0])  # counter-clockwise travel
+
+
+def test_polygon_approximates_circle() -> None:
+    t = np.linspace(0, 2 * np.pi, 720, endpoint=False)
+    poly = Polygon(10 * np.column_stack([np.cos(t), np.sin(t)]))
+    pts = np.random.default_rng(0).uniform(-15, 15, (200, 2))
+    np.testing.assert_allclose(poly.signed_distance(pts), Circle(10.0).signed_distance(pts),
+                               atol=2e-3)
+
+
+def test_polygon_rejects_degenerate_input() -> None:
+    with pytest.raises(ValueError):
+        Polygon(np.array([[0.0, 0.0], [1.0, 1.0]]))
