@@ -9,7 +9,6 @@ import sys
 import time
 from pathlib import Path
 
-import h5py
 import numpy as np
 from typer.testing import CliRunner
 
@@ -59,10 +58,23 @@ def test_interrupted_then_resumed_equals_uninterrupted(tmp_path: Path) -> None:
 
 def test_killed_process_leaves_a_resumable_file(tmp_path: Path) -> None:
     out = tmp_path / "k.h5"
-    args = [sys.executable, "-m", "tactcli", "collect", "--out", str(out), "--n-angles", "72",
-            "--angle-step", "5", "--seed", "3"]
-    proc = subprocess.Popen([*args, "--sim-tap-seconds", "0.004"], stdout=subprocess.DEVNULL,
-                            stderr=subprocess.DEVNULL)
+    args = [
+        sys.executable,
+        "-m",
+        "tactcli",
+        "collect",
+        "--out",
+        str(out),
+        "--n-angles",
+        "72",
+        "--angle-step",
+        "5",
+        "--seed",
+        "3",
+    ]
+    proc = subprocess.Popen(
+        [*args, "--sim-tap-seconds", "0.004"], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL
+    )
     part = partial_path(out)
     deadline = time.time() + 60
     while not part.exists() and time.time() < deadline:
@@ -83,8 +95,21 @@ def test_killed_process_leaves_a_resumable_file(tmp_path: Path) -> None:
 def test_resume_with_other_options_is_refused(tmp_path: Path) -> None:
     out = tmp_path / "r.h5"
     run(CollectConfig(out=out, grid=SMALL_GRID, seed=1), stop_after_rows=1)
-    res = runner.invoke(app, ["collect", "--out", str(out), "--seed", "9", "--resume",
-                              "--angle-step", "30", "--n-angles", "12"])
+    res = runner.invoke(
+        app,
+        [
+            "collect",
+            "--out",
+            str(out),
+            "--seed",
+            "9",
+            "--resume",
+            "--angle-step",
+            "30",
+            "--n-angles",
+            "12",
+        ],
+    )
     assert res.exit_code == 2
     assert "seed" in res.stderr and "differs" in res.stderr
 

@@ -19,9 +19,15 @@ def toy(n_angles: int = 2, n_positions: int = 3, taps_per_class: int = 2) -> dat
     pc = np.repeat(p.ravel(), taps_per_class)
     return dataset.Dataset(
         taps=rng.integers(0, 255, (len(ac), 10, 4), dtype=np.uint8),
-        angle_deg=ac * 90.0, position_mm=pc - 1.0, angle_class=ac, position_class=pc,
-        class_angle_deg=np.arange(n_angles) * 90.0, class_position_mm=np.arange(n_positions) - 1.0,
-        sample_rate_hz=50.0, sensor="toy", source="test",
+        angle_deg=ac * 90.0,
+        position_mm=pc - 1.0,
+        angle_class=ac,
+        position_class=pc,
+        class_angle_deg=np.arange(n_angles) * 90.0,
+        class_position_mm=np.arange(n_positions) - 1.0,
+        sample_rate_hz=50.0,
+        sensor="toy",
+        source="test",
     )
 
 
@@ -64,9 +70,15 @@ def _break(path: Path, how: str) -> None:
 
 @pytest.mark.parametrize(
     ("how", "message"),
-    [("missing", "position_class"), ("dtype", "angle_class"), ("shape", "angle_deg"),
-     ("nan", "NaN"), ("version", "newer"), ("format", "'model' file"),
-     ("class_range", "outside")],
+    [
+        ("missing", "position_class"),
+        ("dtype", "angle_class"),
+        ("shape", "angle_deg"),
+        ("nan", "NaN"),
+        ("version", "newer"),
+        ("format", "'model' file"),
+        ("class_range", "outside"),
+    ],
 )
 def test_bad_files_name_the_field(tmp_path: Path, how: str, message: str) -> None:
     p = tmp_path / "d.h5"

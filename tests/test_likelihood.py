@@ -43,8 +43,7 @@ def test_vectorised_equals_plain_loop(seed: int) -> None:
     test = rng.integers(0, 60, (3, 7, 3)).astype(np.uint8)
     fast = lk.log_likelihood(test, log_p, edges)
     for i in range(3):
-        np.testing.assert_allclose(fast[i], plain_log_likelihood(test[i], log_p, edges),
-                                   rtol=1e-12)
+        np.testing.assert_allclose(fast[i], plain_log_likelihood(test[i], log_p, edges), rtol=1e-12)
 
 
 def test_counts_sum_to_samples_and_probabilities_normalise() -> None:
@@ -85,16 +84,26 @@ def test_train_on_another_grid_and_sensor_shape(tmp_path: Path) -> None:
     from .test_dataset_format import toy
 
     dataset.write(tmp_path / "toy.h5", toy())
-    res = runner.invoke(app, ["train", str(tmp_path / "toy.h5"), "--out", str(tmp_path / "m.h5"),
-                              "--bins", "8"])
+    res = runner.invoke(
+        app, ["train", str(tmp_path / "toy.h5"), "--out", str(tmp_path / "m.h5"), "--bins", "8"]
+    )
     assert res.exit_code == 0, res.output
     m = HistogramModel.load(tmp_path / "m.h5")
     assert m.log_p.shape == (2, 3, 4, 8)
 
 
 def test_train_cli_summary(small_data: dict[str, Path], tmp_path: Path) -> None:
-    res = runner.invoke(app, ["train", str(small_data["train"]), "--out", str(tmp_path / "m.h5"),
-                              "--test", str(small_data["test"])])
+    res = runner.invoke(
+        app,
+        [
+            "train",
+            str(small_data["train"]),
+            "--out",
+            str(tmp_path / "m.h5"),
+            "--test",
+            str(small_data["test"]),
+        ],
+    )
     assert res.exit_code == 0, res.output
     assert "216" in res.stdout and "single-tap MAP accuracy (test)" in res.stdout
 
@@ -126,8 +135,9 @@ def _drop_class(f: h5py.File) -> None:
         (lambda f: f.attrs.__setitem__("tactcli_format", "evaluation"), "'evaluation' file"),
     ],
 )
-def test_train_bad_input_one_line_exit_2(small_data: dict[str, Path], tmp_path: Path,
-                                         mutate: object, words: str) -> None:
+def test_train_bad_input_one_line_exit_2(
+    small_data: dict[str, Path], tmp_path: Path, mutate: object, words: str
+) -> None:
     bad = _copy_and(small_data["train"], tmp_path / "bad.h5", mutate)
     out = tmp_path / "m.h5"
     res = runner.invoke(app, ["train", str(bad), "--out", str(out)])

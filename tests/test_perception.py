@@ -22,8 +22,10 @@ def test_update_equals_brute_force_bayes() -> None:
 
 
 @settings(max_examples=200, deadline=None)
-@given(arrays(np.float64, (3, 24), elements=st.floats(-1e6, 1e3)),
-       arrays(np.float64, (3, 24), elements=st.floats(-1e6, 1e3)))
+@given(
+    arrays(np.float64, (3, 24), elements=st.floats(-1e6, 1e3)),
+    arrays(np.float64, (3, 24), elements=st.floats(-1e6, 1e3)),
+)
 def test_beliefs_stay_normalised_and_finite(prior: np.ndarray, lik: np.ndarray) -> None:
     post = bayes.update(bayes.log_normalize(prior), lik)
     assert np.all(np.isfinite(post))
@@ -43,8 +45,9 @@ def test_marginals_and_decisions() -> None:
     np.testing.assert_allclose(pb, [0.3, 0.7, 0])
     assert decision.crossed(ab, 0.69) and not decision.crossed(ab, 0.7)
     assert decision.map_class(ab) == 2
-    np.testing.assert_allclose(decision.circular_error_deg(np.array([355.0]), np.array([5.0])),
-                               [10.0])
+    np.testing.assert_allclose(
+        decision.circular_error_deg(np.array([355.0]), np.array([5.0])), [10.0]
+    )
 
 
 def test_active_policy() -> None:
@@ -54,8 +57,9 @@ def test_active_policy() -> None:
     assert active.reposition_class(np.array([1]), np.array([17]), 9, 18).tolist() == [0]
 
 
-def toy_bank(n_angles: int = 6, n_positions: int = 5, taps_per_class: int = 3,
-             informative: bool = True) -> EvidenceBank:
+def toy_bank(
+    n_angles: int = 6, n_positions: int = 5, taps_per_class: int = 3, informative: bool = True
+) -> EvidenceBank:
     """Taps that identify their class exactly (or not at all)."""
     n = n_angles * n_positions
     cls = np.repeat(np.arange(n), taps_per_class)
@@ -66,8 +70,15 @@ def toy_bank(n_angles: int = 6, n_positions: int = 5, taps_per_class: int = 3,
         ll = np.zeros((len(cls), n))
     order = np.argsort(cls, kind="stable")
     starts = np.searchsorted(cls[order], np.arange(n + 1))
-    return EvidenceBank(ll, order, starts, n_angles, n_positions, np.arange(n_angles) * 60.0,
-                    np.arange(n_positions) - 2.0)
+    return EvidenceBank(
+        ll,
+        order,
+        starts,
+        n_angles,
+        n_positions,
+        np.arange(n_angles) * 60.0,
+        np.arange(n_positions) - 2.0,
+    )
 
 
 def test_threshold_zero_stops_after_one_tap() -> None:
@@ -131,3 +142,23 @@ def test_batched_equals_plain_per_trial_loop() -> None:
                 assert r.capped[i, j] == cap
                 assert r.angle_error_deg[i, j] == ae
                 assert abs(r.position_error_mm[i, j] - pe) < 1e-12
+
+
+def test_perceiver_matches_the_pure_functions(small_data: dict) -> None:  # type: ignore[type-arg]
+    from tactcli.formats import dataset
+    from tactcli.perception.model import HistogramModel
+    from tactcli.perception.perceiver import Perceiver
+
+    model = HistogramModel.load(small_data["model"])
+    taps = dataset.read(small_data["test"]).taps[400:404]
+    p = Perceiver(model, threshold=0.999, fixation_mm=0.5)
+    log_post = bayes.flat_log_prior(model.n_classes)
+    for i, tap in enumerate(taps):
+        step = p.observe(tap)
+        log_post = bayes.update(log_post, model.log_likelihood(tap[None])[0])
+        ab, pb = bayes.marginals(np.exp(log_post), model.n_angles, model.n_positions)
+        np.testing.assert_allclose(step.angle_belief, ab)
+        assert step.taps == i + 1
+        x_loc = model.class_position_mm[pb.argmax()]
+        assert step.position_mm == x_loc
+        assert step.move_mm == (0.0 if step.decided else 0.5 - x_loc)

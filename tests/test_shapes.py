@@ -30,8 +30,9 @@ def test_polygon_approximates_circle() -> None:
     t = np.linspace(0, 2 * np.pi, 720, endpoint=False)
     poly = Polygon(10 * np.column_stack([np.cos(t), np.sin(t)]))
     pts = np.random.default_rng(0).uniform(-15, 15, (200, 2))
-    np.testing.assert_allclose(poly.signed_distance(pts), Circle(10.0).signed_distance(pts),
-                               atol=2e-3)
+    np.testing.assert_allclose(
+        poly.signed_distance(pts), Circle(10.0).signed_distance(pts), atol=2e-3
+    )
 
 
 def test_polygon_rejects_degenerate_input() -> None:

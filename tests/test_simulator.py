@@ -31,7 +31,7 @@ def test_geometry_matches_the_ftx2_table() -> None:
     np.testing.assert_allclose(norms, 1.0, atol=2e-3)
     # Taxels 1 and 6 face the pad (+y) on the 4.4 mm core.
     assert fingertip.TAXEL_POSITIONS_MM[1, 1] == pytest.approx(fingertip.CORE_RADIUS_MM)
-    pts, nrm, area = fingertip.outer_surface(0.5)
+    pts, _nrm, area = fingertip.outer_surface(0.5)
     r_cyl = np.hypot(pts[:, 1], pts[:, 2])
     on_cyl = pts[:, 0] > fingertip.TIP_CENTRE_X_MM
     np.testing.assert_allclose(r_cyl[on_cyl], fingertip.OUTER_RADIUS_MM, atol=1e-9)
@@ -79,8 +79,9 @@ def test_output_is_8_bit_and_saturates() -> None:
 
 
 def test_sample_noise_matches_its_parameter() -> None:
-    quiet = SimConfig(jerk_probability=0.0, sample_noise_counts=2.0, offset_counts=50.0,
-                      offset_spread_counts=0.0)
+    quiet = SimConfig(
+        jerk_probability=0.0, sample_noise_counts=2.0, offset_counts=50.0, offset_spread_counts=0.0
+    )
     sim = TapSimulator(quiet)
     taps = row(sim, 0.0, np.full(50, 9.0)).astype(float)  # air: offset plus noise only
     sd = taps.std(axis=(0, 1)).mean()

@@ -8,9 +8,9 @@ from typing import Annotated
 
 import typer
 
-from tactcli.cli.common import console, handle_errors, out, progress_bar
+from tactcli.cli.common import LazyBar, console, handle_errors, out
 from tactcli.collect.grid import GridConfig
-from tactcli.collect.run import PAPER_CIRCLE_RADIUS_MM, CollectConfig, check, partial_path, run
+from tactcli.collect.run import PAPER_CIRCLE_RADIUS_MM, CollectConfig, partial_path, run
 from tactcli.sensor.simulator import SimConfig
 
 
@@ -22,7 +22,9 @@ def collect(
     angle_start: Annotated[float, typer.Option(help="First edge angle, deg.")] = 0.0,
     angle_step: Annotated[float, typer.Option(help="Edge angle step, deg.")] = 5.0,
     n_angles: Annotated[int, typer.Option(help="Number of edge angles.")] = 72,
-    position_step: Annotated[float, typer.Option(help="Tap spacing along the edge normal, mm.")] = 0.2,
+    position_step: Annotated[
+        float, typer.Option(help="Tap spacing along the edge normal, mm.")
+    ] = 0.2,
     position_range: Annotated[float, typer.Option(help="Range tapped across the edge, mm.")] = 18.0,
     taps_per_class: Annotated[int, typer.Option(help="Consecutive taps per position class.")] = 5,
     object_radius: Annotated[
@@ -39,23 +41,26 @@ def collect(
     resume: Annotated[bool, typer.Option(help="Continue an interrupted run.")] = False,
 ) -> None:
     """Tap a grid of edge angles x positions and write it to a dataset file."""
-    grid = GridConfig(angle_start, angle_step, n_angles, position_step, position_range,
-                      taps_per_class)
+    grid = GridConfig(
+        angle_start, angle_step, n_angles, position_step, position_range, taps_per_class
+    )
     sim = SimConfig(sensor_seed=sensor_seed)
     if press_depth is not None:
         sim = replace(sim, press_depth_mm=press_depth)
-    cfg = CollectConfig(out=out_path, grid=grid, seed=seed, robot=robot,
-                        object_radius_mm=object_radius, sim=sim, force=force, resume=resume,
-                        sim_tap_seconds=sim_tap_seconds)
-    check(cfg)
-    with progress_bar() as bar:
-        task = bar.add_task("collect", total=max(grid.n_angles, 1))
-
-        def step(done: int, total: int) -> None:
-            bar.update(task, completed=done, total=total)
-
+    cfg = CollectConfig(
+        out=out_path,
+        grid=grid,
+        seed=seed,
+        robot=robot,
+        object_radius_mm=object_radius,
+        sim=sim,
+        force=force,
+        resume=resume,
+        sim_tap_seconds=sim_tap_seconds,
+    )
+    with LazyBar("collect") as bar:
         try:
-            result = run(cfg, progress=step)
+            result = run(cfg, progress=bar.update)
         except KeyboardInterrupt:
             console.print(
                 f"interrupted: completed rows are kept in {partial_path(out_path)}; "
@@ -63,6 +68,8 @@ def collect(
             )
             raise typer.Exit(130) from None
     resumed = f", resumed after {result.rows_resumed} rows" if result.rows_resumed else ""
-    out.print(f"wrote {result.path}: {result.n_taps} taps ({grid.n_angles} angles x "
-              f"{grid.taps_per_row} taps, {grid.n_positions} position classes) "
-              f"in {result.seconds:.1f} s{resumed}")
+    out.print(
+        f"wrote {result.path}: {result.n_taps} taps ({grid.n_angles} angles x "
+        f"{grid.taps_per_row} taps, {grid.n_positions} position classes) "
+        f"in {result.seconds:.1f} s{resumed}"
+    )

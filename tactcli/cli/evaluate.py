@@ -9,7 +9,7 @@ import numpy as np
 import typer
 from rich.table import Table
 
-from tactcli.cli.common import handle_errors, out, progress_bar
+from tactcli.cli.common import LazyBar, handle_errors, out
 from tactcli.errors import UsageError
 from tactcli.evaluate.run import (
     DEFAULT_MAX_TAPS,
@@ -33,24 +33,37 @@ def evaluate(
     model: Annotated[Path, typer.Option(help="Model file from `tactcli train`.")],
     out_path: Annotated[Path, typer.Option("--out", "-o", help="Evaluation file to write.")],
     thresholds: Annotated[str, typer.Option(help="Belief thresholds, comma separated.")] = ",".join(
-        f"{t:g}" for t in PAPER_THRESHOLDS),
+        f"{t:g}" for t in PAPER_THRESHOLDS
+    ),
     trials: Annotated[int, typer.Option(help="Monte Carlo trials per threshold.")] = DEFAULT_TRIALS,
     max_taps: Annotated[int, typer.Option(help="Cap on taps per decision.")] = DEFAULT_MAX_TAPS,
-    fixation: Annotated[float | None, typer.Option(
-        help="Fixation position, mm (default: the best passive position class).")] = None,
+    fixation: Annotated[
+        float | None,
+        typer.Option(help="Fixation position, mm (default: the best passive position class)."),
+    ] = None,
     seed: Annotated[int, typer.Option(help="Monte Carlo seed.")] = 0,
-    independent_thresholds: Annotated[bool, typer.Option(
-        help="Draw separate trials for each threshold instead of sharing them.")] = False,
+    independent_thresholds: Annotated[
+        bool, typer.Option(help="Draw separate trials for each threshold instead of sharing them.")
+    ] = False,
     csv: Annotated[Path | None, typer.Option(help="Also write a CSV summary here.")] = None,
     force: Annotated[bool, typer.Option(help="Overwrite an existing output.")] = False,
 ) -> None:
     """Measure angle and position errors against decision time, passive and active."""
-    cfg = EvaluateConfig(test, model, out_path, parse_floats(thresholds, "--thresholds"), trials,
-                         max_taps, fixation, seed, independent_thresholds=independent_thresholds,
-                         csv=csv, force=force)
-    with progress_bar() as bar:
-        task = bar.add_task("evaluate", total=None)
-        r = run(cfg, progress=lambda d, t: bar.update(task, completed=d, total=t))
+    cfg = EvaluateConfig(
+        test,
+        model,
+        out_path,
+        parse_floats(thresholds, "--thresholds"),
+        trials,
+        max_taps,
+        fixation,
+        seed,
+        independent_thresholds=independent_thresholds,
+        csv=csv,
+        force=force,
+    )
+    with LazyBar("evaluate") as bar:
+        r = run(cfg, progress=bar.update)
     ev = r.file
     t = Table(title=f"{out_path}  (fixation class {ev.fixation_class}: {ev.fixation_mm:+.1f} mm)")
     for col in ("mode", "θ", "angle err (deg)", "position err (mm)", "taps", "capped"):
@@ -58,14 +71,22 @@ def evaluate(
     for mode, res in ev.modes.items():
         s = res.summary
         for i, th in enumerate(res.thresholds):
-            t.add_row(mode, f"{th:g}", f"{s['angle_error_deg'][i]:.2f} ± {s['angle_error_se'][i]:.2f}",
-                      f"{s['position_error_mm'][i]:.2f} ± {s['position_error_se'][i]:.2f}",
-                      f"{s['decision_taps'][i]:.2f}", f"{100 * s['capped_fraction'][i]:.0f} %")
+            t.add_row(
+                mode,
+                f"{th:g}",
+                f"{s['angle_error_deg'][i]:.2f} ± {s['angle_error_se'][i]:.2f}",
+                f"{s['position_error_mm'][i]:.2f} ± {s['position_error_se'][i]:.2f}",
+                f"{s['decision_taps'][i]:.2f}",
+                f"{100 * s['capped_fraction'][i]:.0f} %",
+            )
     out.print(t)
     for mode, res in ev.modes.items():
         s = res.summary
         i = int(np.argmin(s["angle_error_deg"]))
         j = int(np.argmin(s["position_error_mm"]))
-        out.print(f"{mode}: best angle error {s['angle_error_deg'][i]:.2f} deg (θ={res.thresholds[i]:g}), "
-                  f"best position error {s['position_error_mm'][j]:.2f} mm (θ={res.thresholds[j]:g})")
+        out.print(
+            f"{mode}: best angle error {s['angle_error_deg'][i]:.2f} deg "
+            f"(θ={res.thresholds[i]:g}), "
+            f"best position error {s['position_error_mm'][j]:.2f} mm (θ={res.thresholds[j]:g})"
+        )
     out.print(f"time {r.seconds:.1f} s")

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import json
 from pathlib import Path
 from typing import Annotated
@@ -20,10 +21,8 @@ def _fmt(v: object) -> str:
         v = v.decode()
     s = str(v)
     if isinstance(v, str) and s.startswith("{"):
-        try:
+        with contextlib.suppress(ValueError):
             s = json.dumps(json.loads(s), sort_keys=True)
-        except ValueError:
-            pass
     return s if len(s) <= 160 else s[:157] + "..."
 
 
@@ -40,11 +39,17 @@ def info(
         raise FormatError(f"{path} is not a readable HDF5 file; give a tactcli file") from e
     with f:
         fmt = _fmt(f.attrs.get("tactcli_format", "(none: not a tactcli file)"))
-        out.print(f"[bold]{path}[/bold]: format {fmt}, version {_fmt(f.attrs.get('format_version', '?'))}")
+        out.print(
+            f"[bold]{path}[/bold]: format {fmt}, version {_fmt(f.attrs.get('format_version', '?'))}"
+        )
         t = Table("dataset", "shape", "dtype", "units")
-        f.visititems(lambda name, obj: t.add_row(
-            name, str(obj.shape), str(obj.dtype), _fmt(obj.attrs.get("units", "")))
-            if isinstance(obj, h5py.Dataset) else None)
+        f.visititems(
+            lambda name, obj: (
+                t.add_row(name, str(obj.shape), str(obj.dtype), _fmt(obj.attrs.get("units", "")))
+                if isinstance(obj, h5py.Dataset)
+                else None
+            )
+        )
         out.print(t)
         if fmt == "dataset" and "angle_class" in f and "classes/angle_deg" in f:
             n_a = len(f["classes/angle_deg"])
@@ -54,8 +59,10 @@ def info(
             ang = f["classes/angle_deg"][()]
             pos = f["classes/position_mm"][()]
             done = "complete" if bool(f.attrs.get("complete", True)) else "INCOMPLETE (resumable)"
-            out.print(f"grid: {n_a} angles ({ang.min():g}..{ang.max():g} deg) x {n_p} positions "
-                      f"({pos.min():g}..{pos.max():g} mm); {n} taps, {rows} angle rows: {done}")
+            out.print(
+                f"grid: {n_a} angles ({ang.min():g}..{ang.max():g} deg) x {n_p} positions "
+                f"({pos.min():g}..{pos.max():g} mm); {n} taps, {rows} angle rows: {done}"
+            )
         a = Table("attribute", "value")
         for k in sorted(f.attrs):
             if k not in ("tactcli_format", "format_version"):

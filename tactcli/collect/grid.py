@@ -81,7 +81,8 @@ class GridConfig:
 
     def class_positions_mm(self) -> np.ndarray:
         """Position class centres: the mean of each class's tap positions."""
-        return self.tap_positions_mm().reshape(self.n_positions, self.taps_per_class).mean(axis=1)
+        per_class = self.tap_positions_mm().reshape(self.n_positions, self.taps_per_class)
+        return np.asarray(per_class.mean(axis=1))
 
     def to_dict(self) -> dict[str, object]:
         return asdict(self)

@@ -60,8 +60,13 @@ def partial_path(out: Path) -> Path:
 
 def _rig(cfg: CollectConfig) -> Rig:
     if cfg.robot == "sim":
-        return make_rig("sim", outline=Circle(cfg.object_radius_mm), run_seed=cfg.seed, sim=cfg.sim,
-                        tap_seconds=cfg.sim_tap_seconds)
+        return make_rig(
+            "sim",
+            outline=Circle(cfg.object_radius_mm),
+            run_seed=cfg.seed,
+            sim=cfg.sim,
+            tap_seconds=cfg.sim_tap_seconds,
+        )
     return make_rig(cfg.robot)
 
 
@@ -83,7 +88,9 @@ def check(cfg: CollectConfig) -> None:
     from tactcli.robot.rig import BACKENDS
 
     if cfg.robot not in BACKENDS:
-        raise UsageError(f"unknown robot '{cfg.robot}'; choose one of: {', '.join(sorted(BACKENDS))}")
+        raise UsageError(
+            f"unknown robot '{cfg.robot}'; choose one of: {', '.join(sorted(BACKENDS))}"
+        )
     if cfg.object_radius_mm <= 0:
         raise UsageError("--object-radius must be positive (mm)")
     out = Path(cfg.out)
@@ -97,7 +104,8 @@ def check(cfg: CollectConfig) -> None:
         check_output(out, cfg.force)
         if part.exists() and not cfg.force:
             raise OutputExistsError(
-                f"{part} holds an interrupted run; pass --resume to continue it or --force to restart"
+                f"{part} holds an interrupted run; pass --resume to continue it "
+                "or --force to restart"
             )
 
 

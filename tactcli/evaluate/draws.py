@@ -17,7 +17,7 @@ def _mix(z: np.ndarray) -> np.ndarray:
     """splitmix64's finaliser on uint64 arrays (wrapping arithmetic)."""
     z = (z ^ (z >> np.uint64(30))) * np.uint64(0xBF58476D1CE4E5B9)
     z = (z ^ (z >> np.uint64(27))) * np.uint64(0x94D049BB133111EB)
-    return z ^ (z >> np.uint64(31))
+    return np.asarray(z ^ (z >> np.uint64(31)))
 
 
 def key(*parts: int) -> int:
@@ -37,4 +37,4 @@ def uniform(k: int, trial: np.ndarray, step: int, stream: int) -> np.ndarray:
 def integers(k: int, trial: np.ndarray, step: int, stream: int, n: np.ndarray | int) -> np.ndarray:
     """Integers in [0, n) for each trial (n may differ per trial)."""
     u = uniform(k, trial, step, stream)
-    return np.minimum((u * n).astype(np.int64), np.asarray(n) - 1)
+    return np.asarray(np.minimum((u * n).astype(np.int64), np.asarray(n) - 1))

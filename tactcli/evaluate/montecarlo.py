@@ -56,9 +56,18 @@ class TrialResults:
 
     @staticmethod
     def concat(parts: list[TrialResults]) -> TrialResults:
-        return TrialResults(*(np.concatenate([getattr(p, f) for p in parts]) for f in
-                              ("true_class", "angle_error_deg", "position_error_mm",
-                               "decision_taps", "capped")))
+        return TrialResults(
+            *(
+                np.concatenate([getattr(p, f) for p in parts])
+                for f in (
+                    "true_class",
+                    "angle_error_deg",
+                    "position_error_mm",
+                    "decision_taps",
+                    "capped",
+                )
+            )
+        )
 
 
 def run_trials(
@@ -108,8 +117,9 @@ def run_trials(
             out_a[idx, cols] = decision.circular_error_deg(
                 bank.class_angle_deg[dec_a], bank.class_angle_deg[angle[idx]]
             )
-            out_p[idx, cols] = np.abs(bank.class_position_mm[dec_p]
-                                      - bank.class_position_mm[pos[idx]])
+            out_p[idx, cols] = np.abs(
+                bank.class_position_mm[dec_p] - bank.class_position_mm[pos[idx]]
+            )
             out_t[idx, cols] = t
             capped[idx, cols] = ~(top[rows] > th[cols])
             pending[idx, cols] = False
@@ -144,7 +154,13 @@ def run_batched(
 
 
 def run_plain(
-    bank: EvidenceBank, trial: int, threshold: float, mode: str, max_taps: int, fix_class: int, k: int
+    bank: EvidenceBank,
+    trial: int,
+    threshold: float,
+    mode: str,
+    max_taps: int,
+    fix_class: int,
+    k: int,
 ) -> tuple[float, float, int, bool]:
     """One trial written straight from the definition, tap by tap (reference and benchmark).
 
@@ -166,8 +182,9 @@ def run_plain(
         ab = post.sum(axis=1)
         pb = post.sum(axis=0)
         if ab.max() > threshold or t == max_taps:
-            da = abs((bank.class_angle_deg[ab.argmax()] - bank.class_angle_deg[angle] + 180)
-                     % 360 - 180)
+            da = abs(
+                (bank.class_angle_deg[ab.argmax()] - bank.class_angle_deg[angle] + 180) % 360 - 180
+            )
             dp = abs(bank.class_position_mm[pb.argmax()] - bank.class_position_mm[pos])
             return float(da), float(dp), t, not ab.max() > threshold
         if mode == "active":

@@ -42,9 +42,15 @@ class EvaluateConfig:
     force: bool = False
 
     def options(self) -> dict[str, object]:
-        return {"thresholds": list(self.thresholds), "trials": self.trials,
-                "max_taps": self.max_taps, "fixation_mm": self.fixation_mm, "seed": self.seed,
-                "batch": self.batch, "independent_thresholds": self.independent_thresholds}
+        return {
+            "thresholds": list(self.thresholds),
+            "trials": self.trials,
+            "max_taps": self.max_taps,
+            "fixation_mm": self.fixation_mm,
+            "seed": self.seed,
+            "batch": self.batch,
+            "independent_thresholds": self.independent_thresholds,
+        }
 
 
 @dataclass
@@ -70,11 +76,19 @@ def validate(cfg: EvaluateConfig) -> None:
 
 def build_bank(model: HistogramModel, test: dataset.Dataset, chunk: int = 2048) -> EvidenceBank:
     """Each test tap's eq. 2 log-likelihood against all classes, computed once."""
-    ll = np.vstack([model.log_likelihood(test.taps[s : s + chunk])
-                    for s in range(0, len(test.taps), chunk)])
+    ll = np.vstack(
+        [model.log_likelihood(test.taps[s : s + chunk]) for s in range(0, len(test.taps), chunk)]
+    )
     order, starts = test.taps_by_class()
-    return EvidenceBank(ll, order, starts, model.n_angles, model.n_positions,
-                    model.class_angle_deg, model.class_position_mm)
+    return EvidenceBank(
+        ll,
+        order,
+        starts,
+        model.n_angles,
+        model.n_positions,
+        model.class_angle_deg,
+        model.class_position_mm,
+    )
 
 
 def fixation_class(model: HistogramModel, fixation_mm: float) -> int:
@@ -83,39 +97,68 @@ def fixation_class(model: HistogramModel, fixation_mm: float) -> int:
     half = 0.5 * (np.median(np.diff(pos)) if len(pos) > 1 else 1.0)
     if not pos.min() - half <= fixation_mm <= pos.max() + half:
         raise UsageError(
-            f"--fixation {fixation_mm} mm is off the grid ({pos.min() - half:g}..{pos.max() + half:g}"
+            f"--fixation {fixation_mm} mm is off the grid "
+            f"({pos.min() - half:g}..{pos.max() + half:g}"
             " mm); choose a position inside it"
         )
     return int(np.argmin(np.abs(pos - fixation_mm)))
 
 
-def run_mode(bank: EvidenceBank, cfg: EvaluateConfig, mode: str, fix: int,
-             progress: Callable[[int], None] | None = None) -> TrialResults:
+def run_mode(
+    bank: EvidenceBank,
+    cfg: EvaluateConfig,
+    mode: str,
+    fix: int,
+    progress: Callable[[int], None] | None = None,
+) -> TrialResults:
     th = np.asarray(cfg.thresholds, dtype=np.float64)
     ids = np.arange(cfg.trials)
     if not cfg.independent_thresholds:
         parts = []
         for s in range(0, cfg.trials, cfg.batch):
-            parts.append(run_batched(bank, ids[s : s + cfg.batch], th, mode, cfg.max_taps, fix,
-                                     draws.key(cfg.seed, MODE_LABEL[mode]), cfg.batch))
+            parts.append(
+                run_batched(
+                    bank,
+                    ids[s : s + cfg.batch],
+                    th,
+                    mode,
+                    cfg.max_taps,
+                    fix,
+                    draws.key(cfg.seed, MODE_LABEL[mode]),
+                    cfg.batch,
+                )
+            )
             if progress:
                 progress(min(cfg.batch, cfg.trials - s) * len(th))
         return TrialResults.concat(parts)
     cols = []
     for i, t in enumerate(th):
-        r = run_batched(bank, ids, th[i : i + 1], mode, cfg.max_taps, fix,
-                        draws.key(cfg.seed, MODE_LABEL[mode], i + 1), cfg.batch)
+        r = run_batched(
+            bank,
+            ids,
+            th[i : i + 1],
+            mode,
+            cfg.max_taps,
+            fix,
+            draws.key(cfg.seed, MODE_LABEL[mode], i + 1),
+            cfg.batch,
+        )
         cols.append(r)
         if progress:
             progress(cfg.trials)
         del t
-    return TrialResults(cols[0].true_class,
-                        *(np.hstack([getattr(c, f) for c in cols]) for f in
-                          ("angle_error_deg", "position_error_mm", "decision_taps", "capped")))
+    return TrialResults(
+        cols[0].true_class,
+        *(
+            np.hstack([getattr(c, f) for c in cols])
+            for f in ("angle_error_deg", "position_error_mm", "decision_taps", "capped")
+        ),
+    )
 
 
-def summarise(r: TrialResults, thresholds: np.ndarray, n_angles: int,
-              n_positions: int) -> evaluation.ModeResults:
+def summarise(
+    r: TrialResults, thresholds: np.ndarray, n_angles: int, n_positions: int
+) -> evaluation.ModeResults:
     n = r.angle_error_deg.shape[0]
     se = np.sqrt(max(n - 1, 1))
 
@@ -124,25 +167,39 @@ def summarise(r: TrialResults, thresholds: np.ndarray, n_angles: int,
         return x.mean(axis=0), x.std(axis=0, ddof=1 if n > 1 else 0) / se
 
     summary = {}
-    for name, arr in (("angle_error", r.angle_error_deg), ("position_error", r.position_error_mm),
-                      ("decision_taps", r.decision_taps)):
+    for name, arr in (
+        ("angle_error", r.angle_error_deg),
+        ("position_error", r.position_error_mm),
+        ("decision_taps", r.decision_taps),
+    ):
         m, s = mean_se(arr)
-        key = {"angle_error": "angle_error_deg", "position_error": "position_error_mm"}.get(name,
-                                                                                             name)
+        key = {"angle_error": "angle_error_deg", "position_error": "position_error_mm"}.get(
+            name, name
+        )
         summary[key] = m
         summary[f"{name}_se"] = s
     summary["capped_fraction"] = r.capped.mean(axis=0)
     n_cls = n_angles * n_positions
     trials = np.bincount(r.true_class, minlength=n_cls).astype(np.float64)
-    per_class = {"per_class_trials": np.repeat(trials.reshape(1, n_angles, n_positions),
-                                               len(thresholds), axis=0)}
-    for name, arr in (("per_class_angle_error_deg", r.angle_error_deg),
-                      ("per_class_position_error_mm", r.position_error_mm)):
-        sums = np.stack([np.bincount(r.true_class, weights=arr[:, i], minlength=n_cls)
-                         for i in range(len(thresholds))])
+    per_class = {
+        "per_class_trials": np.repeat(
+            trials.reshape(1, n_angles, n_positions), len(thresholds), axis=0
+        )
+    }
+    for name, arr in (
+        ("per_class_angle_error_deg", r.angle_error_deg),
+        ("per_class_position_error_mm", r.position_error_mm),
+    ):
+        sums = np.stack(
+            [
+                np.bincount(r.true_class, weights=arr[:, i], minlength=n_cls)
+                for i in range(len(thresholds))
+            ]
+        )
         with np.errstate(invalid="ignore", divide="ignore"):
-            per_class[name] = (sums / trials[None, :]).reshape(len(thresholds), n_angles,
-                                                               n_positions)
+            per_class[name] = (sums / trials[None, :]).reshape(
+                len(thresholds), n_angles, n_positions
+            )
     return evaluation.ModeResults(thresholds, summary, per_class)
 
 
@@ -163,8 +220,13 @@ def write_csv(path: Path, ev: evaluation.EvaluationFile) -> None:
         w.writerow(fields)
         for mode, res in ev.modes.items():
             for i, th in enumerate(res.thresholds):
-                w.writerow([mode, f"{th:g}", *(f"{res.summary[k][i]:.6g}"
-                                               for k in evaluation.SUMMARY_FIELDS)])
+                w.writerow(
+                    [
+                        mode,
+                        f"{th:g}",
+                        *(f"{res.summary[k][i]:.6g}" for k in evaluation.SUMMARY_FIELDS),
+                    ]
+                )
     os.replace(tmp, path)
 
 
@@ -197,20 +259,31 @@ def run(cfg: EvaluateConfig, progress: Callable[[int, int], None] | None = None)
     th = np.asarray(cfg.thresholds, dtype=np.float64)
     t1 = time.perf_counter()
     # The fixation does not affect passive trials; any class will do there.
-    passive = summarise(run_mode(bank, cfg, "passive", 0, step), th, model.n_angles,
-                        model.n_positions)
+    passive = summarise(
+        run_mode(bank, cfg, "passive", 0, step), th, model.n_angles, model.n_positions
+    )
     timings["passive_s"] = time.perf_counter() - t1
     fix = best_position_class(passive) if fix_given is None else fix_given
     t2 = time.perf_counter()
-    active = summarise(run_mode(bank, cfg, "active", fix, step), th, model.n_angles,
-                       model.n_positions)
+    active = summarise(
+        run_mode(bank, cfg, "active", fix, step), th, model.n_angles, model.n_positions
+    )
     timings["active_s"] = time.perf_counter() - t2
     attrs = provenance_attrs(cfg.options(), {"test": cfg.test, "model": cfg.model})
-    attrs.update({"fixation_source": "given" if fix_given is not None else
-                  "best passive position class", **{f"timing_{k}": v for k, v in timings.items()}})
-    ev = evaluation.EvaluationFile({"passive": passive, "active": active}, model.class_angle_deg,
-                                   model.class_position_mm, fix,
-                                   float(model.class_position_mm[fix]), attrs)
+    attrs.update(
+        {
+            "fixation_source": "given" if fix_given is not None else "best passive position class",
+            **{f"timing_{k}": v for k, v in timings.items()},
+        }
+    )
+    ev = evaluation.EvaluationFile(
+        {"passive": passive, "active": active},
+        model.class_angle_deg,
+        model.class_position_mm,
+        fix,
+        float(model.class_position_mm[fix]),
+        attrs,
+    )
     evaluation.write(out, ev)
     if cfg.csv:
         write_csv(cfg.csv, ev)

@@ -32,7 +32,9 @@ def sha256_file(path: str | Path) -> str:
     return h.hexdigest()
 
 
-def provenance_attrs(options: dict[str, Any], inputs: dict[str, str | Path] | None = None) -> dict[str, Any]:
+def provenance_attrs(
+    options: dict[str, Any], inputs: dict[str, str | Path] | None = None
+) -> dict[str, Any]:
     """Root attributes saying where a file came from: options, input hashes, versions, time."""
     attrs: dict[str, Any] = {
         "tactcli_version": __version__,
@@ -56,7 +58,9 @@ def check_output(path: str | Path, force: bool) -> Path:
         try:
             parent.mkdir(parents=True, exist_ok=True)
         except OSError as e:
-            raise UsageError(f"cannot create the folder {parent} ({e.strerror}); choose another --out") from e
+            raise UsageError(
+                f"cannot create the folder {parent} ({e.strerror}); choose another --out"
+            ) from e
     if not os.access(parent, os.W_OK):
         raise UsageError(f"cannot write to {parent}; choose another --out")
     return p
@@ -86,7 +90,9 @@ def open_h5(path: str | Path, fmt: str, max_version: int) -> h5py.File:
     try:
         f = h5py.File(p, "r")
     except OSError as e:
-        raise FormatError(f"{p} is not a readable HDF5 file ({e}); give a tactcli '{fmt}' file") from e
+        raise FormatError(
+            f"{p} is not a readable HDF5 file ({e}); give a tactcli '{fmt}' file"
+        ) from e
     got = f.attrs.get("tactcli_format")
     if isinstance(got, bytes):
         got = got.decode()

@@ -53,7 +53,7 @@ class Dataset:
     @property
     def class_index(self) -> np.ndarray:
         """Flat class index of each tap: angle_class * n_positions + position_class."""
-        return self.angle_class * self.n_positions + self.position_class
+        return np.asarray(self.angle_class * self.n_positions + self.position_class)
 
     def taps_by_class(self) -> tuple[np.ndarray, np.ndarray]:
         """(order, starts): tap indices sorted by class and each class's start in `order`."""
@@ -111,20 +111,39 @@ def write(path: str | Path, ds: Dataset) -> None:
     from tactcli.formats.common import atomic_h5
 
     with atomic_h5(path) as f:
-        _create(f, ds.taps.shape[1], ds.taps.shape[2], ds.class_angle_deg, ds.class_position_mm,
-                {"sample_rate_hz": ds.sample_rate_hz, "sensor": ds.sensor, "source": ds.source,
-                 **ds.attrs}, len(ds.taps))
+        _create(
+            f,
+            ds.taps.shape[1],
+            ds.taps.shape[2],
+            ds.class_angle_deg,
+            ds.class_position_mm,
+            {
+                "sample_rate_hz": ds.sample_rate_hz,
+                "sensor": ds.sensor,
+                "source": ds.source,
+                **ds.attrs,
+            },
+            len(ds.taps),
+        )
         _append(f, ds.taps, ds.angle_deg, ds.position_mm, ds.angle_class, ds.position_class)
         f.attrs["complete"] = True
 
 
 _UNITS = {
-    "taps": ("counts", "8-bit taxel pressure, 0 = no load, rises with pressure; "
-             "axes (tap, sample, taxel)"),
-    "angle_deg": ("deg", "edge angle at the tap: direction of the edge tangent, "
-                  "counter-clockwise from +x, object on the left"),
-    "position_mm": ("mm", "signed distance of the fingertip centre from the edge along the "
-                    "outward normal: negative over the object, positive off it"),
+    "taps": (
+        "counts",
+        "8-bit taxel pressure, 0 = no load, rises with pressure; axes (tap, sample, taxel)",
+    ),
+    "angle_deg": (
+        "deg",
+        "edge angle at the tap: direction of the edge tangent, "
+        "counter-clockwise from +x, object on the left",
+    ),
+    "position_mm": (
+        "mm",
+        "signed distance of the fingertip centre from the edge along the "
+        "outward normal: negative over the object, positive off it",
+    ),
     "angle_class": ("", "index into classes/angle_deg"),
     "position_class": ("", "index into classes/position_mm"),
 }
@@ -144,13 +163,30 @@ def _create(
     write_attrs(f, attrs)
     f.attrs["complete"] = False
     chunk = max(1, min(chunk_taps, 256))
-    f.create_dataset("taps", shape=(0, n_samples, n_taxels), maxshape=(None, n_samples, n_taxels),
-                     dtype=np.uint8, chunks=(chunk, n_samples, n_taxels), compression="gzip",
-                     compression_opts=4, shuffle=True)
-    for name, dtype in (("angle_deg", np.float64), ("position_mm", np.float64),
-                        ("angle_class", np.int64), ("position_class", np.int64)):
-        f.create_dataset(name, shape=(0,), maxshape=(None,), dtype=dtype, chunks=(max(chunk, 64),),
-                         compression="gzip")
+    f.create_dataset(
+        "taps",
+        shape=(0, n_samples, n_taxels),
+        maxshape=(None, n_samples, n_taxels),
+        dtype=np.uint8,
+        chunks=(chunk, n_samples, n_taxels),
+        compression="gzip",
+        compression_opts=4,
+        shuffle=True,
+    )
+    for name, dtype in (
+        ("angle_deg", np.float64),
+        ("position_mm", np.float64),
+        ("angle_class", np.int64),
+        ("position_class", np.int64),
+    ):
+        f.create_dataset(
+            name,
+            shape=(0,),
+            maxshape=(None,),
+            dtype=dtype,
+            chunks=(max(chunk, 64),),
+            compression="gzip",
+        )
     for name, (unit, desc) in _UNITS.items():
         f[name].attrs["units"] = unit
         f[name].attrs["description"] = desc
@@ -161,12 +197,23 @@ def _create(
     g["position_mm"].attrs["units"] = "mm"
 
 
-def _append(f: h5py.File, taps: np.ndarray, angle: np.ndarray, pos: np.ndarray,
-            aclass: np.ndarray, pclass: np.ndarray) -> None:
+def _append(
+    f: h5py.File,
+    taps: np.ndarray,
+    angle: np.ndarray,
+    pos: np.ndarray,
+    aclass: np.ndarray,
+    pclass: np.ndarray,
+) -> None:
     n0 = f["taps"].shape[0]
     n1 = n0 + len(taps)
-    for name, data in (("angle_deg", angle), ("position_mm", pos), ("angle_class", aclass),
-                       ("position_class", pclass), ("taps", taps)):
+    for name, data in (
+        ("angle_deg", angle),
+        ("position_mm", pos),
+        ("angle_class", aclass),
+        ("position_class", pclass),
+        ("taps", taps),
+    ):
         ds = f[name]
         ds.resize(n1, axis=0)
         ds[n0:n1] = data
@@ -213,8 +260,14 @@ class DatasetWriter:
         for name in ("taps", "angle_deg", "position_mm", "angle_class", "position_class"):
             self.f[name].resize(n_taps, axis=0)
 
-    def append_row(self, taps: np.ndarray, angle_deg: np.ndarray, position_mm: np.ndarray,
-                   angle_class: np.ndarray, position_class: np.ndarray) -> None:
+    def append_row(
+        self,
+        taps: np.ndarray,
+        angle_deg: np.ndarray,
+        position_mm: np.ndarray,
+        angle_class: np.ndarray,
+        position_class: np.ndarray,
+    ) -> None:
         _append(self.f, taps, angle_deg, position_mm, angle_class, position_class)
         self.f.attrs["rows_complete"] = self.rows_complete + 1
         self.f.flush()

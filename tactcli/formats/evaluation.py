@@ -78,15 +78,32 @@ def read(path: str | Path) -> EvaluationFile:
                 continue
             th = read_array(f, f"{mode}/thresholds", ndim=1, kind="f")
             n = len(th)
-            summary = {k: read_array(f, f"{mode}/{k}", ndim=1, kind="f", shape=(n,))
-                       for k in ("angle_error_deg", "position_error_mm", "decision_taps")}
+            summary = {
+                k: read_array(f, f"{mode}/{k}", ndim=1, kind="f", shape=(n,))
+                for k in ("angle_error_deg", "position_error_mm", "decision_taps")
+            }
             for k in SUMMARY_FIELDS:
                 if k not in summary and f"{mode}/{k}" in f:
                     summary[k] = read_array(f, f"{mode}/{k}", ndim=1, kind="f", shape=(n,))
-            per_class = {k: read_array(f, f"{mode}/{k}", ndim=3, kind="fiu",
-                                       shape=(n, len(ang), len(pos)), finite=False)
-                         for k in PER_CLASS_FIELDS if f"{mode}/{k}" in f}
+            per_class = {
+                k: read_array(
+                    f,
+                    f"{mode}/{k}",
+                    ndim=3,
+                    kind="fiu",
+                    shape=(n, len(ang), len(pos)),
+                    finite=False,
+                )
+                for k in PER_CLASS_FIELDS
+                if f"{mode}/{k}" in f
+            }
             modes[mode] = ModeResults(th, summary, per_class)
         attrs = {k: (v.decode() if isinstance(v, bytes) else v) for k, v in f.attrs.items()}
-        return EvaluationFile(modes, ang, pos, int(f.attrs.get("fixation_class", -1)),
-                              float(f.attrs.get("fixation_mm", np.nan)), attrs)
+        return EvaluationFile(
+            modes,
+            ang,
+            pos,
+            int(f.attrs.get("fixation_class", -1)),
+            float(f.attrs.get("fixation_mm", np.nan)),
+            attrs,
+        )

@@ -32,8 +32,13 @@ def write(path: str | Path, m: ModelFile) -> None:
         f.attrs["format_version"] = VERSION
         f.attrs["epsilon"] = float(m.epsilon)
         write_attrs(f, m.attrs)
-        d = f.create_dataset("log_likelihood", data=m.log_likelihood, compression="gzip",
-                             compression_opts=4, shuffle=True)
+        d = f.create_dataset(
+            "log_likelihood",
+            data=m.log_likelihood,
+            compression="gzip",
+            compression_opts=4,
+            shuffle=True,
+        )
         d.attrs["description"] = "log P_k(b|c) (eq. 1), axes (angle, position, taxel, bin)"
         d.attrs["units"] = "natural log"
         e = f.create_dataset("bin_edges", data=m.bin_edges)
@@ -56,7 +61,9 @@ def read(path: str | Path) -> ModelFile:
         ang = read_array(f, "classes/angle_deg", ndim=1, kind="if", shape=(ll.shape[0],))
         pos = read_array(f, "classes/position_mm", ndim=1, kind="if", shape=(ll.shape[1],))
         if np.any(ll > 1e-9):
-            raise FormatError(f"{Path(path).name}: 'log_likelihood' holds values above 0 (log P > 0)")
+            raise FormatError(
+                f"{Path(path).name}: 'log_likelihood' holds values above 0 (log P > 0)"
+            )
         if np.any(np.diff(edges) <= 0):
             raise FormatError(f"{Path(path).name}: 'bin_edges' must increase strictly")
         counts = read_array(f, "counts", ndim=4, kind="iu") if "counts" in f else None

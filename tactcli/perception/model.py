@@ -77,20 +77,36 @@ class HistogramModel:
 
     def log_likelihood(self, taps: NDArray[np.generic]) -> NDArray[np.float64]:
         """Eq. 2 for a batch of taps (n, n_samples, n_taxels): (n, n_classes)."""
-        return lk.log_likelihood(taps, self.log_p.reshape(self.n_classes, *self.log_p.shape[2:]),
-                                 self.edges)
+        return lk.log_likelihood(
+            taps, self.log_p.reshape(self.n_classes, *self.log_p.shape[2:]), self.edges
+        )
 
     def save(self, path: str | Path, attrs: dict[str, Any] | None = None) -> None:
         from tactcli.formats import model as fmt
 
-        fmt.write(path, fmt.ModelFile(self.log_p, self.edges, self.class_angle_deg,
-                                      self.class_position_mm, self.epsilon, self.counts,
-                                      attrs or {}))
+        fmt.write(
+            path,
+            fmt.ModelFile(
+                self.log_p,
+                self.edges,
+                self.class_angle_deg,
+                self.class_position_mm,
+                self.epsilon,
+                self.counts,
+                attrs or {},
+            ),
+        )
 
     @classmethod
     def load(cls, path: str | Path) -> HistogramModel:
         from tactcli.formats import model as fmt
 
         m = fmt.read(path)
-        return cls(m.log_likelihood, m.bin_edges, m.class_angle_deg, m.class_position_mm,
-                   m.epsilon, m.counts)
+        return cls(
+            m.log_likelihood,
+            m.bin_edges,
+            m.class_angle_deg,
+            m.class_position_mm,
+            m.epsilon,
+            m.counts,
+        )

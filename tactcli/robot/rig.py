@@ -59,7 +59,8 @@ class Rig(ABC):
         return {"robot": self.name}
 
     def close(self) -> None:
-        """Release devices (serial ports, CAN buses)."""
+        """Release devices (serial ports, CAN buses); the simulator holds none."""
+        return None
 
 
 def make_rig(name: str, **options: object) -> Rig:

@@ -16,8 +16,13 @@ class SimRig(Rig):
 
     name = "sim"
 
-    def __init__(self, outline: Outline, run_seed: int, sim: SimConfig | None = None,
-                 tap_seconds: float = 0.0) -> None:
+    def __init__(
+        self,
+        outline: Outline,
+        run_seed: int,
+        sim: SimConfig | None = None,
+        tap_seconds: float = 0.0,
+    ) -> None:
         self.tap_seconds = tap_seconds
         self.simulator = TapSimulator(sim)
         self.outline = outline

@@ -68,7 +68,7 @@ OUTER_RADIUS_MM = CORE_RADIUS_MM + DIELECTRIC_MM
 def taxel_surface_points(dielectric_mm: float = DIELECTRIC_MM) -> np.ndarray:
     """Points on the outer skin right above each taxel centre (n_taxels, 3), mm."""
     normals = TAXEL_NORMALS / np.linalg.norm(TAXEL_NORMALS, axis=1, keepdims=True)
-    return TAXEL_POSITIONS_MM + dielectric_mm * normals
+    return np.asarray(TAXEL_POSITIONS_MM + dielectric_mm * normals)
 
 
 def outer_surface(spacing_mm: float = 0.5) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -123,4 +123,4 @@ def pad_down_rotation(pitch_deg: float = 0.0, roll_deg: float = 0.0) -> np.ndarr
     r = np.radians(roll_deg)
     pitch = np.array([[np.cos(p), 0.0, np.sin(p)], [0.0, 1.0, 0.0], [-np.sin(p), 0.0, np.cos(p)]])
     roll = np.array([[1.0, 0.0, 0.0], [0.0, np.cos(r), -np.sin(r)], [0.0, np.sin(r), np.cos(r)]])
-    return pitch @ base @ roll
+    return np.asarray(pitch @ base @ roll)

@@ -97,7 +97,7 @@ class RunEffects:
 
 
 def press_profile(cfg: SimConfig) -> np.ndarray:
-    """Fraction of the full press depth at each sample (n_samples,): descend, press, hold, release."""
+    """Fraction of the full press depth at each sample: descend, press, hold, release."""
     t = np.arange(cfg.n_samples) / cfg.sample_rate_hz
     t1 = cfg.descend_s
     t2 = t1 + cfg.press_s
@@ -132,7 +132,7 @@ class TapSimulator:
         self.cfg = cfg or SimConfig()
         c = self.cfg
         rot = fingertip.pad_down_rotation(c.pitch_deg, c.roll_deg)
-        pts, nrm, area = fingertip.outer_surface(c.surface_spacing_mm)
+        pts, _nrm, area = fingertip.outer_surface(c.surface_spacing_mm)
         world = pts @ rot.T
         z = world[:, 2]
         h = z - z.min()
@@ -198,7 +198,9 @@ class TapSimulator:
         pts = xy[:, None, :] + self.footprint[None] - np.asarray(run.object_offset_mm)
         sd = outline.signed_distance(pts)  # (n, G)
         inside = sd < 0.0
-        load = np.where(inside, 1.0 + c.edge_gain * np.exp(np.minimum(sd, 0.0) / c.edge_length_mm), 0)
+        load = np.where(
+            inside, 1.0 + c.edge_gain * np.exp(np.minimum(sd, 0.0) / c.edge_length_mm), 0
+        )
         out = np.zeros((len(xy), c.n_samples, fingertip.N_TAXELS))
         prof = self.profile[self.active_samples]
         for i in range(len(xy)):
@@ -222,7 +224,9 @@ class TapSimulator:
         n = len(xy)
         k = fingertip.N_TAXELS
         actual = xy + c.xy_repeatability_mm * rng.standard_normal((n, 2))
-        depth = c.press_depth_mm + run.depth_offset_mm + c.z_repeatability_mm * rng.standard_normal(n)
+        depth = (
+            c.press_depth_mm + run.depth_offset_mm + c.z_repeatability_mm * rng.standard_normal(n)
+        )
         stress = self.pressure(outline, actual, np.maximum(depth, 0.0), run)
         gain = self.gain * run.gain
         counts = self.offset + run.offset + gain * stress
@@ -234,4 +238,4 @@ class TapSimulator:
             amp = c.jerk_counts * rng.uniform(0.5, 1.0)
             decay = amp * np.array([1.0, 0.6, 0.3])
             counts[i, start : start + 3, taxels] += decay[None, :]
-        return np.clip(np.rint(counts), 0, OUTPUT_MAX).astype(np.uint8)
+        return np.asarray(np.clip(np.rint(counts), 0, OUTPUT_MAX).astype(np.uint8))

@@ -61,8 +61,10 @@ def check_compatible(model: HistogramModel, ds: dataset.Dataset) -> None:
             f"{name} has {ds.n_angles} x {ds.n_positions} classes but the model has "
             f"{model.n_angles} x {model.n_positions}; use a model trained on the same grid"
         )
-    if not (np.allclose(ds.class_angle_deg, model.class_angle_deg)
-            and np.allclose(ds.class_position_mm, model.class_position_mm)):
+    if not (
+        np.allclose(ds.class_angle_deg, model.class_angle_deg)
+        and np.allclose(ds.class_position_mm, model.class_position_mm)
+    ):
         raise IncompatibleError(
             f"{name}'s class centres differ from the model's; use a model trained on the same grid"
         )
@@ -77,8 +79,10 @@ def single_tap_scores(model: HistogramModel, ds: dataset.Dataset) -> tuple[float
         pred = ll.argmax(axis=1)
         truth = ds.class_index[s : s + 2048]
         correct += int(np.sum(pred == truth))
-        da = model.class_angle_deg[pred // model.n_positions] - ds.class_angle_deg[
-            truth // ds.n_positions]
+        da = (
+            model.class_angle_deg[pred // model.n_positions]
+            - ds.class_angle_deg[truth // ds.n_positions]
+        )
         err += float(np.sum(np.abs((da + 180.0) % 360.0 - 180.0)))
     return correct / len(ds.taps), err / len(ds.taps)
 
@@ -100,12 +104,24 @@ def run(cfg: TrainConfig) -> TrainResult:
     check_coverage(ds)
     test = dataset.read(cfg.test) if cfg.test else None
     rng = None if cfg.value_min is None else (float(cfg.value_min), float(cfg.value_max))  # type: ignore[arg-type]
-    model = HistogramModel.fit(ds.taps, ds.angle_class, ds.position_class, ds.class_angle_deg,
-                               ds.class_position_mm, cfg.n_bins, cfg.epsilon, rng)
+    model = HistogramModel.fit(
+        ds.taps,
+        ds.angle_class,
+        ds.position_class,
+        ds.class_angle_deg,
+        ds.class_position_mm,
+        cfg.n_bins,
+        cfg.epsilon,
+        rng,
+    )
     if test is not None:
         check_compatible(model, test)
-    options = {"n_bins": cfg.n_bins, "epsilon": cfg.epsilon, "value_min": cfg.value_min,
-               "value_max": cfg.value_max}
+    options = {
+        "n_bins": cfg.n_bins,
+        "epsilon": cfg.epsilon,
+        "value_min": cfg.value_min,
+        "value_max": cfg.value_max,
+    }
     inputs: dict[str, str | Path] = {"dataset": cfg.dataset}
     acc, err = single_tap_scores(model, ds)
     t_acc = t_err = None
@@ -113,8 +129,14 @@ def run(cfg: TrainConfig) -> TrainResult:
         inputs["test"] = cfg.test
         t_acc, t_err = single_tap_scores(model, test)
     attrs = provenance_attrs(options, inputs)
-    attrs.update({"train_single_tap_accuracy": acc, "train_single_tap_angle_error_deg": err,
-                  "n_training_taps": len(ds.taps), "sensor": ds.sensor})
+    attrs.update(
+        {
+            "train_single_tap_accuracy": acc,
+            "train_single_tap_angle_error_deg": err,
+            "n_training_taps": len(ds.taps),
+            "sensor": ds.sensor,
+        }
+    )
     if t_acc is not None:
         attrs.update({"test_single_tap_accuracy": t_acc, "test_single_tap_angle_error_deg": t_err})
     model.save(out, attrs)

@@ -1,0 +1,26 @@
+"""Timing helpers for the benchmark scripts: medians over repeats, on a shared machine."""
+
+from __future__ import annotations
+
+import statistics
+import time
+from collections.abc import Callable
+
+
+def median_seconds(fn: Callable[[], object], repeats: int = 5) -> float:
+    times = []
+    for _ in range(repeats):
+        t = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - t)
+    return statistics.median(times)
+
+
+def report(name: str, seconds: float, bar: float | None = None, unit: str = "s") -> None:
+    scale = {"s": 1.0, "ms": 1e3, "us": 1e6}[unit]
+    verdict = (
+        ""
+        if bar is None
+        else ("  (bar %.3g %s: %s)" % (bar * scale, unit, "met" if seconds <= bar else "MISSED"))
+    )
+    print(f"{name:<58} {seconds * scale:10.3f} {unit}{verdict}")
