@@ -18,9 +18,7 @@ def median_seconds(fn: Callable[[], object], repeats: int = 5) -> float:
 
 def report(name: str, seconds: float, bar: float | None = None, unit: str = "s") -> None:
     scale = {"s": 1.0, "ms": 1e3, "us": 1e6}[unit]
-    verdict = (
-        ""
-        if bar is None
-        else ("  (bar %.3g %s: %s)" % (bar * scale, unit, "met" if seconds <= bar else "MISSED"))
-    )
+    verdict = ""
+    if bar is not None:
+        verdict = f"  (bar {bar * scale:.3g} {unit}: {'met' if seconds <= bar else 'MISSED'})"
     print(f"{name:<58} {seconds * scale:10.3f} {unit}{verdict}")

@@ -1,4 +1,7 @@
-"""Fitting and scoring the histogram model (bars: fit 2 s, 6,480 x 1,296 scores 2 s, one tap 1 ms)."""
+"""Fitting and scoring the histogram model.
+
+Bars: fit 2 s; 6,480 taps x 1,296 classes 2 s; one tap 1 ms.
+"""
 
 from __future__ import annotations
 
