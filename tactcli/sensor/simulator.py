@@ -9,8 +9,10 @@ In short, for a tap at fingertip position x (world x-y, mm):
 2. Surface pressure. p(u, t) = E * i(u, t) * (1 + kappa * exp(sd(u) / lambda)),
    sd(u) <= 0 the signed distance to the outline: pressure concentrates at the edge.
 3. Spreading and integration. The foam spreads each surface load to the PCB with
-   the Boussinesq kernel of a layer of thickness T, 3 T^3 / (2 pi D^5), and taxel k
-   averages the stress over its disc: r_k(t) = sum_u W_ku p(u, t) A_u.
+   the Boussinesq kernel of a layer of thickness T, 3 T^3 / (2 pi D^5); the outer
+   conductive skin, a stretched membrane, carries a share beta of the load further,
+   as a Gaussian of width sigma_skin. Taxel k averages the stress over its disc:
+   r_k(t) = sum_u W_ku p(u, t) A_u.
 4. Output. counts_k(t) = clip(round(o_k + g_k r_k(t) + noise), 0, 255) with a
    per-taxel gain g_k and offset o_k, sample noise, jerk spikes.
 
@@ -56,6 +58,8 @@ class SimConfig:
     edge_gain: float = 1.5  # kappa: extra pressure at the edge line
     edge_length_mm: float = 0.6  # lambda: how far the edge concentration reaches
     dielectric_mm: float = fingertip.DIELECTRIC_MM  # T in the Boussinesq kernel
+    skin_share: float = 0.0  # beta: share of load the outer skin spreads as a membrane
+    skin_spread_mm: float = 2.5  # sigma of the membrane's Gaussian spreading
     taxel_diameter_mm: float = fingertip.TAXEL_DIAMETER_MM
     # Sensor (fixed for one physical fingertip)
     sensor_seed: int = 0
@@ -174,6 +178,10 @@ class TapSimulator:
             d = np.linalg.norm(skin_world[:, None, :] - pcb_world[None, :, :], axis=2)
             d = np.maximum(d, 0.5 * t)
             kernel = 3.0 * t**3 / (2.0 * np.pi * d**5)
+            if c.skin_share > 0:
+                sig = c.skin_spread_mm
+                membrane = np.exp(-0.5 * (d / sig) ** 2) / (2.0 * np.pi * sig**2)
+                kernel = (1.0 - c.skin_share) * kernel + c.skin_share * membrane
             w[:, k] = kernel.mean(axis=1) * self.area
         return w
 
