@@ -86,6 +86,14 @@ def test_evaluate_bad_input(small_data: dict[str, Path], tmp_path: Path) -> None
         ll = f["log_likelihood"][()]
         del f["log_likelihood"]
         f["log_likelihood"] = ll[:, :, :6]
+    from tactcli.collect.grid import GridConfig
+    from tactcli.collect.run import CollectConfig
+    from tactcli.collect.run import run as collect
+    from tactcli.train.run import TrainConfig
+    from tactcli.train.run import run as train
+
+    collect(CollectConfig(out=tmp_path / "g3.h5", grid=GridConfig(angle_step_deg=30, n_angles=3)))
+    train(TrainConfig(tmp_path / "g3.h5", tmp_path / "m3.h5"))
     base = ["evaluate", str(small_data["test"]), "--out", str(tmp_path / "x.h5")]
     m = ["--model", str(small_data["model"])]
     cases = [
@@ -93,6 +101,7 @@ def test_evaluate_bad_input(small_data: dict[str, Path], tmp_path: Path) -> None
         ([*base, *m, "--thresholds", "a,b"], "numbers"),
         ([*base, *m, "--fixation", "30"], "off the grid"),
         ([*base, "--model", str(other)], "taxels"),
+        ([*base, "--model", str(tmp_path / "m3.h5")], "3 x 18 classes"),
         ([*base, "--model", str(small_data["train"])], "'dataset' file"),
     ]
     for args, words in cases:
