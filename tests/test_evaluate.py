@@ -101,7 +101,7 @@ def test_evaluate_bad_input(small_data: dict[str, Path], tmp_path: Path) -> None
         ([*base, *m, "--thresholds", "a,b"], "numbers"),
         ([*base, *m, "--fixation", "30"], "off the grid"),
         ([*base, "--model", str(other)], "taxels"),
-        ([*base, "--model", str(tmp_path / "m3.h5")], "3 x 18 classes"),
+        ([*base, "--model", str(tmp_path / "m3.h5")], "the model has 3 x 18"),
         ([*base, "--model", str(small_data["train"])], "'dataset' file"),
     ]
     for args, words in cases:
