@@ -32,6 +32,16 @@ class Outline(ABC):
     def boundary(self, n: int = 720) -> np.ndarray:
         """Points along the outline (n, 2), counter-clockwise."""
 
+    @property
+    @abstractmethod
+    def perimeter_mm(self) -> float:
+        """Length of the outline."""
+
+    @abstractmethod
+    def arc_position(self, points: np.ndarray) -> np.ndarray:
+        """Arc length (mm, counter-clockwise from a fixed start) of each point's nearest
+        outline point."""
+
     def edge_point(self, angle_deg: float) -> np.ndarray:
         """A point of the outline whose edge angle is `angle_deg` (for tapping grids)."""
         pts = self.boundary(4096)
@@ -65,6 +75,15 @@ class Circle(Outline):
             [np.cos(phi), np.sin(phi)]
         )
 
+    @property
+    def perimeter_mm(self) -> float:
+        return float(2 * np.pi * self.radius_mm)
+
+    def arc_position(self, points: np.ndarray) -> np.ndarray:
+        d = np.asarray(points, dtype=np.float64) - np.asarray(self.centre)
+        phi = np.arctan2(d[..., 1], d[..., 0]) % (2 * np.pi)
+        return np.asarray(phi * self.radius_mm)
+
     def edge_point(self, angle_deg: float) -> np.ndarray:
         phi = np.radians(angle_deg - 90.0)
         return np.asarray(self.centre) + self.radius_mm * np.array([np.cos(phi), np.sin(phi)])
@@ -86,37 +105,49 @@ class Polygon(Outline):
         self.vertices = v if area2 > 0 else v[::-1].copy()
         self._a = self.vertices
         self._b = np.roll(self.vertices, -1, axis=0)
-        seg = self._b - self._a
-        self._seg = seg
-        self._len2 = np.maximum(np.sum(seg * seg, axis=1), 1e-300)
-        self._angle = np.degrees(np.arctan2(seg[:, 1], seg[:, 0])) % 360.0
+        self._seg = self._b - self._a
+        self._len2 = np.maximum(np.sum(self._seg * self._seg, axis=1), 1e-300)
+        self._mid = 0.5 * (self._a + self._b)
+        self._half = 0.5 * np.sqrt(self._len2)
+        self._angle = np.degrees(np.arctan2(self._seg[:, 1], self._seg[:, 0])) % 360.0
+        self._shape: object = None  # a prepared shapely polygon, built on first use
+        self._tree: object = None  # a shapely STRtree of the segments, built on first use
 
-    def _project(self, p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def _project(
+        self, p: np.ndarray, segments: np.ndarray | None = None
+    ) -> tuple[np.ndarray, np.ndarray]:
         """Distances (n, m) and segment parameters t (n, m) for flat points p (n, 2)."""
-        rel = p[:, None, :] - self._a[None, :, :]
-        t = np.clip(np.sum(rel * self._seg[None], axis=2) / self._len2[None], 0.0, 1.0)
-        closest = self._a[None] + t[..., None] * self._seg[None]
+        a, seg, len2 = self._a, self._seg, self._len2
+        if segments is not None:
+            a, seg, len2 = a[segments], seg[segments], len2[segments]
+        rel = p[:, None, :] - a[None, :, :]
+        t = np.clip(np.sum(rel * seg[None], axis=2) / len2[None], 0.0, 1.0)
+        closest = a[None] + t[..., None] * seg[None]
         return np.hypot(p[:, None, 0] - closest[..., 0], p[:, None, 1] - closest[..., 1]), t
 
-    def _inside(self, p: np.ndarray) -> np.ndarray:
-        ya, yb = self._a[:, 1][None], self._b[:, 1][None]
-        xa, xb = self._a[:, 0][None], self._b[:, 0][None]
-        px, py = p[:, 0:1], p[:, 1:2]
-        crosses = (ya > py) != (yb > py)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            x_at = xa + (py - ya) * (xb - xa) / (yb - ya)
-        return np.asarray(np.sum(crosses & (px < x_at), axis=1) % 2 == 1)
+    def _distance(self, flat: np.ndarray) -> np.ndarray:
+        """Exact unsigned distances to the outline, by a spatial index over its segments."""
+        import shapely
+
+        if self._tree is None:
+            segments = shapely.linestrings(np.stack([self._a, self._b], axis=1))
+            self._tree = shapely.STRtree(segments)
+        _, d = self._tree.query_nearest(
+            shapely.points(flat), return_distance=True, all_matches=False
+        )
+        return np.asarray(d)
 
     def signed_distance(self, points: np.ndarray) -> np.ndarray:
+        import shapely
+
         pts = np.asarray(points, dtype=np.float64)
         flat = pts.reshape(-1, 2)
-        out = np.empty(len(flat))
-        for s in range(0, len(flat), 4096):  # bound memory: chunks x segments
-            p = flat[s : s + 4096]
-            dist, _ = self._project(p)
-            d = dist.min(axis=1)
-            out[s : s + 4096] = np.where(self._inside(p), -d, d)
-        return out.reshape(pts.shape[:-1])
+        if self._shape is None:
+            self._shape = shapely.Polygon(self.vertices)
+            shapely.prepare(self._shape)
+        inside = shapely.contains_xy(self._shape, flat[:, 0], flat[:, 1])
+        d = self._distance(flat)
+        return np.asarray(np.where(inside, -d, d).reshape(pts.shape[:-1]))
 
     def nearest(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         pts = np.asarray(points, dtype=np.float64)
@@ -126,6 +157,22 @@ class Polygon(Outline):
         tk = t[np.arange(len(flat)), k]
         near = self._a[k] + tk[:, None] * self._seg[k]
         return near.reshape(pts.shape), self._angle[k].reshape(pts.shape[:-1])
+
+    @property
+    def perimeter_mm(self) -> float:
+        return float(np.sqrt(self._len2).sum())
+
+    def arc_position(self, points: np.ndarray) -> np.ndarray:
+        pts = np.asarray(points, dtype=np.float64)
+        flat = pts.reshape(-1, 2)
+        lengths = np.sqrt(self._len2)
+        cum = np.concatenate([[0.0], np.cumsum(lengths)])
+        out = np.empty(len(flat))
+        for s in range(0, len(flat), 1024):
+            dist, t = self._project(flat[s : s + 1024])
+            k = np.argmin(dist, axis=1)
+            out[s : s + 1024] = cum[k] + t[np.arange(len(k)), k] * lengths[k]
+        return np.asarray(out.reshape(pts.shape[:-1]))
 
     def boundary(self, n: int = 720) -> np.ndarray:
         lengths = np.sqrt(self._len2)

@@ -1,0 +1,128 @@
+"""`tactcli explore`: contour following, replayed or live, and strategy sweeps (Secs. 4.2-4.3)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated
+
+import numpy as np
+import typer
+from rich.live import Live
+from rich.table import Table
+
+from tactcli.cli.common import LazyBar, console, handle_errors, out
+from tactcli.cli.evaluate import parse_floats
+from tactcli.evaluate.run import PAPER_THRESHOLDS
+from tactcli.explore.control import Strategy
+from tactcli.explore.engine import Trace
+from tactcli.explore.run import PAPER_ALPHAS, ExploreConfig, run
+
+
+def _status(k: int, tr: Trace) -> Table:
+    t = Table(title="contour following", show_header=True)
+    for c in ("decisions", "taps", "last angle", "last position", "progress", "state"):
+        t.add_column(c, justify="right")
+    for i in range(min(len(tr.start), 5)):
+        d = int(tr.n_decisions[i])
+        last = d - 1
+        state = "closed" if tr.closed[i] else ("lost" if tr.lost[i] else "following")
+        t.add_row(
+            str(d),
+            str(int(tr.taps[i].sum())),
+            f"{tr.angle_dec[i, last]:.0f} deg" if d else "-",
+            f"{tr.position_dec[i, last]:+.1f} mm" if d else "-",
+            f"{tr.progress_mm[i]:.0f} mm",
+            state,
+        )
+    return t
+
+
+@handle_errors
+def explore(
+    model: Annotated[Path, typer.Option(help="Model file from `tactcli train`.")],
+    out_path: Annotated[Path, typer.Option("--out", "-o", help="Exploration file to write.")],
+    replay: Annotated[
+        Path | None, typer.Option(help="Replay the taps of this test dataset.")
+    ] = None,
+    live: Annotated[str | None, typer.Option(help="Tap live on this rig (sim).")] = None,
+    shape: Annotated[
+        str, typer.Option(help="Built-in shape or a .json/.csv/.svg outline.")
+    ] = "circle",
+    strategy: Annotated[Strategy, typer.Option(help="Sensorimotor strategy.")] = Strategy.none,
+    alpha: Annotated[float, typer.Option(help="Weight of the forward model (0-1).")] = 0.0,
+    threshold: Annotated[float, typer.Option(help="Belief threshold for a decision.")] = 0.9,
+    fixation: Annotated[float, typer.Option(help="Fixation position, mm.")] = 0.0,
+    passive: Annotated[bool, typer.Option(help="No active repositioning.")] = False,
+    step: Annotated[float, typer.Option(help="Exploratory step d, mm.")] = 2.0,
+    delta: Annotated[float, typer.Option(help="Forward-model shift per step, deg.")] = 5.0,
+    max_taps: Annotated[int, typer.Option(help="Cap on taps per decision.")] = 50,
+    max_decisions: Annotated[int | None, typer.Option(help="Cap on decisions per contour.")] = None,
+    contours: Annotated[int, typer.Option(help="Contours from random starts.")] = 1,
+    seed: Annotated[int, typer.Option(help="Seed of starts and draws.")] = 0,
+    sweep: Annotated[bool, typer.Option(help="Sweep thresholds x alphas (Figs. 12-14).")] = False,
+    alphas: Annotated[str, typer.Option(help="Sweep: alphas, comma separated.")] = ",".join(
+        f"{a:g}" for a in PAPER_ALPHAS
+    ),
+    thresholds: Annotated[str, typer.Option(help="Sweep: thresholds, comma separated.")] = ",".join(
+        f"{t:g}" for t in PAPER_THRESHOLDS
+    ),
+    force: Annotated[bool, typer.Option(help="Overwrite an existing output.")] = False,
+) -> None:
+    """Follow an object's contour, 2 mm per decision, with a sensorimotor strategy."""
+    cfg = ExploreConfig(
+        model=model,
+        out=out_path,
+        replay=replay,
+        live=live,
+        shape=shape,
+        strategy=strategy,
+        alpha=alpha,
+        threshold=threshold,
+        fixation_mm=fixation,
+        passive=passive,
+        d_mm=step,
+        delta_deg=delta,
+        max_taps=max_taps,
+        max_decisions=max_decisions,
+        contours=contours,
+        seed=seed,
+        sweep=sweep,
+        alphas=parse_floats(alphas, "--alphas"),
+        thresholds=parse_floats(thresholds, "--thresholds"),
+        force=force,
+    )
+    if sweep:
+        with LazyBar("sweep (contours)") as bar:
+            r = run(cfg, progress=bar.update)
+        out.print(f"wrote {r.path}: sweep of {contours} contours per cell in {r.seconds:.1f} s")
+        return
+    with Live(console=console, refresh_per_second=8, transient=True) as display:
+        r = run(cfg, on_decision=lambda k, tr: display.update(_status(k, tr)))
+    s = r.summary
+    t = Table(
+        title=f"{out_path}: {strategy.value}, alpha {alpha:g}, threshold {threshold:g}, "
+        f"{'passive' if passive else 'active'}, {shape}"
+    )
+    t.add_column("metric")
+    t.add_column("mean over contours", justify="right")
+    for k, unit in (
+        ("angle_error_deg", "deg"),
+        ("position_error_mm", "mm"),
+        ("taps_per_decision", "taps"),
+        ("taps", "taps"),
+        ("moves", "moves"),
+        ("closed", "fraction"),
+        ("hausdorff_mm", "mm"),
+    ):
+        t.add_row(k, f"{s[k]:.3g} {unit}")
+    out.print(t)
+    if r.trace is not None:
+        tr = r.trace
+        for i in np.flatnonzero(tr.lost):
+            last = int(tr.n_decisions[i]) - 1
+            p = tr.position[i, last]
+            out.print(
+                f"contour {i}: {s['lost'][i]} at ({p[0]:.1f}, {p[1]:.1f}) mm "
+                f"after {last + 1} decisions"
+            )
+    out.print(f"time {r.seconds:.1f} s")

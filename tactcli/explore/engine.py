@@ -1,0 +1,232 @@
+"""Contour following (paper Fig. 6 with the control layer), vectorised across contours.
+
+Each decision: start from the flat prior (or eq. 11's weighted prior), tap and
+update (eqs. 3-4) until the decision belief's largest angle marginal exceeds the
+threshold (eq. 7; for the weighted posterior the belief is eq. 13's mixture),
+repositioning along the edge normal between taps when active (eqs. 8-9: along
+the true normal in replay, as `evaluate` does; on a rig along the normal of the
+last decided angle, or of the MAP angle after the decision's first tap; the
+moves of one decision stay within the sensing range, as `evaluate` clips them
+to the grid); then move d along the decided angle (eq. 10) and shift the decision belief
+by the forward model (eq. 12) for the next decision.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from tactcli.explore import control
+from tactcli.explore.control import Strategy
+from tactcli.explore.sources import TapSource
+from tactcli.perception import bayes, decision
+
+LOST_NONE, LOST_FAR, LOST_STEPS = 0, 1, 2
+LOST_REASONS = {
+    LOST_NONE: "",
+    LOST_FAR: "left the edge",
+    LOST_STEPS: "did not close within the decision limit",
+}
+
+
+@dataclass
+class FollowParams:
+    strategy: Strategy = Strategy.none
+    alpha: np.ndarray = field(default_factory=lambda: np.zeros(1))  # per contour
+    threshold: np.ndarray = field(default_factory=lambda: np.full(1, 0.9))  # per contour
+    active: bool = True
+    fixation_class: int = 9
+    d_mm: float = 2.0
+    shift_classes: int = 1
+    max_taps: int = 50
+    max_decisions: int = 200
+    lost_mm: float | None = None  # |signed distance| beyond which a contour is lost
+    record_taps: bool = False
+
+
+@dataclass
+class Trace:
+    """Per contour (n) and decision (max_decisions) records; unused slots are NaN / 0."""
+
+    start: np.ndarray  # (n, 2)
+    position: np.ndarray  # (n, D, 2) fingertip position at each decision
+    angle_dec: np.ndarray  # (n, D) decided angle, deg
+    position_dec: np.ndarray  # (n, D) decided position, mm
+    angle_true: np.ndarray  # (n, D)
+    position_true: np.ndarray  # (n, D)
+    taps: np.ndarray  # (n, D) taps for the decision
+    belief: np.ndarray  # (n, D) largest angle belief at decision
+    n_decisions: np.ndarray  # (n,)
+    moves: np.ndarray  # (n,) exploratory plus repositioning moves
+    progress_mm: np.ndarray  # (n,) arc length travelled round the outline
+    closed: np.ndarray  # (n,) bool
+    lost: np.ndarray  # (n,) LOST_* code
+    tap_log: list[tuple[int, int, int, float, float]] = field(default_factory=list)
+
+    @property
+    def angle_error(self) -> np.ndarray:
+        return decision.circular_error_deg(self.angle_dec, self.angle_true)
+
+    @property
+    def position_error(self) -> np.ndarray:
+        return np.asarray(np.abs(self.position_dec - self.position_true))
+
+
+def _decide(
+    tr: Trace,
+    source: TapSource,
+    k: int,
+    g: np.ndarray,
+    pos: np.ndarray,
+    ab: np.ndarray,
+    pb: np.ndarray,
+    t: int,
+) -> None:
+    """Record decision k of contours g: MAP angle and position (eqs. 7-8) and the truth."""
+    tr.angle_dec[g, k] = source.class_angle_deg[decision.map_class(ab)]
+    tr.position_dec[g, k] = source.class_position_mm[decision.map_class(pb)]
+    ta, tp = source.truth(pos[g])
+    tr.angle_true[g, k] = ta
+    tr.position_true[g, k] = tp
+    tr.taps[g, k] = t
+    tr.belief[g, k] = ab.max(axis=1)
+    tr.position[g, k] = pos[g]
+
+
+def follow(
+    source: TapSource,
+    start: np.ndarray,
+    params: FollowParams,
+    ids: np.ndarray | None = None,
+    on_decision: Callable[[int, Trace], None] | None = None,
+) -> Trace:
+    """Follow the source's outline from each start position until closed, lost or out of steps.
+
+    `ids` name the contours for the random draws (default 0..n-1), so a contour's
+    result does not depend on the batch it runs in; `on_decision(k, trace)` is
+    called after each round of decisions (live displays).
+    """
+    n = len(start)
+    a_n, p_n = source.n_angles, source.n_positions
+    n_cls = a_n * p_n
+    big_d = params.max_decisions
+    alpha = np.broadcast_to(np.asarray(params.alpha, dtype=np.float64), (n,)).copy()
+    theta = np.broadcast_to(np.asarray(params.threshold, dtype=np.float64), (n,)).copy()
+    x_fix = float(source.class_position_mm[params.fixation_class])
+    reach = 0.5 * float(
+        np.ptp(source.class_position_mm) + np.median(np.diff(source.class_position_mm))
+    )
+    perim = source.outline.perimeter_mm
+    tr = Trace(
+        start=start.copy(),
+        position=np.full((n, big_d, 2), np.nan),
+        angle_dec=np.full((n, big_d), np.nan),
+        position_dec=np.full((n, big_d), np.nan),
+        angle_true=np.full((n, big_d), np.nan),
+        position_true=np.full((n, big_d), np.nan),
+        taps=np.zeros((n, big_d), dtype=np.int64),
+        belief=np.full((n, big_d), np.nan),
+        n_decisions=np.zeros(n, dtype=np.int64),
+        moves=np.zeros(n, dtype=np.int64),
+        progress_mm=np.zeros(n),
+        closed=np.zeros(n, dtype=bool),
+        lost=np.zeros(n, dtype=np.int64),
+    )
+    pos = start.astype(np.float64).copy()
+    arc_prev = source.outline.arc_position(pos)
+    p_fwd = np.zeros((n, n_cls))
+    has_fwd = np.zeros(n, dtype=bool)
+    last_angle = np.zeros(n)
+    running = np.arange(n)
+    flat = 1.0 / n_cls
+    ids_all = np.arange(n) if ids is None else np.asarray(ids)
+    for k in range(big_d):
+        if running.size == 0:
+            break
+        idx = running
+        if params.strategy is Strategy.weighted_prior:
+            post = np.where(
+                has_fwd[idx, None], control.weighted_prior(p_fwd[idx], alpha[idx]), flat
+            )
+        else:
+            post = np.full((len(idx), n_cls), flat)
+        dec_belief = np.zeros((len(idx), n_cls))
+        ref_angle = np.zeros(len(idx))
+        offset = np.zeros(len(idx))
+        local = np.arange(len(idx))
+        pending = np.ones(len(idx), dtype=bool)
+
+        if params.strategy is Strategy.weighted_prior:
+            # Eq. 11's prior can cross the threshold before any tap (paper Sec. 4.2, alpha = 1).
+            ab, pb = bayes.marginals(post, a_n, p_n)
+            now = has_fwd[idx] & (ab.max(axis=1) > theta[idx])
+            if now.any():
+                rn = local[now]
+                _decide(tr, source, k, idx[rn], pos, ab[now], pb[now], 0)
+                dec_belief[rn] = post[now]
+                pending[rn] = False
+        for t in range(1, params.max_taps + 1):
+            rows = local[pending]
+            if rows.size == 0:
+                break
+            g = idx[rows]
+            if params.record_taps:
+                tr.tap_log.extend(
+                    (int(i), k, t, float(x), float(y)) for i, (x, y) in zip(g, pos[g], strict=True)
+                )
+            e = source.evidence(pos[g], ids_all[g], k * (params.max_taps + 1) + t)
+            p = post[rows] * e
+            p /= p.sum(axis=1, keepdims=True)
+            post[rows] = p
+            if params.strategy is Strategy.weighted_posterior:
+                belief = np.where(
+                    has_fwd[g, None], control.weighted_posterior(p_fwd[g], p, alpha[g]), p
+                )
+            else:
+                belief = p
+            ab, pb = bayes.marginals(belief, a_n, p_n)
+            cross = (ab.max(axis=1) > theta[g]) | (t == params.max_taps)
+            if cross.any():
+                rc = rows[cross]
+                _decide(tr, source, k, idx[rc], pos, ab[cross], pb[cross], t)
+                dec_belief[rc] = belief[cross]
+                pending[rc] = False
+            stay = ~cross
+            if params.active and stay.any():
+                gs = g[stay]
+                rs = rows[stay]
+                if t == 1:  # the decision's repositioning direction, fixed for its taps
+                    w_map = source.class_angle_deg[decision.map_class(ab[stay])]
+                    ref_angle[rs] = np.where(has_fwd[gs], last_angle[gs], w_map)
+                if source.reposition == "true":
+                    w_ref = source.geometry(pos[gs])[0]
+                else:
+                    w_ref = ref_angle[rs]
+                x_loc = source.class_position_mm[decision.map_class(pb[stay])]
+                # eqs. 8-9, keeping the decision's moves within the sensing range
+                new = np.clip(offset[rs] + (x_fix - x_loc), -reach, reach)
+                pos[gs] += control.normal_move(w_ref, new - offset[rs])
+                offset[rs] = new
+                tr.moves[gs] += 1
+        # Control layer: move along the decided edge (eq. 10); forward model (eq. 12).
+        p_fwd[idx] = control.forward_shift(dec_belief, a_n, p_n, params.shift_classes)
+        has_fwd[idx] = True
+        pos[idx] += control.exploratory_move(tr.angle_dec[idx, k], params.d_mm)
+        last_angle[idx] = tr.angle_dec[idx, k]
+        tr.moves[idx] += 1
+        tr.n_decisions[idx] += 1
+        arc = source.outline.arc_position(pos[idx])
+        step = (arc - arc_prev[idx] + 0.5 * perim) % perim - 0.5 * perim
+        arc_prev[idx] = arc
+        tr.progress_mm[idx] += step
+        tr.closed[idx] = tr.progress_mm[idx] >= perim
+        if params.lost_mm is not None:
+            far = np.abs(source.outline.signed_distance(pos[idx])) > params.lost_mm
+            tr.lost[idx[far & ~tr.closed[idx]]] = LOST_FAR
+        running = idx[~tr.closed[idx] & (tr.lost[idx] == LOST_NONE)]
+        if on_decision is not None:
+            on_decision(k, tr)
+    tr.lost[running] = LOST_STEPS
+    return tr

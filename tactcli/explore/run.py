@@ -1,0 +1,325 @@
+"""`explore`: contour following runs and sweeps, replayed or live, to an exploration file."""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from tactcli.errors import UsageError
+from tactcli.evaluate import draws
+from tactcli.evaluate.run import PAPER_THRESHOLDS, build_bank, fixation_class
+from tactcli.explore.control import Strategy
+from tactcli.explore.engine import LOST_REASONS, FollowParams, Trace, follow
+from tactcli.explore.metrics import contour_metrics, corners, edge_points
+from tactcli.explore.sources import LiveSource, ReplaySource, TapSource
+from tactcli.formats import dataset, exploration
+from tactcli.formats.common import check_output, provenance_attrs
+from tactcli.perception.model import HistogramModel
+from tactcli.shapes.library import load_shape
+from tactcli.shapes.outline import Outline
+from tactcli.train.run import check_compatible
+
+PAPER_ALPHAS = PAPER_THRESHOLDS
+STRATEGY_LABEL = {Strategy.none: 1, Strategy.weighted_prior: 2, Strategy.weighted_posterior: 3}
+
+
+@dataclass
+class ExploreConfig:
+    model: Path
+    out: Path
+    replay: Path | None = None  # test dataset to replay; None with live
+    live: str | None = None  # rig name ("sim") for live runs
+    shape: str = "circle"
+    strategy: Strategy = Strategy.none
+    alpha: float = 0.0
+    threshold: float = 0.9
+    fixation_mm: float = 0.0
+    passive: bool = False
+    d_mm: float = 2.0
+    delta_deg: float = 5.0
+    max_taps: int = 50
+    max_decisions: int | None = None  # default: 3 perimeters' worth of steps
+    contours: int = 1
+    seed: int = 0
+    # sweep
+    sweep: bool = False
+    alphas: tuple[float, ...] = PAPER_ALPHAS
+    thresholds: tuple[float, ...] = PAPER_THRESHOLDS
+    batch: int = 2048
+    force: bool = False
+
+    def options(self) -> dict[str, Any]:
+        d = {k: (str(v) if isinstance(v, Path) else v) for k, v in self.__dict__.items()}
+        d["strategy"] = self.strategy.value
+        d["alphas"] = list(self.alphas)
+        d["thresholds"] = list(self.thresholds)
+        return d
+
+
+@dataclass
+class ExploreResult:
+    path: Path
+    seconds: float
+    summary: dict[str, Any] = field(default_factory=dict)
+    trace: Trace | None = None
+
+
+def validate(cfg: ExploreConfig) -> None:
+    if (cfg.replay is None) == (cfg.live is None):
+        raise UsageError("give either --replay TEST.h5 or --live sim")
+    if cfg.sweep and cfg.live is not None:
+        raise UsageError("--sweep replays a test set; give --replay TEST.h5 instead of --live")
+    for name, values in (("--alpha", (cfg.alpha,)), ("--alphas", cfg.alphas)):
+        if any(not 0.0 <= a <= 1.0 for a in values):
+            raise UsageError(f"{name} must be in [0, 1]")
+    for name, values in (("--threshold", (cfg.threshold,)), ("--thresholds", cfg.thresholds)):
+        if any(not 0.0 <= t < 1.0 for t in values):
+            raise UsageError(f"{name} must be in [0, 1)")
+    if cfg.sweep and (not cfg.alphas or not cfg.thresholds):
+        raise UsageError("--sweep needs at least one alpha and one threshold")
+    if cfg.d_mm <= 0:
+        raise UsageError("--step must be positive (mm); the paper uses 2 mm")
+    if cfg.contours < 1:
+        raise UsageError("--contours must be at least 1")
+    if cfg.max_taps < 1:
+        raise UsageError("--max-taps must be at least 1")
+    if cfg.strategy is not Strategy.none and cfg.alpha == 0.0 and not cfg.sweep:
+        pass  # alpha = 0 reproduces `none` exactly, by design
+
+
+def random_starts(
+    outline: Outline, n: int, seed: int, offsets_mm: tuple[float, float]
+) -> np.ndarray:
+    """n start positions: uniform along the outline, uniform offsets along the outward normal."""
+    k = draws.key(seed, 99)
+    ids = np.arange(n)
+    s = draws.uniform(k, ids, 0, 0) * outline.perimeter_mm
+    off = offsets_mm[0] + draws.uniform(k, ids, 0, 1) * (offsets_mm[1] - offsets_mm[0])
+    ring = outline.boundary(4096)
+    arc = outline.arc_position(ring)
+    j = np.argmin(np.abs(arc[None, :] - s[:, None]), axis=1)
+    base = ring[j]
+    _, ang = outline.nearest(base)
+    nrm = np.radians(ang - 90.0)
+    return np.asarray(base + off[:, None] * np.column_stack([np.cos(nrm), np.sin(nrm)]))
+
+
+def _source(cfg: ExploreConfig, model: HistogramModel, outline: Outline, label: int) -> TapSource:
+    if cfg.replay is not None:
+        test = dataset.read(cfg.replay)
+        check_compatible(model, test)
+        bank = build_bank(model, test)
+        if np.any(bank.counts == 0):
+            raise UsageError(f"{cfg.replay} lacks taps for some classes; replay needs a full grid")
+        return ReplaySource(outline, bank, draws.key(cfg.seed, label))
+    from tactcli.robot.rig import make_rig
+
+    if cfg.live != "sim":
+        rig = make_rig(str(cfg.live))
+    else:
+        rig = make_rig("sim", outline=outline, run_seed=cfg.seed + 1000)
+    if rig.n_taxels != model.n_taxels:
+        raise UsageError(
+            f"the {cfg.live} rig has {rig.n_taxels} taxels but the model "
+            f"{model.n_taxels}; use a model trained on this sensor"
+        )
+    return LiveSource(outline, rig, model, cfg.seed)
+
+
+def _params(
+    cfg: ExploreConfig,
+    model: HistogramModel,
+    outline: Outline,
+    strategy: Strategy,
+    alpha: np.ndarray,
+    theta: np.ndarray,
+    active: bool,
+    record: bool,
+) -> FollowParams:
+    step = float(np.median(np.diff(model.class_angle_deg))) if model.n_angles > 1 else 360.0
+    shift = round(cfg.delta_deg / step)
+    max_dec = cfg.max_decisions or int(np.ceil(3 * outline.perimeter_mm / cfg.d_mm))
+    pos = model.class_position_mm
+    lost = None if cfg.replay is not None else float(np.abs(pos).max() + 3.0)
+    return FollowParams(
+        strategy=strategy,
+        alpha=alpha,
+        threshold=theta,
+        active=active,
+        fixation_class=fixation_class(model, cfg.fixation_mm),
+        d_mm=cfg.d_mm,
+        shift_classes=shift,
+        max_taps=cfg.max_taps,
+        max_decisions=max_dec,
+        lost_mm=lost,
+        record_taps=record,
+    )
+
+
+def trace_arrays(tr: Trace) -> dict[str, np.ndarray]:
+    return {
+        "start": tr.start,
+        "position": tr.position,
+        "angle_dec_deg": tr.angle_dec,
+        "position_dec_mm": tr.position_dec,
+        "angle_true_deg": tr.angle_true,
+        "position_true_mm": tr.position_true,
+        "taps": tr.taps,
+        "belief": tr.belief,
+        "n_decisions": tr.n_decisions,
+        "progress_mm": tr.progress_mm,
+        "lost": tr.lost,
+    }
+
+
+def run(
+    cfg: ExploreConfig,
+    progress: Callable[[int, int], None] | None = None,
+    on_decision: Callable[[int, Trace], None] | None = None,
+) -> ExploreResult:
+    validate(cfg)
+    out = check_output(cfg.out, cfg.force)
+    t0 = time.perf_counter()
+    outline = load_shape(cfg.shape)
+    model = HistogramModel.load(cfg.model)
+    pos_range = (float(model.class_position_mm.min()), float(model.class_position_mm.max()))
+    inputs: dict[str, str | Path] = {"model": cfg.model}
+    if cfg.replay:
+        inputs["test"] = cfg.replay
+    attrs = provenance_attrs(cfg.options(), inputs)
+    attrs.update(
+        {
+            "shape": cfg.shape,
+            "perimeter_mm": outline.perimeter_mm,
+            "mode": "replay" if cfg.replay else f"live:{cfg.live}",
+            "outline_json": outline.boundary(360).round(4).tolist(),
+        }
+    )
+    if cfg.sweep:
+        summary, tables = _sweep(cfg, model, outline, pos_range, progress)
+        exploration.write(out, {**attrs, "kind": "sweep"}, tables)
+        return ExploreResult(out, time.perf_counter() - t0, summary)
+    src = _source(cfg, model, outline, STRATEGY_LABEL[cfg.strategy])
+    n = cfg.contours
+    # Replay starts anywhere across the recorded range, as the paper's off-line Monte
+    # Carlo; a live rig starts with the fingertip on the edge, as its real-time runs.
+    start = random_starts(outline, n, cfg.seed, pos_range if cfg.replay else (0.0, 0.0))
+    params = _params(
+        cfg,
+        model,
+        outline,
+        cfg.strategy,
+        np.full(n, cfg.alpha),
+        np.full(n, cfg.threshold),
+        not cfg.passive,
+        record=True,
+    )
+    tr = follow(src, start, params, on_decision=on_decision)
+    m = contour_metrics(tr, outline)
+    groups: dict[str, dict[str, np.ndarray]] = {
+        "metrics": {k: getattr(m, k) for k in exploration.METRICS},
+        "runs": trace_arrays(tr),
+        "taps": {"log": np.array(tr.tap_log, dtype=np.float64).reshape(-1, 5)},
+    }
+    corner_list = [(i, int(c), *tr.position[i, c]) for i in range(n) for c in corners(tr, i)]
+    groups["runs"]["corners"] = np.array(corner_list, dtype=np.float64).reshape(-1, 4)
+    groups["runs"]["edge_points"] = np.full_like(tr.position, np.nan)
+    for i in range(n):
+        e = edge_points(tr, i)
+        groups["runs"]["edge_points"][i, : len(e)] = e
+    attrs["lost_reasons"] = [LOST_REASONS[int(c)] for c in tr.lost]
+    attrs["kind"] = "runs"
+    exploration.write(
+        out,
+        attrs,
+        groups,
+        units={
+            "runs/position": "mm",
+            "runs/angle_dec_deg": "deg",
+            "runs/angle_true_deg": "deg",
+            "runs/position_dec_mm": "mm",
+            "runs/position_true_mm": "mm",
+            "runs/edge_points": "mm",
+        },
+    )
+    summary = {k: float(np.nanmean(getattr(m, k))) for k in exploration.METRICS}
+    summary["lost"] = [LOST_REASONS[int(c)] for c in tr.lost]
+    return ExploreResult(out, time.perf_counter() - t0, summary, tr)
+
+
+def _sweep(
+    cfg: ExploreConfig,
+    model: HistogramModel,
+    outline: Outline,
+    pos_range: tuple[float, float],
+    progress: Callable[[int, int], None] | None,
+) -> tuple[dict[str, Any], dict[str, dict[str, np.ndarray]]]:
+    """The tables behind Figs. 12-14: passive and active (alpha = 0) over thresholds, and
+    both strategies over alphas x thresholds, each cell over the same random starts."""
+    th = np.asarray(cfg.thresholds, dtype=np.float64)
+    al = np.asarray(cfg.alphas, dtype=np.float64)
+    plan = [
+        ("passive", Strategy.none, False, np.zeros(1)),
+        ("active", Strategy.none, True, np.zeros(1)),
+        ("weighted-prior", Strategy.weighted_prior, True, al),
+        ("weighted-posterior", Strategy.weighted_posterior, True, al),
+    ]
+    n = cfg.contours
+    start = random_starts(outline, n, cfg.seed, pos_range)
+    total = sum(len(a) * len(th) * n for *_, a in plan)
+    done = 0
+    groups: dict[str, dict[str, np.ndarray]] = {}
+    summary: dict[str, Any] = {}
+    for name, strategy, active, alphas in plan:
+        src = _source(cfg, model, outline, STRATEGY_LABEL[strategy] + (0 if active else 10))
+        cells = [(i, j) for i in range(len(alphas)) for j in range(len(th))]
+        shape = (len(alphas), len(th))
+        acc = {
+            k: np.zeros(shape)
+            for k in (
+                "angle_error_deg",
+                "position_error_mm",
+                "taps_per_decision",
+                "closed_fraction",
+            )
+        }
+        se = {
+            k: np.zeros(shape)
+            for k in ("angle_error_deg", "position_error_mm", "taps_per_decision")
+        }
+        per_batch = max(1, cfg.batch // n)
+        t_start = time.perf_counter()
+        for b in range(0, len(cells), per_batch):
+            chunk = cells[b : b + per_batch]
+            cell_of = np.repeat(np.arange(len(chunk)), n)
+            a_arr = np.array([alphas[i] for i, _ in chunk])[cell_of]
+            t_arr = np.array([th[j] for _, j in chunk])[cell_of]
+            ids = np.array([(i * len(th) + j) * n for i, j in chunk])[cell_of] + np.tile(
+                np.arange(n), len(chunk)
+            )
+            params = _params(cfg, model, outline, strategy, a_arr, t_arr, active, record=False)
+            tr = follow(src, np.tile(start, (len(chunk), 1)), params, ids=ids)
+            m = contour_metrics(tr)
+            for c, (i, j) in enumerate(chunk):
+                sel = cell_of == c
+                for k in se:
+                    v = getattr(m, k)[sel]
+                    acc[k][i, j] = np.nanmean(v)
+                    se[k][i, j] = np.nanstd(v, ddof=1) / np.sqrt(n) if n > 1 else 0.0
+                acc["closed_fraction"][i, j] = m.closed[sel].mean()
+            done += len(chunk) * n
+            if progress:
+                progress(done, total)
+        groups[f"sweep/{name}"] = {
+            "alphas": alphas,
+            "thresholds": th,
+            **acc,
+            **{f"{k}_se": v for k, v in se.items()},
+        }
+        summary[f"{name}_seconds"] = time.perf_counter() - t_start
+    return summary, groups

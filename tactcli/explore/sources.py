@@ -1,0 +1,107 @@
+"""Where contour following gets its evidence: replayed test taps or a live rig.
+
+A source turns fingertip positions into likelihood rows over the model's classes
+(eq. 2, as exp(L - max L) so the engine can multiply beliefs without exp) and
+says what the truth is there.
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+
+import numpy as np
+
+from tactcli.evaluate import draws
+from tactcli.evaluate.montecarlo import EvidenceBank
+from tactcli.perception.model import HistogramModel
+from tactcli.robot.rig import Rig
+from tactcli.shapes.outline import Outline
+
+
+class TapSource(ABC):
+    def __init__(
+        self, outline: Outline, class_angle_deg: np.ndarray, class_position_mm: np.ndarray
+    ) -> None:
+        self.outline = outline
+        self.class_angle_deg = class_angle_deg
+        self.class_position_mm = class_position_mm
+        self.n_angles = len(class_angle_deg)
+        self.n_positions = len(class_position_mm)
+        self.angle_step = float(np.median(np.diff(class_angle_deg))) if self.n_angles > 1 else 360.0
+
+    def geometry(self, pos: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """True local edge angle (deg) and signed distance (mm) at fingertip positions."""
+        _, angle = self.outline.nearest(pos)
+        return angle, self.outline.signed_distance(pos)
+
+    def nearest_class(self, angle: np.ndarray, sd: np.ndarray) -> np.ndarray:
+        """Class whose centres are nearest (position clamped to the recorded range)."""
+        da = (angle[:, None] - self.class_angle_deg[None, :] + 180.0) % 360.0 - 180.0
+        a = np.argmin(np.abs(da), axis=1)
+        p = np.argmin(np.abs(sd[:, None] - self.class_position_mm[None, :]), axis=1)
+        return np.asarray(a * self.n_positions + p, dtype=np.int64)
+
+    #: Repositioning direction: "true" moves along the real edge normal (off-line
+    #: replay, as in `evaluate`); "perceived" along the normal of the last decided
+    #: angle (or the current MAP angle before the first decision), as a robot must.
+    reposition = "perceived"
+
+    @abstractmethod
+    def truth(self, pos: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The angle (deg) and position (mm) a decision at `pos` is scored against."""
+
+    @abstractmethod
+    def evidence(self, pos: np.ndarray, ids: np.ndarray, step: int) -> np.ndarray:
+        """Likelihood rows (n, n_classes), each scaled to a maximum of 1, of one tap at each pos."""
+
+
+class ReplaySource(TapSource):
+    """Taps drawn from a recorded test set at the class nearest the true geometry.
+
+    As in the paper's off-line validation, positions beyond the recorded range are
+    clamped to it, so the contour cannot be lost. Decisions are scored against the
+    drawn class's centres.
+    """
+
+    reposition = "true"
+
+    def __init__(self, outline: Outline, bank: EvidenceBank, key: int) -> None:
+        super().__init__(outline, bank.class_angle_deg, bank.class_position_mm)
+        ll = bank.log_lik
+        self.ratios = np.exp(ll - ll.max(axis=1, keepdims=True))
+        self.bank = bank
+        self.key = key
+
+    def truth(self, pos: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        c = self.nearest_class(*self.geometry(pos))
+        return self.class_angle_deg[c // self.n_positions], self.class_position_mm[
+            c % self.n_positions
+        ]
+
+    def evidence(self, pos: np.ndarray, ids: np.ndarray, step: int) -> np.ndarray:
+        c = self.nearest_class(*self.geometry(pos))
+        j = draws.integers(self.key, ids, step, 1, self.bank.counts[c])
+        return np.asarray(self.ratios[self.bank.order[self.bank.starts[c] + j]])
+
+
+class LiveSource(TapSource):
+    """Taps made at the exact pose on a rig (the simulator, or hardware), scored by a model.
+
+    Decisions are scored against the outline's true local angle and signed distance.
+    """
+
+    def __init__(self, outline: Outline, rig: Rig, model: HistogramModel, seed: int) -> None:
+        super().__init__(outline, model.class_angle_deg, model.class_position_mm)
+        self.rig = rig
+        self.model = model
+        self.seed = seed
+        self.taps_made: list[np.ndarray] = []
+
+    def truth(self, pos: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        return self.geometry(pos)
+
+    def evidence(self, pos: np.ndarray, ids: np.ndarray, step: int) -> np.ndarray:
+        rng = np.random.default_rng([self.seed, 3, step, int(ids[0]) if len(ids) else 0])
+        taps = self.rig.taps_at(pos, rng)
+        ll = self.model.log_likelihood(taps)
+        return np.asarray(np.exp(ll - ll.max(axis=1, keepdims=True)))

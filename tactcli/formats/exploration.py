@@ -1,0 +1,69 @@
+"""Format 'exploration' version 1: contour-following runs and sweeps of `tactcli explore`.
+
+One file holds either runs (`runs/`, `taps/`, `metrics/`) or a sweep's tables
+(`sweep/`); docs/formats.md lists every field.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import h5py
+import numpy as np
+
+from tactcli.formats.common import atomic_h5, open_h5, read_array, write_attrs
+
+FORMAT = "exploration"
+VERSION = 1
+
+METRICS = {
+    "angle_error_deg": "deg",
+    "position_error_mm": "mm",
+    "taps_per_decision": "taps",
+    "taps": "taps",
+    "moves": "moves",
+    "closed": "",
+    "hausdorff_mm": "mm",
+}
+
+
+def write(
+    path: str | Path,
+    attrs: dict[str, Any],
+    groups: dict[str, dict[str, np.ndarray]],
+    units: dict[str, str] | None = None,
+) -> None:
+    """Write groups of arrays ({'metrics': {...}, 'runs': {...}}) with root attributes."""
+    units = units or {}
+    with atomic_h5(path) as f:
+        f.attrs["tactcli_format"] = FORMAT
+        f.attrs["format_version"] = VERSION
+        write_attrs(f, attrs)
+        for gname, arrays in groups.items():
+            g = f.require_group(gname)
+            for name, arr in arrays.items():
+                d = g.create_dataset(
+                    name, data=arr, compression="gzip" if np.size(arr) > 256 else None
+                )
+                u = units.get(f"{gname}/{name}", METRICS.get(name) if gname == "metrics" else None)
+                if u is not None:
+                    d.attrs["units"] = u
+
+
+def read(path: str | Path) -> tuple[dict[str, Any], dict[str, dict[str, np.ndarray]]]:
+    """Root attributes and every group's arrays; checks the metrics a run file needs."""
+    with open_h5(path, FORMAT, VERSION) as f:
+        attrs = {k: (v.decode() if isinstance(v, bytes) else v) for k, v in f.attrs.items()}
+        groups: dict[str, dict[str, np.ndarray]] = {}
+        if "metrics" in f:
+            n = None
+            for name in ("angle_error_deg", "position_error_mm", "closed"):
+                arr = read_array(f, f"metrics/{name}", ndim=1, kind="fbiu", finite=False)
+                n = len(arr) if n is None else n
+        for gname, g in f.items():
+            if isinstance(g, h5py.Group):
+                groups[gname] = {
+                    k: np.asarray(v[()]) for k, v in g.items() if isinstance(v, h5py.Dataset)
+                }
+        return attrs, groups
