@@ -15,6 +15,7 @@ from __future__ import annotations
 import csv
 import io
 import json
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -43,7 +44,7 @@ def _square(side: float = 40.0) -> Polygon:
     return Polygon(np.array([[-h, -h], [h, -h], [h, h], [-h, h]]))
 
 
-BUILT_IN = {
+BUILT_IN: dict[str, Callable[[], Outline]] = {
     "circle": lambda: Circle(PAPER_CIRCLE_RADIUS_MM),
     "circle-2cm": lambda: Circle(10.0),
     "circle-4cm": lambda: Circle(20.0),

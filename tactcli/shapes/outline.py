@@ -13,6 +13,7 @@ from __future__ import annotations
 
 from abc import ABC, abstractmethod
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -111,7 +112,7 @@ class Polygon(Outline):
         self._half = 0.5 * np.sqrt(self._len2)
         self._angle = np.degrees(np.arctan2(self._seg[:, 1], self._seg[:, 0])) % 360.0
         self._shape: object = None  # a prepared shapely polygon, built on first use
-        self._tree: object = None  # a shapely STRtree of the segments, built on first use
+        self._tree: Any = None  # a shapely STRtree of the segments, built on first use
 
     def _project(
         self, p: np.ndarray, segments: np.ndarray | None = None

@@ -29,7 +29,7 @@ def path_vertices(d: str, samples_per_curve: int = 16) -> np.ndarray:
     tokens = _TOKEN.findall(d)
     if not tokens:
         raise ValueError("the SVG path is empty")
-    pts: list[tuple[float, float]] = []
+    pts: list[tuple[float, ...]] = []
     i = 0
     cmd = ""
     cur = np.zeros(2)
@@ -61,20 +61,20 @@ def path_vertices(d: str, samples_per_curve: int = 16) -> np.ndarray:
         if c == "M":
             cur = base + np.array([num(), num()])
             start = cur.copy()
-            pts.append(tuple(cur))
+            pts.append((float(cur[0]), float(cur[1])))
             cmd = "l" if rel else "L"
             last_ctrl = None
         elif c == "L":
             cur = base + np.array([num(), num()])
-            pts.append(tuple(cur))
+            pts.append((float(cur[0]), float(cur[1])))
             last_ctrl = None
         elif c == "H":
             cur = np.array([(cur[0] if rel else 0.0) + num(), cur[1]])
-            pts.append(tuple(cur))
+            pts.append((float(cur[0]), float(cur[1])))
             last_ctrl = None
         elif c == "V":
             cur = np.array([cur[0], (cur[1] if rel else 0.0) + num()])
-            pts.append(tuple(cur))
+            pts.append((float(cur[0]), float(cur[1])))
             last_ctrl = None
         elif c in "CS":
             if c == "C":
