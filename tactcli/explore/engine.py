@@ -161,7 +161,7 @@ def follow(
         if params.strategy is Strategy.weighted_prior:
             # Eq. 11's prior can cross the threshold before any tap (paper Sec. 4.2, alpha = 1).
             ab, pb = bayes.marginals(post, a_n, p_n)
-            now = has_fwd[idx] & (ab.max(axis=1) > theta[idx])
+            now = has_fwd[idx] & (alpha[idx] > 0) & (ab.max(axis=1) > theta[idx])
             if now.any():
                 rn = local[now]
                 _decide(tr, source, k, idx[rn], pos, ab[now], pb[now], 0)

@@ -25,7 +25,6 @@ from tactcli.shapes.outline import Outline
 from tactcli.train.run import check_compatible
 
 PAPER_ALPHAS = PAPER_THRESHOLDS
-STRATEGY_LABEL = {Strategy.none: 1, Strategy.weighted_prior: 2, Strategy.weighted_posterior: 3}
 
 
 @dataclass
@@ -109,14 +108,16 @@ def random_starts(
     return np.asarray(base + off[:, None] * np.column_stack([np.cos(nrm), np.sin(nrm)]))
 
 
-def _source(cfg: ExploreConfig, model: HistogramModel, outline: Outline, label: int) -> TapSource:
+def _source(cfg: ExploreConfig, model: HistogramModel, outline: Outline) -> TapSource:
+    """The tap source; its draws depend on the seed only, so every strategy and setting
+    sees the same taps for the same contour (alpha = 0 reproduces `none` exactly)."""
     if cfg.replay is not None:
         test = dataset.read(cfg.replay)
         check_compatible(model, test)
         bank = build_bank(model, test)
         if np.any(bank.counts == 0):
             raise UsageError(f"{cfg.replay} lacks taps for some classes; replay needs a full grid")
-        return ReplaySource(outline, bank, draws.key(cfg.seed, label))
+        return ReplaySource(outline, bank, draws.key(cfg.seed, 7))
     from tactcli.robot.rig import make_rig
 
     if cfg.live != "sim":
@@ -204,7 +205,7 @@ def run(
         summary, tables = _sweep(cfg, model, outline, pos_range, progress)
         exploration.write(out, {**attrs, "kind": "sweep"}, tables)
         return ExploreResult(out, time.perf_counter() - t0, summary)
-    src = _source(cfg, model, outline, STRATEGY_LABEL[cfg.strategy])
+    src = _source(cfg, model, outline)
     n = cfg.contours
     # Replay starts anywhere across the recorded range, as the paper's off-line Monte
     # Carlo; a live rig starts with the fingertip on the edge, as its real-time runs.
@@ -271,12 +272,12 @@ def _sweep(
     ]
     n = cfg.contours
     start = random_starts(outline, n, cfg.seed, pos_range)
+    src = _source(cfg, model, outline)
     total = sum(len(a) * len(th) * n for *_, a in plan)
     done = 0
     groups: dict[str, dict[str, np.ndarray]] = {}
     summary: dict[str, Any] = {}
     for name, strategy, active, alphas in plan:
-        src = _source(cfg, model, outline, STRATEGY_LABEL[strategy] + (0 if active else 10))
         cells = [(i, j) for i in range(len(alphas)) for j in range(len(th))]
         shape = (len(alphas), len(th))
         acc = {

@@ -1,0 +1,251 @@
+"""Contour following: the control layer's functions, the engine on toy models, the CLI."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import h5py
+import numpy as np
+import pytest
+from typer.testing import CliRunner
+
+from tactcli.cli import app
+from tactcli.evaluate import draws
+from tactcli.evaluate.montecarlo import EvidenceBank
+from tactcli.explore import control
+from tactcli.explore.control import Strategy
+from tactcli.explore.engine import FollowParams, follow
+from tactcli.explore.metrics import contour_metrics, corners
+from tactcli.explore.run import random_starts
+from tactcli.explore.sources import ReplaySource
+from tactcli.shapes.library import PAPER_CIRCLE_RADIUS_MM, load_shape
+
+runner = CliRunner()
+ANGLES = np.arange(72) * 5.0
+POSITIONS = np.arange(-8.5, 9.0, 1.0)
+
+
+def perfect_bank(taps_per_class: int = 2) -> EvidenceBank:
+    """The paper's 72 x 18 grid with taps that name their class exactly."""
+    n = 72 * 18
+    cls = np.repeat(np.arange(n), taps_per_class)
+    ll = np.full((len(cls), n), -40.0)
+    ll[np.arange(len(cls)), cls] = 0.0
+    order = np.argsort(cls, kind="stable")
+    starts = np.searchsorted(cls[order], np.arange(n + 1))
+    return EvidenceBank(ll, order, starts, 72, 18, ANGLES, POSITIONS)
+
+
+def noisy_bank(seed: int = 0) -> EvidenceBank:
+    b = perfect_bank()
+    rng = np.random.default_rng(seed)
+    b.log_lik[:] = rng.normal(-3.0, 1.0, b.log_lik.shape)
+    rows = np.arange(len(b.log_lik))
+    b.log_lik[rows, rows // 2] += 4.0  # each tap favours its class: informative, not decisive
+    return b
+
+
+def test_forward_model_shifts_by_exactly_one_class() -> None:
+    belief = np.zeros(72 * 18)
+    belief[3 * 18 + 7] = 0.6
+    belief[71 * 18 + 2] = 0.4
+    out = control.forward_shift(belief, 72, 18, 1)
+    assert out[4 * 18 + 7] == 0.6 and out[0 * 18 + 2] == 0.4  # wraps round 360 deg
+    assert out.sum() == pytest.approx(1.0)
+    np.testing.assert_allclose(control.forward_shift(out, 72, 18, -1), belief)
+
+
+def test_strategy_mixtures_and_moves() -> None:
+    p = np.array([0.7, 0.3, 0.0, 0.0])
+    np.testing.assert_allclose(control.weighted_prior(p, 0.5), [0.475, 0.275, 0.125, 0.125])
+    q = np.array([0.0, 0.0, 1.0, 0.0])
+    np.testing.assert_allclose(control.weighted_posterior(p, q, 0.25), [0.175, 0.075, 0.75, 0])
+    np.testing.assert_allclose(
+        control.exploratory_move(np.array([90.0]), 2.0), [[0.0, 2.0]], atol=1e-12
+    )
+    # Edge angle 90 deg: the outward normal points along +x.
+    np.testing.assert_allclose(
+        control.normal_move(np.array([90.0]), np.array([1.5])), [[1.5, 0.0]], atol=1e-12
+    )
+
+
+def _follow(
+    bank: EvidenceBank,
+    strategy: Strategy,
+    alpha: float,
+    theta: float,
+    n: int = 6,
+    active: bool = True,
+) -> object:
+    circle = load_shape("circle")
+    src = ReplaySource(circle, bank, draws.key(5))
+    start = random_starts(circle, n, 1, (-8.5, 8.5))
+    p = FollowParams(
+        strategy=strategy,
+        alpha=np.full(n, alpha),
+        threshold=np.full(n, theta),
+        active=active,
+        fixation_class=9,
+        max_decisions=120,
+    )
+    return follow(src, start, p)
+
+
+def test_perfect_model_replay_follows_the_circle_exactly_and_closes() -> None:
+    tr = _follow(perfect_bank(), Strategy.none, 0.0, 0.9)
+    assert np.all(tr.closed)
+    assert np.nanmax(tr.angle_error) == 0.0 and np.nanmax(tr.position_error) == 0.0
+    # Every decision takes one tap, so no repositioning: the fingertip keeps (and, stepping
+    # along chords, slowly widens) its start offset x0, needing at least pi (R + x0) steps.
+    r = np.hypot(*tr.start.T)
+    assert np.all(np.abs(r - PAPER_CIRCLE_RADIUS_MM) <= 8.5)
+    assert np.all(tr.n_decisions >= np.pi * r - 2)
+
+
+@pytest.mark.parametrize("strategy", [Strategy.weighted_prior, Strategy.weighted_posterior])
+@pytest.mark.parametrize("theta", [0.0, 0.6])
+def test_alpha_zero_reproduces_none(strategy: Strategy, theta: float) -> None:
+    bank = noisy_bank()
+    a = _follow(bank, Strategy.none, 0.0, theta)
+    b = _follow(bank, strategy, 0.0, theta)
+    for f in ("angle_dec", "position_dec", "taps", "position", "n_decisions"):
+        np.testing.assert_array_equal(getattr(a, f), getattr(b, f))
+
+
+def test_weighted_prior_alpha_one_decides_from_the_prior_after_the_first_decision() -> None:
+    tr = _follow(noisy_bank(), Strategy.weighted_prior, 1.0, 0.6)
+    for i in range(len(tr.start)):
+        k = int(tr.n_decisions[i])
+        assert tr.taps[i, 0] >= 1
+        assert np.all(tr.taps[i, 1:k] == 0)  # no new data after the first decision
+        # ... and each later decision is the previous one turned by the forward model.
+        np.testing.assert_allclose(np.diff(tr.angle_dec[i, :k]) % 360.0, 5.0)
+
+
+def test_both_strategies_beat_none_with_an_exact_forward_model() -> None:
+    """On the paper's circle the forward model is exact, so past decisions help (Sec. 4.2)."""
+    bank = noisy_bank(3)
+    none = contour_metrics(_follow(bank, Strategy.none, 0.0, 0.6, n=10))
+    for strategy, alpha in ((Strategy.weighted_posterior, 0.7), (Strategy.weighted_prior, 0.5)):
+        m = contour_metrics(_follow(bank, strategy, alpha, 0.6, n=10))
+        assert m.angle_error_deg.mean() < 0.5 * none.angle_error_deg.mean()
+
+
+def test_live_sim_on_the_square_reports_its_corners(
+    small_data: dict[str, Path], tmp_path: Path
+) -> None:
+    """On the square every corner turns the edge by 90 deg; live-sim finds them."""
+    from tactcli.collect.grid import GridConfig
+    from tactcli.collect.run import CollectConfig
+    from tactcli.collect.run import run as collect
+    from tactcli.explore.run import ExploreConfig, run
+    from tactcli.train.run import TrainConfig
+    from tactcli.train.run import run as train
+
+    grid = GridConfig(angle_step_deg=10.0, n_angles=36)
+    collect(CollectConfig(out=tmp_path / "t.h5", grid=grid))
+    train(TrainConfig(tmp_path / "t.h5", tmp_path / "m.h5"))
+    r = run(
+        ExploreConfig(
+            model=tmp_path / "m.h5",
+            out=tmp_path / "sq.h5",
+            live="sim",
+            shape="square",
+            strategy=Strategy.weighted_prior,
+            alpha=0.5,
+            threshold=0.8,
+            delta_deg=0.0,
+            seed=2,
+        )
+    )
+    tr = r.trace
+    assert tr is not None and tr.closed[0]
+    found = tr.position[0, corners(tr, 0)]
+    true = np.array([[20, 20], [-20, 20], [-20, -20], [20, -20]], dtype=float)
+    near = [np.min(np.hypot(*(found - c).T)) < 8.0 for c in true]
+    assert sum(near) >= 3, (found, near)
+    with h5py.File(tmp_path / "sq.h5") as f:
+        assert f["runs/corners"].shape[1] == 4 and len(f["runs/corners"]) >= 3
+
+
+def test_explore_cli_replay_writes_the_metrics(small_data: dict[str, Path], tmp_path: Path) -> None:
+    out = tmp_path / "e.h5"
+    res = runner.invoke(
+        app,
+        [
+            "explore",
+            "--model",
+            str(small_data["model"]),
+            "--replay",
+            str(small_data["test"]),
+            "--strategy",
+            "weighted-posterior",
+            "--alpha",
+            "0.5",
+            "--delta",
+            "30",
+            "--contours",
+            "3",
+            "--out",
+            str(out),
+        ],
+    )
+    assert res.exit_code == 0, res.output
+    with h5py.File(out) as f:
+        assert f.attrs["tactcli_format"] == "exploration"
+        for name in (
+            "angle_error_deg",
+            "position_error_mm",
+            "taps_per_decision",
+            "taps",
+            "moves",
+            "closed",
+            "hausdorff_mm",
+        ):
+            assert f[f"metrics/{name}"].shape == (3,)
+        assert f["runs/angle_dec_deg"].shape[0] == 3 and f["taps/log"].shape[1] == 5
+        assert json.loads(f.attrs["options_json"])["strategy"] == "weighted-posterior"
+    assert "angle_error_deg" in res.stdout
+
+
+def test_user_shapes_from_files(tmp_path: Path) -> None:
+    (tmp_path / "tri.json").write_text(json.dumps({"vertices": [[0, 0], [30, 0], [0, 30]]}))
+    (tmp_path / "tri.csv").write_text("x,y\n0,0\n30,0\n0,30\n")
+    (tmp_path / "sq.svg").write_text(
+        '<svg xmlns="http://www.w3.org/2000/svg"><path d="M 0 0 h 20 v 20 h -20 z"/></svg>'
+    )
+    (tmp_path / "blob.svg").write_text(
+        '<svg><path d="M0,0 C10,-5 20,5 20,10 S10,25 0,20 Q-5,10 0,0 Z"/></svg>'
+    )
+    tri_j, tri_c = load_shape(str(tmp_path / "tri.json")), load_shape(str(tmp_path / "tri.csv"))
+    assert tri_j.perimeter_mm == pytest.approx(60 + 30 * np.sqrt(2))
+    np.testing.assert_allclose(tri_c.perimeter_mm, tri_j.perimeter_mm)
+    assert load_shape(str(tmp_path / "sq.svg")).perimeter_mm == pytest.approx(80.0)
+    blob = load_shape(str(tmp_path / "blob.svg"))
+    assert blob.signed_distance(np.array([[10.0, 10.0]]))[0] < 0
+
+
+def test_explore_bad_input_one_line_exit_2(small_data: dict[str, Path], tmp_path: Path) -> None:
+    (tmp_path / "bad.json").write_text("{not json")
+    (tmp_path / "cross.json").write_text(json.dumps([[0, 0], [30, 0], [30, 30], [10, -10]]))
+    (tmp_path / "arc.svg").write_text('<svg><path d="M0 0 A 5 5 0 0 1 10 0 Z"/></svg>')
+    m = ["explore", "--model", str(small_data["model"]), "--out", str(tmp_path / "o.h5")]
+    rp = ["--replay", str(small_data["test"])]
+    cases = [
+        (m, "either --replay"),
+        ([*m, *rp, "--live", "sim"], "either --replay"),
+        ([*m, *rp, "--alpha", "1.5"], "--alpha"),
+        ([*m, *rp, "--threshold", "1"], "--threshold"),
+        ([*m, *rp, "--shape", "hexagon"], "unknown shape"),
+        ([*m, *rp, "--shape", str(tmp_path / "bad.json")], "cannot read the shape"),
+        ([*m, *rp, "--shape", str(tmp_path / "cross.json")], "crosses itself"),
+        ([*m, *rp, "--shape", str(tmp_path / "arc.svg")], "arcs"),
+        ([*m, *rp, "--step", "0"], "--step"),
+        ([*m, "--live", "sim", "--sweep"], "--sweep replays"),
+    ]
+    for args, words in cases:
+        res = runner.invoke(app, args)
+        assert res.exit_code == 2, (args, res.output)
+        assert len(res.stderr.strip().splitlines()) == 1 and words in res.stderr, res.stderr
+    assert not (tmp_path / "o.h5").exists()
