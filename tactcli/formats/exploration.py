@@ -61,9 +61,11 @@ def read(path: str | Path) -> tuple[dict[str, Any], dict[str, dict[str, np.ndarr
             for name in ("angle_error_deg", "position_error_mm", "closed"):
                 arr = read_array(f, f"metrics/{name}", ndim=1, kind="fbiu", finite=False)
                 n = len(arr) if n is None else n
-        for gname, g in f.items():
-            if isinstance(g, h5py.Group):
-                groups[gname] = {
-                    k: np.asarray(v[()]) for k, v in g.items() if isinstance(v, h5py.Dataset)
-                }
+
+        def collect(name: str, obj: h5py.Dataset | h5py.Group) -> None:
+            if isinstance(obj, h5py.Dataset) and "/" in name:
+                parent, leaf = name.rsplit("/", 1)
+                groups.setdefault(parent, {})[leaf] = np.asarray(obj[()])
+
+        f.visititems(collect)
         return attrs, groups

@@ -1,0 +1,1 @@
+"""`tactcli plot`: one function per paper figure, each reading earlier stages' files."""

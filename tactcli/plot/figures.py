@@ -1,0 +1,363 @@
+"""The paper's figures, one function per kind, drawn from result files only."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import matplotlib.pyplot as plt
+import numpy as np
+
+from tactcli.errors import UsageError
+from tactcli.formats import dataset, evaluation, exploration
+from tactcli.plot.style import ACTIVE, ERROR_CMAP, INK, PASSIVE, TAXEL_CMAP, save
+from tactcli.sensor import fingertip
+
+
+def _hold_mean(taps: np.ndarray) -> np.ndarray:
+    """Mean of each taxel over the middle of the tap (the hold), per tap (n, n_taxels)."""
+    s = taps.shape[1]
+    return np.asarray(taps[:, s // 4 : 3 * s // 4].astype(np.float64).mean(axis=1))
+
+
+def data_overview(inputs: list[Path], out: Path, every_deg: float = 20.0) -> Path:
+    """Fig. 5: each taxel's pressure across the positions, one panel per angle."""
+    ds = dataset.read(inputs[0])
+    angles = [
+        a
+        for a in ds.class_angle_deg
+        if np.isclose(a % every_deg, 0) or np.isclose(a % every_deg, every_deg)
+    ]
+    if not angles:
+        angles = list(ds.class_angle_deg[:1])
+    cols = min(6, len(angles))
+    rows = int(np.ceil(len(angles) / cols))
+    fig, axes = plt.subplots(
+        rows, cols, figsize=(2.3 * cols, 1.9 * rows), sharex=True, sharey=True, squeeze=False
+    )
+    colours = plt.get_cmap(TAXEL_CMAP)(np.linspace(0, 0.95, ds.taps.shape[2]))
+    for ax, a in zip(axes.ravel(), angles, strict=False):
+        sel = np.flatnonzero(np.isclose(ds.angle_deg, a))
+        order = sel[np.argsort(ds.position_mm[sel])]
+        m = _hold_mean(ds.taps[order])
+        for k in range(m.shape[1]):
+            ax.plot(ds.position_mm[order], m[:, k], color=colours[k], lw=1)
+        ax.set_title(f"{a:g} deg")
+    for ax in axes.ravel()[len(angles) :]:
+        ax.axis("off")
+    for ax in axes[-1]:
+        ax.set_xlabel("position (mm)")
+    for ax in axes[:, 0]:
+        ax.set_ylabel("pressure (counts)")
+    sm = plt.cm.ScalarMappable(cmap=TAXEL_CMAP, norm=plt.Normalize(0, ds.taps.shape[2] - 1))
+    fig.colorbar(sm, ax=axes, label="taxel", shrink=0.6)
+    fig.suptitle(
+        f"Tactile data across the edge ({Path(inputs[0]).name}): hold-phase mean "
+        "of each taxel; negative = over the object",
+        y=1.02,
+    )
+    return save(fig, out)
+
+
+def single_taps(inputs: list[Path], out: Path, angle_deg: float = 0.0) -> Path:
+    """Fig. 4: one tap on the surface, at the edge and in air, and the taxel layout."""
+    ds = dataset.read(inputs[0])
+    a = ds.class_angle_deg[np.argmin(np.abs((ds.class_angle_deg - angle_deg + 180) % 360 - 180))]
+    sel = np.flatnonzero(np.isclose(ds.angle_deg, a))
+    pos = ds.position_mm[sel]
+    picks = {
+        "flat surface": sel[np.argmin(pos)],
+        "edge": sel[np.argmin(np.abs(pos))],
+        "air": sel[np.argmax(pos)],
+    }
+    t = np.arange(ds.taps.shape[1]) / ds.sample_rate_hz
+    colours = plt.get_cmap(TAXEL_CMAP)(np.linspace(0, 0.95, ds.taps.shape[2]))
+    fig, axes = plt.subplots(
+        2, 3, figsize=(11, 6.4), gridspec_kw={"height_ratios": [1.2, 1]}, layout="constrained"
+    )
+    top = max(float(ds.taps[list(picks.values())].max()), 1.0)
+    xy = fingertip.TAXEL_POSITIONS_MM[:, [0, 2]] if ds.taps.shape[2] == 12 else None
+    sc = None
+    for j, (name, i) in enumerate(picks.items()):
+        ax = axes[0, j]
+        for k in range(ds.taps.shape[2]):
+            ax.plot(t, ds.taps[i, :, k], color=colours[k], lw=1, label=str(k))
+        ax.set_ylim(0, top * 1.05)
+        ax.set_title(f"({'ABC'[j]}) {name}: {ds.position_mm[i]:+.1f} mm, {a:g} deg")
+        ax.set_xlabel("time (s)")
+        if j == 0:
+            ax.set_ylabel("pressure (counts)")
+        lay = axes[1, j]
+        if xy is None:
+            lay.axis("off")
+            continue
+        m = _hold_mean(ds.taps[i : i + 1])[0]
+        sc = lay.scatter(
+            xy[:, 0], xy[:, 1], c=m, cmap="Greys", vmin=0, vmax=top, s=380, edgecolors=INK
+        )
+        for k, (x, z) in enumerate(xy):
+            lay.annotate(
+                str(k),
+                (x, z),
+                ha="center",
+                va="center",
+                fontsize=7,
+                color="white" if m[k] > 0.5 * top else INK,
+            )
+        lay.set_aspect("equal")
+        lay.set_xlabel("fingertip x (mm)")
+        lay.set_xlim(-23.5, -7.5)
+        lay.set_ylim(-7.5, 7.5)
+        lay.set_title(f"(D) taxel layout: {name}", fontsize=9)
+        if j == 0:
+            lay.set_ylabel("fingertip z (mm)")
+    axes[0, 2].legend(title="taxel", ncol=2, loc="center left", bbox_to_anchor=(1.02, 0.5))
+    if sc is not None:
+        fig.colorbar(sc, ax=axes[1, :], label="hold-phase pressure (counts)", shrink=0.8)
+    return save(fig, out)
+
+
+def ring(inputs: list[Path], out: Path, min_threshold: float = 0.5) -> Path:
+    """Fig. 9: passive angle error over angle x position as a ring, and by position.
+
+    Cells pool the trials of every threshold >= `min_threshold` (about 8 trials per
+    class and threshold otherwise).
+    """
+    ev = evaluation.read(inputs[0])
+    res = ev.modes["passive"]
+    use = res.thresholds >= min_threshold
+    if not use.any():
+        use = res.thresholds == res.thresholds.max()
+    err_t = np.nan_to_num(res.per_class["per_class_angle_error_deg"][use])
+    n_t = res.per_class["per_class_trials"][use]
+    n = n_t.sum(axis=0)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        err = (err_t * n_t).sum(axis=0) / n
+    ang = np.radians(ev.class_angle_deg)
+    pos = ev.class_position_mm
+    dpos = np.median(np.diff(pos)) if len(pos) > 1 else 1.0
+    da = np.median(np.diff(ang)) if len(ang) > 1 else 2 * np.pi
+    fig = plt.figure(figsize=(6.2, 8))
+    ax = fig.add_axes((0.08, 0.36, 0.8, 0.6), projection="polar")
+    th_edges = np.concatenate([ang - da / 2, [ang[-1] + da / 2]])
+    r0 = 10.0  # inner radius of the ring, in position units
+    r_edges = r0 + np.arange(len(pos) + 1) * dpos
+    mesh = ax.pcolormesh(
+        th_edges,
+        r_edges,
+        np.ma.masked_invalid(err.T),
+        cmap=ERROR_CMAP,
+        vmin=0,
+        vmax=90,
+        shading="flat",
+    )
+    ax.set_ylim(0, r_edges[-1])
+    ax.set_yticks([])
+    ax.grid(False)
+    for r, label in (
+        (r_edges[0], f"{pos[0] - dpos / 2:g} mm"),
+        (r0 + (0 - pos[0] + dpos / 2), "0 mm"),
+        (r_edges[-1], f"+{pos[-1] + dpos / 2:g} mm"),
+    ):
+        ax.annotate(
+            label,
+            (np.radians(100), r),
+            ha="center",
+            va="center",
+            fontsize=7,
+            bbox={"boxstyle": "round,pad=0.15", "fc": "white", "ec": "none", "alpha": 0.8},
+        )
+    ths = res.thresholds[use]
+    ax.set_title(
+        f"Passive angle error by class (θ {ths.min():g}-{ths.max():g} pooled)\n"
+        "inner ring: over the object, outer ring: air",
+        fontsize=9,
+    )
+    fig.colorbar(
+        mesh, ax=ax, label="mean absolute angle error (deg)", shrink=0.7, pad=0.1, extend="max"
+    )
+    bx = fig.add_axes((0.12, 0.06, 0.76, 0.22))
+    per_pos = np.nansum(err * n, axis=0) / np.maximum(n.sum(axis=0), 1)
+    bx.plot(pos, per_pos, "o-", color=PASSIVE)
+    best = int(np.argmin(per_pos))
+    bx.annotate(
+        f"best {per_pos[best]:.1f} deg at {pos[best]:+g} mm",
+        (pos[best], per_pos[best]),
+        xytext=(0, 25),
+        textcoords="offset points",
+        ha="center",
+        arrowprops={"arrowstyle": "->", "color": INK},
+    )
+    bx.set_xlabel("position class (mm)")
+    bx.set_ylabel("angle error (deg)")
+    bx.set_ylim(bottom=0)
+    return save(fig, out)
+
+
+def _acuity_from(inputs: list[Path]) -> tuple[dict[str, dict[str, np.ndarray]], str]:
+    p = Path(inputs[0])
+    attrs, groups = exploration.read(p) if _format(p) == "exploration" else ({}, {})
+    if groups:
+        if "sweep/passive" not in groups:
+            raise UsageError(f"{p} holds runs, not a sweep; give a sweep file (explore --sweep)")
+        out = {}
+        for mode in ("passive", "active"):
+            g = groups[f"sweep/{mode}"]
+            out[mode] = {
+                "thresholds": g["thresholds"],
+                "angle": g["angle_error_deg"][0],
+                "position": g["position_error_mm"][0],
+                "taps": g["taps_per_decision"][0],
+            }
+        return out, "contour-averaged, replayed circle"
+    ev = evaluation.read(p)
+    return {
+        m: {
+            "thresholds": r.thresholds,
+            "angle": r.summary["angle_error_deg"],
+            "position": r.summary["position_error_mm"],
+            "taps": r.summary["decision_taps"],
+        }
+        for m, r in ev.modes.items()
+    }, "single decisions, off-line Monte Carlo"
+
+
+def _format(p: Path) -> str:
+    import h5py
+
+    try:
+        with h5py.File(p, "r") as f:
+            v = f.attrs.get("tactcli_format", "")
+            return v.decode() if isinstance(v, bytes) else str(v)
+    except OSError as e:
+        raise UsageError(f"{p} is not a readable HDF5 file") from e
+
+
+def acuity(inputs: list[Path], out: Path) -> Path:
+    """Figs. 10 and 12: angle and position error against decision time, passive vs active."""
+    data, what = _acuity_from(inputs)
+    fig, axes = plt.subplots(1, 2, figsize=(9, 3.8), layout="constrained")
+    for mode, colour in (("passive", PASSIVE), ("active", ACTIVE)):
+        d = data[mode]
+        for ax, key in ((axes[0], "angle"), (axes[1], "position")):
+            ax.plot(d["taps"], d[key], "-", color=colour, label=mode, lw=1.5)
+            for th, marker in ((0.2, "o"), (0.9, "+")):
+                j = np.flatnonzero(np.isclose(d["thresholds"], th))
+                if j.size:
+                    ax.plot(
+                        d["taps"][j],
+                        d[key][j],
+                        marker,
+                        color=INK,
+                        ms=8,
+                        mfc="none",
+                        label=f"θ = {th:g}" if mode == "active" else None,
+                    )
+    for ax, key, unit, tag in ((axes[0], "angle", "deg", "A"), (axes[1], "position", "mm", "B")):
+        ax.set_xlabel("mean decision time (taps)")
+        ax.set_ylabel(f"{key} error ({unit})")
+        ax.set_ylim(bottom=0)
+        ax.set_xlim(left=0)
+        ax.set_title(f"({tag}) {key}")
+    axes[1].legend()
+    fig.suptitle(f"Acuity against decision time: {what}")
+    return save(fig, out)
+
+
+def strategies(inputs: list[Path], out: Path) -> Path:
+    """Figs. 13-14: contour-averaged errors against decision time, one line per alpha."""
+    _, groups = exploration.read(inputs[0])
+    names = [n for n in ("weighted-prior", "weighted-posterior") if f"sweep/{n}" in groups]
+    if not names:
+        raise UsageError(f"{inputs[0]} has no strategy sweep; run explore --sweep")
+    fig, axes = plt.subplots(
+        len(names), 2, figsize=(9.5, 3.6 * len(names)), squeeze=False, layout="constrained"
+    )
+    cmap = plt.get_cmap("viridis_r")
+    norm = plt.Normalize(0.0, 1.0)
+    for r, name in enumerate(names):
+        g = groups[f"sweep/{name}"]
+        for i, a in enumerate(g["alphas"]):
+            for ax, key in ((axes[r, 0], "angle_error_deg"), (axes[r, 1], "position_error_mm")):
+                ax.plot(
+                    g["taps_per_decision"][i], g[key][i], "-o", color=cmap(norm(a)), ms=3, lw=1.2
+                )
+        for ax, what, unit in ((axes[r, 0], "angle", "deg"), (axes[r, 1], "position", "mm")):
+            ax.set_xlabel("mean decision time (taps)")
+            ax.set_ylabel(f"{what} error ({unit})")
+            ax.set_ylim(bottom=0)
+            ax.set_xlim(left=0)
+            ax.set_title(f"{name}: {what}")
+        fig.colorbar(
+            plt.cm.ScalarMappable(cmap=cmap, norm=norm), ax=axes[r, :], label="α", shrink=0.9
+        )
+    fig.suptitle("Contour-averaged acuity with the sensorimotor strategies (replayed circle)")
+    return save(fig, out)
+
+
+def _trace_panels(inputs: list[Path], out: Path, taps: bool, title: str) -> Path:
+    cols = min(4, len(inputs))
+    rows = int(np.ceil(len(inputs) / cols))
+    fig, axes = plt.subplots(
+        rows, cols, figsize=(3.5 * cols, 3.7 * rows), squeeze=False, layout="constrained"
+    )
+    for ax, p in zip(axes.ravel(), inputs, strict=False):
+        attrs, groups = exploration.read(p)
+        if "runs" not in groups:
+            raise UsageError(f"{p} holds a sweep, not runs; give files from explore runs")
+        outline = np.asarray(json.loads(attrs["outline_json"]))
+        ring_ = np.vstack([outline, outline[:1]])
+        ax.plot(ring_[:, 0], ring_[:, 1], ":", color=INK, lw=1.2)
+        opts = json.loads(attrs["options_json"])
+        active = not opts.get("passive", False)
+        colour = ACTIVE if active else PASSIVE
+        runs = groups["runs"]
+        i = 0
+        if taps and len(groups.get("taps", {}).get("log", [])):
+            log = groups["taps"]["log"]
+            log = log[log[:, 0] == i]
+            ax.plot(
+                log[:, 3], log[:, 4], "o", ms=2.5, mfc="none", color=colour, alpha=0.35, mew=0.6
+            )
+        e = runs["edge_points"][i]
+        e = e[~np.isnan(e[:, 0])]
+        ax.plot(e[:, 0], e[:, 1], "-", color=INK if taps else colour, lw=1.3, zorder=3)
+        closed = bool(groups["metrics"]["closed"][i])
+        mode = attrs.get("mode", "")
+        ax.set_title(
+            f"{attrs.get('shape', '')}, {opts['strategy']}"
+            f"{', α ' + format(opts['alpha'], 'g') if opts['strategy'] != 'none' else ''}\n"
+            f"{'active' if active else 'passive'}, θ {opts['threshold']:g}, {mode}: "
+            f"{'closed' if closed else 'not closed'}",
+            fontsize=8,
+        )
+        ax.set_aspect("equal")
+        ax.set_xlabel("x (mm)")
+        ax.set_ylabel("y (mm)")
+    for ax in axes.ravel()[len(inputs) :]:
+        ax.axis("off")
+    fig.suptitle(title)
+    return save(fig, out)
+
+
+def contours(inputs: list[Path], out: Path) -> Path:
+    """Figs. 11 and 15: traced contours; circles mark every tap, the line the perceived edge."""
+    return _trace_panels(
+        inputs, out, taps=True, title="Traced contours: taps (circles) and perceived edge (line)"
+    )
+
+
+def shapes(inputs: list[Path], out: Path) -> Path:
+    """Fig. 16: built-in shapes traced live; the line is the perceived edge."""
+    return _trace_panels(inputs, out, taps=False, title="Shapes traced live (perceived edge)")
+
+
+KINDS = {
+    "data": data_overview,
+    "taps": single_taps,
+    "ring": ring,
+    "acuity": acuity,
+    "strategies": strategies,
+    "contours": contours,
+    "shapes": shapes,
+}

@@ -1,0 +1,52 @@
+"""Shared figure style: headless Agg, readable fonts, colour-blind-safe colours."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+
+import matplotlib.pyplot as plt
+
+#: Okabe-Ito colours, safe for the common colour-vision deficiencies.
+PASSIVE = "#D55E00"  # vermillion (the paper's red)
+ACTIVE = "#009E73"  # bluish green (the paper's green)
+INK = "#222222"
+TAXEL_CMAP = "viridis"
+ERROR_CMAP = "magma_r"
+
+plt.rcParams.update(
+    {
+        "font.size": 10,
+        "axes.titlesize": 10,
+        "axes.labelsize": 10,
+        "legend.fontsize": 8,
+        "xtick.labelsize": 8,
+        "ytick.labelsize": 8,
+        "figure.dpi": 110,
+        "savefig.dpi": 150,
+        "axes.spines.top": False,
+        "axes.spines.right": False,
+    }
+)
+
+
+def save(fig: plt.Figure, out: Path) -> Path:
+    """Write atomically: PNG by default, SVG or PDF by extension."""
+    import os
+    import tempfile
+
+    out = Path(out)
+    suffix = out.suffix.lower() or ".png"
+    fd, tmp = tempfile.mkstemp(prefix=f".{out.name}.", suffix=suffix, dir=out.parent or ".")
+    os.close(fd)
+    try:
+        fig.savefig(tmp, bbox_inches="tight", format=suffix.lstrip("."))
+        os.replace(tmp, out)
+    finally:
+        plt.close(fig)
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+    return out
