@@ -7,6 +7,7 @@ from pathlib import Path
 
 import matplotlib.pyplot as plt
 import numpy as np
+from matplotlib.colors import Normalize
 
 from tactcli.errors import UsageError
 from tactcli.formats import dataset, evaluation, exploration
@@ -49,7 +50,7 @@ def data_overview(inputs: list[Path], out: Path, every_deg: float = 20.0) -> Pat
         ax.set_xlabel("position (mm)")
     for ax in axes[:, 0]:
         ax.set_ylabel("pressure (counts)")
-    sm = plt.cm.ScalarMappable(cmap=TAXEL_CMAP, norm=plt.Normalize(0, ds.taps.shape[2] - 1))
+    sm = plt.cm.ScalarMappable(cmap=TAXEL_CMAP, norm=Normalize(0, ds.taps.shape[2] - 1))
     fig.colorbar(sm, ax=axes, label="taxel", shrink=0.6)
     fig.suptitle(
         f"Tactile data across the edge ({Path(inputs[0]).name}): hold-phase mean "
@@ -196,7 +197,7 @@ def ring(inputs: list[Path], out: Path, min_threshold: float = 0.5) -> Path:
 
 def _acuity_from(inputs: list[Path]) -> tuple[dict[str, dict[str, np.ndarray]], str]:
     p = Path(inputs[0])
-    attrs, groups = exploration.read(p) if _format(p) == "exploration" else ({}, {})
+    groups = exploration.read(p)[1] if _format(p) == "exploration" else {}
     if groups:
         if "sweep/passive" not in groups:
             raise UsageError(f"{p} holds runs, not a sweep; give a sweep file (explore --sweep)")
@@ -274,7 +275,7 @@ def strategies(inputs: list[Path], out: Path) -> Path:
         len(names), 2, figsize=(9.5, 3.6 * len(names)), squeeze=False, layout="constrained"
     )
     cmap = plt.get_cmap("viridis_r")
-    norm = plt.Normalize(0.0, 1.0)
+    norm = Normalize(0.0, 1.0)
     for r, name in enumerate(names):
         g = groups[f"sweep/{name}"]
         for i, a in enumerate(g["alphas"]):

@@ -9,6 +9,7 @@ import matplotlib
 matplotlib.use("Agg")
 
 import matplotlib.pyplot as plt
+from matplotlib.figure import Figure
 
 #: Okabe-Ito colours, safe for the common colour-vision deficiencies.
 PASSIVE = "#D55E00"  # vermillion (the paper's red)
@@ -33,7 +34,7 @@ plt.rcParams.update(
 )
 
 
-def save(fig: plt.Figure, out: Path) -> Path:
+def save(fig: Figure, out: Path) -> Path:
     """Write atomically: PNG by default, SVG or PDF by extension."""
     import os
     import tempfile
