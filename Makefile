@@ -7,15 +7,11 @@ PY     := $(VENV)/bin/python
 TACT   := $(VENV)/bin/tactcli
 STAMP  := $(VENV)/.installed
 
-# QUICK=1: a small grid and few trials, for smoke tests (about a minute).
+# QUICK=1: a small grid and few trials, for smoke tests (under a minute).
 ifeq ($(QUICK),1)
-OUT       := data/quick
-GRID      := --angle-step 30 --n-angles 12
-EVAL_OPTS := --trials 1000
+PIPELINE := pipelines/quick.toml
 else
-OUT       := data
-GRID      :=
-EVAL_OPTS :=
+PIPELINE := pipelines/paper.toml
 endif
 
 .PHONY: install test lint reproduce benchmark clean
@@ -37,28 +33,16 @@ lint: $(STAMP)
 	$(VENV)/bin/ruff format --check tactcli tests benchmarks
 	$(VENV)/bin/mypy tactcli
 
-# The study, stage by stage; Make skips a stage whose inputs are older than its output.
-$(OUT)/train.h5: $(STAMP)
-	mkdir -p $(OUT)
-	$(TACT) collect --out $@ --seed 1 $(GRID) --force
-
-$(OUT)/test.h5: $(STAMP)
-	mkdir -p $(OUT)
-	$(TACT) collect --out $@ --seed 2 $(GRID) --force
-
-$(OUT)/model.h5: $(OUT)/train.h5 $(OUT)/test.h5
-	$(TACT) train $(OUT)/train.h5 --test $(OUT)/test.h5 --out $@ --force
-
-$(OUT)/evaluation.h5: $(OUT)/model.h5 $(OUT)/test.h5
-	$(TACT) evaluate $(OUT)/test.h5 --model $(OUT)/model.h5 --out $@ \
-		--csv $(OUT)/evaluation.csv $(EVAL_OPTS) --force
-
-reproduce: $(OUT)/evaluation.h5
+# The study, stage by stage (pipelines/*.toml): unchanged stages are skipped, and a re-run
+# says why a stage ran again. The report lands in reports/REPORT.md.
+reproduce: $(STAMP)
+	$(TACT) pipeline $(PIPELINE)
 
 benchmark: $(STAMP)
 	$(PY) benchmarks/bench_simulator.py
 	$(PY) benchmarks/bench_train.py
 	$(PY) benchmarks/bench_evaluate.py
+	$(PY) benchmarks/bench_explore.py
 
 clean:
-	rm -rf data/*.h5 data/*.csv data/quick
+	rm -rf data/*.h5 data/*.csv data/quick reports

@@ -5,7 +5,7 @@ from __future__ import annotations
 import typer
 
 from tactcli import __version__
-from tactcli.cli import collect, evaluate, explore, info, plot, train
+from tactcli.cli import collect, evaluate, explore, info, pipeline, plot, train
 from tactcli.cli.common import state
 
 app = typer.Typer(
@@ -38,6 +38,7 @@ app.command("train")(train.train)
 app.command("evaluate")(evaluate.evaluate)
 app.command("explore")(explore.explore)
 app.command("plot")(plot.plot)
+app.command("pipeline")(pipeline.pipeline)
 app.command("info")(info.info)
 
 

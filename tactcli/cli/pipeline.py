@@ -1,0 +1,29 @@
+"""`tactcli pipeline FILE`: run a study's stages (skipping unchanged ones) and write its report."""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+from tactcli.cli.common import console, handle_errors, out
+
+
+@handle_errors
+def pipeline(
+    path: Annotated[Path, typer.Argument(help="Pipeline file, e.g. pipelines/paper.toml.")],
+    force: Annotated[bool, typer.Option(help="Re-run every stage.")] = False,
+) -> None:
+    """Run the study stage by stage and write <reports>/REPORT.md."""
+    from tactcli.pipeline import report, runner, spec
+
+    study = spec.load(path)
+    t0 = time.perf_counter()
+    results = runner.run(study, log=lambda m: console.print(m, markup=False), force=force)
+    rep = report.write(study, results, time.perf_counter() - t0)
+    out.print(
+        f"wrote {rep} ({sum(r.ran for r in results)} of {len(results)} stages ran, "
+        f"{time.perf_counter() - t0:.1f} s)"
+    )

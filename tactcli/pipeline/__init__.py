@@ -1,0 +1,1 @@
+"""`tactcli pipeline`: run a study defined as data (pipelines/*.toml) and write its report."""

@@ -1,0 +1,223 @@
+"""reports/REPORT.md: every headline figure of the paper beside tactcli's measurement.
+
+The paper's values are those of its Secs. 4.1-4.3 (the project's paper-results notes);
+every measured value is read from the result files, never recomputed.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import platform
+import tempfile
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from tactcli import __version__
+from tactcli.formats import evaluation, exploration
+from tactcli.pipeline.runner import StageResult, read_lock
+from tactcli.pipeline.spec import Study
+
+PAPER = {
+    "P1": ("passive, best position class: angle error", "3.7°"),
+    "P2": ("passive, all positions, best over thresholds: angle / position", "12.2° / 0.8 mm"),
+    "P3": ("active (fixation), best over thresholds: angle / position", "3.3° / 0.2 mm"),
+    "P4": ("active: taps to get close to the minimum errors", "~5"),
+    "P5": ("contour following, replayed circle, passive: angle / position", "~27° / ~6 mm"),
+    "P6": ("contour following, replayed circle, active: angle / position", "~4° / ~0.2 mm"),
+    "P7": ("weighted prior, best: angle / position (taps)", "2.6° / 0.15 mm (just above 1 tap)"),
+    "P8": ("weighted posterior, best: angle / position (taps)", "1.4° / 0.04 mm (2-3 taps)"),
+    "P9": (
+        "live circle: passive θ 0.2, 0.9 and active θ 0.2 fail; active θ 0.9 completes",
+        "qualitative",
+    ),
+    "P10": ("live 2 cm, 4 cm circles and tape holder traced at θ 0.85", "qualitative"),
+    "P11": ("live strategies, α ∈ {0, 0.7, 1}: best angle error for both", "1.98°"),
+}
+
+
+def _evaluation_rows(path: Path) -> dict[str, str]:
+    ev = evaluation.read(path)
+    p, a = ev.modes["passive"], ev.modes["active"]
+    # Per position class, pooling angles and the thresholds >= 0.5 (as the ring figure
+    # does): a single threshold leaves too few trials per class for a fair minimum.
+    use = p.thresholds >= 0.5
+    if not use.any():
+        use = p.thresholds == p.thresholds.max()
+    err = np.nan_to_num(p.per_class["per_class_angle_error_deg"][use])
+    n = p.per_class["per_class_trials"][use]
+    per_pos = (err * n).sum(axis=(0, 1)) / np.maximum(n.sum(axis=(0, 1)), 1)
+    j = int(np.argmin(per_pos))
+    pos = ev.class_position_mm
+    ths = p.thresholds[use]
+    rows = {
+        "P1": f"{per_pos[j]:.1f}° (position class {pos[j]:+g} mm; θ {ths.min():g}-"
+        f"{ths.max():g} pooled, {int(n.sum(axis=(0, 1))[j])} trials)"
+    }
+    for key, res in (("P2", p), ("P3", a)):
+        s = res.summary
+        i, k = int(np.argmin(s["angle_error_deg"])), int(np.argmin(s["position_error_mm"]))
+        rows[key] = (
+            f"{s['angle_error_deg'][i]:.1f}° / {s['position_error_mm'][k]:.2f} mm "
+            f"(θ {res.thresholds[i]:g} / {res.thresholds[k]:g})"
+        )
+    s = a.summary
+    best = s["angle_error_deg"].min()
+    near = np.flatnonzero(s["angle_error_deg"] <= 1.5 * best)
+    i = near[np.argmin(s["decision_taps"][near])]
+    rows["P4"] = (
+        f"{s['decision_taps'][i]:.1f} taps to within 1.5x of the minimum "
+        f"({s['angle_error_deg'][i]:.1f}° at θ {a.thresholds[i]:g}; "
+        f"{100 * s['capped_fraction'][-1]:.0f} % of θ {a.thresholds[-1]:g} trials "
+        "hit the tap cap)"
+    )
+    rows["fixation"] = f"{ev.fixation_mm:+g} mm (class {ev.fixation_class})"
+    return rows
+
+
+def _sweep_rows(path: Path) -> dict[str, str]:
+    _, g = exploration.read(path)
+    rows = {}
+    for key, mode in (("P5", "passive"), ("P6", "active")):
+        s = g[f"sweep/{mode}"]
+        rows[key] = (
+            f"{np.nanmin(s['angle_error_deg']):.1f}° / {np.nanmin(s['position_error_mm']):.2f} mm"
+        )
+    for key, name in (("P7", "weighted-prior"), ("P8", "weighted-posterior")):
+        s = g[f"sweep/{name}"]
+        err = np.where(s["alphas"][:, None] > 0, s["angle_error_deg"], np.inf)  # alpha 0 = none
+        i, j = np.unravel_index(np.argmin(err), err.shape)
+        rows[key] = (
+            f"{s['angle_error_deg'][i, j]:.1f}° / {s['position_error_mm'][i, j]:.2f} mm "
+            f"({s['taps_per_decision'][i, j]:.1f} taps; α {s['alphas'][i]:g}, "
+            f"θ {s['thresholds'][j]:g})"
+        )
+    rows["sweep_grid"] = (
+        f"{len(g['sweep/weighted-prior']['alphas'])} α x {len(g['sweep/passive']['thresholds'])} θ"
+    )
+    return rows
+
+
+def _run_summary(path: Path) -> dict[str, Any]:
+    attrs, g = exploration.read(path)
+    opts = json.loads(attrs["options_json"])
+    m = g["metrics"]
+    return {
+        "shape": attrs.get("shape"),
+        "strategy": opts["strategy"],
+        "alpha": opts["alpha"],
+        "threshold": opts["threshold"],
+        "active": not opts["passive"],
+        "closed": bool(m["closed"][0]),
+        "angle": float(m["angle_error_deg"][0]),
+        "position": float(m["position_error_mm"][0]),
+        "taps": float(m["taps_per_decision"][0]),
+        "lost": json.loads(attrs["lost_reasons"])[0]
+        if isinstance(attrs.get("lost_reasons"), str)
+        else "",
+    }
+
+
+def _live_rows(report: dict[str, Any]) -> dict[str, str]:
+    rows = {}
+    if report.get("live_circle"):
+        parts = []
+        for f in report["live_circle"]:
+            r = _run_summary(Path(f))
+            parts.append(
+                f"{'active' if r['active'] else 'passive'} θ {r['threshold']:g}: "
+                f"{'completes' if r['closed'] else 'fails'}"
+            )
+        rows["P9"] = "; ".join(parts)
+    if report.get("live_shapes"):
+        parts = []
+        for f in report["live_shapes"]:
+            r = _run_summary(Path(f))
+            parts.append(
+                f"{r['shape']}: {'traced' if r['closed'] else 'not closed'} "
+                f"({r['angle']:.1f}°, {r['position']:.2f} mm)"
+            )
+        rows["P10"] = "; ".join(parts)
+    if report.get("live_strategies"):
+        best: dict[str, tuple[float, float]] = {}
+        for f in report["live_strategies"]:
+            r = _run_summary(Path(f))
+            if r["alpha"] > 0:
+                cur = best.get(r["strategy"], (np.inf, 0.0))
+                if r["angle"] < cur[0]:
+                    best[r["strategy"]] = (r["angle"], r["alpha"])
+        rows["P11"] = "; ".join(f"{k}: {v[0]:.2f}° (α {v[1]:g})" for k, v in sorted(best.items()))
+    return rows
+
+
+def write(study: Study, results: list[StageResult], seconds: float) -> Path:
+    rep = study.report
+    measured: dict[str, str] = {}
+    if rep.get("evaluation"):
+        measured.update(_evaluation_rows(Path(rep["evaluation"])))
+    if rep.get("sweep"):
+        measured.update(_sweep_rows(Path(rep["sweep"])))
+    measured.update(_live_rows(rep))
+    lock = read_lock(study)
+    import h5py
+    import matplotlib
+    import numpy
+
+    lines = [
+        f"# tactcli reproduction report: {study.name}",
+        "",
+        "Martinez-Hernandez et al., *Active sensorimotor control for tactile exploration*, "
+        "Robotics and Autonomous Systems 87 (2017), reproduced on tactcli's simulated iCub "
+        "fingertip (no rig). Pipeline: "
+        f"`{study.path}`; written {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}.",
+        "",
+        "## Headline figures",
+        "",
+        "| id | what | paper | tactcli |",
+        "|---|---|---|---|",
+    ]
+    for key, (what, paper) in PAPER.items():
+        lines.append(f"| {key} | {what} | {paper} | {measured.get(key, 'not run in this study')} |")
+    lines += [
+        "",
+        f"Fixation position used by active perception: {measured.get('fixation', '?')}.",
+        f"Contour sweep grid: {measured.get('sweep_grid', '?')} "
+        "(the paper's 21 x 21 x 5,000 contours is out of reach here: see "
+        "docs/exploration.md).",
+        "",
+        "Where the numbers differ from the paper's and why: docs/simulator.md (how the "
+        "defaults were chosen) and docs/exploration.md.",
+        "",
+        "## Figures",
+        "",
+    ]
+    for fig in rep.get("figures", []):
+        rel = os.path.relpath(fig["file"], study.reports)
+        lines += [f"### {fig['caption']}", "", f"![{fig['caption']}]({rel})", ""]
+    lines += ["## Stages", "", "| stage | command | time (s) | this run |", "|---|---|---|---|"]
+    ran = {r.name: r for r in results}
+    for stage in study.stages:
+        r = ran.get(stage.name)
+        t = r.seconds if r else float(lock.get(stage.name, {}).get("seconds", 0.0))
+        what = (f"ran ({r.reason})" if r.ran else "skipped (up to date)") if r else "-"
+        lines.append(f"| {stage.name} | `tactcli {' '.join(stage.run)}` | {t:.1f} | {what} |")
+    lines += [
+        "",
+        f"Total wall time of this run: {seconds:.1f} s.",
+        "",
+        "## Versions",
+        "",
+        f"tactcli {__version__}; Python {platform.python_version()}; numpy "
+        f"{numpy.__version__}; h5py {h5py.__version__}; matplotlib {matplotlib.__version__}; "
+        f"{platform.machine()}, {os.cpu_count()} cores.",
+        "",
+    ]
+    out = study.reports / "REPORT.md"
+    fd, tmp = tempfile.mkstemp(prefix=".REPORT.", dir=study.reports)
+    with os.fdopen(fd, "w") as f:
+        f.write("\n".join(lines))
+    os.replace(tmp, out)
+    return out

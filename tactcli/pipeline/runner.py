@@ -1,0 +1,113 @@
+"""Run a study's stages in order, skipping those whose command and inputs are unchanged.
+
+Each stage's command, input hashes and time are kept in `<reports>/pipeline.lock.json`
+(like DVC's lock file), so a re-run says why a stage ran again.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+import tempfile
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from tactcli.errors import RunError
+from tactcli.formats.common import sha256_file
+from tactcli.pipeline.spec import Stage, Study
+
+
+@dataclass
+class StageResult:
+    name: str
+    ran: bool
+    reason: str
+    seconds: float
+
+
+def lock_path(study: Study) -> Path:
+    return study.reports / "pipeline.lock.json"
+
+
+def read_lock(study: Study) -> dict[str, Any]:
+    p = lock_path(study)
+    if not p.exists():
+        return {}
+    try:
+        return dict(json.loads(p.read_text()))
+    except ValueError:
+        return {}
+
+
+def _write_lock(study: Study, lock: dict[str, Any]) -> None:
+    p = lock_path(study)
+    p.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=".lock.", dir=p.parent)
+    with os.fdopen(fd, "w") as f:
+        json.dump(lock, f, indent=1, sort_keys=True)
+    os.replace(tmp, p)
+
+
+def _why(stage: Stage, entry: dict[str, Any] | None, deps: dict[str, str]) -> str | None:
+    """Why the stage must run, or None when it is up to date."""
+    if entry is None:
+        return "never ran"
+    missing = [o for o in stage.outs if not Path(o).exists()]
+    if missing:
+        return f"output {missing[0]} is missing"
+    if entry.get("run") != stage.run:
+        return "its command changed"
+    for d, h in deps.items():
+        if entry.get("deps", {}).get(d) != h:
+            return f"input {d} changed"
+    return None
+
+
+def run(study: Study, log: Callable[[str], None] = print, force: bool = False) -> list[StageResult]:
+    lock = read_lock(study)
+    study.data.mkdir(parents=True, exist_ok=True)
+    study.reports.mkdir(parents=True, exist_ok=True)
+    results = []
+    for stage in study.stages:
+        for d in stage.deps:
+            if not Path(d).exists():
+                raise RunError(
+                    f"stage {stage.name}: input {d} does not exist; an earlier stage "
+                    "should make it: check the pipeline file"
+                )
+        deps = {d: sha256_file(d) for d in stage.deps}
+        reason = "forced" if force else _why(stage, lock.get(stage.name), deps)
+        if reason is None:
+            log(f"[{stage.name}] up to date")
+            results.append(
+                StageResult(
+                    stage.name, False, "up to date", float(lock[stage.name].get("seconds", 0.0))
+                )
+            )
+            continue
+        log(f"[{stage.name}] runs: {reason}")
+        for o in stage.outs:
+            Path(o).parent.mkdir(parents=True, exist_ok=True)
+        t0 = time.perf_counter()
+        argv = [sys.executable, "-m", "tactcli", *stage.run, "--force"]
+        proc = subprocess.run(argv, capture_output=True, text=True)
+        took = time.perf_counter() - t0
+        if proc.returncode != 0:
+            tail = (proc.stderr or proc.stdout).strip().splitlines()[-1:] or ["(no output)"]
+            raise RunError(f"stage {stage.name} failed ({' '.join(stage.run[:2])} ...): {tail[0]}")
+        lock[stage.name] = {
+            "run": stage.run,
+            "deps": deps,
+            "outs": stage.outs,
+            "seconds": took,
+            "finished_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
+        }
+        _write_lock(study, lock)
+        log(f"[{stage.name}] done in {took:.1f} s")
+        results.append(StageResult(stage.name, True, reason, took))
+    return results

@@ -1,0 +1,147 @@
+"""Plots from small real result files, and the quick study end to end through the pipeline."""
+
+from __future__ import annotations
+
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+from typer.testing import CliRunner
+
+from tactcli.cli import app
+from tactcli.pipeline import spec
+
+runner = CliRunner()
+ROOT = Path(__file__).resolve().parents[1]
+
+
+@pytest.fixture(scope="module")
+def results(small_data: dict[str, Path], tmp_path_factory: pytest.TempPathFactory) -> dict:
+    d = tmp_path_factory.mktemp("results")
+    m, t = str(small_data["model"]), str(small_data["test"])
+    cmds = {
+        "ev": ["evaluate", t, "--model", m, "--trials", "200", "--thresholds", "0,0.2,0.9"],
+        "sweep": [
+            "explore",
+            "--model",
+            m,
+            "--replay",
+            t,
+            "--sweep",
+            "--contours",
+            "3",
+            "--alphas",
+            "0,0.5",
+            "--thresholds",
+            "0.2,0.9",
+            "--delta",
+            "30",
+        ],
+        "run": ["explore", "--model", m, "--replay", t, "--delta", "30", "--max-decisions", "20"],
+        "live": [
+            "explore",
+            "--model",
+            m,
+            "--live",
+            "sim",
+            "--shape",
+            "circle-2cm",
+            "--delta",
+            "30",
+            "--max-decisions",
+            "15",
+        ],
+    }
+    out = {}
+    for k, args in cmds.items():
+        out[k] = d / f"{k}.h5"
+        res = runner.invoke(app, [*args, "--out", str(out[k])])
+        assert res.exit_code == 0, res.output
+    out.update(small_data)
+    return out
+
+
+@pytest.mark.parametrize(
+    ("kind", "inputs"),
+    [
+        ("data", ["train"]),
+        ("taps", ["train"]),
+        ("ring", ["ev"]),
+        ("acuity", ["ev"]),
+        ("acuity", ["sweep"]),
+        ("strategies", ["sweep"]),
+        ("contours", ["run", "live"]),
+        ("shapes", ["live"]),
+    ],
+)
+def test_each_plot_kind_writes_an_image(
+    results: dict, tmp_path: Path, kind: str, inputs: list[str]
+) -> None:
+    for suffix in (".png", ".svg"):
+        out = tmp_path / f"{kind}{suffix}"
+        res = runner.invoke(
+            app, ["plot", kind, *(str(results[i]) for i in inputs), "--out", str(out)]
+        )
+        assert res.exit_code == 0, res.output
+        head = out.read_bytes()[:8]
+        assert out.stat().st_size > 5000
+        assert (
+            head.startswith(b"\x89PNG") if suffix == ".png" else b"<?xml" in head or b"<svg" in head
+        )
+
+
+def test_plot_bad_input(results: dict, tmp_path: Path) -> None:
+    cases = [
+        (["plot", "strategies", str(results["run"])], "no strategy sweep"),
+        (["plot", "acuity", str(results["run"])], "holds runs"),
+        (["plot", "contours", str(results["sweep"])], "holds a sweep"),
+        (["plot", "ring", str(tmp_path / "none.h5")], "does not exist"),
+        (["plot", "ring", str(results["ev"]), "--out", str(tmp_path / "x.gif")], ".png, .svg"),
+    ]
+    for args, words in cases:
+        if "--out" not in args:
+            args = [*args, "--out", str(tmp_path / "x.png")]
+        res = runner.invoke(app, args)
+        assert res.exit_code == 2, (args, res.output)
+        assert words in res.stderr, res.stderr
+
+
+def test_pipeline_file_errors(tmp_path: Path) -> None:
+    bad = tmp_path / "bad.toml"
+    bad.write_text("[study]\nname = 'x'\n")
+    res = runner.invoke(app, ["pipeline", str(bad)])
+    assert res.exit_code == 2 and "no [[stage]]" in res.stderr
+    bad.write_text("[[stage]\n")
+    res = runner.invoke(app, ["pipeline", str(bad)])
+    assert res.exit_code == 2 and "not valid TOML" in res.stderr
+    study = spec.load(ROOT / "pipelines" / "paper.toml")
+    assert [s.name for s in study.stages][:4] == [
+        "collect-train",
+        "collect-test",
+        "train",
+        "evaluate",
+    ]
+    assert all("{" not in arg for s in study.stages for arg in s.run)
+
+
+def test_quick_study_end_to_end_and_skips_unchanged_stages(tmp_path: Path) -> None:
+    """`make reproduce QUICK=1`'s pipeline, run as a subprocess in a scratch copy."""
+    work = tmp_path / "w"
+    (work / "pipelines").mkdir(parents=True)
+    shutil.copy(ROOT / "pipelines" / "quick.toml", work / "pipelines" / "quick.toml")
+    cmd = [sys.executable, "-m", "tactcli", "pipeline", "pipelines/quick.toml"]
+    first = subprocess.run(cmd, cwd=work, capture_output=True, text=True, timeout=300)
+    assert first.returncode == 0, first.stderr[-2000:]
+    report = (work / "reports" / "quick" / "REPORT.md").read_text()
+    for key in [f"| P{i} |" for i in range(1, 12)]:
+        assert key in report
+    assert "![Fig. 9" in report and (work / "reports" / "quick" / "fig09_ring.png").exists()
+    again = subprocess.run(cmd, cwd=work, capture_output=True, text=True, timeout=300)
+    assert again.returncode == 0
+    assert "[train] up to date" in again.stderr and "runs:" not in again.stderr
+    (work / "data" / "quick" / "evaluation.h5").unlink()
+    third = subprocess.run(cmd, cwd=work, capture_output=True, text=True, timeout=300)
+    assert "[evaluate] runs: output data/quick/evaluation.h5 is missing" in third.stderr
+    assert "[plot-fig09_ring] runs: input data/quick/evaluation.h5 changed" in third.stderr
