@@ -5,7 +5,7 @@ from __future__ import annotations
 import typer
 
 from tactcli import __version__
-from tactcli.cli import collect, evaluate, explore, info, pipeline, plot, train
+from tactcli.cli import collect, evaluate, explore, info, pipeline, plot, sensor, train
 from tactcli.cli.common import state
 
 app = typer.Typer(
@@ -40,6 +40,7 @@ app.command("explore")(explore.explore)
 app.command("plot")(plot.plot)
 app.command("pipeline")(pipeline.pipeline)
 app.command("info")(info.info)
+app.add_typer(sensor.app, name="sensor")
 
 
 def main() -> None:

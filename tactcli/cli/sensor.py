@@ -1,0 +1,87 @@
+"""`tactcli sensor`: decode CAN logs of the iCub skin, and watch taxels live."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated
+
+import numpy as np
+import typer
+from rich.live import Live
+from rich.table import Table
+
+from tactcli.cli.common import console, handle_errors, out
+from tactcli.formats.common import check_output
+
+app = typer.Typer(
+    help="The iCub fingertip over CAN: decode logs, monitor taxels.", no_args_is_help=True
+)
+
+
+@app.command("decode")
+@handle_errors
+def decode(
+    log: Annotated[Path, typer.Argument(help="CAN log written by python-can (.blf, .asc, ...).")],
+    out_path: Annotated[Path, typer.Option("--out", "-o", help="HDF5 file of readings.")],
+    force: Annotated[bool, typer.Option(help="Overwrite an existing output.")] = False,
+) -> None:
+    """Reassemble the skin frames of a CAN log into readings."""
+    from tactcli.sensor.decode import decode_log, write
+
+    check_output(out_path, force)
+    d = decode_log(log)
+    write(out_path, d, log)
+    pairs = sorted({(int(b), int(t)) for b, t in zip(d.board, d.triangle, strict=True)})
+    faults = ", ".join(f"{k} {v}" for k, v in d.faults.items() if v) or "none"
+    out.print(
+        f"wrote {out_path}: {len(d.readings)} readings from "
+        f"{', '.join(f'board {b} triangle {t}' for b, t in pairs) or 'no board'}; "
+        f"frames not assembled: {faults}"
+    )
+
+
+@app.command("monitor")
+@handle_errors
+def monitor(
+    can_interface: Annotated[str, typer.Option(help="python-can interface.")] = "socketcan",
+    can_channel: Annotated[str, typer.Option(help="python-can channel.")] = "can0",
+    can_bitrate: Annotated[int, typer.Option(help="Bitrate, bit/s.")] = 1_000_000,
+    board: Annotated[int, typer.Option(help="MTB board address (hand: 14).")] = 14,
+    triangle: Annotated[int, typer.Option(help="Fingertip: 0 index .. 4 thumb.")] = 0,
+    can_configure: Annotated[bool, typer.Option(help="Send the board set-up commands.")] = False,
+    count: Annotated[int, typer.Option(help="Stop after this many readings (0: Ctrl-C).")] = 0,
+) -> None:
+    """Show live taxel pressures (baseline measured over the first 50 readings)."""
+    from tactcli.sensor.can_sensor import CanConfig, CanSensor
+
+    s = CanSensor(
+        CanConfig(
+            interface=can_interface,
+            channel=can_channel,
+            bitrate=can_bitrate,
+            board=board,
+            triangle=triangle,
+            configure=can_configure,
+        )
+    )
+    try:
+        s.calibrate(min(50, count) if count else 50)
+        n = 0
+        last = np.zeros(12, dtype=np.uint8)
+        with Live(console=console, refresh_per_second=10, transient=True) as live:
+            while not count or n < count:
+                r = s.read_reading()
+                last = np.asarray(
+                    np.clip(np.rint(255.0 - np.array(r.raw) - s.baseline), 0, 255), dtype=np.uint8
+                )
+                t = Table(title=f"board {board} triangle {triangle}: reading {n + 1}")
+                for k in range(12):
+                    t.add_column(str(k), justify="right")
+                t.add_row(*(str(int(v)) for v in last))
+                live.update(t)
+                n += 1
+        out.print("pressure " + " ".join(f"{int(v):3d}" for v in last))
+    except KeyboardInterrupt:
+        pass
+    finally:
+        s.close()

@@ -1,0 +1,185 @@
+"""The iCub fingertip read over CAN with python-can: readings, baseline, taps.
+
+Any python-can interface works (`interface`, `channel`, `bitrate`, or a python-can
+config file). Every frame received can also go to a CAN log (.blf, .asc, ...) beside
+the dataset, so a run can be decoded again later (`tactcli sensor decode`).
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from tactcli.errors import RunError, UsageError
+from tactcli.sensor import skin_can
+
+
+@dataclass(frozen=True)
+class CanConfig:
+    interface: str = "virtual"
+    channel: str = "tactcli"
+    bitrate: int = 1_000_000
+    board: int = skin_can.HAND_BOARD
+    triangle: int = 0  # 0..4: index, middle, ring, little, thumb
+    period_s: float = 0.02  # 50 Hz, as the paper samples
+    configure: bool = False  # send SET_BRD_CFG / SET_TRIANG_CFG / SET_TXMODE first
+    noload: int = skin_can.NOLOAD
+    log: Path | None = None  # write every received frame here (.blf, .asc, ...)
+    stall_s: float | None = None  # no reading for this long is a stalled bus
+
+
+def open_bus(cfg: CanConfig) -> Any:
+    import can
+
+    try:
+        return can.Bus(interface=cfg.interface, channel=cfg.channel, bitrate=cfg.bitrate)
+    except (can.CanError, ValueError, ImportError, OSError) as e:
+        raise UsageError(
+            f"cannot open CAN interface {cfg.interface!r} channel {cfg.channel!r} "
+            f"({e}); check --can-interface and --can-channel"
+        ) from e
+
+
+class CanSensor:
+    """Reads one fingertip (board, triangle) and turns raw readings into pressure taps."""
+
+    def __init__(self, cfg: CanConfig, bus: Any | None = None) -> None:
+        self.cfg = cfg
+        self.bus = bus if bus is not None else open_bus(cfg)
+        self.reassembler = skin_can.Reassembler()
+        self.baseline = np.full(skin_can.N_TAXELS, 255.0 - cfg.noload)
+        self.logger: Any = None
+        if cfg.log is not None:
+            import can
+
+            self.logger = can.Logger(str(cfg.log))
+        if cfg.configure:
+            self.configure()
+
+    @property
+    def stall_s(self) -> float:
+        return self.cfg.stall_s if self.cfg.stall_s is not None else 5 * self.cfg.period_s + 0.1
+
+    def configure(self) -> None:
+        import can
+
+        for cid, data in skin_can.board_config_commands(
+            self.cfg.board, round(1e3 * self.cfg.period_s), self.cfg.noload
+        ):
+            self.bus.send(can.Message(arbitration_id=cid, data=data, is_extended_id=False))
+
+    def read_reading(self) -> skin_can.Reading:
+        """The next complete reading of this fingertip; a silent bus is an error."""
+        deadline = time.monotonic() + self.stall_s
+        while True:
+            left = deadline - time.monotonic()
+            msg = self.bus.recv(timeout=max(left, 0.0)) if left > 0 else None
+            if msg is None:
+                raise RunError(
+                    f"CAN bus stalled: no reading from board {self.cfg.board} triangle "
+                    f"{self.cfg.triangle} for {self.stall_s:.2f} s; check the cable, bitrate "
+                    "and that the board transmits (--can-configure)"
+                )
+            if self.logger is not None:
+                self.logger(msg)
+            r = self.reassembler.feed(
+                msg.arbitration_id, msg.data, msg.timestamp, msg.is_extended_id
+            )
+            if r is not None and r.board == self.cfg.board and r.triangle == self.cfg.triangle:
+                return r
+
+    def calibrate(self, n: int = 50) -> np.ndarray:
+        """Baseline = mean of 255 - raw at no load, as the robot's skin software does."""
+        raw = np.array([self.read_reading().raw for _ in range(n)], dtype=np.float64)
+        self.baseline = 255.0 - raw.mean(axis=0)
+        return self.baseline
+
+    def read_tap(self, n_samples: int = 100) -> np.ndarray:
+        """One tap: the next n_samples readings as pressure counts (n_samples, 12) uint8."""
+        raw = np.array([self.read_reading().raw for _ in range(n_samples)])
+        return skin_can.pressure_from_raw(raw, self.baseline)
+
+    def close(self) -> None:
+        if self.logger is not None:
+            self.logger.stop()
+        self.bus.shutdown()
+
+
+class VirtualMTB:
+    """An emulated MTB board on python-can's in-process `virtual` bus.
+
+    It publishes readings as the real board does (two frames each, raw convention)
+    and applies the polling commands it receives. Faults can be injected per reading.
+    """
+
+    def __init__(
+        self,
+        channel: str,
+        board: int = skin_can.HAND_BOARD,
+        triangle: int = 0,
+        noload: int = skin_can.NOLOAD,
+    ) -> None:
+        import can
+
+        self.bus = can.Bus(interface="virtual", channel=channel)
+        self.board = board
+        self.triangle = triangle
+        self.noload = noload
+        self.transmitting = True
+        self.config: dict[str, bytes] = {}
+        self.time = 0.0
+
+    def poll_commands(self) -> None:
+        """Apply polling commands sent to this board (SET_BRD_CFG sets the no-load level)."""
+        while (msg := self.bus.recv(timeout=0.0)) is not None:
+            if msg.arbitration_id != (skin_can.POLLING << 8) | self.board or not msg.data:
+                continue
+            cmd = msg.data[0]
+            self.config[hex(cmd)] = bytes(msg.data)
+            if cmd == skin_can.SET_BRD_CFG and len(msg.data) >= 4:
+                self.noload = msg.data[3]
+            if cmd == skin_can.SET_TXMODE:
+                self.transmitting = True
+
+    def publish(
+        self,
+        pressure: np.ndarray,
+        period_s: float = 0.02,
+        drop_frame_b: set[int] | None = None,
+        garble: set[int] | None = None,
+        stop_after: int | None = None,
+        error_bits: int = 0,
+    ) -> None:
+        """Send readings for pressures (n, 12) in counts; faults by reading index."""
+        import can
+
+        self.poll_commands()
+        cid = skin_can.skin_id(self.board, self.triangle)
+        raw = skin_can.raw_from_pressure(pressure, self.noload)
+        for i, r in enumerate(raw):
+            if stop_after is not None and i >= stop_after:
+                return
+            oor = sum(1 << k for k, v in enumerate(r) if v == 0)
+            a, b = skin_can.encode_reading(r, oor, error_bits)
+            if garble and i in garble:
+                a = bytes([0x13]) + a[1:]
+            self.bus.send(
+                can.Message(timestamp=self.time, arbitration_id=cid, data=a, is_extended_id=False)
+            )
+            if not (drop_frame_b and i in drop_frame_b):
+                self.bus.send(
+                    can.Message(
+                        timestamp=self.time, arbitration_id=cid, data=b, is_extended_id=False
+                    )
+                )
+            self.time += period_s
+
+    def idle(self, n: int) -> None:
+        self.publish(np.zeros((n, skin_can.N_TAXELS)))
+
+    def close(self) -> None:
+        self.bus.shutdown()

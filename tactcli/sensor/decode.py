@@ -1,0 +1,78 @@
+"""Decode a CAN log of skin frames (any python-can format) into readings, to HDF5.
+
+Format 'skin-readings' version 1: datasets `readings` (n, 12) uint8 in the raw
+convention, `timestamps` (n,) float64 s, `board`, `triangle` (n,) int64,
+`out_of_range` (n, 12) bool, `error_bits` (n,) int64; root attributes count the
+frames that could not be assembled.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from tactcli.errors import FormatError, UsageError
+from tactcli.formats.common import atomic_h5, provenance_attrs
+from tactcli.sensor import skin_can
+
+FORMAT = "skin-readings"
+VERSION = 1
+
+
+@dataclass
+class Decoded:
+    readings: np.ndarray
+    timestamps: np.ndarray
+    board: np.ndarray
+    triangle: np.ndarray
+    out_of_range: np.ndarray
+    error_bits: np.ndarray
+    faults: dict[str, int]
+
+
+def decode_log(path: str | Path) -> Decoded:
+    import can
+
+    p = Path(path)
+    if not p.exists():
+        raise UsageError(f"{p} does not exist; give a CAN log (.blf, .asc, .log, .csv, .trc)")
+    rs = skin_can.Reassembler()
+    out: list[skin_can.Reading] = []
+    try:
+        with can.LogReader(str(p)) as reader:
+            for msg in reader:
+                if msg.is_error_frame or msg.is_remote_frame:
+                    continue
+                r = rs.feed(msg.arbitration_id, msg.data, msg.timestamp, msg.is_extended_id)
+                if r is not None:
+                    out.append(r)
+    except (ValueError, OSError) as e:
+        raise FormatError(f"cannot read the CAN log {p} ({e}); give a python-can log file") from e
+    n = len(out)
+    return Decoded(
+        readings=np.array([r.raw for r in out], dtype=np.uint8).reshape(n, skin_can.N_TAXELS),
+        timestamps=np.array([r.timestamp for r in out], dtype=np.float64),
+        board=np.array([r.board for r in out], dtype=np.int64),
+        triangle=np.array([r.triangle for r in out], dtype=np.int64),
+        out_of_range=np.array([r.out_of_range_mask() for r in out], dtype=bool).reshape(
+            n, skin_can.N_TAXELS
+        ),
+        error_bits=np.array([r.error_bits for r in out], dtype=np.int64),
+        faults=dict(rs.faults),
+    )
+
+
+def write(path: str | Path, d: Decoded, source: Path) -> None:
+    with atomic_h5(path) as f:
+        f.attrs["tactcli_format"] = FORMAT
+        f.attrs["format_version"] = VERSION
+        for k, v in provenance_attrs({}, {"log": source}).items():
+            f.attrs[k] = v
+        for k, v in d.faults.items():
+            f.attrs[f"faults_{k}"] = v
+        f.attrs["convention"] = "raw MTB values: fall from the no-load level as pressure rises"
+        for name in ("readings", "timestamps", "board", "triangle", "out_of_range", "error_bits"):
+            f.create_dataset(name, data=getattr(d, name))
+        f["timestamps"].attrs["units"] = "s"

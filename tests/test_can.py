@@ -1,0 +1,221 @@
+"""The iCub skin over CAN, on python-can's in-process virtual bus: protocol, taps, logs, faults."""
+
+from __future__ import annotations
+
+import itertools
+from pathlib import Path
+
+import can
+import h5py
+import numpy as np
+import pytest
+from typer.testing import CliRunner
+
+from tactcli.cli import app
+from tactcli.errors import RunError
+from tactcli.sensor import skin_can
+from tactcli.sensor.can_sensor import CanConfig, CanSensor, VirtualMTB
+
+runner = CliRunner()
+_channels = itertools.count()
+
+
+@pytest.fixture
+def rig() -> tuple[VirtualMTB, CanSensor]:
+    """An emulated board and the real sensor code on one virtual channel."""
+    ch = f"tactcli-test-{next(_channels)}"
+    board = VirtualMTB(ch)
+    sensor = CanSensor(
+        CanConfig(channel=ch, stall_s=0.05), bus=can.Bus(interface="virtual", channel=ch)
+    )
+    yield board, sensor
+    sensor.close()
+    board.close()
+
+
+def test_ids_and_frames_round_trip() -> None:
+    assert skin_can.skin_id(14, 0) == 0x4E0 and skin_can.skin_id(14, 4) == 0x4E4
+    assert skin_can.split_id(0x4E3) == (4, 14, 3)
+    raw = list(range(240, 228, -1))
+    a, b = skin_can.encode_reading(raw, out_of_range=0b1000_0000_0001, error_bits=2)
+    assert a[0] == 0x40 and b[0] == 0xC0 and len(a) == len(b) == 8
+    rs = skin_can.Reassembler()
+    assert rs.feed(0x4E0, a, 1.0) is None
+    got = rs.feed(0x4E0, b, 1.02)
+    assert got is not None and list(got.raw) == raw
+    assert got.out_of_range == 0b1000_0000_0001 and got.error_bits == skin_can.ERR_NOT_CONNECTED
+    assert got.out_of_range_mask()[[0, 11]].all() and got.board == 14
+    # Without the diagnostics bytes, frame B is 6 bytes and carries no mask.
+    a, b = skin_can.encode_reading(raw, diagnostics=False)
+    rs.feed(0x4E1, a, 2.0)
+    got = rs.feed(0x4E1, b, 2.0)
+    assert got is not None and len(b) == 6 and got.out_of_range == 0 and got.triangle == 1
+
+
+def test_pressure_conversion_inverts_the_board() -> None:
+    p = np.array([0, 10, 200, 255])
+    raw = skin_can.raw_from_pressure(p, noload=240)
+    assert raw.tolist() == [240, 230, 40, 0]  # saturates at 0
+    back = skin_can.pressure_from_raw(raw, baseline=np.full(4, 15.0))
+    assert back.tolist() == [0, 10, 200, 240]
+
+
+def test_tap_through_the_virtual_bus_matches_the_simulated_pressure(rig) -> None:
+    board, sensor = rig
+    tap = np.random.default_rng(0).integers(0, 200, (100, 12))
+    board.idle(50)
+    board.publish(tap)
+    base = sensor.calibrate(50)
+    np.testing.assert_allclose(base, 255 - skin_can.NOLOAD)
+    got = sensor.read_tap(100)
+    assert got.dtype == np.uint8
+    np.testing.assert_array_equal(got, tap)
+
+
+def test_board_set_up_commands_reach_the_board(rig) -> None:
+    board, sensor = rig
+    sensor.configure()
+    board.poll_commands()
+    assert board.config["0x4d"] == bytes([0x4D, 1, 20, skin_can.NOLOAD])
+    assert board.config["0x50"][0] == 0x50 and board.config["0x7"] == bytes([0x07, 0])
+
+
+def test_missing_frame_b_never_gives_half_a_reading(rig) -> None:
+    board, sensor = rig
+    tap = np.tile(np.arange(12) * 10, (6, 1))
+    board.publish(tap, drop_frame_b={1, 3})
+    got = [sensor.read_reading() for _ in range(4)]
+    assert sensor.reassembler.faults["missing_frame_b"] == 2
+    assert all(len(r.raw) == 12 for r in got)
+    with pytest.raises(RunError, match="stalled"):
+        sensor.read_reading()  # only 4 complete readings were sent
+
+
+def test_garbled_frames_are_counted_and_dropped(rig) -> None:
+    board, sensor = rig
+    board.publish(np.full((5, 12), 50), garble={0, 2})
+    got = [sensor.read_reading() for _ in range(3)]
+    assert sensor.reassembler.faults["garbled"] == 2
+    assert sensor.reassembler.faults["missing_frame_a"] == 2  # their B frames
+    assert all(r.raw == (skin_can.NOLOAD - 50,) * 12 for r in got)
+
+
+def test_stalled_bus_is_a_clear_error(rig) -> None:
+    board, sensor = rig
+    board.publish(np.zeros((100, 12)), stop_after=30)
+    with pytest.raises(RunError, match="stalled: no reading from board 14 triangle 0"):
+        sensor.read_tap(100)
+
+
+def test_other_boards_and_fingertips_are_ignored(rig) -> None:
+    board, sensor = rig
+    thumb = VirtualMTB(sensor.cfg.channel, triangle=4)
+    try:
+        thumb.publish(np.full((3, 12), 99))
+        board.publish(np.full((1, 12), 7))
+        r = sensor.read_reading()
+        assert r.triangle == 0 and r.raw[0] == skin_can.NOLOAD - 7
+    finally:
+        thumb.close()
+
+
+@pytest.mark.parametrize("suffix", [".blf", ".asc"])
+def test_logs_written_by_python_can_decode(tmp_path: Path, suffix: str) -> None:
+    log = tmp_path / f"skin{suffix}"
+    raws = np.random.default_rng(1).integers(0, 256, (20, 12))
+    with can.Logger(str(log)) as writer:
+        t = 0.0
+        for i, r in enumerate(raws):
+            a, b = skin_can.encode_reading(r, out_of_range=1 << (i % 12), error_bits=i % 2)
+            for data in (a, b):
+                writer(
+                    can.Message(timestamp=t, arbitration_id=0x4E2, data=data, is_extended_id=False)
+                )
+            t += 0.02
+        # An orphan frame B (its A lost), and extended-ID traffic that is not skin data.
+        writer(
+            can.Message(
+                timestamp=t,
+                arbitration_id=0x4E2,
+                data=bytes([0xC0, 1, 2, 3, 4, 5]),
+                is_extended_id=False,
+            )
+        )
+        writer(can.Message(timestamp=t, arbitration_id=0x4E2, data=bytes([0x40] * 8)))
+    out = tmp_path / "readings.h5"
+    res = runner.invoke(app, ["sensor", "decode", str(log), "--out", str(out)])
+    assert res.exit_code == 0, res.output
+    assert (
+        "20 readings from board 14 triangle 2" in res.stdout and "missing_frame_a 1" in res.stdout
+    )
+    with h5py.File(out) as f:
+        assert f.attrs["tactcli_format"] == "skin-readings"
+        np.testing.assert_array_equal(f["readings"][()], raws)
+        assert f["readings"].dtype == np.uint8 and f["out_of_range"].shape == (20, 12)
+        assert f["out_of_range"][()][3, 3] and f["error_bits"][()].tolist()[:3] == [0, 1, 0]
+        np.testing.assert_allclose(np.diff(f["timestamps"][()]), 0.02, atol=1e-6)
+        assert (f["board"][()] == 14).all() and (f["triangle"][()] == 2).all()
+
+
+def test_sensor_log_is_written_while_reading(tmp_path: Path) -> None:
+    ch = f"tactcli-test-{next(_channels)}"
+    board = VirtualMTB(ch)
+    log = tmp_path / "run.blf"
+    s = CanSensor(
+        CanConfig(channel=ch, log=log, stall_s=0.05), bus=can.Bus(interface="virtual", channel=ch)
+    )
+    board.publish(np.full((10, 12), 30))
+    s.read_tap(10)
+    s.close()
+    board.close()
+    res = runner.invoke(app, ["sensor", "decode", str(log), "--out", str(tmp_path / "r.h5")])
+    assert res.exit_code == 0 and "10 readings" in res.stdout
+
+
+def test_decode_bad_input(tmp_path: Path) -> None:
+    res = runner.invoke(
+        app, ["sensor", "decode", str(tmp_path / "none.blf"), "--out", str(tmp_path / "o.h5")]
+    )
+    assert res.exit_code == 2 and "does not exist" in res.stderr
+    bad = tmp_path / "bad.xyz"
+    bad.write_text("not a log")
+    res = runner.invoke(app, ["sensor", "decode", str(bad), "--out", str(tmp_path / "o.h5")])
+    assert res.exit_code == 2 and len(res.stderr.strip().splitlines()) == 1
+
+
+def test_monitor_reads_a_virtual_board() -> None:
+    """A board transmitting at its own pace from a thread, as a real one would."""
+    import threading
+
+    ch = f"tactcli-test-{next(_channels)}"
+    board = VirtualMTB(ch)
+    stop = threading.Event()
+
+    def transmit() -> None:
+        while not stop.is_set():
+            board.publish(np.full((1, 12), 42))
+            stop.wait(0.002)
+
+    t = threading.Thread(target=transmit, daemon=True)
+    try:
+        t.start()
+        res = runner.invoke(
+            app,
+            [
+                "sensor",
+                "monitor",
+                "--can-interface",
+                "virtual",
+                "--can-channel",
+                ch,
+                "--count",
+                "60",
+            ],
+        )
+        assert res.exit_code == 0, res.output
+        # The board presses 42 counts from the start, so that is its baseline: 0 pressure.
+        assert res.stdout.strip() == "pressure " + " ".join(["  0"] * 12)
+    finally:
+        stop.set()
+        t.join()
+        board.close()
