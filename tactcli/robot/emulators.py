@@ -1,0 +1,135 @@
+"""Fake RCX and Grbl controllers on a pseudo-terminal, for tests and demos.
+
+Each runs in a thread on the master side of a pty; the robot code opens the slave
+path like a real serial port. The fake moves a simulated fingertip and can be told
+to misbehave: refuse a command, raise an alarm, fall silent, or disconnect.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import re
+import select
+import threading
+from dataclasses import dataclass, field
+
+
+@dataclass
+class Faults:
+    refuse: set[str] = field(default_factory=set)  # command prefixes answered NG / error:N
+    silent_after_moves: int | None = None  # stop answering after this many moves
+    alarm_after_moves: int | None = None  # Grbl: send ALARM:1 after this many moves
+    disconnect_after_moves: int | None = None  # close the port after this many moves
+
+
+class FakeController(threading.Thread):
+    terminator = b"\n"
+
+    def __init__(self, faults: Faults | None = None) -> None:
+        super().__init__(daemon=True)
+        self.master, slave = os.openpty()
+        self.port = os.ttyname(slave)
+        self._slave = slave
+        self.faults = faults or Faults()
+        self.position = [0.0, 0.0, 0.0]
+        self.moves = 0
+        self.log: list[str] = []
+        self._halt = threading.Event()
+        self.start()
+
+    def reply(self, text: str) -> None:
+        os.write(self.master, text.encode() + self.terminator)
+
+    def handle(self, line: str) -> None:  # pragma: no cover - overridden
+        raise NotImplementedError
+
+    def run(self) -> None:
+        buf = b""
+        while not self._halt.is_set():
+            r, _, _ = select.select([self.master], [], [], 0.02)
+            if not r:
+                continue
+            try:
+                buf += os.read(self.master, 1024)
+            except OSError:
+                return
+            while self.terminator in buf:
+                raw, buf = buf.split(self.terminator, 1)
+                line = raw.decode(errors="replace").strip()
+                if not line:
+                    continue
+                self.log.append(line)
+                f = self.faults
+                if f.silent_after_moves is not None and self.moves >= f.silent_after_moves:
+                    continue
+                self.handle(line)
+                if f.disconnect_after_moves is not None and self.moves >= f.disconnect_after_moves:
+                    os.close(self.master)
+                    os.close(self._slave)
+                    return
+
+    def close(self) -> None:
+        self._halt.set()
+        self.join(timeout=1)
+        for fd in (self.master, self._slave):
+            with contextlib.suppress(OSError):  # already closed by a disconnect fault
+                os.close(fd)
+
+
+class FakeRCX(FakeController):
+    terminator = b"\r\n"
+
+    def handle(self, line: str) -> None:
+        if any(line.startswith(p) for p in self.faults.refuse):
+            self.reply("NG")
+            return
+        if line.startswith("@MOVE"):
+            m = re.match(r"@MOVE P,\s*([-\d.]+)\s+([-\d.]+)", line)
+            if not m:
+                self.reply("NG")
+                return
+            self.position[:2] = [float(m.group(1)), float(m.group(2))]
+            self.moves += 1
+            self.reply("OK")
+        elif line.startswith("@?WHRXY"):
+            x, y, z = self.position
+            self.reply(f"{x:.3f} {y:.3f} {z:.3f} 0.000 0.000 0.000")
+            self.reply("OK")
+        elif line.startswith("@"):
+            self.reply("OK")
+        else:
+            self.reply("NG")
+
+
+class FakeGrbl(FakeController):
+    terminator = b"\n"
+
+    def handle(self, line: str) -> None:
+        if line == "?":
+            x, y, z = self.position
+            self.reply(f"<Idle|MPos:{x:.3f},{y:.3f},{z:.3f}|FS:0,0>")
+            self.reply("ok")
+            return
+        if line == "!":
+            return
+        if any(line.startswith(p) for p in self.faults.refuse):
+            self.reply("error:22")
+            return
+        if line.startswith(("G0", "G1")):
+            for axis, i in (("X", 0), ("Y", 1), ("Z", 2)):
+                m = re.search(axis + r"([-\d.]+)", line)
+                if m:
+                    self.position[i] = float(m.group(1))
+            self.moves += 1
+            if (
+                self.faults.alarm_after_moves is not None
+                and self.moves >= self.faults.alarm_after_moves
+            ):
+                self.reply("ALARM:1")
+                return
+            self.reply("ok")
+        elif line.startswith(("G21", "G90", "$")):
+            self.reply("ok")
+        else:
+            self.reply("error:20")

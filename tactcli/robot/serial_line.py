@@ -1,0 +1,270 @@
+"""Line-based serial request/acknowledge robots: Yamaha RCX and Grbl, on pyserial.
+
+One request at a time: write a command line, read reply lines until the
+controller acknowledges (RCX `OK`, Grbl `ok`) or refuses (RCX `NG`, Grbl
+`error:N`). Grbl's `ALARM:N` can arrive unasked and stops the run. A silent
+controller (no reply within the timeout) and a lost port are errors too; only
+queries, which move nothing, are retried.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import time
+from abc import ABC, abstractmethod
+from dataclasses import dataclass
+from typing import Any
+
+from tactcli.errors import RunError, UsageError
+
+
+@dataclass(frozen=True)
+class SerialSettings:
+    baudrate: int
+    bytesize: int = 8
+    parity: str = "N"  # pyserial: "N", "E", "O"
+    stopbits: float = 1
+    terminator: bytes = b"\n"
+
+
+class Dialect(ABC):
+    """What one controller family says and answers."""
+
+    name = "serial"
+    settings = SerialSettings(115200)
+
+    @abstractmethod
+    def init_commands(self) -> list[str]: ...
+
+    @abstractmethod
+    def move(self, x_mm: float, y_mm: float, speed: float) -> str: ...
+
+    @abstractmethod
+    def position_query(self) -> str: ...
+
+    @abstractmethod
+    def parse_position(self, lines: list[str]) -> tuple[float, float, float]: ...
+
+    @abstractmethod
+    def stop_commands(self) -> list[str]:
+        """Commands that stop the axes safely (servo off, feed hold)."""
+
+    def is_ok(self, line: str) -> bool:
+        return line.strip().upper() == "OK"
+
+    def refusal(self, line: str) -> str | None:
+        """The refusal in a reply line, or None."""
+        return None
+
+    def alarm(self, line: str) -> str | None:
+        """An unasked alarm line, or None."""
+        return None
+
+
+class RCXDialect(Dialect):
+    """Yamaha RCX controllers (the paper's XY robot): `@<cmd>` + CR LF, `OK` / `NG`, 9600 8O1."""
+
+    name = "rcx"
+    settings = SerialSettings(9600, 8, "O", 1, b"\r\n")
+
+    def init_commands(self) -> list[str]:
+        return ["@SERVO ON"]
+
+    def move(self, x_mm: float, y_mm: float, speed: float) -> str:
+        return f"@MOVE P, {x_mm:.3f} {y_mm:.3f} 0 0 0 0, S={round(speed)}"
+
+    def position_query(self) -> str:
+        return "@?WHRXY"
+
+    def parse_position(self, lines: list[str]) -> tuple[float, float, float]:
+        for line in lines:
+            parts = line.replace(",", " ").split()
+            try:
+                vals = [float(p) for p in parts]
+            except ValueError:
+                continue
+            if len(vals) >= 2:
+                return vals[0], vals[1], vals[2] if len(vals) > 2 else 0.0
+        raise RunError(f"the RCX position reply {lines!r} has no coordinates")
+
+    def stop_commands(self) -> list[str]:
+        return ["@SERVO OFF"]
+
+    def refusal(self, line: str) -> str | None:
+        return line.strip() if line.strip().upper().startswith("NG") else None
+
+
+class GrblDialect(Dialect):
+    """Grbl G-code gantries: one line per command, `ok` / `error:N`, `ALARM:N` unasked."""
+
+    name = "grbl"
+    settings = SerialSettings(115200, 8, "N", 1, b"\n")
+
+    def init_commands(self) -> list[str]:
+        return ["G21", "G90"]  # millimetres, absolute positions
+
+    def move(self, x_mm: float, y_mm: float, speed: float) -> str:
+        return f"G1 X{x_mm:.3f} Y{y_mm:.3f} F{speed * 60:.0f}"  # mm/min
+
+    def move_z(self, z_mm: float, speed: float) -> str:
+        return f"G1 Z{z_mm:.3f} F{speed * 60:.0f}"
+
+    def position_query(self) -> str:
+        return "?"
+
+    def parse_position(self, lines: list[str]) -> tuple[float, float, float]:
+        for line in lines:
+            if "MPos:" in line:
+                vals = line.split("MPos:")[1].split("|")[0].rstrip(">").split(",")
+                x, y, z = (float(v) for v in vals[:3])
+                return x, y, z
+        raise RunError(f"the Grbl status reply {lines!r} has no MPos")
+
+    def stop_commands(self) -> list[str]:
+        return ["!"]  # feed hold
+
+    def is_ok(self, line: str) -> bool:
+        return line.strip() == "ok"
+
+    def refusal(self, line: str) -> str | None:
+        return line.strip() if line.strip().startswith("error:") else None
+
+    def alarm(self, line: str) -> str | None:
+        return line.strip() if line.strip().startswith("ALARM:") else None
+
+
+DIALECTS: dict[str, type[Dialect]] = {"rcx": RCXDialect, "grbl": GrblDialect}
+
+
+class LineDevice:
+    """A serial controller spoken to one request at a time."""
+
+    def __init__(
+        self, port: str, dialect: Dialect, timeout_s: float = 5.0, retries: int = 2
+    ) -> None:
+        import serial
+
+        self.dialect = dialect
+        self.timeout_s = timeout_s
+        self.retries = retries
+        s = dialect.settings
+        try:
+            self.port = serial.serial_for_url(
+                port,
+                baudrate=s.baudrate,
+                bytesize=s.bytesize,
+                parity=s.parity,
+                stopbits=s.stopbits,
+                timeout=0.05,
+            )
+        except (serial.SerialException, ValueError) as e:
+            raise UsageError(
+                f"cannot open the {dialect.name} port {port} ({e}); check --port"
+            ) from e
+        self._buffer = b""
+
+    def _read_line(self, deadline: float) -> str | None:
+        import serial
+
+        term = self.dialect.settings.terminator
+        while term not in self._buffer:
+            if time.monotonic() > deadline:
+                return None
+            try:
+                chunk = self.port.read(256)
+            except (serial.SerialException, OSError) as e:
+                raise RunError(
+                    f"the {self.dialect.name} port was disconnected ({e}); the taps "
+                    "collected so far are kept: reconnect and --resume"
+                ) from e
+            self._buffer += chunk
+        line, self._buffer = self._buffer.split(term, 1)
+        return line.decode(errors="replace").strip()
+
+    def request(self, command: str, *, query: bool = False) -> list[str]:
+        """Send a command and return the reply lines before its acknowledgement."""
+        import serial
+
+        attempts = self.retries + 1 if query else 1
+        for attempt in range(attempts):
+            try:
+                self.port.write(command.encode() + self.dialect.settings.terminator)
+            except (serial.SerialException, OSError) as e:
+                raise RunError(
+                    f"the {self.dialect.name} port was disconnected ({e}); the taps "
+                    "collected so far are kept: reconnect and --resume"
+                ) from e
+            deadline = time.monotonic() + self.timeout_s
+            lines: list[str] = []
+            while (line := self._read_line(deadline)) is not None:
+                if not line:
+                    continue
+                if (alarm := self.dialect.alarm(line)) is not None:
+                    raise RunError(
+                        f"the {self.dialect.name} controller raised {alarm} during "
+                        f"{command!r}; clear the alarm and home the axes"
+                    )
+                if (refusal := self.dialect.refusal(line)) is not None:
+                    raise RunError(
+                        f"the {self.dialect.name} controller refused {command!r}: "
+                        f"{refusal}; check the workspace and the controller state"
+                    )
+                if self.dialect.is_ok(line):
+                    return lines
+                lines.append(line)
+            if attempt + 1 == attempts:
+                raise RunError(
+                    f"no reply from the {self.dialect.name} controller to {command!r} "
+                    f"within {self.timeout_s:g} s; check the cable and baud rate "
+                    f"({self.dialect.settings.baudrate})"
+                )
+        raise AssertionError("unreachable")
+
+    def close(self) -> None:
+        self.port.close()
+
+
+class CartesianRobot:
+    """An XY (and optionally Z) robot behind a LineDevice, with workspace limits."""
+
+    def __init__(
+        self,
+        device: LineDevice,
+        limits: tuple[float, float, float, float] = (0.0, 650.0, 0.0, 300.0),
+        speed: float = 20.0,
+    ) -> None:
+        self.device = device
+        self.limits = limits
+        self.speed = speed
+        for cmd in device.dialect.init_commands():
+            device.request(cmd)
+
+    def move_to(self, x_mm: float, y_mm: float) -> None:
+        xmin, xmax, ymin, ymax = self.limits
+        if not (xmin <= x_mm <= xmax and ymin <= y_mm <= ymax):
+            raise UsageError(
+                f"pose ({x_mm:.2f}, {y_mm:.2f}) mm is outside the workspace "
+                f"x {xmin:g}..{xmax:g}, y {ymin:g}..{ymax:g}; move the object"
+            )
+        self.device.request(self.device.dialect.move(x_mm, y_mm, self.speed))
+
+    def position(self) -> tuple[float, float, float]:
+        d = self.device.dialect
+        return d.parse_position(self.device.request(d.position_query(), query=True))
+
+    def stop(self) -> None:
+        """Safe stop (Ctrl-C): servo off or feed hold; errors here are not raised."""
+        for cmd in self.device.dialect.stop_commands():
+            try:
+                self.device.port.write(cmd.encode() + self.device.dialect.settings.terminator)
+            except Exception:
+                pass
+
+    def close(self) -> None:
+        self.device.close()
+
+
+def robot_from(port: str, dialect: str, **kw: Any) -> CartesianRobot:
+    if dialect not in DIALECTS:
+        raise UsageError(f"unknown robot dialect {dialect!r}; choose rcx or grbl")
+    return CartesianRobot(LineDevice(port, DIALECTS[dialect]()), **kw)

@@ -1,0 +1,90 @@
+"""The serial robots against fake controllers on pseudo-terminals: moves, replies, faults."""
+
+from __future__ import annotations
+
+import pytest
+
+from tactcli.errors import RunError, UsageError
+from tactcli.robot.emulators import FakeGrbl, FakeRCX, Faults
+from tactcli.robot.serial_line import CartesianRobot, GrblDialect, LineDevice, RCXDialect
+
+
+def robot(fake, dialect, **kw) -> CartesianRobot:  # type: ignore[no-untyped-def]
+    return CartesianRobot(LineDevice(fake.port, dialect, timeout_s=kw.pop("timeout", 1.0)), **kw)
+
+
+@pytest.mark.parametrize(("fake_cls", "dialect"), [(FakeRCX, RCXDialect), (FakeGrbl, GrblDialect)])
+def test_moves_and_position(fake_cls, dialect) -> None:  # type: ignore[no-untyped-def]
+    fake = fake_cls()
+    try:
+        r = robot(fake, dialect())
+        r.move_to(120.5, 80.25)
+        x, y, _ = r.position()
+        assert (x, y) == pytest.approx((120.5, 80.25))
+        assert fake.moves == 1
+        r.close()
+    finally:
+        fake.close()
+
+
+def test_rcx_speaks_its_protocol() -> None:
+    fake = FakeRCX()
+    try:
+        r = robot(fake, RCXDialect())
+        r.move_to(10, 20)
+        r.stop()
+        r.close()
+        assert fake.log[0] == "@SERVO ON"
+        assert fake.log[1] == "@MOVE P, 10.000 20.000 0 0 0 0, S=20"
+        assert RCXDialect.settings.baudrate == 9600 and RCXDialect.settings.parity == "O"
+    finally:
+        fake.close()
+
+
+def test_workspace_limits_refuse_before_moving() -> None:
+    fake = FakeRCX()
+    try:
+        r = robot(fake, RCXDialect())
+        with pytest.raises(UsageError, match="outside the workspace"):
+            r.move_to(700, 10)
+        assert fake.moves == 0
+        r.close()
+    finally:
+        fake.close()
+
+
+@pytest.mark.parametrize(
+    ("fake", "dialect", "words"),
+    [
+        (lambda: FakeRCX(Faults(refuse={"@MOVE"})), RCXDialect, "refused .*NG"),
+        (lambda: FakeGrbl(Faults(refuse={"G1"})), GrblDialect, "refused .*error:22"),
+        (lambda: FakeGrbl(Faults(alarm_after_moves=2)), GrblDialect, "raised ALARM:1"),
+        (lambda: FakeRCX(Faults(silent_after_moves=1)), RCXDialect, "no reply .* within"),
+    ],
+)
+def test_controller_faults_are_clear_errors(fake, dialect, words) -> None:  # type: ignore[no-untyped-def]
+    f = fake()
+    try:
+        r = robot(f, dialect(), timeout=0.3)
+        with pytest.raises(RunError, match=words):
+            for x in range(5):
+                r.move_to(10 + x, 10)
+        r.close()
+    finally:
+        f.close()
+
+
+def test_disconnect_mid_run_is_a_clear_error() -> None:
+    f = FakeRCX(Faults(disconnect_after_moves=2))
+    try:
+        r = robot(f, RCXDialect(), timeout=0.3)
+        with pytest.raises(RunError, match=r"disconnected|no reply"):
+            for x in range(5):
+                r.move_to(10 + x, 10)
+    finally:
+        f.close()
+
+
+def test_bad_port_is_a_usage_error(tmp_path) -> None:  # type: ignore[no-untyped-def]
+    with pytest.raises(UsageError, match="cannot open the rcx port"):
+        LineDevice(str(tmp_path / "no-such-tty"), RCXDialect())
