@@ -255,10 +255,8 @@ class CartesianRobot:
     def stop(self) -> None:
         """Safe stop (Ctrl-C): servo off or feed hold; errors here are not raised."""
         for cmd in self.device.dialect.stop_commands():
-            try:
+            with contextlib.suppress(Exception):  # stopping must not fail on a broken port
                 self.device.port.write(cmd.encode() + self.device.dialect.settings.terminator)
-            except Exception:
-                pass
 
     def close(self) -> None:
         self.device.close()
