@@ -16,7 +16,7 @@ from tactcli.evaluate.montecarlo import EvidenceBank
 from tactcli.explore import control
 from tactcli.explore.control import Strategy
 from tactcli.explore.engine import FollowParams, follow
-from tactcli.explore.metrics import contour_metrics, corners
+from tactcli.explore.metrics import contour_metrics, corners, edge_points
 from tactcli.explore.run import random_starts
 from tactcli.explore.sources import ReplaySource
 from tactcli.shapes.library import PAPER_CIRCLE_RADIUS_MM, load_shape
@@ -156,15 +156,15 @@ def test_live_sim_on_the_square_reports_its_corners(
             alpha=0.5,
             threshold=0.8,
             delta_deg=0.0,
-            seed=2,
+            seed=0,
         )
     )
     tr = r.trace
     assert tr is not None and tr.closed[0]
-    found = tr.position[0, corners(tr, 0)]
+    found = edge_points(tr, 0)[corners(tr, 0)]
     true = np.array([[20, 20], [-20, 20], [-20, -20], [20, -20]], dtype=float)
-    near = [np.min(np.hypot(*(found - c).T)) < 8.0 for c in true]
-    assert sum(near) >= 3, (found, near)
+    near = [np.min(np.hypot(*(found - c).T)) < 6.0 for c in true]
+    assert sum(near) >= 3 and len(found) <= 6, (found, near)
     with h5py.File(tmp_path / "sq.h5") as f:
         assert f["runs/corners"].shape[1] == 4 and len(f["runs/corners"]) >= 3
 

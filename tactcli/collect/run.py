@@ -54,6 +54,11 @@ class CollectResult:
     seconds: float
 
 
+def tap_generators(seed: int, first: int, n: int) -> list[np.random.Generator]:
+    """Each tap's own random stream, keyed by the run seed and the tap's index in the run."""
+    return [np.random.default_rng([seed, 2, first + j]) for j in range(n)]
+
+
 def partial_path(out: Path) -> Path:
     return out.with_name(out.name + ".partial")
 
@@ -183,8 +188,8 @@ def run(
                 edge = outline.edge_point(float(ang))
                 nrm = np.radians(ang - 90.0)
                 xy = edge + positions[:, None] * np.array([np.cos(nrm), np.sin(nrm)])
-                rng = np.random.default_rng([cfg.seed, 2, row])
-                taps = rig.taps_at(xy, rng)
+                first = row * grid.taps_per_row
+                taps = rig.taps_at(xy, tap_generators(cfg.seed, first, grid.taps_per_row))
                 writer.append_row(
                     taps,
                     np.full(grid.taps_per_row, ang),

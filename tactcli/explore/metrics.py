@@ -45,12 +45,33 @@ def hausdorff(tr: Trace, i: int, outline: Outline) -> float:
     return float(shapely.hausdorff_distance(traced, ring, densify=0.05))
 
 
-def corners(tr: Trace, i: int, turn_deg: float = 30.0) -> np.ndarray:
-    """Decision indices where the decided angle turns by at least `turn_deg` from the last one."""
+def corners(tr: Trace, i: int, turn_deg: float = 60.0, window: int = 3) -> np.ndarray:
+    """Decision indices where the decided angle turns by at least `turn_deg` within
+    `window` decisions: one index per corner, at the middle of its turn.
+
+    A corner is seldom one decision: the fingertip rounds it in a few 2 mm steps, each
+    turning part of the way.
+    """
     k = int(tr.n_decisions[i])
     a = tr.angle_dec[i, :k]
-    turn = np.abs((np.diff(a) + 180.0) % 360.0 - 180.0)
-    return np.flatnonzero(turn >= turn_deg) + 1
+    if k <= window:
+        return np.zeros(0, dtype=np.int64)
+    step = (np.diff(a) + 180.0) % 360.0 - 180.0  # signed turn per step
+    run = np.convolve(step, np.ones(window), mode="valid")  # turn over `window` steps
+    hot = np.abs(run) >= turn_deg
+    out = []
+    j = 0
+    while j < len(hot):
+        if not hot[j]:
+            j += 1
+            continue
+        end = j
+        while end + 1 < len(hot) and hot[end + 1]:
+            end += 1
+        best = j + int(np.argmax(np.abs(run[j : end + 1])))
+        out.append(best + window // 2 + 1)
+        j = end + 1
+    return np.asarray(out, dtype=np.int64)
 
 
 def contour_metrics(tr: Trace, outline: Outline | None = None) -> ContourMetrics:

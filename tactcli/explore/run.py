@@ -227,7 +227,7 @@ def run(
         "runs": trace_arrays(tr),
         "taps": {"log": np.array(tr.tap_log, dtype=np.float64).reshape(-1, 5)},
     }
-    corner_list = [(i, int(c), *tr.position[i, c]) for i in range(n) for c in corners(tr, i)]
+    corner_list = [(i, int(c), *edge_points(tr, i)[c]) for i in range(n) for c in corners(tr, i)]
     groups["runs"]["corners"] = np.array(corner_list, dtype=np.float64).reshape(-1, 4)
     groups["runs"]["edge_points"] = np.full_like(tr.position, np.nan)
     for i in range(n):

@@ -101,7 +101,7 @@ class LiveSource(TapSource):
         return self.geometry(pos)
 
     def evidence(self, pos: np.ndarray, ids: np.ndarray, step: int) -> np.ndarray:
-        rng = np.random.default_rng([self.seed, 3, step, int(ids[0]) if len(ids) else 0])
-        taps = self.rig.taps_at(pos, rng)
+        rngs = [np.random.default_rng([self.seed, 3, step, int(i)]) for i in ids]
+        taps = self.rig.taps_at(pos, rngs)
         ll = self.model.log_likelihood(taps)
         return np.asarray(np.exp(ll - ll.max(axis=1, keepdims=True)))

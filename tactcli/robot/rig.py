@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import importlib
 from abc import ABC, abstractmethod
+from collections.abc import Sequence
 
 import numpy as np
 
@@ -31,10 +32,11 @@ class Rig(ABC):
     n_taxels: int = 12
     sample_rate_hz: float = 50.0
 
-    def taps_at(self, xy: np.ndarray, rng: np.random.Generator) -> np.ndarray:
-        """Taps (n, n_samples, n_taxels) uint8 at positions xy (n, 2).
+    def taps_at(self, xy: np.ndarray, rngs: Sequence[np.random.Generator]) -> np.ndarray:
+        """Taps (n, n_samples, n_taxels) uint8 at positions xy (n, 2), in order.
 
-        `rng` drives any simulated randomness, so a row's taps depend only on it.
+        `rngs`, one per tap, drive any simulated randomness (real hardware ignores
+        them), so each tap depends only on its own key.
         """
         pts = np.asarray(xy, dtype=np.float64).reshape(-1, 2)
         xmin, xmax, ymin, ymax = self.limits
@@ -45,13 +47,13 @@ class Rig(ABC):
                 f"pose ({p[0]:.2f}, {p[1]:.2f}) mm is outside the {self.name} workspace "
                 f"x {xmin}..{xmax}, y {ymin}..{ymax}; move the object or shrink the grid"
             )
-        taps = self._taps_at(pts, rng)
+        taps = self._taps_at(pts, rngs)
         if taps.shape != (len(pts), self.n_samples, self.n_taxels):
             raise RuntimeError(f"{self.name} returned taps of shape {taps.shape}")
         return taps
 
     @abstractmethod
-    def _taps_at(self, xy: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+    def _taps_at(self, xy: np.ndarray, rngs: Sequence[np.random.Generator]) -> np.ndarray:
         """Backend core: tap at each position, in order."""
 
     def describe(self) -> dict[str, object]:

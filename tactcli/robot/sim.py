@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import time
+from collections.abc import Sequence
 
 import numpy as np
 
@@ -31,10 +32,11 @@ class SimRig(Rig):
         self.n_samples = self.simulator.cfg.n_samples
         self.sample_rate_hz = self.simulator.cfg.sample_rate_hz
 
-    def _taps_at(self, xy: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+    def _taps_at(self, xy: np.ndarray, rngs: Sequence[np.random.Generator]) -> np.ndarray:
         if self.tap_seconds > 0:  # pace like a real rig (demos, interruption tests)
             time.sleep(self.tap_seconds * len(xy))
-        return self.simulator.simulate(self.outline, xy, rng, self.run)
+        # Poses at the robot's resolution (1 um), as a controller receives them.
+        return self.simulator.simulate(self.outline, np.round(xy, 3), rngs, self.run)
 
     def describe(self) -> dict[str, object]:
         return {

@@ -24,6 +24,7 @@ repeatability in x-y and z, sample noise, jerks).
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import asdict, dataclass, field
 
 import numpy as np
@@ -221,29 +222,42 @@ class TapSimulator:
         return out * c.stiffness_counts_per_mm
 
     def simulate(
-        self, outline: Outline, xy: np.ndarray, rng: np.random.Generator, run: RunEffects
+        self,
+        outline: Outline,
+        xy: np.ndarray,
+        rngs: Sequence[np.random.Generator] | np.random.Generator,
+        run: RunEffects,
     ) -> np.ndarray:
-        """Taps (n, n_samples, K) uint8 at commanded positions xy (n, 2); also returns nothing else.
+        """Taps (n, n_samples, K) uint8 at commanded positions xy (n, 2).
 
-        `rng` supplies the tap-to-tap randomness; `run` the run-to-run effects.
+        `rngs` gives each tap its own generator (a single one is used for every tap in
+        turn), so a tap depends only on its own key: a rig that taps one pose at a time
+        reproduces a batched run exactly. `run` holds the run-to-run effects.
         """
         c = self.cfg
         xy = np.asarray(xy, dtype=np.float64).reshape(-1, 2)
         n = len(xy)
         k = fingertip.N_TAXELS
-        actual = xy + c.xy_repeatability_mm * rng.standard_normal((n, 2))
-        depth = (
-            c.press_depth_mm + run.depth_offset_mm + c.z_repeatability_mm * rng.standard_normal(n)
-        )
+        gens = [rngs] * n if isinstance(rngs, np.random.Generator) else list(rngs)
+        if len(gens) != n:
+            raise ValueError(f"{len(gens)} generators for {n} taps")
+        jitter = np.empty((n, 2))
+        depth_noise = np.empty(n)
+        noise = np.empty((n, c.n_samples, k))
+        jerks: list[tuple[int, int, np.ndarray, float]] = []
+        for i, g in enumerate(gens):  # each tap's draws, in a fixed order
+            jitter[i] = g.standard_normal(2)
+            depth_noise[i] = g.standard_normal()
+            noise[i] = g.standard_normal((c.n_samples, k))
+            if g.random() < c.jerk_probability:
+                start = int(g.integers(0, c.n_samples - 3))
+                taxels = g.choice(k, size=int(g.integers(1, 5)), replace=False)
+                jerks.append((i, start, taxels, c.jerk_counts * g.uniform(0.5, 1.0)))
+        actual = xy + c.xy_repeatability_mm * jitter
+        depth = c.press_depth_mm + run.depth_offset_mm + c.z_repeatability_mm * depth_noise
         stress = self.pressure(outline, actual, np.maximum(depth, 0.0), run)
-        gain = self.gain * run.gain
-        counts = self.offset + run.offset + gain * stress
-        counts = counts + c.sample_noise_counts * rng.standard_normal((n, c.n_samples, k))
-        jerk = rng.random(n) < c.jerk_probability
-        for i in np.flatnonzero(jerk):
-            start = int(rng.integers(0, c.n_samples - 3))
-            taxels = rng.choice(k, size=int(rng.integers(1, 5)), replace=False)
-            amp = c.jerk_counts * rng.uniform(0.5, 1.0)
-            decay = amp * np.array([1.0, 0.6, 0.3])
-            counts[i, start : start + 3, taxels] += decay[None, :]
+        counts = self.offset + run.offset + self.gain * run.gain * stress
+        counts = counts + c.sample_noise_counts * noise
+        for i, start, taxels, amp in jerks:
+            counts[i, start : start + 3, taxels] += amp * np.array([1.0, 0.6, 0.3])[None, :]
         return np.asarray(np.clip(np.rint(counts), 0, OUTPUT_MAX).astype(np.uint8))
