@@ -8,6 +8,7 @@ from typing import Annotated
 
 import typer
 
+from tactcli.cli import hardware_options as hw
 from tactcli.cli.common import LazyBar, console, handle_errors, out
 from tactcli.collect.grid import GridConfig
 from tactcli.collect.run import PAPER_CIRCLE_RADIUS_MM, CollectConfig, partial_path, run
@@ -39,6 +40,17 @@ def collect(
     ] = 0.0,
     force: Annotated[bool, typer.Option(help="Overwrite an existing output.")] = False,
     resume: Annotated[bool, typer.Option(help="Continue an interrupted run.")] = False,
+    port: hw.Port = "",
+    z_port: hw.ZPort = None,
+    object_x: hw.ObjectX = 300.0,
+    object_y: hw.ObjectY = 150.0,
+    can_interface: hw.CanInterface = "socketcan",
+    can_channel: hw.CanChannel = "can0",
+    can_bitrate: hw.CanBitrate = 1_000_000,
+    can_board: hw.CanBoard = 14,
+    can_triangle: hw.CanTriangle = 0,
+    can_configure: hw.CanConfigure = False,
+    can_log: hw.CanLog = None,
 ) -> None:
     """Tap a grid of edge angles x positions and write it to a dataset file."""
     grid = GridConfig(
@@ -57,6 +69,22 @@ def collect(
         force=force,
         resume=resume,
         sim_tap_seconds=sim_tap_seconds,
+        hardware=hw.build(
+            robot,
+            out_path,
+            port,
+            z_port,
+            object_x,
+            object_y,
+            can_interface,
+            can_channel,
+            can_bitrate,
+            can_board,
+            can_triangle,
+            can_configure,
+            can_log,
+            press_depth,
+        ),
     )
     with LazyBar("collect") as bar:
         try:

@@ -10,6 +10,7 @@ import typer
 from rich.live import Live
 from rich.table import Table
 
+from tactcli.cli import hardware_options as hw
 from tactcli.cli.common import LazyBar, console, handle_errors, out
 from tactcli.cli.evaluate import parse_floats
 from tactcli.evaluate.run import PAPER_THRESHOLDS
@@ -67,6 +68,17 @@ def explore(
         f"{t:g}" for t in PAPER_THRESHOLDS
     ),
     force: Annotated[bool, typer.Option(help="Overwrite an existing output.")] = False,
+    port: hw.Port = "",
+    z_port: hw.ZPort = None,
+    object_x: hw.ObjectX = 300.0,
+    object_y: hw.ObjectY = 150.0,
+    can_interface: hw.CanInterface = "socketcan",
+    can_channel: hw.CanChannel = "can0",
+    can_bitrate: hw.CanBitrate = 1_000_000,
+    can_board: hw.CanBoard = 14,
+    can_triangle: hw.CanTriangle = 0,
+    can_configure: hw.CanConfigure = False,
+    can_log: hw.CanLog = None,
 ) -> None:
     """Follow an object's contour, 2 mm per decision, with a sensorimotor strategy."""
     cfg = ExploreConfig(
@@ -90,6 +102,22 @@ def explore(
         alphas=parse_floats(alphas, "--alphas"),
         thresholds=parse_floats(thresholds, "--thresholds"),
         force=force,
+        hardware=hw.build(
+            live or "sim",
+            out_path,
+            port,
+            z_port,
+            object_x,
+            object_y,
+            can_interface,
+            can_channel,
+            can_bitrate,
+            can_board,
+            can_triangle,
+            can_configure,
+            can_log,
+            None,
+        ),
     )
     if sweep:
         with LazyBar("sweep (contours)") as bar:

@@ -14,6 +14,7 @@ from tactcli.collect.grid import GridConfig
 from tactcli.errors import OutputExistsError, UsageError
 from tactcli.formats import dataset
 from tactcli.formats.common import check_output, provenance_attrs, utc_now
+from tactcli.robot.hardware import HardwareOptions
 from tactcli.robot.rig import Rig, make_rig
 from tactcli.sensor import fingertip
 from tactcli.sensor.simulator import SimConfig
@@ -34,15 +35,26 @@ class CollectConfig:
     force: bool = False
     resume: bool = False
     sim_tap_seconds: float = 0.0
+    hardware: HardwareOptions | None = None  # for --robot rcx | grbl
 
     def options(self) -> dict[str, Any]:
-        """What must match for `--resume` to continue a file."""
+        """What must match for `--resume` to continue a file (ports may change)."""
+        hw = None
+        if self.hardware is not None:
+            h = self.hardware
+            hw = {
+                "object_xy": list(h.object_xy),
+                "press_depth_mm": h.press_depth_mm,
+                "board": h.can.board,
+                "triangle": h.can.triangle,
+            }
         return {
             "grid": self.grid.to_dict(),
             "seed": self.seed,
             "robot": self.robot,
             "object_radius_mm": self.object_radius_mm,
             "sim": self.sim.to_dict() if self.robot == "sim" else None,
+            "hardware": hw,
         }
 
 
@@ -72,7 +84,9 @@ def _rig(cfg: CollectConfig) -> Rig:
             sim=cfg.sim,
             tap_seconds=cfg.sim_tap_seconds,
         )
-    return make_rig(cfg.robot)
+    if cfg.hardware is None:
+        raise UsageError(f"--robot {cfg.robot} needs --port (and --z-port for an RCX robot)")
+    return make_rig(cfg.robot, opts=cfg.hardware)
 
 
 def _diff(stored: dict[str, Any], wanted: dict[str, Any], prefix: str = "") -> str | None:
@@ -154,6 +168,9 @@ def run(
             attrs = {
                 "sample_rate_hz": rig.sample_rate_hz,
                 "sensor": "icub-fingertip-sim" if cfg.robot == "sim" else "icub-fingertip",
+                "can_log": str(cfg.hardware.can.log)
+                if cfg.hardware is not None and cfg.hardware.can.log is not None
+                else "",
                 "source": "simulator" if cfg.robot == "sim" else f"robot:{cfg.robot}",
                 "seed": cfg.seed,
                 "rig_json": json.dumps(rig.describe(), default=str),

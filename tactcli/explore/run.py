@@ -20,6 +20,7 @@ from tactcli.explore.sources import LiveSource, ReplaySource, TapSource
 from tactcli.formats import dataset, exploration
 from tactcli.formats.common import check_output, provenance_attrs
 from tactcli.perception.model import HistogramModel
+from tactcli.robot.hardware import HardwareOptions
 from tactcli.shapes.library import load_shape
 from tactcli.shapes.outline import Outline
 from tactcli.train.run import check_compatible
@@ -51,9 +52,19 @@ class ExploreConfig:
     thresholds: tuple[float, ...] = PAPER_THRESHOLDS
     batch: int = 2048
     force: bool = False
+    hardware: HardwareOptions | None = None  # for --live rcx | grbl
 
     def options(self) -> dict[str, Any]:
-        d = {k: (str(v) if isinstance(v, Path) else v) for k, v in self.__dict__.items()}
+        d = {
+            k: (str(v) if isinstance(v, Path) else v)
+            for k, v in self.__dict__.items()
+            if k != "hardware"
+        }
+        if self.hardware is not None:
+            d["hardware"] = {
+                "robot": self.hardware.robot,
+                "object_xy": list(self.hardware.object_xy),
+            }
         d["strategy"] = self.strategy.value
         d["alphas"] = list(self.alphas)
         d["thresholds"] = list(self.thresholds)
@@ -120,16 +131,19 @@ def _source(cfg: ExploreConfig, model: HistogramModel, outline: Outline) -> TapS
         return ReplaySource(outline, bank, draws.key(cfg.seed, 7))
     from tactcli.robot.rig import make_rig
 
+    run_seed = cfg.seed + 1000  # the live run's run-to-run effects and tap keys
     if cfg.live != "sim":
-        rig = make_rig(str(cfg.live))
+        if cfg.hardware is None:
+            raise UsageError(f"--live {cfg.live} needs --port (and --z-port for an RCX robot)")
+        rig = make_rig(str(cfg.live), opts=cfg.hardware)
     else:
-        rig = make_rig("sim", outline=outline, run_seed=cfg.seed + 1000)
+        rig = make_rig("sim", outline=outline, run_seed=run_seed)
     if rig.n_taxels != model.n_taxels:
         raise UsageError(
             f"the {cfg.live} rig has {rig.n_taxels} taxels but the model "
             f"{model.n_taxels}; use a model trained on this sensor"
         )
-    return LiveSource(outline, rig, model, cfg.seed)
+    return LiveSource(outline, rig, model, run_seed)
 
 
 def _params(
@@ -220,7 +234,10 @@ def run(
         not cfg.passive,
         record=True,
     )
-    tr = follow(src, start, params, on_decision=on_decision)
+    try:
+        tr = follow(src, start, params, on_decision=on_decision)
+    finally:
+        src.close()  # a live rig lifts the finger and closes its ports
     m = contour_metrics(tr, outline)
     groups: dict[str, dict[str, np.ndarray]] = {
         "metrics": {k: getattr(m, k) for k in exploration.METRICS},

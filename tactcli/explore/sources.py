@@ -46,6 +46,10 @@ class TapSource(ABC):
     #: angle (or the current MAP angle before the first decision), as a robot must.
     reposition = "perceived"
 
+    def close(self) -> None:
+        """Release the devices behind the source (a live rig's ports and bus)."""
+        return None
+
     @abstractmethod
     def truth(self, pos: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The angle (deg) and position (mm) a decision at `pos` is scored against."""
@@ -90,18 +94,27 @@ class LiveSource(TapSource):
     Decisions are scored against the outline's true local angle and signed distance.
     """
 
-    def __init__(self, outline: Outline, rig: Rig, model: HistogramModel, seed: int) -> None:
+    def __init__(self, outline: Outline, rig: Rig, model: HistogramModel, run_seed: int) -> None:
         super().__init__(outline, model.class_angle_deg, model.class_position_mm)
         self.rig = rig
         self.model = model
-        self.seed = seed
-        self.taps_made: list[np.ndarray] = []
+        self.run_seed = run_seed
+        self.count: dict[int, int] = {}  # taps made so far, per contour
 
     def truth(self, pos: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         return self.geometry(pos)
 
+    def close(self) -> None:
+        self.rig.close()
+
     def evidence(self, pos: np.ndarray, ids: np.ndarray, step: int) -> np.ndarray:
-        rngs = [np.random.default_rng([self.seed, 3, step, int(i)]) for i in ids]
+        # A tap's key is (run seed, its index in the contour), as a collection run's
+        # taps are keyed; an emulated rig tapping one pose at a time uses the same keys.
+        rngs = []
+        for i in ids:
+            k = self.count.get(int(i), 0)
+            self.count[int(i)] = k + 1
+            rngs.append(np.random.default_rng([self.run_seed, 2, int(i) * 1_000_000 + k]))
         taps = self.rig.taps_at(pos, rngs)
         ll = self.model.log_likelihood(taps)
         return np.asarray(np.exp(ll - ll.max(axis=1, keepdims=True)))

@@ -12,6 +12,7 @@ import os
 import re
 import select
 import threading
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 
@@ -105,6 +106,14 @@ class FakeRCX(FakeController):
 class FakeGrbl(FakeController):
     terminator = b"\n"
 
+    def __init__(
+        self,
+        faults: Faults | None = None,
+        on_move: Callable[[list[float], list[float]], None] | None = None,
+    ) -> None:
+        self.on_move = on_move  # called with (old, new) position before the reply
+        super().__init__(faults)
+
     def handle(self, line: str) -> None:
         if line == "?":
             x, y, z = self.position
@@ -117,11 +126,14 @@ class FakeGrbl(FakeController):
             self.reply("error:22")
             return
         if line.startswith(("G0", "G1")):
+            old = list(self.position)
             for axis, i in (("X", 0), ("Y", 1), ("Z", 2)):
                 m = re.search(axis + r"([-\d.]+)", line)
                 if m:
                     self.position[i] = float(m.group(1))
             self.moves += 1
+            if self.on_move is not None:
+                self.on_move(old, list(self.position))
             if (
                 self.faults.alarm_after_moves is not None
                 and self.moves >= self.faults.alarm_after_moves

@@ -19,6 +19,8 @@ from tactcli.errors import UsageError
 #: Robot name -> "module:factory". The factory takes keyword options and returns a Rig.
 BACKENDS: dict[str, str] = {
     "sim": "tactcli.robot.sim:SimRig",
+    "rcx": "tactcli.robot.hardware:hardware_rig",  # Yamaha RCX XY robot + Grbl z axis
+    "grbl": "tactcli.robot.hardware:hardware_rig",  # a Grbl gantry (XY and z)
 }
 
 

@@ -171,7 +171,7 @@ class LineDevice:
             if time.monotonic() > deadline:
                 return None
             try:
-                chunk = self.port.read(256)
+                chunk = self.port.read(max(1, self.port.in_waiting))  # no waiting on a full buffer
             except (serial.SerialException, OSError) as e:
                 raise RunError(
                     f"the {self.dialect.name} port was disconnected ({e}); the taps "

@@ -92,6 +92,13 @@ class CanSensor:
             if r is not None and r.board == self.cfg.board and r.triangle == self.cfg.triangle:
                 return r
 
+    def flush(self) -> None:
+        """Drop readings queued before now (a tap starts with the press), logging them."""
+        while (msg := self.bus.recv(timeout=0.0)) is not None:
+            if self.logger is not None:
+                self.logger(msg)
+        self.reassembler.pending.clear()
+
     def calibrate(self, n: int = 50) -> np.ndarray:
         """Baseline = mean of 255 - raw at no load, as the robot's skin software does."""
         raw = np.array([self.read_reading().raw for _ in range(n)], dtype=np.float64)

@@ -1,0 +1,67 @@
+"""A whole rig emulated: fake controllers on pseudo-terminals and a virtual MTB board.
+
+The world behind them is the tap simulator. When the z axis presses, the board
+publishes the simulated tap at the robot's current pose, keyed as a simulated
+collection run keys its taps, so hardware-in-the-loop runs reproduce the plain
+simulator exactly for the same seed (the robot moves at its 1 um resolution).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from tactcli.robot.emulators import FakeGrbl, FakeRCX
+from tactcli.sensor.can_sensor import VirtualMTB
+from tactcli.sensor.simulator import SimConfig, TapSimulator
+from tactcli.shapes.outline import Outline
+
+
+class EmulatedRig:
+    """Ports and a CAN channel that behave like the paper's rig on the simulated object."""
+
+    def __init__(
+        self,
+        outline: Outline,
+        run_seed: int,
+        channel: str,
+        robot: str = "rcx",
+        object_xy: tuple[float, float] = (300.0, 150.0),
+        sim: SimConfig | None = None,
+        idle_readings: int = 50,
+    ) -> None:
+        self.outline = outline
+        self.seed = run_seed
+        self.object_xy = np.asarray(object_xy, dtype=np.float64)
+        self.simulator = TapSimulator(sim)
+        self.run = self.simulator.run_effects(run_seed)
+        self.idle_readings = idle_readings
+        self.taps = 0
+        self.mtb = VirtualMTB(channel)
+        self.z = FakeGrbl(on_move=self._z_moved)
+        self.xy = self.z if robot == "grbl" else FakeRCX()
+        self.port = self.xy.port
+        self.z_port = None if robot == "grbl" else self.z.port
+
+    def _z_moved(self, old: list[float], new: list[float]) -> None:
+        if new[2] == old[2]:
+            return
+        if new[2] < 0:  # pressed onto the object: the board sends the tap's readings
+            xy = np.array(self.xy.position[:2]) - self.object_xy
+            rng = np.random.default_rng([self.seed, 2, self.taps])
+            tap = self.simulator.simulate(self.outline, xy[None], [rng], self.run)[0]
+            self.taps += 1
+            self.mtb.publish(tap.astype(np.int64))
+        else:  # lifted: readings at no load
+            self.mtb.idle(self.idle_readings)
+
+    def close(self) -> None:
+        self.xy.close()
+        if self.z is not self.xy:
+            self.z.close()
+        self.mtb.close()
+
+    def __enter__(self) -> EmulatedRig:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()

@@ -1,0 +1,137 @@
+"""The real rig: a Cartesian robot places the fingertip, a z axis taps, the skin reads over CAN.
+
+Behind the same `Rig` interface as the simulator, so `collect` and `explore --live`
+drive hardware unchanged. Poses are in the object's frame; `object_xy` is where the
+object's centre sits in the robot's frame.
+"""
+
+from __future__ import annotations
+
+import contextlib
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from tactcli.robot.rig import Rig
+from tactcli.robot.serial_line import CartesianRobot, GrblDialect, LineDevice
+from tactcli.sensor.can_sensor import CanConfig, CanSensor
+
+
+class GrblZ:
+    """A Grbl z axis: press to `depth_mm` below the contact height, retract to `clearance_mm`."""
+
+    def __init__(
+        self,
+        device: LineDevice,
+        depth_mm: float = 2.0,
+        clearance_mm: float = 5.0,
+        speed: float = 10.0,
+    ) -> None:
+        if not isinstance(device.dialect, GrblDialect):
+            raise ValueError("the z axis speaks Grbl")
+        self.device = device
+        self.dialect: GrblDialect = device.dialect
+        self.depth_mm = depth_mm
+        self.clearance_mm = clearance_mm
+        self.speed = speed
+
+    def press(self) -> None:
+        self.device.request(self.dialect.move_z(-self.depth_mm, self.speed))
+
+    def retract(self) -> None:
+        self.device.request(self.dialect.move_z(self.clearance_mm, self.speed))
+
+
+@dataclass(frozen=True)
+class HardwareOptions:
+    """What `--robot rcx|grbl` needs: ports, the object's place, the CAN bus."""
+
+    robot: str = "rcx"
+    port: str = ""
+    z_port: str | None = None  # the Grbl z axis; None: the robot's own (a Grbl gantry)
+    object_xy: tuple[float, float] = (300.0, 150.0)
+    press_depth_mm: float = 2.0
+    can: CanConfig = field(default_factory=CanConfig)
+    timeout_s: float = 5.0
+
+
+class HardwareRig(Rig):
+    """Move, press, read 100 readings at 50 Hz, retract: one tap per pose."""
+
+    def __init__(
+        self,
+        xy: CartesianRobot,
+        z: GrblZ,
+        sensor: CanSensor,
+        object_xy: tuple[float, float] = (300.0, 150.0),
+        name: str = "rcx",
+        calibrate_readings: int = 50,
+    ) -> None:
+        self.name = name
+        self.xy, self.z, self.sensor = xy, z, sensor
+        self.object_xy = np.asarray(object_xy, dtype=np.float64)
+        xmin, xmax, ymin, ymax = xy.limits
+        ox, oy = self.object_xy
+        self.limits = (xmin - ox, xmax - ox, ymin - oy, ymax - oy)
+        self.sample_rate_hz = 1.0 / sensor.cfg.period_s
+        self.z.retract()
+        self.sensor.calibrate(calibrate_readings)  # no load: the fingertip is up
+
+    def _taps_at(self, xy: np.ndarray, rngs: Sequence[np.random.Generator]) -> np.ndarray:
+        del rngs  # real taps carry their own randomness
+        taps = []
+        for x, y in xy:
+            self.xy.move_to(float(self.object_xy[0] + x), float(self.object_xy[1] + y))
+            self.sensor.flush()
+            self.z.press()
+            try:
+                taps.append(self.sensor.read_tap(self.n_samples))
+            finally:
+                self.z.retract()  # the paper's reflex: away from the object after contact
+        return np.stack(taps)
+
+    def describe(self) -> dict[str, object]:
+        c = self.sensor.cfg
+        return {
+            "robot": self.name,
+            "object_xy_mm": self.object_xy.tolist(),
+            "press_depth_mm": self.z.depth_mm,
+            "can_interface": c.interface,
+            "can_channel": c.channel,
+            "board": c.board,
+            "triangle": c.triangle,
+            "baseline": self.sensor.baseline.tolist(),
+            "can_log": str(c.log) if c.log else None,
+        }
+
+    def close(self) -> None:
+        with contextlib.suppress(Exception):  # Ctrl-C or a fault: lift the finger first
+            self.z.retract()
+        self.xy.stop()
+        self.xy.close()
+        if self.z.device is not self.xy.device:
+            self.z.device.close()
+        self.sensor.close()
+
+
+def hardware_rig(opts: HardwareOptions) -> HardwareRig:
+    """Open the robot, z axis and CAN sensor named by the options."""
+    from tactcli.errors import UsageError
+    from tactcli.robot.serial_line import DIALECTS
+
+    if not opts.port:
+        raise UsageError(f"--robot {opts.robot} needs --port (the robot's serial port)")
+    if opts.robot == "rcx" and not opts.z_port:
+        raise UsageError("an RCX robot moves only x-y: give --z-port, the Grbl z axis")
+    dev = LineDevice(opts.port, DIALECTS[opts.robot](), timeout_s=opts.timeout_s)
+    xy = CartesianRobot(dev)
+    if not opts.z_port:
+        zdev = dev
+    else:
+        zdev = LineDevice(opts.z_port, GrblDialect(), timeout_s=opts.timeout_s)
+        for cmd in zdev.dialect.init_commands():
+            zdev.request(cmd)
+    return HardwareRig(
+        xy, GrblZ(zdev, opts.press_depth_mm), CanSensor(opts.can), opts.object_xy, name=opts.robot
+    )

@@ -1,0 +1,149 @@
+"""Hardware in the loop: the real drivers against emulated devices give the simulator's data."""
+
+from __future__ import annotations
+
+import itertools
+from pathlib import Path
+
+import numpy as np
+from typer.testing import CliRunner
+
+from tactcli.cli import app
+from tactcli.collect.run import PAPER_CIRCLE_RADIUS_MM
+from tactcli.formats import dataset
+from tactcli.robot.emulated import EmulatedRig
+from tactcli.robot.emulators import Faults
+from tactcli.shapes import Circle
+
+runner = CliRunner()
+_channels = itertools.count()
+GRID = ["--angle-step", "90", "--n-angles", "2"]
+
+
+def _collect_hil(world: EmulatedRig, out: Path, channel: str, *extra: str) -> object:
+    args = [
+        "collect",
+        "--out",
+        str(out),
+        "--seed",
+        "4",
+        *GRID,
+        "--robot",
+        "rcx",
+        "--port",
+        world.port,
+        "--z-port",
+        str(world.z_port),
+        "--can-interface",
+        "virtual",
+        "--can-channel",
+        channel,
+        *extra,
+    ]
+    return runner.invoke(app, args)
+
+
+def test_collect_through_rcx_grbl_and_can_matches_the_simulator(tmp_path: Path) -> None:
+    ch = f"hil-{next(_channels)}"
+    with EmulatedRig(Circle(PAPER_CIRCLE_RADIUS_MM), run_seed=4, channel=ch) as world:
+        res = _collect_hil(world, tmp_path / "hw.h5", ch)
+        assert res.exit_code == 0, res.output
+    res = runner.invoke(app, ["collect", "--out", str(tmp_path / "sim.h5"), "--seed", "4", *GRID])
+    assert res.exit_code == 0
+    hw, sim = dataset.read(tmp_path / "hw.h5"), dataset.read(tmp_path / "sim.h5")
+    assert hw.taps.shape == (180, 100, 12) and hw.source == "robot:rcx"
+    np.testing.assert_array_equal(hw.taps, sim.taps)
+    # Every frame went to a CAN log beside the dataset, readable by `sensor decode`.
+    log = tmp_path / "hw.blf"
+    res = runner.invoke(app, ["sensor", "decode", str(log), "--out", str(tmp_path / "raw.h5")])
+    assert res.exit_code == 0 and "readings from board 14 triangle 0" in res.stdout
+
+
+def test_robot_fault_mid_grid_keeps_the_taps_and_resumes(tmp_path: Path) -> None:
+    ch = f"hil-{next(_channels)}"
+    out = tmp_path / "hw.h5"
+    with EmulatedRig(Circle(PAPER_CIRCLE_RADIUS_MM), run_seed=4, channel=ch) as world:
+        world.xy.faults = Faults(disconnect_after_moves=100)  # the link drops in row 2
+        res = _collect_hil(world, out, ch)
+    assert res.exit_code == 1
+    assert "disconnected" in res.stderr or "no reply" in res.stderr
+    kept = dataset.read(out.with_name(out.name + ".partial"))
+    assert kept.taps.shape[0] == 90  # row 1 complete, nothing half-written
+    ch2 = f"hil-{next(_channels)}"
+    with EmulatedRig(Circle(PAPER_CIRCLE_RADIUS_MM), run_seed=4, channel=ch2) as world:
+        world.taps = 90  # the emulated world resumes its tap count with the grid
+        res = _collect_hil(world, out, ch2, "--resume")
+        assert res.exit_code == 0, res.output
+    runner.invoke(app, ["collect", "--out", str(tmp_path / "sim.h5"), "--seed", "4", *GRID])
+    np.testing.assert_array_equal(dataset.read(out).taps, dataset.read(tmp_path / "sim.h5").taps)
+
+
+def test_hardware_options_errors(tmp_path: Path) -> None:
+    res = runner.invoke(app, ["collect", "--out", str(tmp_path / "x.h5"), "--robot", "rcx"])
+    assert res.exit_code == 2 and "--port" in res.stderr
+    res = runner.invoke(
+        app,
+        [
+            "collect",
+            "--out",
+            str(tmp_path / "x.h5"),
+            "--robot",
+            "rcx",
+            "--port",
+            str(tmp_path / "none"),
+        ],
+    )
+    assert res.exit_code == 2 and "--z-port" in res.stderr
+
+
+def test_explore_live_through_the_drivers_matches_live_sim(tmp_path: Path) -> None:
+    """`explore --live rcx` on the emulated rig traces what `--live sim` traces."""
+
+    runner.invoke(
+        app, ["collect", "--out", str(tmp_path / "t.h5"), "--angle-step", "10", "--n-angles", "36"]
+    )
+    runner.invoke(app, ["train", str(tmp_path / "t.h5"), "--out", str(tmp_path / "m.h5")])
+    common = [
+        "explore",
+        "--model",
+        str(tmp_path / "m.h5"),
+        "--shape",
+        "circle-2cm",
+        "--threshold",
+        "0.8",
+        "--seed",
+        "5",
+        "--max-decisions",
+        "12",
+    ]
+    res = runner.invoke(app, [*common, "--live", "sim", "--out", str(tmp_path / "sim.h5")])
+    assert res.exit_code == 0, res.output
+    ch = f"hil-{next(_channels)}"
+    from tactcli.shapes.library import load_shape
+
+    with EmulatedRig(load_shape("circle-2cm"), run_seed=5 + 1000, channel=ch) as world:
+        res = runner.invoke(
+            app,
+            [
+                *common,
+                "--live",
+                "rcx",
+                "--port",
+                world.port,
+                "--z-port",
+                str(world.z_port),
+                "--can-interface",
+                "virtual",
+                "--can-channel",
+                ch,
+                "--out",
+                str(tmp_path / "hw.h5"),
+            ],
+        )
+        assert res.exit_code == 0, res.output
+    import h5py
+
+    with h5py.File(tmp_path / "sim.h5") as a, h5py.File(tmp_path / "hw.h5") as b:
+        np.testing.assert_array_equal(a["runs/angle_dec_deg"][()], b["runs/angle_dec_deg"][()])
+        np.testing.assert_allclose(a["taps/log"][()], b["taps/log"][()], atol=1e-9)
+        assert b.attrs["mode"] == "live:rcx"
