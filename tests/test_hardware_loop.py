@@ -6,6 +6,7 @@ import itertools
 from pathlib import Path
 
 import numpy as np
+import pytest
 from typer.testing import CliRunner
 
 from tactcli.cli import app
@@ -147,3 +148,48 @@ def test_explore_live_through_the_drivers_matches_live_sim(tmp_path: Path) -> No
         np.testing.assert_array_equal(a["runs/angle_dec_deg"][()], b["runs/angle_dec_deg"][()])
         np.testing.assert_allclose(a["taps/log"][()], b["taps/log"][()], atol=1e-9)
         assert b.attrs["mode"] == "live:rcx"
+
+
+def _rig(world: EmulatedRig, channel: str, **kw: object):  # type: ignore[no-untyped-def]
+    from tactcli.robot.hardware import HardwareOptions, hardware_rig
+    from tactcli.sensor.can_sensor import CanConfig
+
+    rig = hardware_rig(
+        HardwareOptions(
+            robot="rcx", port=world.port, z_port=world.z_port, can=CanConfig(channel=channel)
+        )
+    )
+    for k, v in kw.items():
+        setattr(rig, k, v)
+    return rig
+
+
+def test_reflex_lifts_the_finger_and_drops_the_tap() -> None:
+    from tactcli.collect.run import tap_generators
+    from tactcli.errors import RunError
+
+    ch = f"hil-{next(_channels)}"
+    circle = Circle(PAPER_CIRCLE_RADIUS_MM)
+    with EmulatedRig(circle, run_seed=4, channel=ch) as world:
+        rig = _rig(world, ch, reflex_counts=100)  # full contact presses ~180 counts
+        try:
+            inside = circle.edge_point(0.0) + np.array([[0.0, 5.0]])  # over the object
+            with pytest.raises(RunError, match="reflex limit 100"):
+                rig.taps_at(inside, tap_generators(4, 0, 1))
+            assert world.z.position[2] > 0  # lifted
+        finally:
+            rig.close()
+
+
+def test_safe_stop_lifts_then_stops_the_axes() -> None:
+    ch = f"hil-{next(_channels)}"
+    with EmulatedRig(Circle(PAPER_CIRCLE_RADIUS_MM), run_seed=4, channel=ch) as world:
+        rig = _rig(world, ch)
+        rig.xy.move_to(300.0, 130.0)
+        world.z.position[2] = -2.0  # as if interrupted mid-tap
+        rig.close()
+        import time
+
+        time.sleep(0.1)
+        assert world.z.position[2] > 0
+        assert world.xy.log[-1] == "@SERVO OFF"

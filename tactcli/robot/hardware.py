@@ -13,8 +13,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from tactcli.errors import RunError
 from tactcli.robot.rig import Rig
 from tactcli.robot.serial_line import CartesianRobot, GrblDialect, LineDevice
+from tactcli.sensor import skin_can
 from tactcli.sensor.can_sensor import CanConfig, CanSensor
 
 
@@ -67,8 +69,10 @@ class HardwareRig(Rig):
         object_xy: tuple[float, float] = (300.0, 150.0),
         name: str = "rcx",
         calibrate_readings: int = 50,
+        reflex_counts: int = 250,
     ) -> None:
         self.name = name
+        self.reflex_counts = reflex_counts  # lift at once if a taxel presses this hard
         self.xy, self.z, self.sensor = xy, z, sensor
         self.object_xy = np.asarray(object_xy, dtype=np.float64)
         xmin, xmax, ymin, ymax = xy.limits
@@ -85,10 +89,20 @@ class HardwareRig(Rig):
             self.xy.move_to(float(self.object_xy[0] + x), float(self.object_xy[1] + y))
             self.sensor.flush()
             self.z.press()
+            tap = np.zeros((self.n_samples, self.n_taxels), dtype=np.uint8)
             try:
-                taps.append(self.sensor.read_tap(self.n_samples))
+                for j in range(self.n_samples):
+                    raw = np.array(self.sensor.read_reading().raw)
+                    tap[j] = skin_can.pressure_from_raw(raw, self.sensor.baseline)
+                    if tap[j].max() >= self.reflex_counts:  # the reflex: lift at once
+                        raise RunError(
+                            f"a taxel reached {int(tap[j].max())} counts (reflex limit "
+                            f"{self.reflex_counts}) at ({x:.2f}, {y:.2f}) mm; the finger was "
+                            "lifted and the tap dropped: reduce --press-depth and --resume"
+                        )
             finally:
-                self.z.retract()  # the paper's reflex: away from the object after contact
+                self.z.retract()  # away from the object after every contact
+            taps.append(tap)
         return np.stack(taps)
 
     def describe(self) -> dict[str, object]:
