@@ -2,4 +2,5 @@
 
 from tactcli.cli import main
 
-main()
+if __name__ == "__main__":  # worker processes (process pools, Dask) import this module too
+    main()

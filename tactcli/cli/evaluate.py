@@ -46,6 +46,10 @@ def evaluate(
         bool, typer.Option(help="Draw separate trials for each threshold instead of sharing them.")
     ] = False,
     csv: Annotated[Path | None, typer.Option(help="Also write a CSV summary here.")] = None,
+    executor: Annotated[
+        str, typer.Option(help="Where trials run: local, processes[:N], dask[:ADDRESS].")
+    ] = "local",
+    chunk: Annotated[int, typer.Option(help="Trials per task on the executor.")] = 1024,
     force: Annotated[bool, typer.Option(help="Overwrite an existing output.")] = False,
 ) -> None:
     """Measure angle and position errors against decision time, passive and active."""
@@ -61,6 +65,8 @@ def evaluate(
         independent_thresholds=independent_thresholds,
         csv=csv,
         force=force,
+        chunk=chunk,
+        executor=executor,
     )
     with LazyBar("evaluate") as bar:
         r = run(cfg, progress=bar.update)

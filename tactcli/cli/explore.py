@@ -68,6 +68,10 @@ def explore(
         f"{t:g}" for t in PAPER_THRESHOLDS
     ),
     force: Annotated[bool, typer.Option(help="Overwrite an existing output.")] = False,
+    executor: Annotated[
+        str, typer.Option(help="Sweep: where cells run: local, processes[:N], dask[:ADDRESS].")
+    ] = "local",
+    chunk_cells: Annotated[int, typer.Option(help="Sweep: cells per executor task.")] = 4,
     port: hw.Port = "",
     z_port: hw.ZPort = None,
     object_x: hw.ObjectX = 300.0,
@@ -102,6 +106,8 @@ def explore(
         alphas=parse_floats(alphas, "--alphas"),
         thresholds=parse_floats(thresholds, "--thresholds"),
         force=force,
+        executor=executor,
+        chunk_cells=chunk_cells,
         hardware=hw.build(
             live or "sim",
             out_path,

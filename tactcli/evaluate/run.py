@@ -9,6 +9,7 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -18,6 +19,8 @@ from tactcli.evaluate.montecarlo import EvidenceBank, TrialResults, run_batched
 from tactcli.formats import dataset, evaluation
 from tactcli.formats.common import check_output, provenance_attrs
 from tactcli.perception.model import HistogramModel
+from tactcli.scale.executor import Executor, LocalExecutor
+from tactcli.scale.executor import parse as executor_from
 from tactcli.train.run import check_compatible
 
 PAPER_THRESHOLDS = tuple([round(0.05 * i, 2) for i in range(20)] + [0.99])
@@ -37,6 +40,8 @@ class EvaluateConfig:
     fixation_mm: float | None = None
     seed: int = 0
     batch: int = 1024
+    chunk: int = 1024  # trials per executor task (recorded in the results)
+    executor: str = "local"  # local | processes[:N] | dask[:ADDRESS]
     independent_thresholds: bool = False
     csv: Path | None = None
     force: bool = False
@@ -49,6 +54,7 @@ class EvaluateConfig:
             "fixation_mm": self.fixation_mm,
             "seed": self.seed,
             "batch": self.batch,
+            "chunk": self.chunk,
             "independent_thresholds": self.independent_thresholds,
         }
 
@@ -72,6 +78,8 @@ def validate(cfg: EvaluateConfig) -> None:
         raise UsageError("--max-taps must be at least 1")
     if cfg.batch < 1:
         raise UsageError("--batch must be at least 1")
+    if cfg.chunk < 1:
+        raise UsageError("--chunk must be at least 1")
 
 
 def build_bank(model: HistogramModel, test: dataset.Dataset, chunk: int = 2048) -> EvidenceBank:
@@ -104,49 +112,46 @@ def fixation_class(model: HistogramModel, fixation_mm: float) -> int:
     return int(np.argmin(np.abs(pos - fixation_mm)))
 
 
+def _trial_chunk(bank: EvidenceBank, chunk: tuple[Any, ...]) -> TrialResults:
+    """One executor task: trials `ids` at `thresholds` (module level, so it pickles)."""
+    ids, thresholds, mode, max_taps, fix, key, batch = chunk
+    return run_batched(bank, ids, thresholds, mode, max_taps, fix, key, batch)
+
+
 def run_mode(
     bank: EvidenceBank,
     cfg: EvaluateConfig,
     mode: str,
     fix: int,
     progress: Callable[[int], None] | None = None,
+    executor: Executor | None = None,
 ) -> TrialResults:
+    """All trials of one mode, in chunks of `cfg.chunk` trials on the executor."""
     th = np.asarray(cfg.thresholds, dtype=np.float64)
     ids = np.arange(cfg.trials)
-    if not cfg.independent_thresholds:
-        parts = []
-        for s in range(0, cfg.trials, cfg.batch):
-            parts.append(
-                run_batched(
-                    bank,
-                    ids[s : s + cfg.batch],
-                    th,
-                    mode,
-                    cfg.max_taps,
-                    fix,
-                    draws.key(cfg.seed, MODE_LABEL[mode]),
-                    cfg.batch,
-                )
-            )
-            if progress:
-                progress(min(cfg.batch, cfg.trials - s) * len(th))
-        return TrialResults.concat(parts)
-    cols = []
-    for i, t in enumerate(th):
-        r = run_batched(
-            bank,
-            ids,
-            th[i : i + 1],
-            mode,
-            cfg.max_taps,
-            fix,
-            draws.key(cfg.seed, MODE_LABEL[mode], i + 1),
-            cfg.batch,
-        )
-        cols.append(r)
+    groups = (
+        [(th, draws.key(cfg.seed, MODE_LABEL[mode]))]
+        if not cfg.independent_thresholds
+        else [(th[i : i + 1], draws.key(cfg.seed, MODE_LABEL[mode], i + 1)) for i in range(len(th))]
+    )
+    chunks = [
+        (ids[s : s + cfg.chunk], t, mode, cfg.max_taps, fix, k, cfg.batch)
+        for t, k in groups
+        for s in range(0, cfg.trials, cfg.chunk)
+    ]
+    ex = executor or LocalExecutor()
+
+    def done(i: int) -> None:
         if progress:
-            progress(cfg.trials)
-        del t
+            progress(len(chunks[i][0]) * len(chunks[i][1]))
+
+    parts = ex.map(_trial_chunk, bank, chunks, done)
+    per_group = len(range(0, cfg.trials, cfg.chunk))
+    cols = [
+        TrialResults.concat(parts[g * per_group : (g + 1) * per_group]) for g in range(len(groups))
+    ]
+    if len(cols) == 1:
+        return cols[0]
     return TrialResults(
         cols[0].true_class,
         *(
@@ -257,18 +262,19 @@ def run(cfg: EvaluateConfig, progress: Callable[[int, int], None] | None = None)
             progress(done[0], total)
 
     th = np.asarray(cfg.thresholds, dtype=np.float64)
-    t1 = time.perf_counter()
-    # The fixation does not affect passive trials; any class will do there.
-    passive = summarise(
-        run_mode(bank, cfg, "passive", 0, step), th, model.n_angles, model.n_positions
-    )
-    timings["passive_s"] = time.perf_counter() - t1
-    fix = best_position_class(passive) if fix_given is None else fix_given
-    t2 = time.perf_counter()
-    active = summarise(
-        run_mode(bank, cfg, "active", fix, step), th, model.n_angles, model.n_positions
-    )
-    timings["active_s"] = time.perf_counter() - t2
+    with executor_from(cfg.executor) as ex:
+        t1 = time.perf_counter()
+        # The fixation does not affect passive trials; any class will do there.
+        passive = summarise(
+            run_mode(bank, cfg, "passive", 0, step, ex), th, model.n_angles, model.n_positions
+        )
+        timings["passive_s"] = time.perf_counter() - t1
+        fix = best_position_class(passive) if fix_given is None else fix_given
+        t2 = time.perf_counter()
+        active = summarise(
+            run_mode(bank, cfg, "active", fix, step, ex), th, model.n_angles, model.n_positions
+        )
+        timings["active_s"] = time.perf_counter() - t2
     attrs = provenance_attrs(cfg.options(), {"test": cfg.test, "model": cfg.model})
     attrs.update(
         {

@@ -50,7 +50,8 @@ class ExploreConfig:
     sweep: bool = False
     alphas: tuple[float, ...] = PAPER_ALPHAS
     thresholds: tuple[float, ...] = PAPER_THRESHOLDS
-    batch: int = 2048
+    chunk_cells: int = 4  # sweep cells per executor task (recorded in the results)
+    executor: str = "local"  # local | processes[:N] | dask[:ADDRESS]
     force: bool = False
     hardware: HardwareOptions | None = None  # for --live rcx | grbl
 
@@ -96,6 +97,8 @@ def validate(cfg: ExploreConfig) -> None:
         raise UsageError("--step must be positive (mm); the paper uses 2 mm")
     if cfg.contours < 1:
         raise UsageError("--contours must be at least 1")
+    if cfg.chunk_cells < 1:
+        raise UsageError("--chunk-cells must be at least 1")
     if cfg.max_taps < 1:
         raise UsageError("--max-taps must be at least 1")
     if cfg.strategy is not Strategy.none and cfg.alpha == 0.0 and not cfg.sweep:
@@ -217,7 +220,11 @@ def run(
     )
     if cfg.sweep:
         summary, tables = _sweep(cfg, model, outline, pos_range, progress)
-        exploration.write(out, {**attrs, "kind": "sweep"}, tables)
+        exploration.write(
+            out,
+            {**attrs, "kind": "sweep", "chunk_cells": cfg.chunk_cells, "executor": cfg.executor},
+            tables,
+        )
         return ExploreResult(out, time.perf_counter() - t0, summary)
     src = _source(cfg, model, outline)
     n = cfg.contours
@@ -270,6 +277,27 @@ def run(
     return ExploreResult(out, time.perf_counter() - t0, summary, tr)
 
 
+SWEEP_MEANS = ("angle_error_deg", "position_error_mm", "taps_per_decision")
+
+
+def _sweep_chunk(src: TapSource, chunk: tuple[Any, ...]) -> dict[str, np.ndarray]:
+    """One executor task: follow every contour of a few cells; per-cell means (module level,
+    so it pickles). Draws depend only on the contour ids, never on the chunk."""
+    params, start, ids, cell_of, n_cells = chunk
+    m = contour_metrics(follow(src, start, params, ids=ids))
+    out = {}
+    for k in SWEEP_MEANS:
+        v = getattr(m, k)
+        out[k] = np.array([np.nanmean(v[cell_of == c]) for c in range(n_cells)])
+        n = np.array([(cell_of == c).sum() for c in range(n_cells)])
+        sd = np.array(
+            [np.nanstd(v[cell_of == c], ddof=1) if n[c] > 1 else 0.0 for c in range(n_cells)]
+        )
+        out[f"{k}_se"] = sd / np.sqrt(np.maximum(n, 1))
+    out["closed_fraction"] = np.array([m.closed[cell_of == c].mean() for c in range(n_cells)])
+    return out
+
+
 def _sweep(
     cfg: ExploreConfig,
     model: HistogramModel,
@@ -278,7 +306,13 @@ def _sweep(
     progress: Callable[[int, int], None] | None,
 ) -> tuple[dict[str, Any], dict[str, dict[str, np.ndarray]]]:
     """The tables behind Figs. 12-14: passive and active (alpha = 0) over thresholds, and
-    both strategies over alphas x thresholds, each cell over the same random starts."""
+    both strategies over alphas x thresholds, each cell over the same random starts.
+
+    Cells run in chunks of `cfg.chunk_cells` on the executor; the replay source (the test
+    set's evidence) is sent to each worker once.
+    """
+    from tactcli.scale.executor import parse as executor_from
+
     th = np.asarray(cfg.thresholds, dtype=np.float64)
     al = np.asarray(cfg.alphas, dtype=np.float64)
     plan = [
@@ -290,54 +324,49 @@ def _sweep(
     n = cfg.contours
     start = random_starts(outline, n, cfg.seed, pos_range)
     src = _source(cfg, model, outline)
-    total = sum(len(a) * len(th) * n for *_, a in plan)
-    done = 0
-    groups: dict[str, dict[str, np.ndarray]] = {}
-    summary: dict[str, Any] = {}
+    chunks, where = [], []
     for name, strategy, active, alphas in plan:
         cells = [(i, j) for i in range(len(alphas)) for j in range(len(th))]
-        shape = (len(alphas), len(th))
-        acc = {
-            k: np.zeros(shape)
-            for k in (
-                "angle_error_deg",
-                "position_error_mm",
-                "taps_per_decision",
-                "closed_fraction",
-            )
-        }
-        se = {
-            k: np.zeros(shape)
-            for k in ("angle_error_deg", "position_error_mm", "taps_per_decision")
-        }
-        per_batch = max(1, cfg.batch // n)
-        t_start = time.perf_counter()
-        for b in range(0, len(cells), per_batch):
-            chunk = cells[b : b + per_batch]
-            cell_of = np.repeat(np.arange(len(chunk)), n)
-            a_arr = np.array([alphas[i] for i, _ in chunk])[cell_of]
-            t_arr = np.array([th[j] for _, j in chunk])[cell_of]
-            ids = np.array([(i * len(th) + j) * n for i, j in chunk])[cell_of] + np.tile(
-                np.arange(n), len(chunk)
+        for b in range(0, len(cells), cfg.chunk_cells):
+            part = cells[b : b + cfg.chunk_cells]
+            cell_of = np.repeat(np.arange(len(part)), n)
+            a_arr = np.array([alphas[i] for i, _ in part])[cell_of]
+            t_arr = np.array([th[j] for _, j in part])[cell_of]
+            ids = np.array([(i * len(th) + j) * n for i, j in part])[cell_of] + np.tile(
+                np.arange(n), len(part)
             )
             params = _params(cfg, model, outline, strategy, a_arr, t_arr, active, record=False)
-            tr = follow(src, np.tile(start, (len(chunk), 1)), params, ids=ids)
-            m = contour_metrics(tr)
-            for c, (i, j) in enumerate(chunk):
-                sel = cell_of == c
-                for k in se:
-                    v = getattr(m, k)[sel]
-                    acc[k][i, j] = np.nanmean(v)
-                    se[k][i, j] = np.nanstd(v, ddof=1) / np.sqrt(n) if n > 1 else 0.0
-                acc["closed_fraction"][i, j] = m.closed[sel].mean()
-            done += len(chunk) * n
-            if progress:
-                progress(done, total)
+            chunks.append((params, np.tile(start, (len(part), 1)), ids, cell_of, len(part)))
+            where.append((name, part))
+    total = sum(len(c[2]) for c in chunks)
+    done = [0]
+
+    def step(i: int) -> None:
+        done[0] += len(chunks[i][2])
+        if progress:
+            progress(done[0], total)
+
+    t0 = time.perf_counter()
+    with executor_from(cfg.executor) as ex:
+        results = ex.map(_sweep_chunk, src, chunks, step)
+    groups: dict[str, dict[str, np.ndarray]] = {}
+    for name, _, _, alphas in plan:
+        shape = (len(alphas), len(th))
+        keys = [*SWEEP_MEANS, *(f"{k}_se" for k in SWEEP_MEANS), "closed_fraction"]
         groups[f"sweep/{name}"] = {
             "alphas": alphas,
             "thresholds": th,
-            **acc,
-            **{f"{k}_se": v for k, v in se.items()},
+            **{k: np.zeros(shape) for k in keys},
         }
-        summary[f"{name}_seconds"] = time.perf_counter() - t_start
+    for (name, part), res in zip(where, results, strict=True):
+        g = groups[f"sweep/{name}"]
+        for c, (i, j) in enumerate(part):
+            for k, v in res.items():
+                g[k][i, j] = v[c]
+    summary = {
+        "seconds": time.perf_counter() - t0,
+        "chunks": len(chunks),
+        "chunk_cells": cfg.chunk_cells,
+        "executor": cfg.executor,
+    }
     return summary, groups

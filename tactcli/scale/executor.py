@@ -1,0 +1,163 @@
+"""Where independent chunks of work run: this process, a process pool, or Dask.
+
+`--executor local` (default), `processes[:N]`, `dask[:ADDRESS]` (no address: a
+LocalCluster on loopback). A task is `fn(shared, chunk)`: the large shared input
+(the test set's evidence) goes to each worker once, the chunks carry only ids. Every
+random draw depends on trial or contour ids alone, so results are identical on every
+executor for the same seed and chunking.
+"""
+
+from __future__ import annotations
+
+import concurrent.futures as cf
+from abc import ABC, abstractmethod
+from collections.abc import Callable, Sequence
+from typing import Any
+
+from tactcli.errors import UsageError
+
+_SHARED: Any = None  # a process-pool worker's copy of the shared input
+
+
+def _init_worker(shared: Any) -> None:
+    global _SHARED
+    _SHARED = shared
+
+
+def _call_with_shared(fn: Callable[[Any, Any], Any], chunk: Any) -> Any:
+    return fn(_SHARED, chunk)
+
+
+class Executor(ABC):
+    name = "executor"
+
+    @abstractmethod
+    def map(
+        self,
+        fn: Callable[[Any, Any], Any],
+        shared: Any,
+        chunks: Sequence[Any],
+        on_result: Callable[[int], None] | None = None,
+    ) -> list[Any]:
+        """fn(shared, chunk) for every chunk, results in chunk order; on_result(i) as each ends."""
+
+    def close(self) -> None:
+        return None
+
+    def __enter__(self) -> Executor:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+
+class LocalExecutor(Executor):
+    name = "local"
+
+    def map(self, fn, shared, chunks, on_result=None):  # type: ignore[no-untyped-def]
+        out = []
+        for i, c in enumerate(chunks):
+            out.append(fn(shared, c))
+            if on_result:
+                on_result(i)
+        return out
+
+
+class ProcessExecutor(Executor):
+    name = "processes"
+
+    def __init__(self, workers: int | None = None) -> None:
+        self.workers = workers
+
+    def map(self, fn, shared, chunks, on_result=None):  # type: ignore[no-untyped-def]
+        with cf.ProcessPoolExecutor(
+            self.workers, initializer=_init_worker, initargs=(shared,)
+        ) as pool:
+            futures = {pool.submit(_call_with_shared, fn, c): i for i, c in enumerate(chunks)}
+            out: list[Any] = [None] * len(chunks)
+            try:
+                for f in cf.as_completed(futures):
+                    out[futures[f]] = f.result()
+                    if on_result:
+                        on_result(futures[f])
+            except BaseException:
+                for f in futures:
+                    f.cancel()
+                raise
+        return out
+
+
+class DaskExecutor(Executor):
+    """dask.distributed: a LocalCluster on loopback, or the scheduler at `address`.
+
+    The shared input is scattered once (broadcast to the workers); a lost worker's
+    tasks are re-run by Dask; Ctrl-C cancels what has not finished.
+    """
+
+    name = "dask"
+
+    def __init__(self, address: str | None = None, workers: int = 2) -> None:
+        try:
+            from distributed import Client, LocalCluster
+        except ImportError as e:
+            raise UsageError(
+                "--executor dask needs the dask extra: pip install "
+                "'tactcli[dask]' (dask and distributed)"
+            ) from e
+        self.cluster = None
+        self._scattered: tuple[Any, Any] | None = None
+        if address:
+            self.client = Client(address, timeout="20s")
+        else:
+            self.cluster = LocalCluster(
+                n_workers=workers,
+                threads_per_worker=1,
+                processes=True,
+                host="127.0.0.1",
+                dashboard_address="127.0.0.1:0",
+            )
+            self.client = Client(self.cluster)
+
+    def map(self, fn, shared, chunks, on_result=None):  # type: ignore[no-untyped-def]
+        from distributed import as_completed
+
+        # Scattered once per shared object and kept: a second map over the same input
+        # (evaluate's passive then active trials) reuses it.
+        if self._scattered is None or self._scattered[0] is not shared:
+            self._scattered = (shared, self.client.scatter(shared, broadcast=True, hash=False))
+        shared_f = self._scattered[1]
+        futures = [self.client.submit(fn, shared_f, c, pure=False) for c in chunks]
+        index = {f.key: i for i, f in enumerate(futures)}
+        out: list[Any] = [None] * len(chunks)
+        try:
+            for f in as_completed(futures):
+                out[index[f.key]] = f.result()
+                if on_result:
+                    on_result(index[f.key])
+        except BaseException:
+            self.client.cancel(futures)
+            raise
+        return out
+
+    def close(self) -> None:
+        self.client.close()
+        if self.cluster is not None:
+            self.cluster.close()
+
+
+def parse(spec: str) -> Executor:
+    """'local', 'processes[:N]' or 'dask[:ADDRESS]'."""
+    kind, _, arg = spec.partition(":")
+    if kind == "local" and not arg:
+        return LocalExecutor()
+    if kind == "processes":
+        try:
+            n = int(arg) if arg else None
+        except ValueError:
+            raise UsageError(f"--executor {spec}: give processes:N with N a number") from None
+        if n is not None and n < 1:
+            raise UsageError("--executor processes:N needs N >= 1")
+        return ProcessExecutor(n)
+    if kind == "dask":
+        return DaskExecutor(arg or None)
+    raise UsageError(f"unknown --executor {spec!r}; use local, processes[:N] or dask[:ADDRESS]")

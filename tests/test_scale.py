@@ -1,0 +1,139 @@
+"""Scale-out on loopback: process pools and Dask give the numbers of a local run."""
+
+from __future__ import annotations
+
+import os
+import signal
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+from typer.testing import CliRunner
+
+from tactcli.cli import app
+from tactcli.errors import UsageError
+from tactcli.evaluate.run import EvaluateConfig, run
+from tactcli.explore.run import ExploreConfig
+from tactcli.explore.run import run as explore
+from tactcli.formats import exploration
+from tactcli.scale import executor as ex
+
+runner = CliRunner()
+
+
+def _evaluate(data: dict[str, Path], tmp: Path, name: str, executor: str) -> dict:
+    cfg = EvaluateConfig(
+        data["test"],
+        data["model"],
+        tmp / f"{name}.h5",
+        thresholds=(0.2, 0.9),
+        trials=300,
+        chunk=40,
+        executor=executor,
+    )
+    f = run(cfg).file
+    return {m: r.summary for m, r in f.modes.items()}
+
+
+def _same(a: dict, b: dict) -> None:
+    for mode in a:
+        for k, v in a[mode].items():
+            np.testing.assert_array_equal(v, b[mode][k])
+
+
+def test_processes_and_dask_equal_local(small_data: dict[str, Path], tmp_path: Path) -> None:
+    local = _evaluate(small_data, tmp_path, "local", "local")
+    _same(local, _evaluate(small_data, tmp_path, "proc", "processes:2"))
+    _same(local, _evaluate(small_data, tmp_path, "dask", "dask"))
+
+
+def test_dask_at_an_address_and_the_sweep(small_data: dict[str, Path], tmp_path: Path) -> None:
+    from distributed import LocalCluster
+
+    with LocalCluster(
+        n_workers=2, threads_per_worker=1, host="127.0.0.1", dashboard_address="127.0.0.1:0"
+    ) as cluster:
+        address = cluster.scheduler_address
+        assert address.startswith("tcp://127.0.0.1:")
+
+        def sweep(name: str, executor: str) -> dict:
+            explore(
+                ExploreConfig(
+                    model=small_data["model"],
+                    out=tmp_path / name,
+                    replay=small_data["test"],
+                    sweep=True,
+                    contours=3,
+                    alphas=(0.0, 0.5),
+                    thresholds=(0.2, 0.9),
+                    delta_deg=30,
+                    max_decisions=15,
+                    chunk_cells=1,
+                    executor=executor,
+                )
+            )
+            return exploration.read(tmp_path / name)[1]
+
+        a, b = sweep("local.h5", "local"), sweep("dask.h5", f"dask:{address}")
+        for group in a:
+            for k, v in a[group].items():
+                np.testing.assert_array_equal(v, b[group][k])
+
+
+def test_a_killed_worker_does_not_change_the_result(
+    small_data: dict[str, Path], tmp_path: Path
+) -> None:
+    from tactcli.evaluate.run import _trial_chunk, build_bank
+    from tactcli.formats import dataset
+    from tactcli.perception.model import HistogramModel
+
+    bank = build_bank(HistogramModel.load(small_data["model"]), dataset.read(small_data["test"]))
+    th = np.array([0.5, 0.9])
+    chunks = [(np.arange(s, s + 30), th, "active", 30, 9, 1234, 30) for s in range(0, 600, 30)]
+    want = ex.LocalExecutor().map(_trial_chunk, bank, chunks)
+    with ex.DaskExecutor(workers=2) as d:
+        pids = d.client.run(os.getpid)  # worker address -> process id
+        killed = []
+
+        def kill_one(i: int) -> None:
+            if not killed:  # after the first chunk: SIGKILL one worker process
+                killed.append(next(iter(pids.values())))
+                os.kill(killed[0], signal.SIGKILL)
+
+        got = d.map(_trial_chunk, bank, chunks, on_result=kill_one)
+    assert killed
+    for w, g in zip(want, got, strict=True):
+        np.testing.assert_array_equal(w.angle_error_deg, g.angle_error_deg)
+        np.testing.assert_array_equal(w.decision_taps, g.decision_taps)
+
+
+def test_missing_dask_extra_names_it(monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setitem(sys.modules, "distributed", None)
+    with pytest.raises(UsageError, match=r"pip install 'tactcli\[dask\]'"):
+        ex.parse("dask")
+
+
+def test_bad_executor_specs(small_data: dict[str, Path], tmp_path: Path) -> None:
+    for spec, words in (
+        ("gpu", "unknown --executor"),
+        ("processes:x", "processes:N"),
+        ("processes:0", ">= 1"),
+    ):
+        res = runner.invoke(
+            app,
+            [
+                "evaluate",
+                str(small_data["test"]),
+                "--model",
+                str(small_data["model"]),
+                "--out",
+                str(tmp_path / "e.h5"),
+                "--trials",
+                "10",
+                "--executor",
+                spec,
+            ],
+        )
+        assert res.exit_code == 2 and words in res.stderr, (spec, res.stderr)
+    assert not (tmp_path / "e.h5").exists()
