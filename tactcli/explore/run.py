@@ -101,8 +101,6 @@ def validate(cfg: ExploreConfig) -> None:
         raise UsageError("--chunk-cells must be at least 1")
     if cfg.max_taps < 1:
         raise UsageError("--max-taps must be at least 1")
-    if cfg.strategy is not Strategy.none and cfg.alpha == 0.0 and not cfg.sweep:
-        pass  # alpha = 0 reproduces `none` exactly, by design
 
 
 def random_starts(
