@@ -219,3 +219,42 @@ def test_monitor_reads_a_virtual_board() -> None:
         stop.set()
         t.join()
         board.close()
+
+
+def test_a_log_reads_back_as_the_sensor(tmp_path: Path) -> None:
+    """A recorded session replays through the same sensor code (`--can-interface log`)."""
+    ch = f"tactcli-test-{next(_channels)}"
+    board = VirtualMTB(ch)
+    log = tmp_path / "session.asc"
+    live = CanSensor(
+        CanConfig(channel=ch, log=log, stall_s=0.05), bus=can.Bus(interface="virtual", channel=ch)
+    )
+    tap = np.random.default_rng(3).integers(0, 200, (100, 12))
+    board.idle(50)
+    board.publish(tap)
+    live.calibrate(50)
+    got_live = live.read_tap(100)
+    live.close()
+    board.close()
+    replay = CanSensor(CanConfig(interface="log", channel=str(log)))
+    replay.calibrate(50)
+    np.testing.assert_array_equal(replay.read_tap(100), got_live)
+    with pytest.raises(RunError, match="stalled"):
+        replay.read_reading()  # the end of the recording is a silent bus
+    replay.close()
+    res = runner.invoke(
+        app,
+        [
+            "sensor",
+            "monitor",
+            "--can-interface",
+            "log",
+            "--can-channel",
+            str(log),
+            "--count",
+            "100",
+        ],
+    )
+    assert res.exit_code == 0, res.output
+    # 50 readings set the baseline, then 100 are shown: the last is the tap's last.
+    assert res.stdout.strip() == "pressure " + " ".join(f"{int(v):3d}" for v in tap[99])

@@ -32,9 +32,42 @@ class CanConfig:
     stall_s: float | None = None  # no reading for this long is a stalled bus
 
 
+class LogBus:
+    """A recorded CAN log (any python-can format) read back as a bus, frame by frame.
+
+    `--can-interface log --can-channel FILE` replays a session through the same sensor
+    code; the end of the log is a silent bus.
+    """
+
+    def __init__(self, path: str | Path) -> None:
+        import can
+
+        p = Path(path)
+        if not p.exists():
+            raise UsageError(f"CAN log {p} does not exist; give --can-channel LOGFILE")
+        try:
+            self._reader = can.LogReader(str(p))
+        except (ValueError, OSError) as e:
+            raise UsageError(f"cannot read the CAN log {p} ({e}); give a python-can log") from e
+        self._messages = iter(self._reader)
+        self.channel_info = f"log {p}"
+
+    def recv(self, timeout: float | None = None) -> Any:
+        del timeout  # a log answers at once, or not at all
+        return next(self._messages, None)
+
+    def send(self, msg: Any) -> None:
+        return None  # nobody listens on a recording
+
+    def shutdown(self) -> None:
+        self._reader.stop()
+
+
 def open_bus(cfg: CanConfig) -> Any:
     import can
 
+    if cfg.interface == "log":
+        return LogBus(cfg.channel)
     try:
         return can.Bus(interface=cfg.interface, channel=cfg.channel, bitrate=cfg.bitrate)
     except (can.CanError, ValueError, ImportError, OSError) as e:
