@@ -56,6 +56,9 @@ def explore(
     passive: Annotated[bool, typer.Option(help="No active repositioning.")] = False,
     step: Annotated[float, typer.Option(help="Exploratory step d, mm.")] = 2.0,
     delta: Annotated[float, typer.Option(help="Forward-model shift per step, deg.")] = 5.0,
+    forward: Annotated[
+        str, typer.Option(help="Forward model: fixed (shift by --delta) or adaptive.")
+    ] = "fixed",
     max_taps: Annotated[int, typer.Option(help="Cap on taps per decision.")] = 50,
     max_decisions: Annotated[int | None, typer.Option(help="Cap on decisions per contour.")] = None,
     contours: Annotated[int, typer.Option(help="Contours from random starts.")] = 1,
@@ -108,6 +111,7 @@ def explore(
         force=force,
         executor=executor,
         chunk_cells=chunk_cells,
+        forward=forward,
         hardware=hw.build(
             live or "sim",
             out_path,

@@ -18,8 +18,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from tactcli.explore import control
+from tactcli.explore import control, forward
 from tactcli.explore.control import Strategy
+from tactcli.explore.forward import AdaptiveParams
 from tactcli.explore.sources import TapSource
 from tactcli.perception import bayes, decision
 
@@ -44,6 +45,8 @@ class FollowParams:
     max_decisions: int = 200
     lost_mm: float | None = None  # |signed distance| beyond which a contour is lost
     record_taps: bool = False
+    forward: str = "fixed"  # "fixed" (eq. 12) or "adaptive" (docs/forward.md)
+    adaptive: AdaptiveParams = field(default_factory=AdaptiveParams)
 
 
 @dataclass
@@ -139,6 +142,8 @@ def follow(
     p_fwd = np.zeros((n, n_cls))
     has_fwd = np.zeros(n, dtype=bool)
     last_angle = np.zeros(n)
+    rate = np.full(n, params.adaptive.r0_deg)  # adaptive forward model: turn per step
+    rate_var = np.full(n, params.adaptive.p0_deg2)
     running = np.arange(n)
     flat = 1.0 / n_cls
     ids_all = np.arange(n) if ids is None else np.asarray(ids)
@@ -211,7 +216,21 @@ def follow(
                 offset[rs] = new
                 tr.moves[gs] += 1
         # Control layer: move along the decided edge (eq. 10); forward model (eq. 12).
-        p_fwd[idx] = control.forward_shift(dec_belief, a_n, p_n, params.shift_classes)
+        if params.forward == "adaptive":
+            seen = has_fwd[idx]  # contours with an earlier decision to measure a turn from
+            turn = forward.wrap_deg(tr.angle_dec[idx, k] - last_angle[idx])
+            r_new, p_new, nu = forward.kalman_turn(rate[idx], rate_var[idx], turn, params.adaptive)
+            rate[idx] = np.where(seen, r_new, rate[idx])
+            rate_var[idx] = np.where(seen, p_new, rate_var[idx])
+            surprise = np.where(seen, nu, 0.0)
+            sigma = np.sqrt(
+                rate_var[idx] + params.adaptive.q_deg2 + params.adaptive.gamma * surprise**2
+            )
+            p_fwd[idx] = forward.gaussian_shift(
+                dec_belief, a_n, p_n, rate[idx], sigma, source.angle_step
+            )
+        else:
+            p_fwd[idx] = control.forward_shift(dec_belief, a_n, p_n, params.shift_classes)
         has_fwd[idx] = True
         pos[idx] += control.exploratory_move(tr.angle_dec[idx, k], params.d_mm)
         last_angle[idx] = tr.angle_dec[idx, k]

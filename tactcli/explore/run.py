@@ -50,6 +50,7 @@ class ExploreConfig:
     sweep: bool = False
     alphas: tuple[float, ...] = PAPER_ALPHAS
     thresholds: tuple[float, ...] = PAPER_THRESHOLDS
+    forward: str = "fixed"  # fixed (eq. 12) | adaptive (docs/forward.md)
     chunk_cells: int = 4  # sweep cells per executor task (recorded in the results)
     executor: str = "local"  # local | processes[:N] | dask[:ADDRESS]
     force: bool = False
@@ -99,6 +100,8 @@ def validate(cfg: ExploreConfig) -> None:
         raise UsageError("--contours must be at least 1")
     if cfg.chunk_cells < 1:
         raise UsageError("--chunk-cells must be at least 1")
+    if cfg.forward not in ("fixed", "adaptive"):
+        raise UsageError(f"--forward {cfg.forward!r}: choose fixed or adaptive")
     if cfg.max_taps < 1:
         raise UsageError("--max-taps must be at least 1")
 
@@ -174,6 +177,7 @@ def _params(
         max_decisions=max_dec,
         lost_mm=lost,
         record_taps=record,
+        forward=cfg.forward,
     )
 
 

@@ -1,0 +1,69 @@
+"""The adaptive forward model: the filter, the kernel, and contour following with it."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from tactcli.explore import control, forward
+from tactcli.explore.control import Strategy
+
+from .test_explore import _follow, noisy_bank, perfect_bank
+
+
+def test_kernel_with_no_spread_is_the_fixed_shift() -> None:
+    rng = np.random.default_rng(0)
+    b = rng.dirichlet(np.ones(72 * 18), size=3)
+    fixed = control.forward_shift(b, 72, 18, 1)
+    moved = forward.gaussian_shift(b, 72, 18, np.full(3, 5.0), np.full(3, 0.1), 5.0)
+    np.testing.assert_allclose(moved, fixed, atol=1e-9)
+    wide = forward.gaussian_shift(b, 72, 18, np.full(3, 5.0), np.full(3, 20.0), 5.0)
+    np.testing.assert_allclose(wide.sum(axis=1), 1.0)
+    assert wide.min() >= 0 and wide.max() < fixed.max()  # spread out
+
+
+def test_filter_learns_the_turn_and_a_corner_widens_it() -> None:
+    prm = forward.AdaptiveParams()
+    r, p = np.zeros(2), np.full(2, prm.p0_deg2)
+    for _ in range(30):
+        r, p, nu = forward.kalman_turn(r, p, np.array([5.0, 0.0]), prm)
+    np.testing.assert_allclose(r, [5.0, 0.0], atol=0.05)
+    assert np.all(np.abs(nu) < 0.1)
+    _, _, nu = forward.kalman_turn(r, p, np.array([5.0, 90.0]), prm)  # a corner on contour 2
+    assert abs(nu[1]) > 80 and abs(nu[0]) < 0.1
+
+
+def _run(bank, forward_model: str, alpha: float, theta: float, n: int = 6):  # type: ignore[no-untyped-def]
+    from tactcli.evaluate import draws
+    from tactcli.explore.engine import FollowParams, follow
+    from tactcli.explore.run import random_starts
+    from tactcli.explore.sources import ReplaySource
+    from tactcli.shapes.library import load_shape
+
+    circle = load_shape("circle")
+    src = ReplaySource(circle, bank, draws.key(5))
+    start = random_starts(circle, n, 1, (-8.5, 8.5))
+    p = FollowParams(
+        strategy=Strategy.weighted_posterior,
+        alpha=np.full(n, alpha),
+        threshold=np.full(n, theta),
+        fixation_class=9,
+        max_decisions=120,
+        forward=forward_model,
+    )
+    return follow(src, start, p)
+
+
+def test_adaptive_learns_the_turn_the_fixed_model_gets_wrong_off_radius() -> None:
+    """Perfect taps, weighted posterior: off the nominal radius one 2 mm step turns less
+    than 5 deg, so the fixed shift misleads the decisions; the adaptive one learns it."""
+    fixed = _run(perfect_bank(), "fixed", 0.7, 0.9)
+    adaptive = _run(perfect_bank(), "adaptive", 0.7, 0.9)
+    assert np.all(fixed.closed) and np.all(adaptive.closed)
+    assert np.nanmax(fixed.angle_error) > 0.0
+    assert np.nanmean(adaptive.angle_error) < np.nanmean(fixed.angle_error)
+
+
+def test_fixed_forward_is_the_default_and_unchanged() -> None:
+    a = _follow(noisy_bank(3), Strategy.weighted_posterior, 0.7, 0.6)
+    b = _run(noisy_bank(3), "fixed", 0.7, 0.6)
+    np.testing.assert_array_equal(a.angle_dec, b.angle_dec)
