@@ -6,26 +6,20 @@ import tempfile
 import time
 from pathlib import Path
 
-from _common import median_seconds, report
+from _common import median_seconds, paper_study, report
 
-from tactcli.collect.run import CollectConfig
-from tactcli.collect.run import run as collect
 from tactcli.evaluate import draws
 from tactcli.evaluate.montecarlo import run_plain
 from tactcli.evaluate.run import EvaluateConfig, build_bank, run
 from tactcli.formats import dataset
 from tactcli.perception.model import HistogramModel
 from tactcli.perception.perceiver import Perceiver
-from tactcli.train.run import TrainConfig
-from tactcli.train.run import run as train
 
 
 def main() -> None:
     with tempfile.TemporaryDirectory() as tmp:
         d = Path(tmp)
-        collect(CollectConfig(out=d / "train.h5"))
-        collect(CollectConfig(out=d / "test.h5", seed=2))
-        train(TrainConfig(d / "train.h5", d / "model.h5"))
+        paper_study(d)
         cfg = EvaluateConfig(d / "test.h5", d / "model.h5", d / "ev.h5", force=True)
         t_full = median_seconds(lambda: run(cfg), repeats=3)
         r = run(cfg)

@@ -11,23 +11,17 @@ import tempfile
 import time
 from pathlib import Path
 
-from _common import report
+from _common import paper_study, report
 
-from tactcli.collect.run import CollectConfig
-from tactcli.collect.run import run as collect
 from tactcli.evaluate.run import EvaluateConfig
 from tactcli.evaluate.run import run as evaluate
 from tactcli.explore.run import ExploreConfig, run
-from tactcli.train.run import TrainConfig
-from tactcli.train.run import run as train
 
 
 def main() -> None:
     with tempfile.TemporaryDirectory() as tmp:
         d = Path(tmp)
-        collect(CollectConfig(out=d / "train.h5"))
-        collect(CollectConfig(out=d / "test.h5", seed=2))
-        train(TrainConfig(d / "train.h5", d / "model.h5"))
+        paper_study(d)
         times = {}
         for ex in ("local", "processes:1", "processes:2", "dask"):
             cfg = ExploreConfig(

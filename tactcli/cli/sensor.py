@@ -66,20 +66,14 @@ def monitor(
     )
     try:
         s.calibrate(min(50, count) if count else 50)
-        n = 0
         last = np.zeros(12, dtype=np.uint8)
         with Live(console=console, refresh_per_second=10, transient=True) as live:
-            while not count or n < count:
-                r = s.read_reading()
-                last = np.asarray(
-                    np.clip(np.rint(255.0 - np.array(r.raw) - s.baseline), 0, 255), dtype=np.uint8
-                )
+            for n, last in enumerate(s.pressures(count or None)):
                 t = Table(title=f"board {board} triangle {triangle}: reading {n + 1}")
                 for k in range(12):
                     t.add_column(str(k), justify="right")
                 t.add_row(*(str(int(v)) for v in last))
                 live.update(t)
-                n += 1
         out.print("pressure " + " ".join(f"{int(v):3d}" for v in last))
     except KeyboardInterrupt:
         pass

@@ -172,17 +172,12 @@ def summarise(
         return x.mean(axis=0), x.std(axis=0, ddof=1 if n > 1 else 0) / se
 
     summary = {}
-    for name, arr in (
-        ("angle_error", r.angle_error_deg),
-        ("position_error", r.position_error_mm),
-        ("decision_taps", r.decision_taps),
+    for key, se_key, arr in (
+        ("angle_error_deg", "angle_error_se", r.angle_error_deg),
+        ("position_error_mm", "position_error_se", r.position_error_mm),
+        ("decision_taps", "decision_taps_se", r.decision_taps),
     ):
-        m, s = mean_se(arr)
-        key = {"angle_error": "angle_error_deg", "position_error": "position_error_mm"}.get(
-            name, name
-        )
-        summary[key] = m
-        summary[f"{name}_se"] = s
+        summary[key], summary[se_key] = mean_se(arr)
     summary["capped_fraction"] = r.capped.mean(axis=0)
     n_cls = n_angles * n_positions
     trials = np.bincount(r.true_class, minlength=n_cls).astype(np.float64)
@@ -210,11 +205,7 @@ def summarise(
 
 def best_position_class(res: evaluation.ModeResults) -> int:
     """The position class with the smallest angle error, pooled over thresholds and angles."""
-    err = np.nan_to_num(res.per_class["per_class_angle_error_deg"], nan=0.0)
-    n = res.per_class["per_class_trials"]
-    per_pos = (err * n).sum(axis=(0, 1)) / np.maximum(n.sum(axis=(0, 1)), 1)
-    per_pos[n.sum(axis=(0, 1)) == 0] = np.inf
-    return int(np.argmin(per_pos))
+    return int(np.argmin(res.angle_error_by_position()[0]))
 
 
 def write_csv(path: Path, ev: evaluation.EvaluationFile) -> None:

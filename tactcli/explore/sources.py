@@ -72,8 +72,9 @@ class ReplaySource(TapSource):
     def __init__(self, outline: Outline, bank: EvidenceBank, key: int) -> None:
         super().__init__(outline, bank.class_angle_deg, bank.class_position_mm)
         ll = bank.log_lik
+        # Only the ratios and the tap index are kept: the source travels to sweep workers.
         self.ratios = np.exp(ll - ll.max(axis=1, keepdims=True))
-        self.bank = bank
+        self.order, self.starts, self.counts = bank.order, bank.starts, bank.counts
         self.key = key
 
     def truth(self, pos: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -84,8 +85,8 @@ class ReplaySource(TapSource):
 
     def evidence(self, pos: np.ndarray, ids: np.ndarray, step: int) -> np.ndarray:
         c = self.nearest_class(*self.geometry(pos))
-        j = draws.integers(self.key, ids, step, 1, self.bank.counts[c])
-        return np.asarray(self.ratios[self.bank.order[self.bank.starts[c] + j]])
+        j = draws.integers(self.key, ids, step, 1, self.counts[c])
+        return np.asarray(self.ratios[self.order[self.starts[c] + j]])
 
 
 class LiveSource(TapSource):

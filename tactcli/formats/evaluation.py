@@ -36,6 +36,35 @@ class ModeResults:
     summary: dict[str, np.ndarray]  # SUMMARY_FIELDS -> (n_thresholds,)
     per_class: dict[str, np.ndarray]  # PER_CLASS_FIELDS -> (n_thresholds, n_angles, n_positions)
 
+    def pooled_angle_error(
+        self, min_threshold: float | None = None
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Angle error by initial class (n_angles, n_positions), NaN where no trial, and its
+        trials, pooling the thresholds >= `min_threshold` (all when None; the highest when
+        none qualifies): a single threshold leaves few trials per class. Also returns the
+        thresholds pooled."""
+        use = np.ones(len(self.thresholds), dtype=bool)
+        if min_threshold is not None:
+            use = self.thresholds >= min_threshold
+            if not use.any():
+                use = self.thresholds == self.thresholds.max()
+        err = np.nan_to_num(self.per_class["per_class_angle_error_deg"][use])
+        n_t = self.per_class["per_class_trials"][use]
+        n = n_t.sum(axis=0)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            return (err * n_t).sum(axis=0) / n, n, self.thresholds[use]
+
+    def angle_error_by_position(
+        self, min_threshold: float | None = None
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Angle error per position class pooled over angles and thresholds (inf where no
+        trial), and its trials; thresholds chosen as in `pooled_angle_error`."""
+        err, n, _ = self.pooled_angle_error(min_threshold)
+        trials = n.sum(axis=0)
+        per_pos = np.nansum(err * n, axis=0) / np.maximum(trials, 1)
+        per_pos[trials == 0] = np.inf
+        return per_pos, trials
+
 
 @dataclass
 class EvaluationFile:

@@ -57,10 +57,8 @@ def read(path: str | Path) -> tuple[dict[str, Any], dict[str, dict[str, np.ndarr
         attrs = {k: (v.decode() if isinstance(v, bytes) else v) for k, v in f.attrs.items()}
         groups: dict[str, dict[str, np.ndarray]] = {}
         if "metrics" in f:
-            n = None
-            for name in ("angle_error_deg", "position_error_mm", "closed"):
-                arr = read_array(f, f"metrics/{name}", ndim=1, kind="fbiu", finite=False)
-                n = len(arr) if n is None else n
+            for name in ("angle_error_deg", "position_error_mm", "closed"):  # required
+                read_array(f, f"metrics/{name}", ndim=1, kind="fbiu", finite=False)
 
         def collect(name: str, obj: h5py.Dataset | h5py.Group) -> None:
             if isinstance(obj, h5py.Dataset) and "/" in name:

@@ -42,20 +42,14 @@ PAPER = {
 def _evaluation_rows(path: Path) -> dict[str, str]:
     ev = evaluation.read(path)
     p, a = ev.modes["passive"], ev.modes["active"]
-    # Per position class, pooling angles and the thresholds >= 0.5 (as the ring figure
-    # does): a single threshold leaves too few trials per class for a fair minimum.
-    use = p.thresholds >= 0.5
-    if not use.any():
-        use = p.thresholds == p.thresholds.max()
-    err = np.nan_to_num(p.per_class["per_class_angle_error_deg"][use])
-    n = p.per_class["per_class_trials"][use]
-    per_pos = (err * n).sum(axis=(0, 1)) / np.maximum(n.sum(axis=(0, 1)), 1)
+    # Pooled as the ring figure is: one threshold leaves too few trials per class.
+    per_pos, trials = p.angle_error_by_position(0.5)
+    ths = p.pooled_angle_error(0.5)[2]
     j = int(np.argmin(per_pos))
     pos = ev.class_position_mm
-    ths = p.thresholds[use]
     rows = {
         "P1": f"{per_pos[j]:.1f}° (position class {pos[j]:+g} mm; θ {ths.min():g}-"
-        f"{ths.max():g} pooled, {int(n.sum(axis=(0, 1))[j])} trials)"
+        f"{ths.max():g} pooled, {int(trials[j])} trials)"
     }
     for key, res in (("P2", p), ("P3", a)):
         s = res.summary

@@ -126,14 +126,7 @@ def ring(inputs: list[Path], out: Path, min_threshold: float = 0.5) -> Path:
     """
     ev = evaluation.read(inputs[0])
     res = ev.modes["passive"]
-    use = res.thresholds >= min_threshold
-    if not use.any():
-        use = res.thresholds == res.thresholds.max()
-    err_t = np.nan_to_num(res.per_class["per_class_angle_error_deg"][use])
-    n_t = res.per_class["per_class_trials"][use]
-    n = n_t.sum(axis=0)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        err = (err_t * n_t).sum(axis=0) / n
+    err, _, ths = res.pooled_angle_error(min_threshold)
     ang = np.radians(ev.class_angle_deg)
     pos = ev.class_position_mm
     dpos = np.median(np.diff(pos)) if len(pos) > 1 else 1.0
@@ -168,7 +161,6 @@ def ring(inputs: list[Path], out: Path, min_threshold: float = 0.5) -> Path:
             fontsize=7,
             bbox={"boxstyle": "round,pad=0.15", "fc": "white", "ec": "none", "alpha": 0.8},
         )
-    ths = res.thresholds[use]
     ax.set_title(
         f"Passive angle error by class (θ {ths.min():g}-{ths.max():g} pooled)\n"
         "inner ring: over the object, outer ring: air",
@@ -178,7 +170,7 @@ def ring(inputs: list[Path], out: Path, min_threshold: float = 0.5) -> Path:
         mesh, ax=ax, label="mean absolute angle error (deg)", shrink=0.7, pad=0.1, extend="max"
     )
     bx = fig.add_axes((0.12, 0.06, 0.76, 0.22))
-    per_pos = np.nansum(err * n, axis=0) / np.maximum(n.sum(axis=0), 1)
+    per_pos = res.angle_error_by_position(min_threshold)[0]
     bx.plot(pos, per_pos, "o-", color=PASSIVE)
     best = int(np.argmin(per_pos))
     bx.annotate(

@@ -16,7 +16,6 @@ import numpy as np
 from tactcli.errors import RunError
 from tactcli.robot.rig import Rig
 from tactcli.robot.serial_line import CartesianRobot, GrblDialect, LineDevice
-from tactcli.sensor import skin_can
 from tactcli.sensor.can_sensor import CanConfig, CanSensor
 
 
@@ -89,20 +88,19 @@ class HardwareRig(Rig):
             self.xy.move_to(float(self.object_xy[0] + x), float(self.object_xy[1] + y))
             self.sensor.flush()
             self.z.press()
-            tap = np.zeros((self.n_samples, self.n_taxels), dtype=np.uint8)
+            tap = []
             try:
-                for j in range(self.n_samples):
-                    raw = np.array(self.sensor.read_reading().raw)
-                    tap[j] = skin_can.pressure_from_raw(raw, self.sensor.baseline)
-                    if tap[j].max() >= self.reflex_counts:  # the reflex: lift at once
+                for p in self.sensor.pressures(self.n_samples):
+                    if p.max() >= self.reflex_counts:  # the reflex: lift at once
                         raise RunError(
-                            f"a taxel reached {int(tap[j].max())} counts (reflex limit "
+                            f"a taxel reached {int(p.max())} counts (reflex limit "
                             f"{self.reflex_counts}) at ({x:.2f}, {y:.2f}) mm; the finger was "
                             "lifted and the tap dropped: reduce --press-depth and --resume"
                         )
+                    tap.append(p)
             finally:
                 self.z.retract()  # away from the object after every contact
-            taps.append(tap)
+            taps.append(np.array(tap, dtype=np.uint8))
         return np.stack(taps)
 
     def describe(self) -> dict[str, object]:

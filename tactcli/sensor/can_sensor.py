@@ -7,7 +7,9 @@ the dataset, so a run can be decoded again later (`tactcli sensor decode`).
 
 from __future__ import annotations
 
+import itertools
 import time
+from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -138,10 +140,14 @@ class CanSensor:
         self.baseline = 255.0 - raw.mean(axis=0)
         return self.baseline
 
+    def pressures(self, n: int | None = None) -> Iterator[np.ndarray]:
+        """The next n readings (forever when None) as pressure counts (12,) uint8."""
+        for _ in itertools.count() if n is None else range(n):
+            yield skin_can.pressure_from_raw(np.array(self.read_reading().raw), self.baseline)
+
     def read_tap(self, n_samples: int = 100) -> np.ndarray:
         """One tap: the next n_samples readings as pressure counts (n_samples, 12) uint8."""
-        raw = np.array([self.read_reading().raw for _ in range(n_samples)])
-        return skin_can.pressure_from_raw(raw, self.baseline)
+        return np.array(list(self.pressures(n_samples)), dtype=np.uint8)
 
     def close(self) -> None:
         if self.logger is not None:
