@@ -21,18 +21,22 @@ def test_kernel_with_no_spread_is_the_fixed_shift() -> None:
     assert wide.min() >= 0 and wide.max() < fixed.max()  # spread out
 
 
-def test_filter_learns_the_turn_and_a_corner_widens_it() -> None:
-    prm = forward.AdaptiveParams()
+def test_filter_learns_the_turn_and_a_corner_is_a_jump_not_a_rate() -> None:
+    prm = forward.AdaptiveParams(p0_deg2=100.0)
     r, p = np.zeros(2), np.full(2, prm.p0_deg2)
     for _ in range(30):
         r, p, nu = forward.kalman_turn(r, p, np.array([5.0, 0.0]), prm)
     np.testing.assert_allclose(r, [5.0, 0.0], atol=0.05)
     assert np.all(np.abs(nu) < 0.1)
-    _, _, nu = forward.kalman_turn(r, p, np.array([5.0, 90.0]), prm)  # a corner on contour 2
+    r2, p2, nu = forward.kalman_turn(r, p, np.array([5.0, 90.0]), prm)  # a corner on contour 2
     assert abs(nu[1]) > 80 and abs(nu[0]) < 0.1
+    assert r2[1] == r[1] and p2[1] == p[1]  # gated: a corner turns once, it is not a rate
+    s = forward.prediction_spread(p2, nu, prm, 5.0)
+    assert s[0] < 1.0  # a learnt turn: about as sharp as the fixed shift
+    assert s[1] > 30.0  # after the corner the prediction is wide
 
 
-def _run(bank, forward_model: str, alpha: float, theta: float, n: int = 6):  # type: ignore[no-untyped-def]
+def _run(bank, forward_model: str, alpha: float, theta: float, n: int = 6, p0: float = 4.0):  # type: ignore[no-untyped-def]
     from tactcli.evaluate import draws
     from tactcli.explore.engine import FollowParams, follow
     from tactcli.explore.run import random_starts
@@ -49,6 +53,7 @@ def _run(bank, forward_model: str, alpha: float, theta: float, n: int = 6):  # t
         fixation_class=9,
         max_decisions=120,
         forward=forward_model,
+        adaptive=forward.AdaptiveParams(p0_deg2=p0),
     )
     return follow(src, start, p)
 
@@ -57,7 +62,7 @@ def test_adaptive_learns_the_turn_the_fixed_model_gets_wrong_off_radius() -> Non
     """Perfect taps, weighted posterior: off the nominal radius one 2 mm step turns less
     than 5 deg, so the fixed shift misleads the decisions; the adaptive one learns it."""
     fixed = _run(perfect_bank(), "fixed", 0.7, 0.9)
-    adaptive = _run(perfect_bank(), "adaptive", 0.7, 0.9)
+    adaptive = _run(perfect_bank(), "adaptive", 0.7, 0.9, p0=100.0)  # unsure of Delta
     assert np.all(fixed.closed) and np.all(adaptive.closed)
     assert np.nanmax(fixed.angle_error) > 0.0
     assert np.nanmean(adaptive.angle_error) < np.nanmean(fixed.angle_error)

@@ -42,8 +42,11 @@ def test_vectorised_equals_plain_loop(seed: int) -> None:
     log_p = lk.log_probabilities(lk.class_histograms(taps, cls, 4, edges), 0.5)
     test = rng.integers(0, 60, (3, 7, 3)).astype(np.uint8)
     fast = lk.log_likelihood(test, log_p, edges)
+    few = lk.log_likelihood_few(test, np.ascontiguousarray(log_p.reshape(4, -1).T), edges)
     for i in range(3):
-        np.testing.assert_allclose(fast[i], plain_log_likelihood(test[i], log_p, edges), rtol=1e-12)
+        plain = plain_log_likelihood(test[i], log_p, edges)
+        np.testing.assert_allclose(fast[i], plain, rtol=1e-12)
+        np.testing.assert_allclose(few[i], plain, rtol=1e-12)
 
 
 def test_counts_sum_to_samples_and_probabilities_normalise() -> None:

@@ -142,7 +142,10 @@ def follow(
     p_fwd = np.zeros((n, n_cls))
     has_fwd = np.zeros(n, dtype=bool)
     last_angle = np.zeros(n)
-    rate = np.full(n, params.adaptive.r0_deg)  # adaptive forward model: turn per step
+    r0 = params.adaptive.r0_deg
+    if r0 is None:
+        r0 = params.shift_classes * source.angle_step  # start as the fixed model
+    rate = np.full(n, float(r0))  # adaptive forward model: turn per step
     rate_var = np.full(n, params.adaptive.p0_deg2)
     running = np.arange(n)
     flat = 1.0 / n_cls
@@ -223,8 +226,8 @@ def follow(
             rate[idx] = np.where(seen, r_new, rate[idx])
             rate_var[idx] = np.where(seen, p_new, rate_var[idx])
             surprise = np.where(seen, nu, 0.0)
-            sigma = np.sqrt(
-                rate_var[idx] + params.adaptive.q_deg2 + params.adaptive.gamma * surprise**2
+            sigma = forward.prediction_spread(
+                rate_var[idx], surprise, params.adaptive, source.angle_step
             )
             p_fwd[idx] = forward.gaussian_shift(
                 dec_belief, a_n, p_n, rate[idx], sigma, source.angle_step

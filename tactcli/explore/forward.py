@@ -5,14 +5,17 @@ exact only on its circle. `adaptive` estimates the turn per step online from the
 decided angles with a scalar Kalman filter, per contour (docs/forward.md):
 
     y_k   = wrap(w_k - w_{k-1})                  observed turn, deg per step
-    r-    = r,  P- = P + q                       predict: the turn rate drifts
-    nu    = y_k - r-,  S = P- + R,  K = P- / S   innovation, its variance, gain
-    r     = r- + K nu,  P = (1 - K) P-           update
-    P_fwd(x, w) = sum_j N(w - w_j; r, s^2) P(x, w_j),   s^2 = P + q + g nu^2
+    P-    = P + q                                predict: the turn rate drifts slowly
+    nu    = y_k - r,  S = P- + R                 innovation and its variance
+    |nu| <= gate sqrt(S):  K = P- / S,  r = r + K nu,  P = (1 - K) P-
+    |nu| >  gate sqrt(S):  r, P kept             a jump (corner, wrong decision)
+    P_fwd(x, w) = sum_j N(w - w_j; r, s^2) P(x, w_j)
+    s^2   = max(0, P + q + g max(0, nu^2 - gate^2 S) - step^2 / 12)
 
-The predicted belief is shifted by the estimated turn and spread by its uncertainty;
-a surprising turn (a corner, a wrong decision) widens the prediction through g nu^2
-instead of locking onto it.
+It starts from the fixed model's turn (r0 = Delta) with a wide variance, so on the
+paper's circle it is the fixed model from the first step, and elsewhere it learns
+the turn within a few decisions. A jump is not learnt as a turn rate (a corner
+turns once); it widens the next prediction through g nu^2 instead of locking onto it.
 """
 
 from __future__ import annotations
@@ -27,10 +30,11 @@ F64 = NDArray[np.float64]
 
 @dataclass(frozen=True)
 class AdaptiveParams:
-    r0_deg: float = 0.0  # initial turn per step
-    p0_deg2: float = 100.0  # its variance: (10 deg)^2
-    q_deg2: float = 4.0  # process noise: how fast the turn rate may change
+    r0_deg: float | None = None  # initial turn per step; None: the fixed model's Delta
+    p0_deg2: float = 4.0  # its variance, (2 deg)^2: confident in Delta, as the paper is
+    q_deg2: float = 0.25  # process noise: how fast the turn rate may change, (0.5 deg)^2
     r_deg2: float = 25.0  # decision noise: about one 5 deg class
+    gate: float = 3.0  # innovations beyond gate * sqrt(S) are jumps, not turn rates
     gamma: float = 0.25  # how much a surprise widens the prediction
 
 
@@ -39,11 +43,26 @@ def wrap_deg(a: F64) -> F64:
 
 
 def kalman_turn(r: F64, p: F64, observed: F64, prm: AdaptiveParams) -> tuple[F64, F64, F64]:
-    """One filter step per contour: (turn estimate, its variance, innovation)."""
+    """One gated filter step per contour: (turn estimate, its variance, innovation)."""
     p_pred = p + prm.q_deg2
     nu = wrap_deg(observed - r)
-    gain = p_pred / (p_pred + prm.r_deg2)
-    return np.asarray(r + gain * nu), np.asarray((1.0 - gain) * p_pred), nu
+    s = p_pred + prm.r_deg2
+    inlier = nu**2 <= prm.gate**2 * s
+    gain = np.where(inlier, p_pred / s, 0.0)
+    return np.asarray(r + gain * nu), np.asarray(np.where(inlier, (1.0 - gain) * p_pred, p)), nu
+
+
+def prediction_spread(p: F64, nu: F64, prm: AdaptiveParams, step_deg: float) -> F64:
+    """s of the predicted belief, deg.
+
+    The turn's predicted variance P + q, plus g times the part of the last surprise
+    beyond the gate (a jump: a corner or a wrong decision), less the step^2 / 12 the
+    angle classes already hold (a decided class is uniform over its width), so that a
+    well-learnt turn shifts the belief as sharply as the fixed model does.
+    """
+    p_pred = np.asarray(p) + prm.q_deg2
+    jump = np.maximum(np.asarray(nu) ** 2 - prm.gate**2 * (p_pred + prm.r_deg2), 0.0)
+    return np.asarray(np.sqrt(np.maximum(p_pred + prm.gamma * jump - step_deg**2 / 12.0, 0.0)))
 
 
 def gaussian_shift(

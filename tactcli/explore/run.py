@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -15,6 +15,7 @@ from tactcli.evaluate import draws
 from tactcli.evaluate.run import PAPER_THRESHOLDS, build_bank, fixation_class
 from tactcli.explore.control import Strategy
 from tactcli.explore.engine import LOST_REASONS, FollowParams, Trace, follow
+from tactcli.explore.forward import AdaptiveParams
 from tactcli.explore.metrics import contour_metrics, corners, edge_points
 from tactcli.explore.sources import LiveSource, ReplaySource, TapSource
 from tactcli.formats import dataset, exploration
@@ -51,6 +52,7 @@ class ExploreConfig:
     alphas: tuple[float, ...] = PAPER_ALPHAS
     thresholds: tuple[float, ...] = PAPER_THRESHOLDS
     forward: str = "fixed"  # fixed (eq. 12) | adaptive (docs/forward.md)
+    adaptive: AdaptiveParams = field(default_factory=AdaptiveParams)
     chunk_cells: int = 4  # sweep cells per executor task (recorded in the results)
     executor: str = "local"  # local | processes[:N] | dask[:ADDRESS]
     force: bool = False
@@ -60,8 +62,10 @@ class ExploreConfig:
         d = {
             k: (str(v) if isinstance(v, Path) else v)
             for k, v in self.__dict__.items()
-            if k != "hardware"
+            if k not in ("hardware", "adaptive")
         }
+        if self.forward == "adaptive":
+            d["adaptive"] = asdict(self.adaptive)
         if self.hardware is not None:
             d["hardware"] = {
                 "robot": self.hardware.robot,
@@ -178,6 +182,7 @@ def _params(
         lost_mm=lost,
         record_taps=record,
         forward=cfg.forward,
+        adaptive=cfg.adaptive,
     )
 
 

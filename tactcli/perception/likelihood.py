@@ -74,3 +74,21 @@ def log_likelihood(taps: NDArray[np.generic], log_p: F64, edges: F64) -> F64:
             f"{log_p.shape[1]} x {log_p.shape[2]}"
         )
     return np.asarray((counts @ table.T) / (s * k))
+
+
+def log_likelihood_few(taps: NDArray[np.generic], table_t: F64, edges: F64) -> F64:
+    """Eq. 2 for a few taps (live perception), from the transposed log table
+    (n_taxels * n_bins, n_classes): a tap fills at most n_samples of its taxel-bins, so
+    only those rows are summed. Equals `log_likelihood`."""
+    n, s, k = taps.shape
+    counts = tap_bin_counts(taps, edges).reshape(n, -1)
+    if table_t.shape[0] != counts.shape[1]:
+        raise ValueError(
+            f"taps give {k} taxels x {len(edges) - 1} bins but the model has "
+            f"{table_t.shape[0]} taxel-bins"
+        )
+    out = np.empty((n, table_t.shape[1]))
+    for i in range(n):
+        nz = np.flatnonzero(counts[i])
+        out[i] = counts[i, nz].astype(np.float64) @ table_t[nz]
+    return np.asarray(out / (s * k))

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -13,6 +13,7 @@ from tactcli.perception import likelihood as lk
 
 DEFAULT_BINS = 100
 DEFAULT_EPSILON = 0.01
+FEW_TAPS = 16  # up to this many taps at once, eq. 2 sums only the bins they fill
 
 
 @dataclass
@@ -25,6 +26,8 @@ class HistogramModel:
     class_position_mm: NDArray[np.float64]
     epsilon: float
     counts: NDArray[np.int64] | None = None
+    #: log_p as (n_taxels * n_bins, n_classes), built on the first live tap
+    _table_t: NDArray[np.float64] | None = field(default=None, repr=False, compare=False)
 
     @property
     def n_angles(self) -> int:
@@ -77,6 +80,10 @@ class HistogramModel:
 
     def log_likelihood(self, taps: NDArray[np.generic]) -> NDArray[np.float64]:
         """Eq. 2 for a batch of taps (n, n_samples, n_taxels): (n, n_classes)."""
+        if len(taps) <= FEW_TAPS:
+            if self._table_t is None:
+                self._table_t = np.ascontiguousarray(self.log_p.reshape(self.n_classes, -1).T)
+            return lk.log_likelihood_few(taps, self._table_t, self.edges)
         return lk.log_likelihood(
             taps, self.log_p.reshape(self.n_classes, *self.log_p.shape[2:]), self.edges
         )

@@ -13,7 +13,6 @@ from __future__ import annotations
 
 from abc import ABC, abstractmethod
 from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
 
@@ -112,7 +111,6 @@ class Polygon(Outline):
         self._half = 0.5 * np.sqrt(self._len2)
         self._angle = np.degrees(np.arctan2(self._seg[:, 1], self._seg[:, 0])) % 360.0
         self._shape: object = None  # a prepared shapely polygon, built on first use
-        self._tree: Any = None  # a shapely STRtree of the segments, built on first use
 
     def _project(
         self, p: np.ndarray, segments: np.ndarray | None = None
@@ -126,17 +124,23 @@ class Polygon(Outline):
         closest = a[None] + t[..., None] * seg[None]
         return np.hypot(p[:, None, 0] - closest[..., 0], p[:, None, 1] - closest[..., 1]), t
 
-    def _distance(self, flat: np.ndarray) -> np.ndarray:
-        """Exact unsigned distances to the outline, by a spatial index over its segments."""
-        import shapely
+    def _distance(self, flat: np.ndarray, block: int = 1024) -> np.ndarray:
+        """Exact unsigned distances to the outline.
 
-        if self._tree is None:
-            segments = shapely.linestrings(np.stack([self._a, self._b], axis=1))
-            self._tree = shapely.STRtree(segments)
-        _, d = self._tree.query_nearest(
-            shapely.points(flat), return_distance=True, all_matches=False
-        )
-        return np.asarray(d)
+        Points come in spatial clusters (a tap's footprint), so each block of points is
+        projected only onto the segments that can hold its nearest points: those within
+        min + 2 rho of the block's centre, rho the block's radius (triangle inequality).
+        """
+        out = np.empty(len(flat))
+        for s in range(0, len(flat), block):
+            p = flat[s : s + block]
+            c = 0.5 * (p.min(axis=0) + p.max(axis=0))
+            rho = float(np.sqrt(np.max(np.sum((p - c) ** 2, axis=1))))
+            dc, _ = self._project(c[None, :])
+            cand = np.flatnonzero(dc[0] <= dc[0].min() + 2.0 * rho + 1e-9)
+            d, _ = self._project(p, cand)
+            out[s : s + block] = d.min(axis=1)
+        return out
 
     def signed_distance(self, points: np.ndarray) -> np.ndarray:
         import shapely
