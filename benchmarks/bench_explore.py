@@ -11,6 +11,7 @@ import tempfile
 import time
 from pathlib import Path
 
+import numpy as np
 from _common import median_seconds, paper_study, report
 
 from tactcli.explore.control import Strategy
@@ -50,16 +51,28 @@ def main() -> None:
         t = time.perf_counter()
         r = run(sweep)
         took = time.perf_counter() - t
+        import h5py
+
+        with h5py.File(d / "sweep.h5") as f:
+            per_decision = np.concatenate(
+                [
+                    f[f"sweep/{name}/taps_per_decision"][()].ravel()
+                    for name in ("passive", "active", "weighted-prior", "weighted-posterior")
+                ]
+            )
     cells = 2 * len(thetas) + 2 * len(alphas) * len(thetas)
     per = took / (cells * n)
     report(f"sweep slice: {cells} cells x {n} contours", took)
     for k, v in r.summary.items():
-        print(f"  {k:<56} {v:10.3f} s")
+        print(f"  {k:<56} {v:>10}")
+    taps = 72 * float(per_decision.mean())  # a loop of the paper's circle: 72 decisions
     report("  per contour-cell", per, unit="ms")
+    print(f"{'  taps per contour-cell (72 decisions x mean taps)':<58} {taps:10.0f}")
+    report("  per tap", per / taps, unit="us")
     full_cells = 2 * 21 + 2 * 21 * 21
     full = per * full_cells * 5000
     report(f"paper sweep extrapolated ({full_cells} cells x 5,000 contours)", full, bar=900.0)
-    print(f"{'  = hours':<58} {full / 3600:10.1f} h")
+    print(f"{'  = hours, one process':<58} {full / 3600:10.1f} h")
 
 
 if __name__ == "__main__":

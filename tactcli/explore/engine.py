@@ -21,10 +21,11 @@ import numpy as np
 from tactcli.explore import control, forward
 from tactcli.explore.control import Strategy
 from tactcli.explore.forward import AdaptiveParams
-from tactcli.explore.sources import TapSource
+from tactcli.explore.sources import ReplaySource, TapSource
 from tactcli.perception import bayes, decision
 
 LOST_NONE, LOST_FAR, LOST_STEPS = 0, 1, 2
+CLOSE_TOL_MM = 1e-6  # a loop within a nanometre of the perimeter has closed (rounding)
 LOST_REASONS = {
     LOST_NONE: "",
     LOST_FAR: "left the edge",
@@ -47,6 +48,7 @@ class FollowParams:
     record_taps: bool = False
     forward: str = "fixed"  # "fixed" (eq. 12) or "adaptive" (docs/forward.md)
     adaptive: AdaptiveParams = field(default_factory=AdaptiveParams)
+    compiled: bool = True  # replay with the fixed model runs the compiled loop (compiled.py)
 
 
 @dataclass
@@ -109,9 +111,23 @@ def follow(
 
     `ids` name the contours for the random draws (default 0..n-1), so a contour's
     result does not depend on the batch it runs in; `on_decision(k, trace)` is
-    called after each round of decisions (live displays).
+    called after each round of decisions (live displays). Replayed taps with the fixed
+    forward model run the compiled loop, which takes the same decisions (tested).
     """
     n = len(start)
+    if ids is None:
+        ids = np.arange(n)
+    if (
+        params.compiled
+        and isinstance(source, ReplaySource)
+        and params.forward == "fixed"
+        and not params.record_taps
+        and on_decision is None
+    ):
+        from tactcli.explore import compiled
+
+        if compiled.outline_arrays(source.outline) is not None:
+            return compiled.follow(source, start, params, ids)
     a_n, p_n = source.n_angles, source.n_positions
     n_cls = a_n * p_n
     big_d = params.max_decisions
@@ -243,7 +259,7 @@ def follow(
         step = (arc - arc_prev[idx] + 0.5 * perim) % perim - 0.5 * perim
         arc_prev[idx] = arc
         tr.progress_mm[idx] += step
-        tr.closed[idx] = tr.progress_mm[idx] >= perim
+        tr.closed[idx] = tr.progress_mm[idx] >= perim - CLOSE_TOL_MM
         if params.lost_mm is not None:
             far = np.abs(source.outline.signed_distance(pos[idx])) > params.lost_mm
             tr.lost[idx[far & ~tr.closed[idx]]] = LOST_FAR

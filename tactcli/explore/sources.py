@@ -73,7 +73,9 @@ class ReplaySource(TapSource):
         super().__init__(outline, bank.class_angle_deg, bank.class_position_mm)
         ll = bank.log_lik
         # Only the ratios and the tap index are kept: the source travels to sweep workers.
-        self.ratios = np.exp(ll - ll.max(axis=1, keepdims=True))
+        # float32 halves what each tap reads (and ships); 1e-7 relative is far below the
+        # histogram model's own uncertainty.
+        self.ratios = np.exp(ll - ll.max(axis=1, keepdims=True)).astype(np.float32)
         self.order, self.starts, self.counts = bank.order, bank.starts, bank.counts
         self.key = key
 

@@ -1,0 +1,368 @@
+"""Contour following on replayed taps, compiled (numba): the sweep's inner loop.
+
+The same algorithm as `engine.follow` with a `ReplaySource` and the fixed forward
+model (paper eqs. 3-14), one contour at a time with no temporaries: each tap is one
+pass over the 1,296 classes. The draws are the same counter-based hashes
+(`evaluate.draws`), so a contour takes the same taps here as in the vectorised
+engine; `tests/test_compiled.py` holds the two to the same decisions.
+"""
+
+from __future__ import annotations
+
+import numba as nb
+import numpy as np
+
+from tactcli.explore.engine import CLOSE_TOL_MM, FollowParams, Trace
+from tactcli.explore.sources import ReplaySource
+from tactcli.shapes.outline import Circle, Outline, Polygon
+
+CIRCLE, POLYGON = 0, 1
+STRATEGY_CODES = {"none": 0, "weighted-prior": 1, "weighted-posterior": 2}
+
+_C1 = np.uint64(0x9E3779B97F4A7C15)
+_C2 = np.uint64(0xD1B54A32D192ED03)
+_C3 = np.uint64(0xABC98388FB8FAC03)
+_M1 = np.uint64(0xBF58476D1CE4E5B9)
+_M2 = np.uint64(0x94D049BB133111EB)
+
+
+@nb.njit(cache=True, inline="always")
+def _mix(z: np.uint64) -> np.uint64:
+    z = (z ^ (z >> np.uint64(30))) * _M1
+    z = (z ^ (z >> np.uint64(27))) * _M2
+    return z ^ (z >> np.uint64(31))
+
+
+@nb.njit(cache=True)
+def _draw_index(key: np.uint64, trial: int, step: int, stream: int, n: int) -> int:
+    """draws.integers for one trial: an integer in [0, n)."""
+    z = np.uint64(trial) * _C1 + np.uint64(step) * _C2 + np.uint64(stream) * _C3
+    z = _mix(_mix(z) ^ key)
+    u = np.float64(z >> np.uint64(11)) * (1.0 / 9007199254740992.0)
+    return min(int(u * n), n - 1)
+
+
+@nb.njit(cache=True)
+def _geometry(
+    kind: int, shape: np.ndarray, verts: np.ndarray, x: float, y: float
+) -> tuple[float, float, float]:
+    """True edge angle (deg), signed distance (mm) and arc position (mm) at (x, y)."""
+    if kind == CIRCLE:
+        dx, dy = x - shape[0], y - shape[1]
+        phi = np.arctan2(dy, dx)
+        angle = (np.degrees(phi) + 90.0) % 360.0
+        sd = np.hypot(dx, dy) - shape[2]
+        arc = (phi % (2 * np.pi)) * shape[2]
+        return angle, sd, arc
+    n = verts.shape[0]
+    best, best_k, best_t = np.inf, 0, 0.0
+    inside = False
+    for k in range(n):
+        ax, ay = verts[k, 0], verts[k, 1]
+        bx, by = verts[(k + 1) % n, 0], verts[(k + 1) % n, 1]
+        sx, sy = bx - ax, by - ay
+        len2 = max(sx * sx + sy * sy, 1e-300)
+        t = min(max(((x - ax) * sx + (y - ay) * sy) / len2, 0.0), 1.0)
+        d = np.hypot(x - (ax + t * sx), y - (ay + t * sy))
+        if d < best:
+            best, best_k, best_t = d, k, t
+        if (ay > y) != (by > y) and x < ax + (y - ay) * sx / (by - ay):
+            inside = not inside  # even-odd ray cast
+    angle = shape[best_k]
+    arc = shape[n + best_k] + best_t * shape[2 * n + best_k]
+    return angle, -best if inside else best, arc
+
+
+@nb.njit(cache=True)
+def _nearest_class(
+    angle: float, sd: float, class_angle: np.ndarray, class_pos: np.ndarray, uniform: bool
+) -> int:
+    """The class whose centres are nearest, as `TapSource.nearest_class` (first on ties)."""
+    n_a, n_p = class_angle.shape[0], class_pos.shape[0]
+    if uniform:  # evenly spaced grids (every collected grid): no search
+        step_a = class_angle[1] - class_angle[0] if n_a > 1 else 360.0
+        a = int(np.ceil(((angle - class_angle[0]) % 360.0) / step_a - 0.5)) % n_a
+        step_p = class_pos[1] - class_pos[0] if n_p > 1 else 1.0
+        p = min(max(int(np.ceil((sd - class_pos[0]) / step_p - 0.5)), 0), n_p - 1)
+        return int(a * n_p + p)
+    a, best = 0, np.inf
+    for i in range(n_a):
+        d = abs((angle - class_angle[i] + 180.0) % 360.0 - 180.0)
+        if d < best:
+            a, best = i, d
+    p, best = 0, np.inf
+    for i in range(n_p):
+        d = abs(sd - class_pos[i])
+        if d < best:
+            p, best = i, d
+    return int(a * n_p + p)
+
+
+@nb.njit(cache=True)
+def _argmax(v: np.ndarray) -> int:
+    k, best = 0, v[0]
+    for i in range(1, v.shape[0]):
+        if v[i] > best:
+            k, best = i, v[i]
+    return k
+
+
+@nb.njit(cache=True, fastmath=True)
+def follow_replay(
+    kind: int,
+    shape: np.ndarray,
+    verts: np.ndarray,
+    perimeter: float,
+    close_tol: float,
+    ratios: np.ndarray,
+    order: np.ndarray,
+    starts: np.ndarray,
+    counts: np.ndarray,
+    key: np.uint64,
+    class_angle: np.ndarray,
+    class_pos: np.ndarray,
+    uniform: bool,
+    strategy: int,
+    alpha: np.ndarray,
+    theta: np.ndarray,
+    active: bool,
+    x_fix: float,
+    reach: float,
+    d_mm: float,
+    shift: int,
+    max_taps: int,
+    lost_mm: float,
+    start: np.ndarray,
+    ids: np.ndarray,
+    angle_dec: np.ndarray,
+    position_dec: np.ndarray,
+    angle_true: np.ndarray,
+    position_true: np.ndarray,
+    taps: np.ndarray,
+    belief_out: np.ndarray,
+    position_out: np.ndarray,
+    n_decisions: np.ndarray,
+    moves: np.ndarray,
+    progress: np.ndarray,
+    closed: np.ndarray,
+    lost: np.ndarray,
+) -> None:
+    """Follow each contour (row of `start`) and fill the Trace arrays in place."""
+    n_a, n_p = class_angle.shape[0], class_pos.shape[0]
+    n_cls = n_a * n_p
+    big_d = angle_dec.shape[1]
+    flat = 1.0 / n_cls
+    post = np.empty(n_cls)
+    p_fwd = np.empty(n_cls)
+    dec_belief = np.empty(n_cls)
+    ab = np.empty(n_a)
+    pb = np.empty(n_p)
+    fwd_ab = np.empty(n_a)
+    fwd_pb = np.empty(n_p)
+    for i in range(start.shape[0]):
+        x, y = start[i, 0], start[i, 1]
+        arc_prev = _geometry(kind, shape, verts, x, y)[2]
+        has_fwd = False
+        a_i, th_i = alpha[i], theta[i]
+        state = 2  # lost for want of decisions unless it closes or leaves the edge
+        for k in range(big_d):
+            # The decision's starting belief: flat, or eq. 11's weighted prior.
+            if strategy == 1 and has_fwd:
+                for c in range(n_cls):
+                    post[c] = a_i * p_fwd[c] + (1.0 - a_i) / n_cls
+            else:
+                for c in range(n_cls):
+                    post[c] = flat
+            offset = 0.0
+            t_dec = 0
+            pending = True
+            if strategy == 1 and has_fwd and a_i > 0:
+                for m in range(n_a):
+                    ab[m] = post[m * n_p : (m + 1) * n_p].sum()
+                for q in range(n_p):
+                    pb[q] = post[q::n_p].sum()
+                if ab.max() > th_i:  # eq. 11's prior crosses before any tap (alpha = 1)
+                    t_dec = 0
+                    pending = False
+                    dec_belief[:] = post
+            if strategy == 2 and has_fwd:
+                for m in range(n_a):
+                    fwd_ab[m] = p_fwd[m * n_p : (m + 1) * n_p].sum()
+                for q in range(n_p):
+                    fwd_pb[q] = p_fwd[q::n_p].sum()
+            t = 0
+            inv = 1.0  # post holds the belief times `total`; inv renormalises it on the fly
+            while pending and t < max_taps:
+                t += 1
+                ang, sd, _ = _geometry(kind, shape, verts, x, y)
+                c0 = _nearest_class(ang, sd, class_angle, class_pos, uniform)
+                j = _draw_index(key, ids[i], k * (max_taps + 1) + t, 1, counts[c0])
+                r = ratios[order[starts[c0] + j]]
+                for c in range(n_cls):  # eq. 3, renormalising the last tap's belief
+                    post[c] = post[c] * inv * r[c]
+                total = 0.0
+                for m in range(n_a):  # eqs. 4-6: the normaliser and the marginals
+                    s_m = 0.0
+                    for q in range(n_p):
+                        s_m += post[m * n_p + q]
+                    ab[m] = s_m
+                    total += s_m
+                pb[:] = 0.0
+                for m in range(n_a):
+                    for q in range(n_p):
+                        pb[q] += post[m * n_p + q]
+                inv = 1.0 / total
+                for m in range(n_a):
+                    ab[m] *= inv
+                for q in range(n_p):
+                    pb[q] *= inv
+                if strategy == 2 and has_fwd:  # eq. 13: the belief tested is the mixture
+                    for m in range(n_a):
+                        ab[m] = a_i * fwd_ab[m] + (1.0 - a_i) * ab[m]
+                    for m in range(n_p):
+                        pb[m] = a_i * fwd_pb[m] + (1.0 - a_i) * pb[m]
+                if ab.max() > th_i or t == max_taps:  # eq. 7
+                    t_dec = t
+                    pending = False
+                    if strategy == 2 and has_fwd:
+                        for c in range(n_cls):
+                            dec_belief[c] = a_i * p_fwd[c] + (1.0 - a_i) * post[c] * inv
+                    else:
+                        for c in range(n_cls):
+                            dec_belief[c] = post[c] * inv
+                elif active:
+                    # eqs. 8-9; replay repositions along the true normal, as `evaluate`
+                    x_loc = class_pos[_argmax(pb)]
+                    new = min(max(offset + (x_fix - x_loc), -reach), reach)
+                    nrm = np.radians(ang - 90.0)
+                    dist = new - offset
+                    x += dist * np.cos(nrm)
+                    y += dist * np.sin(nrm)
+                    offset = new
+                    moves[i] += 1
+            # Record the decision and the truth where it was made.
+            angle_dec[i, k] = class_angle[_argmax(ab)]
+            position_dec[i, k] = class_pos[_argmax(pb)]
+            ang, sd, _ = _geometry(kind, shape, verts, x, y)
+            c0 = _nearest_class(ang, sd, class_angle, class_pos, uniform)
+            angle_true[i, k] = class_angle[c0 // n_p]
+            position_true[i, k] = class_pos[c0 % n_p]
+            taps[i, k] = t_dec
+            belief_out[i, k] = ab.max()
+            position_out[i, k, 0] = x
+            position_out[i, k, 1] = y
+            # Control layer: eq. 12's forward shift, then eq. 10's move along the edge.
+            for m in range(n_a):
+                src = ((m - shift) % n_a) * n_p
+                dst = m * n_p
+                for q in range(n_p):
+                    p_fwd[dst + q] = dec_belief[src + q]
+            has_fwd = True
+            w = np.radians(angle_dec[i, k])
+            x += d_mm * np.cos(w)
+            y += d_mm * np.sin(w)
+            moves[i] += 1
+            n_decisions[i] += 1
+            ang, sd, arc = _geometry(kind, shape, verts, x, y)
+            progress[i] += (arc - arc_prev + 0.5 * perimeter) % perimeter - 0.5 * perimeter
+            arc_prev = arc
+            if progress[i] >= perimeter - close_tol:
+                closed[i] = True
+                state = 0
+                break
+            if lost_mm >= 0 and abs(sd) > lost_mm:
+                state = 1
+                break
+        lost[i] = state
+
+
+def _uniform(centres: np.ndarray, period: float | None) -> bool:
+    """Evenly spaced, increasing class centres (covering the period, for angles)."""
+    if len(centres) < 2:
+        return True
+    d = np.diff(centres)
+    even = bool(np.all(d > 0) and np.allclose(d, d[0], rtol=0, atol=1e-9))
+    if period is not None:
+        even = even and abs(d[0] * len(centres) - period) < 1e-9
+    return even
+
+
+def outline_arrays(outline: Outline) -> tuple[int, np.ndarray, np.ndarray] | None:
+    """The outline as the kernel takes it, or None for an outline it does not know."""
+    if isinstance(outline, Circle):
+        return CIRCLE, np.array([*outline.centre, outline.radius_mm]), np.zeros((0, 2))
+    if isinstance(outline, Polygon):
+        v = outline.vertices
+        seg = np.roll(v, -1, axis=0) - v
+        lengths = np.sqrt(np.maximum(np.sum(seg * seg, axis=1), 1e-300))
+        cum = np.concatenate([[0.0], np.cumsum(lengths)[:-1]])
+        angle = np.degrees(np.arctan2(seg[:, 1], seg[:, 0])) % 360.0
+        return POLYGON, np.concatenate([angle, cum, lengths]), np.ascontiguousarray(v)
+    return None
+
+
+def follow(source: ReplaySource, start: np.ndarray, params: FollowParams, ids: np.ndarray) -> Trace:
+    """`engine.follow` for a replay source and the fixed forward model, compiled."""
+    arrays = outline_arrays(source.outline)
+    if arrays is None:
+        raise TypeError(f"no compiled geometry for {type(source.outline).__name__}")
+    kind, shape, verts = arrays
+    n = len(start)
+    big_d = params.max_decisions
+    tr = Trace(
+        start=start.copy(),
+        position=np.full((n, big_d, 2), np.nan),
+        angle_dec=np.full((n, big_d), np.nan),
+        position_dec=np.full((n, big_d), np.nan),
+        angle_true=np.full((n, big_d), np.nan),
+        position_true=np.full((n, big_d), np.nan),
+        taps=np.zeros((n, big_d), dtype=np.int64),
+        belief=np.full((n, big_d), np.nan),
+        n_decisions=np.zeros(n, dtype=np.int64),
+        moves=np.zeros(n, dtype=np.int64),
+        progress_mm=np.zeros(n),
+        closed=np.zeros(n, dtype=bool),
+        lost=np.zeros(n, dtype=np.int64),
+    )
+    cp = source.class_position_mm
+    reach = 0.5 * float(np.ptp(cp) + np.median(np.diff(cp)))
+    follow_replay(
+        kind,
+        shape,
+        verts,
+        float(source.outline.perimeter_mm),
+        CLOSE_TOL_MM,
+        source.ratios,
+        source.order.astype(np.int64),
+        source.starts.astype(np.int64),
+        source.counts.astype(np.int64),
+        np.uint64(source.key),
+        source.class_angle_deg.astype(np.float64),
+        cp.astype(np.float64),
+        _uniform(source.class_angle_deg, 360.0) and _uniform(cp, None),
+        STRATEGY_CODES[params.strategy.value],
+        np.broadcast_to(np.asarray(params.alpha, dtype=np.float64), (n,)).copy(),
+        np.broadcast_to(np.asarray(params.threshold, dtype=np.float64), (n,)).copy(),
+        bool(params.active),
+        float(cp[params.fixation_class]),
+        reach,
+        float(params.d_mm),
+        int(params.shift_classes),
+        int(params.max_taps),
+        -1.0 if params.lost_mm is None else float(params.lost_mm),
+        np.ascontiguousarray(start, dtype=np.float64),
+        np.asarray(ids, dtype=np.int64),
+        tr.angle_dec,
+        tr.position_dec,
+        tr.angle_true,
+        tr.position_true,
+        tr.taps,
+        tr.belief,
+        tr.position,
+        tr.n_decisions,
+        tr.moves,
+        tr.progress_mm,
+        tr.closed,
+        tr.lost,
+    )
+    return tr

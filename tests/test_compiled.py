@@ -1,0 +1,77 @@
+"""The compiled replay loop takes the same decisions as the vectorised engine."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from tactcli.evaluate import draws
+from tactcli.explore import compiled
+from tactcli.explore.control import Strategy
+from tactcli.explore.engine import FollowParams, follow
+from tactcli.explore.run import random_starts
+from tactcli.explore.sources import ReplaySource
+from tactcli.shapes.library import load_shape
+
+from .test_explore import noisy_bank
+
+CASES = [
+    ("circle", Strategy.none, 0.0, True),
+    ("circle", Strategy.none, 0.0, False),
+    ("circle", Strategy.weighted_prior, 1.0, True),  # decides from the prior after one decision
+    ("circle", Strategy.weighted_posterior, 0.9, True),
+    ("square", Strategy.weighted_prior, 0.6, True),
+    ("tape-holder", Strategy.weighted_posterior, 0.5, True),  # concave: the ray cast's sign
+]
+
+
+@pytest.mark.parametrize(("shape", "strategy", "alpha", "active"), CASES)
+def test_compiled_equals_vectorised(
+    shape: str, strategy: Strategy, alpha: float, active: bool
+) -> None:
+    outline = load_shape(shape)
+    src = ReplaySource(outline, noisy_bank(2), draws.key(3, 7))
+    n = 8
+    start = random_starts(outline, n, 4, (-8.5, 8.5))
+    ids = np.arange(100, 100 + n)
+
+    def params(use_compiled: bool) -> FollowParams:
+        return FollowParams(
+            strategy=strategy,
+            alpha=np.full(n, alpha),
+            threshold=np.linspace(0.3, 0.95, n),
+            active=active,
+            fixation_class=9,
+            max_taps=20,
+            max_decisions=90,
+            lost_mm=6.0 if not active else None,
+            compiled=use_compiled,
+        )
+
+    plain = follow(src, start, params(False), ids=ids)
+    fast = follow(src, start, params(True), ids=ids)
+    assert plain.n_decisions.sum() > 0
+    for name in ("angle_dec", "position_dec", "angle_true", "position_true"):
+        np.testing.assert_array_equal(getattr(fast, name), getattr(plain, name), err_msg=name)
+    for name in ("taps", "n_decisions", "moves", "closed", "lost"):
+        np.testing.assert_array_equal(getattr(fast, name), getattr(plain, name), err_msg=name)
+    np.testing.assert_allclose(fast.position, plain.position, atol=1e-9)
+    np.testing.assert_allclose(fast.belief, plain.belief, rtol=1e-9)
+    np.testing.assert_allclose(fast.progress_mm, plain.progress_mm, atol=1e-9)
+
+
+def test_compiled_draws_equal_the_counter_hashes() -> None:
+    key = draws.key(9, 7)
+    trials = np.array([0, 1, 17, 2**40])
+    n = np.array([5, 3, 1, 1000])
+    want = draws.integers(key, trials, 123, 1, n)
+    got = [
+        compiled._draw_index(np.uint64(key), t, 123, 1, m) for t, m in zip(trials, n, strict=True)
+    ]
+    np.testing.assert_array_equal(got, want)
+
+
+def test_outline_arrays_know_circles_and_polygons_only() -> None:
+    assert compiled.outline_arrays(load_shape("circle"))[0] == compiled.CIRCLE  # type: ignore[index]
+    kind, shape, verts = compiled.outline_arrays(load_shape("square"))  # type: ignore[misc]
+    assert kind == compiled.POLYGON and len(shape) == 3 * len(verts)
