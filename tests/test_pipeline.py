@@ -53,6 +53,20 @@ def results(small_data: dict[str, Path], tmp_path_factory: pytest.TempPathFactor
             "--max-decisions",
             "15",
         ],
+        "bench": [
+            "explore",
+            "--benchmark",
+            "--model",
+            m,
+            "--shapes",
+            "circle-2cm,square",
+            "--contours",
+            "2",
+            "--max-taps",
+            "6",
+            "--delta",
+            "30",
+        ],
     }
     out = {}
     for k, args in cmds.items():
@@ -74,6 +88,8 @@ def results(small_data: dict[str, Path], tmp_path_factory: pytest.TempPathFactor
         ("strategies", ["sweep"]),
         ("contours", ["run", "live"]),
         ("shapes", ["live"]),
+        ("benchmark", ["bench"]),
+        ("forward", ["bench"]),
     ],
 )
 def test_each_plot_kind_writes_an_image(
@@ -97,6 +113,8 @@ def test_plot_bad_input(results: dict, tmp_path: Path) -> None:
         (["plot", "strategies", str(results["run"])], "no strategy sweep"),
         (["plot", "acuity", str(results["run"])], "holds runs"),
         (["plot", "contours", str(results["sweep"])], "holds a sweep"),
+        (["plot", "benchmark", str(results["run"])], "not a shape benchmark"),
+        (["plot", "forward", str(results["bench"]), str(results["bench"])], "one shape benchmark"),
         (["plot", "ring", str(tmp_path / "none.h5")], "does not exist"),
         (["plot", "ring", str(results["ev"]), "--out", str(tmp_path / "x.gif")], ".png, .svg"),
     ]
@@ -145,3 +163,40 @@ def test_quick_study_end_to_end_and_skips_unchanged_stages(tmp_path: Path) -> No
     third = subprocess.run(cmd, cwd=work, capture_output=True, text=True, timeout=300)
     assert "[evaluate] runs: output data/quick/evaluation.h5 is missing" in third.stderr
     assert "[plot-fig09_ring] runs: input data/quick/evaluation.h5 changed" in third.stderr
+
+
+def test_benchmark_file_holds_every_cell_with_standard_errors(results: dict) -> None:
+    from tactcli.explore.benchmark import DEFAULT_SETTINGS, read_rows
+
+    rows = read_rows(results["bench"])
+    assert [(r["shape"], r["setting"]) for r in rows] == [
+        (sh, s.label) for sh in ("circle-2cm", "square") for s in DEFAULT_SETTINGS
+    ]
+    for r in rows:
+        assert 0.0 <= r["closed"] <= 1.0 and r["angle_error_deg_se"] >= 0.0
+        assert r["taps_per_decision"] <= 6.0  # the cap given
+        assert len(r["trace"]) > 0 and r["outline"].shape == (360, 2)
+    square = [r for r in rows if r["shape"] == "square"]
+    assert all(r["corners_true"] == 4 for r in square)
+    assert all(r["corners_true"] == 0 for r in rows if r["shape"] == "circle-2cm")
+
+
+def test_benchmark_bad_input_one_line_exit_2(small_data: dict[str, Path], tmp_path: Path) -> None:
+    m = [
+        "explore",
+        "--benchmark",
+        "--model",
+        str(small_data["model"]),
+        "--out",
+        str(tmp_path / "b.h5"),
+    ]
+    cases = [
+        ([*m, "--contours", "1"], "--contours 2 or more"),
+        ([*m, "--contours", "2", "--shapes", "circle,hexagon"], "unknown shape"),
+        ([*m, "--contours", "2", "--shapes", " , "], "--shapes is empty"),
+    ]
+    for args, words in cases:
+        res = runner.invoke(app, args)
+        assert res.exit_code == 2, (args, res.output)
+        assert len(res.stderr.strip().splitlines()) == 1 and words in res.stderr, res.stderr
+    assert not (tmp_path / "b.h5").exists()

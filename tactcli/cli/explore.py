@@ -13,10 +13,12 @@ from rich.table import Table
 from tactcli.cli import hardware_options as hw
 from tactcli.cli.common import LazyBar, console, handle_errors, out
 from tactcli.cli.evaluate import parse_floats
+from tactcli.errors import UsageError
 from tactcli.evaluate.run import PAPER_THRESHOLDS
 from tactcli.explore.control import Strategy
 from tactcli.explore.engine import Trace
 from tactcli.explore.run import PAPER_ALPHAS, ExploreConfig, run
+from tactcli.shapes.library import BUILT_IN
 
 
 def _status(k: int, tr: Trace) -> Table:
@@ -36,6 +38,64 @@ def _status(k: int, tr: Trace) -> Table:
             state,
         )
     return t
+
+
+def _benchmark(
+    model: Path,
+    out_path: Path,
+    shapes: str,
+    contours: int,
+    threshold: float,
+    seed: int,
+    max_taps: int,
+    delta: float,
+    executor: str,
+    force: bool,
+) -> None:
+    from tactcli.explore import benchmark as bm
+
+    if contours < 2:
+        raise UsageError("--benchmark needs --contours 2 or more for standard errors (try 8)")
+    names = tuple(x.strip() for x in shapes.split(",") if x.strip())
+    if not names:
+        raise UsageError("--shapes is empty: give built-in names or outline files, comma separated")
+    cfg = bm.BenchmarkConfig(
+        model=model,
+        out=out_path,
+        shapes=names,
+        contours=contours,
+        threshold=threshold,
+        seed=seed,
+        max_taps=max_taps,
+        delta_deg=delta,
+        executor=executor,
+        force=force,
+    )
+    with LazyBar("benchmark (cells)") as bar:
+        r = bm.run(cfg, progress=bar.update)
+    t = Table(title=f"{out_path}: {contours} live-sim contours per cell, threshold {threshold:g}")
+    for c in (
+        "shape",
+        "setting",
+        "angle (deg)",
+        "position (mm)",
+        "taps/dec",
+        "closed",
+        "Hausdorff (mm)",
+    ):
+        t.add_column(c, justify="right" if c not in ("shape", "setting") else "left")
+    for row in r.rows:
+        t.add_row(
+            row["shape"],
+            row["setting"],
+            f"{row['angle_error_deg']:.1f} ± {row['angle_error_deg_se']:.1f}",
+            f"{row['position_error_mm']:.2f} ± {row['position_error_mm_se']:.2f}",
+            f"{row['taps_per_decision']:.1f}",
+            f"{row['closed']:.2f}",
+            f"{row['hausdorff_mm']:.1f}",
+        )
+    out.print(t)
+    out.print(f"wrote {r.path} in {r.seconds:.0f} s")
 
 
 @handle_errors
@@ -64,6 +124,16 @@ def explore(
     contours: Annotated[int, typer.Option(help="Contours from random starts.")] = 1,
     seed: Annotated[int, typer.Option(help="Seed of starts and draws.")] = 0,
     sweep: Annotated[bool, typer.Option(help="Sweep thresholds x alphas (Figs. 12-14).")] = False,
+    benchmark: Annotated[
+        bool,
+        typer.Option(
+            help="Shape benchmark: live-sim on --shapes, none and both strategies (alpha 0.7) "
+            "with fixed and adaptive forward models, --contours starts per cell."
+        ),
+    ] = False,
+    shapes: Annotated[
+        str, typer.Option(help="Benchmark: shapes, comma separated (built-ins or files).")
+    ] = ",".join(BUILT_IN),
     alphas: Annotated[str, typer.Option(help="Sweep: alphas, comma separated.")] = ",".join(
         f"{a:g}" for a in PAPER_ALPHAS
     ),
@@ -88,6 +158,11 @@ def explore(
     can_log: hw.CanLog = None,
 ) -> None:
     """Follow an object's contour, 2 mm per decision, with a sensorimotor strategy."""
+    if benchmark:
+        _benchmark(
+            model, out_path, shapes, contours, threshold, seed, max_taps, delta, executor, force
+        )
+        return
     cfg = ExploreConfig(
         model=model,
         out=out_path,

@@ -21,6 +21,8 @@ class Kind(StrEnum):
     strategies = "strategies"  # Figs. 13-14
     contours = "contours"  # Figs. 11, 15
     shapes = "shapes"  # Fig. 16
+    benchmark = "benchmark"  # shape benchmark: errors and closure (beyond the paper)
+    forward = "forward"  # shape benchmark: traced shapes per forward model
 
 
 @handle_errors

@@ -229,7 +229,13 @@ def run(
         summary, tables = _sweep(cfg, model, outline, pos_range, progress)
         exploration.write(
             out,
-            {**attrs, "kind": "sweep", "chunk_cells": cfg.chunk_cells, "executor": cfg.executor},
+            {
+                **attrs,
+                "kind": "sweep",
+                "chunk_cells": cfg.chunk_cells,
+                "executor": cfg.executor,
+                "sweep_seconds": summary["seconds"],
+            },
             tables,
         )
         return ExploreResult(out, time.perf_counter() - t0, summary)

@@ -73,7 +73,9 @@ def _evaluation_rows(path: Path) -> dict[str, str]:
 
 
 def _sweep_rows(path: Path) -> dict[str, str]:
-    _, g = exploration.read(path)
+    attrs, g = exploration.read(path)
+    contours = json.loads(attrs["options_json"]).get("contours", "?")
+    seconds = attrs.get("sweep_seconds")
     rows = {}
     for key, mode in (("P5", "passive"), ("P6", "active")):
         s = g[f"sweep/{mode}"]
@@ -89,10 +91,62 @@ def _sweep_rows(path: Path) -> dict[str, str]:
             f"({s['taps_per_decision'][i, j]:.1f} taps; α {s['alphas'][i]:g}, "
             f"θ {s['thresholds'][j]:g})"
         )
-    rows["sweep_grid"] = (
-        f"{len(g['sweep/weighted-prior']['alphas'])} α x {len(g['sweep/passive']['thresholds'])} θ"
-    )
+    n_a = len(g["sweep/weighted-prior"]["alphas"])
+    n_t = len(g["sweep/passive"]["thresholds"])
+    rows["sweep_grid"] = f"{n_a} α x {n_t} θ x {contours} contours per cell"
+    if seconds is not None:
+        rows["sweep_grid"] += f", {float(seconds):.0f} s"
     return rows
+
+
+def benchmark_section(path: Path) -> list[str]:
+    """The shape benchmark's table (beyond the paper: docs/forward.md)."""
+    from tactcli.explore.benchmark import read_rows
+
+    rows = read_rows(path)
+    attrs, _ = exploration.read(path)
+    opts = json.loads(attrs["options_json"])
+    lines = [
+        "## Beyond the paper: forward models across shapes",
+        "",
+        f"Live simulator, {opts['contours']} random starts per cell, θ {opts['threshold']:g}, "
+        "α 0.7; mean ± standard error over starts. *fixed* is the paper's Δ = 5° shift, "
+        "*adaptive* the turn-rate filter of docs/forward.md. Corners: found per loop / the "
+        "outline's; a lost loop's last pose to the nearest corner (median).",
+        "",
+        "| shape | setting | angle (°) | position (mm) | taps / decision | closed | "
+        "left the edge | Hausdorff (mm) | corners | lost near a corner (mm) |",
+        "|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for r in rows:
+        corners = (
+            f"{r['corners_found']:.1f} / {r['corners_true']:.0f}" if r["corners_true"] else "-"
+        )
+        near = "-" if np.isnan(r["lost_corner_mm"]) else f"{r['lost_corner_mm']:.1f}"
+        lines.append(
+            f"| {r['shape']} | {r['setting']} | {r['angle_error_deg']:.1f} ± "
+            f"{r['angle_error_deg_se']:.1f} | {r['position_error_mm']:.2f} ± "
+            f"{r['position_error_mm_se']:.2f} | {r['taps_per_decision']:.1f} | "
+            f"{r['closed']:.2f} ± {r['closed_se']:.2f} | {r['left_edge']:.2f} | "
+            f"{r['hausdorff_mm']:.1f} | {corners} | {near} |"
+        )
+    lines += ["", "Adaptive against fixed, same strategy (angle error, closure):", ""]
+    cell = {(r["shape"], r["setting"]): r for r in rows}
+    for r in rows:
+        if r["forward"] != "adaptive":
+            continue
+        fixed = cell.get((r["shape"], r["setting"].replace("adaptive", "fixed")))
+        if fixed is None:
+            continue
+        d = r["angle_error_deg"] - fixed["angle_error_deg"]
+        se = float(np.hypot(r["angle_error_deg_se"], fixed["angle_error_deg_se"]))
+        verdict = "better" if d < -2 * se else ("worse" if d > 2 * se else "within 2 SE")
+        lines.append(
+            f"- {r['shape']}, {r['setting'].removesuffix(' adaptive')}: {d:+.1f} ± {se:.1f}° "
+            f"({verdict}); closed {fixed['closed']:.2f} -> {r['closed']:.2f}"
+        )
+    lines.append("")
+    return lines
 
 
 def _run_summary(path: Path) -> dict[str, Any]:
@@ -178,9 +232,9 @@ def write(study: Study, results: list[StageResult], seconds: float) -> Path:
     lines += [
         "",
         f"Fixation position used by active perception: {measured.get('fixation', '?')}.",
-        f"Contour sweep grid: {measured.get('sweep_grid', '?')} "
-        "(the paper's 21 x 21 x 5,000 contours is out of reach here: see "
-        "docs/exploration.md).",
+        f"Contour sweep: {measured.get('sweep_grid', '?')} (the paper: 21 α x 21 θ x "
+        "5,000 contours; its time here is measured by benchmarks/bench_explore.py and "
+        "discussed in docs/exploration.md).",
         "",
         "Where the numbers differ from the paper's and why: docs/simulator.md (how the "
         "defaults were chosen) and docs/exploration.md.",
@@ -191,6 +245,8 @@ def write(study: Study, results: list[StageResult], seconds: float) -> Path:
     for fig in rep.get("figures", []):
         rel = os.path.relpath(fig["file"], study.reports)
         lines += [f"### {fig['caption']}", "", f"![{fig['caption']}]({rel})", ""]
+    if rep.get("benchmark") and Path(rep["benchmark"]).exists():
+        lines += benchmark_section(Path(rep["benchmark"]))
     lines += ["## Stages", "", "| stage | command | time (s) | this run |", "|---|---|---|---|"]
     ran = {r.name: r for r in results}
     for stage in study.stages:

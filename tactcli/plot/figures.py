@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
+from typing import Any
 
 import matplotlib.pyplot as plt
 import numpy as np
@@ -345,6 +346,119 @@ def shapes(inputs: list[Path], out: Path) -> Path:
     return _trace_panels(inputs, out, taps=False, title="Shapes traced live (perceived edge)")
 
 
+def _benchmark_rows(inputs: list[Path]) -> list[dict[str, Any]]:
+    from tactcli.explore.benchmark import read_rows
+
+    if len(inputs) != 1:
+        raise UsageError("give one shape benchmark file (from `tactcli explore --benchmark`)")
+    return read_rows(inputs[0])
+
+
+#: Okabe-Ito colours for the benchmark's settings, in order
+SETTING_COLOURS = ("#999999", "#E69F00", "#56B4E9", "#CC79A7", "#0072B2", "#009E73", "#D55E00")
+
+
+def benchmark(inputs: list[Path], out: Path) -> Path:
+    """Shape benchmark: angle error (mean +- SE) and loop closure per shape and setting."""
+    rows = _benchmark_rows(inputs)
+    shapes = list(dict.fromkeys(str(r["shape"]) for r in rows))
+    settings = list(dict.fromkeys(str(r["setting"]) for r in rows))
+    cell = {(str(r["shape"]), str(r["setting"])): r for r in rows}
+    fig, axes = plt.subplots(3, 1, figsize=(10, 8.5), sharex=True, layout="constrained")
+    width = 0.8 / len(settings)
+    x = np.arange(len(shapes))
+    for j, name in enumerate(settings):
+        colour = SETTING_COLOURS[j % len(SETTING_COLOURS)]
+        hatch = "//" if name.endswith("adaptive") else None
+        pos = x - 0.4 + (j + 0.5) * width
+        for ax, key in zip(axes, ("angle_error_deg", "position_error_mm", "closed"), strict=True):
+            v = np.array([float(cell[(sh, name)][key]) for sh in shapes])
+            se = np.array([float(cell[(sh, name)][f"{key}_se"]) for sh in shapes])
+            ax.bar(
+                pos,
+                v,
+                width,
+                yerr=se,
+                color=colour,
+                hatch=hatch,
+                edgecolor=INK,
+                lw=0.4,
+                capsize=2,
+                error_kw={"lw": 0.8},
+                label=name if key == "closed" else None,
+            )
+    axes[0].set_ylabel("angle error (deg)")
+    axes[1].set_ylabel("position error (mm)")
+    axes[2].set_ylabel("loops closed (fraction)")
+    axes[2].set_ylim(0, 1.05)
+    axes[2].set_xticks(x, shapes)
+    axes[2].legend(
+        ncols=min(5, len(settings)),
+        loc="upper center",
+        bbox_to_anchor=(0.5, -0.12),
+        fontsize=8,
+        frameon=False,
+    )
+    attrs, _ = exploration.read(inputs[0])
+    opts = json.loads(attrs["options_json"])
+    fig.suptitle(
+        f"Shape benchmark, live simulator: {opts['contours']} starts per cell, "
+        f"θ {opts['threshold']:g} (bars: mean ± SE; hatched: adaptive forward model)"
+    )
+    return save(fig, out)
+
+
+def forward_traces(inputs: list[Path], out: Path) -> Path:
+    """Traced shapes for the best setting of each forward model (lowest mean angle error
+    over the shapes), one row per forward model."""
+    rows = _benchmark_rows(inputs)
+    shapes = list(dict.fromkeys(str(r["shape"]) for r in rows))
+    best: dict[str, str] = {}
+    for fwd in ("fixed", "adaptive"):
+        cand = {str(r["setting"]) for r in rows if r["forward"] == fwd and r["setting"] != "none"}
+        if cand:
+            best[fwd] = min(
+                cand,
+                key=lambda s: float(
+                    np.mean([float(r["angle_error_deg"]) for r in rows if r["setting"] == s])
+                ),
+            )
+    if not best:
+        raise UsageError(f"{inputs[0]} has no strategy with a forward model to draw")
+    cell = {(str(r["shape"]), str(r["setting"])): r for r in rows}
+    fig, axes = plt.subplots(
+        len(best),
+        len(shapes),
+        figsize=(2.6 * len(shapes), 2.9 * len(best)),
+        squeeze=False,
+        layout="constrained",
+    )
+    for i, (fwd, name) in enumerate(best.items()):
+        for j, sh in enumerate(shapes):
+            ax = axes[i, j]
+            r = cell[(sh, name)]
+            ring_ = np.asarray(r["outline"])
+            ring_ = np.vstack([ring_, ring_[:1]])
+            ax.plot(ring_[:, 0], ring_[:, 1], ":", color=INK, lw=1.1)
+            tr = np.asarray(r["trace"])
+            ax.plot(tr[:, 0], tr[:, 1], "-", color=ACTIVE if fwd == "adaptive" else PASSIVE, lw=1.2)
+            ax.set_aspect("equal")
+            ax.set_title(
+                f"{sh}: {float(r['angle_error_deg']):.1f} ± {float(r['angle_error_deg_se']):.1f}°, "
+                f"closed {float(r['closed']):.2f}",
+                fontsize=8,
+            )
+            ax.tick_params(labelsize=7)
+            if j == 0:
+                ax.set_ylabel(f"{name}\ny (mm)", fontsize=8)
+            if i == len(best) - 1:
+                ax.set_xlabel("x (mm)", fontsize=8)
+    fig.suptitle(
+        "Traced shapes, best setting per forward model (first start; titles: mean ± SE over starts)"
+    )
+    return save(fig, out)
+
+
 KINDS = {
     "data": data_overview,
     "taps": single_taps,
@@ -353,4 +467,6 @@ KINDS = {
     "strategies": strategies,
     "contours": contours,
     "shapes": shapes,
+    "benchmark": benchmark,
+    "forward": forward_traces,
 }

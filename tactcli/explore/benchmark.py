@@ -1,0 +1,235 @@
+"""The shape benchmark: live-sim contour following across shapes, strategies and
+forward models (beyond the paper; docs/forward.md).
+
+Every cell (shape x setting) follows N contours from random starts on the edge and
+keeps the contour means with their standard errors, how the loops ended (closed,
+left the edge, out of decisions), how near a corner a lost loop was last seen, and
+the corners found. The file also keeps each cell's first traced contour, so `tactcli
+plot benchmark` and `tactcli plot forward` draw from it alone.
+"""
+
+from __future__ import annotations
+
+import tempfile
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from tactcli.errors import UsageError
+from tactcli.explore.control import Strategy
+from tactcli.explore.engine import LOST_FAR, LOST_STEPS
+from tactcli.formats import exploration
+from tactcli.formats.common import check_output, provenance_attrs
+from tactcli.shapes.library import BUILT_IN, load_shape
+from tactcli.shapes.outline import Outline, Polygon
+
+CORNER_TURN_DEG = 45.0  # a polygon vertex turning at least this much is a corner
+
+
+@dataclass(frozen=True)
+class Setting:
+    strategy: Strategy
+    alpha: float
+    forward: str
+
+    @property
+    def label(self) -> str:
+        """Short and unique: 'none', 'prior 0.7 fixed', 'posterior 0.7 adaptive'."""
+        if self.strategy is Strategy.none:
+            return "none"
+        short = self.strategy.value.removeprefix("weighted-")
+        return f"{short} {self.alpha:g} {self.forward}"
+
+
+DEFAULT_SETTINGS = (
+    Setting(Strategy.none, 0.0, "fixed"),
+    Setting(Strategy.weighted_prior, 0.7, "fixed"),
+    Setting(Strategy.weighted_prior, 0.7, "adaptive"),
+    Setting(Strategy.weighted_posterior, 0.7, "fixed"),
+    Setting(Strategy.weighted_posterior, 0.7, "adaptive"),
+)
+CELL_METRICS = (
+    "angle_error_deg",
+    "position_error_mm",
+    "taps_per_decision",
+    "closed",
+    "hausdorff_mm",
+)
+
+
+@dataclass
+class BenchmarkConfig:
+    model: Path
+    out: Path
+    shapes: tuple[str, ...] = tuple(BUILT_IN)
+    settings: tuple[Setting, ...] = DEFAULT_SETTINGS
+    contours: int = 8
+    threshold: float = 0.85
+    seed: int = 11
+    max_taps: int = 50
+    delta_deg: float = 5.0
+    executor: str = "local"
+    force: bool = False
+
+    def options(self) -> dict[str, Any]:
+        return {
+            "shapes": list(self.shapes),
+            "settings": [s.label for s in self.settings],
+            "contours": self.contours,
+            "threshold": self.threshold,
+            "seed": self.seed,
+            "max_taps": self.max_taps,
+            "delta_deg": self.delta_deg,
+        }
+
+
+def corner_points(outline: Outline) -> np.ndarray:
+    """The outline's corners (k, 2): polygon vertices turning by CORNER_TURN_DEG or more."""
+    if not isinstance(outline, Polygon):
+        return np.zeros((0, 2))
+    v = outline.vertices
+    seg = np.roll(v, -1, axis=0) - v
+    ang = np.degrees(np.arctan2(seg[:, 1], seg[:, 0]))
+    turn = (ang - np.roll(ang, 1) + 180.0) % 360.0 - 180.0  # turn at each vertex
+    return np.asarray(v[np.abs(turn) >= CORNER_TURN_DEG])
+
+
+def _cell(model: Path, chunk: tuple[str, Setting, BenchmarkConfig]) -> dict[str, Any]:
+    """Run one cell live on the simulator; its means, SEs and first trace (module level,
+    so it pickles)."""
+    from tactcli.explore.run import ExploreConfig, run
+
+    shape, s, cfg = chunk
+    t = time.perf_counter()
+    with tempfile.TemporaryDirectory() as tmp:
+        out = Path(tmp) / "cell.h5"
+        run(
+            ExploreConfig(
+                model=model,
+                out=out,
+                live="sim",
+                shape=shape,
+                strategy=s.strategy,
+                alpha=s.alpha,
+                threshold=cfg.threshold,
+                forward=s.forward,
+                contours=cfg.contours,
+                seed=cfg.seed,
+                max_taps=cfg.max_taps,
+                delta_deg=cfg.delta_deg,
+            )
+        )
+        _, groups = exploration.read(out)
+    m, runs = groups["metrics"], groups["runs"]
+    n = len(m["closed"])
+    res: dict[str, Any] = {"seconds": time.perf_counter() - t}
+    for k in CELL_METRICS:
+        v = m[k].astype(np.float64)
+        res[k] = float(np.nanmean(v))
+        res[f"{k}_se"] = float(np.nanstd(v, ddof=1) / np.sqrt(n)) if n > 1 else 0.0
+    lost = runs["lost"]
+    res["left_edge"] = float(np.mean(lost == LOST_FAR))
+    res["out_of_decisions"] = float(np.mean(lost == LOST_STEPS))
+    outline = load_shape(shape)
+    cp = corner_points(outline)
+    res["corners_true"] = float(len(cp))
+    found = runs["corners"]
+    res["corners_found"] = float(len(found)) / n
+    res["lost_corner_mm"] = np.nan  # median distance from a lost loop's last pose to a corner
+    if len(cp) and np.any(lost):
+        last = []
+        for i in np.flatnonzero(lost):
+            j = int(runs["n_decisions"][i]) - 1
+            if j >= 0:
+                last.append(runs["position"][i, j])
+        if last:
+            d = np.hypot(*(np.asarray(last)[:, None, :] - cp[None]).transpose(2, 0, 1))
+            res["lost_corner_mm"] = float(np.median(d.min(axis=1)))
+    e = runs["edge_points"][0]
+    res["trace"] = e[~np.isnan(e[:, 0])]
+    res["outline"] = outline.boundary(360)
+    return res
+
+
+@dataclass
+class BenchmarkResult:
+    path: Path
+    seconds: float
+    rows: list[dict[str, Any]]
+
+
+def run(
+    cfg: BenchmarkConfig, progress: Callable[[int, int], None] | None = None
+) -> BenchmarkResult:
+    """Every shape x setting cell on the executor, then one file."""
+    from tactcli.scale.executor import parse as executor_from
+
+    if cfg.contours < 2:
+        raise UsageError("--contours must be at least 2 for standard errors")
+    out = check_output(cfg.out, cfg.force)
+    for shape in cfg.shapes:
+        load_shape(shape)  # a bad shape fails before any cell runs
+    t0 = time.perf_counter()
+    chunks = [(shape, s, cfg) for shape in cfg.shapes for s in cfg.settings]
+    done = [0]
+
+    def step(_: int) -> None:
+        done[0] += 1
+        if progress:
+            progress(done[0], len(chunks))
+
+    with executor_from(cfg.executor) as ex:
+        results = ex.map(_cell, cfg.model, chunks, step)
+    rows = []
+    for (shape, s, _), r in zip(chunks, results, strict=True):
+        name = Path(shape).stem if Path(shape).suffix else shape
+        rows.append({"shape": name, "setting": s.label, "forward": s.forward, **r})
+    write(out, cfg, rows)
+    return BenchmarkResult(out, time.perf_counter() - t0, rows)
+
+
+def write(out: Path, cfg: BenchmarkConfig, rows: list[dict[str, Any]]) -> None:
+    numeric = [k for k in rows[0] if k not in ("shape", "setting", "forward", "trace", "outline")]
+    n_d = max(len(r["trace"]) for r in rows)
+    traces = np.full((len(rows), max(n_d, 1), 2), np.nan)
+    for i, r in enumerate(rows):
+        traces[i, : len(r["trace"])] = r["trace"]
+    groups = {
+        "benchmark": {
+            "shape": np.array([r["shape"] for r in rows], dtype="S"),
+            "setting": np.array([r["setting"] for r in rows], dtype="S"),
+            "forward": np.array([r["forward"] for r in rows], dtype="S"),
+            **{k: np.array([r[k] for r in rows], dtype=np.float64) for k in numeric},
+            "trace": traces,
+            "outline": np.stack([r["outline"] for r in rows]),
+        }
+    }
+    attrs = provenance_attrs(cfg.options(), {"model": cfg.model})
+    attrs.update({"kind": "benchmark", "mode": "live:sim", "threshold": cfg.threshold})
+    exploration.write(
+        out, attrs, groups, units={"benchmark/trace": "mm", "benchmark/outline": "mm"}
+    )
+
+
+def read_rows(path: Path) -> list[dict[str, Any]]:
+    """A benchmark file's cells as rows (strings decoded), for plots and the report."""
+    attrs, groups = exploration.read(path)
+    if attrs.get("kind") != "benchmark" or "benchmark" not in groups:
+        raise UsageError(
+            f"{path} is not a shape benchmark; write one with `tactcli explore --benchmark`"
+        )
+    g = groups["benchmark"]
+    rows = []
+    for i in range(len(g["shape"])):
+        row: dict[str, Any] = {}
+        for k, v in g.items():
+            x = v[i]
+            row[k] = x.decode() if isinstance(x, bytes) else x
+        t = row["trace"]
+        row["trace"] = t[~np.isnan(t[:, 0])]
+        rows.append(row)
+    return rows
