@@ -243,9 +243,57 @@ def test_explore_bad_input_one_line_exit_2(small_data: dict[str, Path], tmp_path
         ([*m, *rp, "--shape", str(tmp_path / "arc.svg")], "arcs"),
         ([*m, *rp, "--step", "0"], "--step"),
         ([*m, "--live", "sim", "--sweep"], "--sweep replays"),
+        ([*m, *rp, "--resume"], "--resume continues an interrupted --sweep"),
     ]
     for args, words in cases:
         res = runner.invoke(app, args)
         assert res.exit_code == 2, (args, res.output)
         assert len(res.stderr.strip().splitlines()) == 1 and words in res.stderr, res.stderr
     assert not (tmp_path / "o.h5").exists()
+
+
+def test_interrupted_sweep_resumes_to_the_same_tables(
+    small_data: dict[str, Path], tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    from tactcli.errors import OutputExistsError, UsageError
+    from tactcli.explore import run as explore_run
+    from tactcli.explore.run import ExploreConfig, partial_path
+    from tactcli.formats import exploration
+
+    monkeypatch.setattr(explore_run, "CHECKPOINT_CHUNKS", 2)
+    base = dict(
+        model=small_data["model"],
+        replay=small_data["test"],
+        sweep=True,
+        contours=3,
+        alphas=(0.0, 0.5),
+        thresholds=(0.2, 0.9),
+        delta_deg=30.0,
+        chunk_cells=1,
+    )
+    whole = tmp_path / "whole.h5"
+    explore_run.run(ExploreConfig(out=whole, **base))  # type: ignore[arg-type]
+    out = tmp_path / "cut.h5"
+    calls = [0]
+
+    def stop(done: int, total: int) -> None:
+        calls[0] += 1
+        if calls[0] == 5:
+            raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        explore_run.run(ExploreConfig(out=out, **base), progress=stop)  # type: ignore[arg-type]
+    assert partial_path(out).exists() and not out.exists()
+    with pytest.raises(OutputExistsError, match="--resume"):
+        explore_run.run(ExploreConfig(out=out, **base))  # type: ignore[arg-type]
+    with pytest.raises(UsageError, match="contours differs"):
+        explore_run.run(ExploreConfig(out=out, resume=True, **{**base, "contours": 4}))  # type: ignore[arg-type]
+    r = explore_run.run(ExploreConfig(out=out, resume=True, **base))  # type: ignore[arg-type]
+    assert r.summary["chunks_resumed"] == 4 and not partial_path(out).exists()
+    _, a = exploration.read(whole)
+    _, b = exploration.read(out)
+    for g in a:
+        for k in a[g]:
+            np.testing.assert_array_equal(a[g][k], b[g][k], err_msg=f"{g}/{k}")
+    with pytest.raises(UsageError, match="already complete"):
+        explore_run.run(ExploreConfig(out=out, resume=True, **base))  # type: ignore[arg-type]

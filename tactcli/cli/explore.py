@@ -145,6 +145,9 @@ def explore(
         str, typer.Option(help="Sweep: where cells run: local, processes[:N], dask[:ADDRESS].")
     ] = "local",
     chunk_cells: Annotated[int, typer.Option(help="Sweep: cells per executor task.")] = 4,
+    resume: Annotated[
+        bool, typer.Option(help="Sweep: continue an interrupted sweep from OUT.partial.")
+    ] = False,
     port: hw.Port = "",
     z_port: hw.ZPort = None,
     object_x: hw.ObjectX = 300.0,
@@ -186,6 +189,7 @@ def explore(
         force=force,
         executor=executor,
         chunk_cells=chunk_cells,
+        resume=resume,
         forward=forward,
         hardware=hw.build(
             live or "sim",
@@ -206,8 +210,19 @@ def explore(
     )
     if sweep:
         with LazyBar("sweep (contours)") as bar:
-            r = run(cfg, progress=bar.update)
-        out.print(f"wrote {r.path}: sweep of {contours} contours per cell in {r.seconds:.1f} s")
+            try:
+                r = run(cfg, progress=bar.update)
+            except KeyboardInterrupt:
+                console.print(
+                    f"interrupted: finished cells are kept in {out_path}.partial; run the same "
+                    "command with --resume to continue"
+                )
+                raise typer.Exit(130) from None
+        again = r.summary.get("chunks_resumed", 0)
+        resumed = f", resumed after {again} of {r.summary['chunks']} chunks" if again else ""
+        out.print(
+            f"wrote {r.path}: sweep of {contours} contours per cell in {r.seconds:.1f} s{resumed}"
+        )
         return
     with Live(console=console, refresh_per_second=8, transient=True) as display:
         r = run(cfg, on_decision=lambda k, tr: display.update(_status(k, tr)))

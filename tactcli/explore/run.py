@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import time
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
@@ -10,7 +11,7 @@ from typing import Any
 
 import numpy as np
 
-from tactcli.errors import UsageError
+from tactcli.errors import OutputExistsError, UsageError
 from tactcli.evaluate import draws
 from tactcli.evaluate.run import PAPER_THRESHOLDS, build_bank, fixation_class
 from tactcli.explore.control import Strategy
@@ -19,7 +20,7 @@ from tactcli.explore.forward import AdaptiveParams
 from tactcli.explore.metrics import contour_metrics, corners, edge_points
 from tactcli.explore.sources import LiveSource, ReplaySource, TapSource
 from tactcli.formats import dataset, exploration
-from tactcli.formats.common import check_output, provenance_attrs
+from tactcli.formats.common import atomic_h5, check_output, provenance_attrs
 from tactcli.perception.model import HistogramModel
 from tactcli.robot.hardware import HardwareOptions
 from tactcli.shapes.library import load_shape
@@ -54,6 +55,7 @@ class ExploreConfig:
     forward: str = "fixed"  # fixed (eq. 12) | adaptive (docs/forward.md)
     adaptive: AdaptiveParams = field(default_factory=AdaptiveParams)
     chunk_cells: int = 4  # sweep cells per executor task (recorded in the results)
+    resume: bool = False  # sweep: continue from OUT.partial
     executor: str = "local"  # local | processes[:N] | dask[:ADDRESS]
     force: bool = False
     hardware: HardwareOptions | None = None  # for --live rcx | grbl
@@ -62,7 +64,7 @@ class ExploreConfig:
         d = {
             k: (str(v) if isinstance(v, Path) else v)
             for k, v in self.__dict__.items()
-            if k not in ("hardware", "adaptive")
+            if k not in ("hardware", "adaptive", "resume")
         }
         if self.forward == "adaptive":
             d["adaptive"] = asdict(self.adaptive)
@@ -108,6 +110,8 @@ def validate(cfg: ExploreConfig) -> None:
         raise UsageError(f"--forward {cfg.forward!r}: choose fixed or adaptive")
     if cfg.max_taps < 1:
         raise UsageError("--max-taps must be at least 1")
+    if cfg.resume and not cfg.sweep:
+        raise UsageError("--resume continues an interrupted --sweep; add --sweep or drop it")
 
 
 def random_starts(
@@ -208,7 +212,7 @@ def run(
     on_decision: Callable[[int, Trace], None] | None = None,
 ) -> ExploreResult:
     validate(cfg)
-    out = check_output(cfg.out, cfg.force)
+    out = _check_sweep_output(cfg) if cfg.sweep else check_output(cfg.out, cfg.force)
     t0 = time.perf_counter()
     outline = load_shape(cfg.shape)
     model = HistogramModel.load(cfg.model)
@@ -238,6 +242,7 @@ def run(
             },
             tables,
         )
+        partial_path(out).unlink(missing_ok=True)
         return ExploreResult(out, time.perf_counter() - t0, summary)
     src = _source(cfg, model, outline)
     n = cfg.contours
@@ -291,6 +296,69 @@ def run(
 
 
 SWEEP_MEANS = ("angle_error_deg", "position_error_mm", "taps_per_decision")
+CHECKPOINT_CHUNKS = 32  # sweep chunks between checkpoints
+
+
+def partial_path(out: Path) -> Path:
+    return out.with_name(out.name + ".partial")
+
+
+def _check_sweep_output(cfg: ExploreConfig) -> Path:
+    """The sweep's output and its checkpoint: refuse to lose either before any work."""
+    part = partial_path(Path(cfg.out))
+    if cfg.resume:
+        if not part.exists():
+            if Path(cfg.out).exists():
+                raise UsageError(f"{cfg.out} is already complete; nothing to resume")
+            raise UsageError(f"no interrupted sweep to resume ({part} not found); drop --resume")
+        return check_output(cfg.out, True)
+    out = check_output(cfg.out, cfg.force)
+    if part.exists() and not cfg.force:
+        raise OutputExistsError(
+            f"{part} holds an interrupted sweep; pass --resume to continue it or --force to restart"
+        )
+    return out
+
+
+def _sweep_identity(cfg: ExploreConfig) -> str:
+    """What must match for --resume: everything that changes a cell's numbers."""
+    opts = cfg.options()
+    for k in ("out", "force", "executor"):
+        opts.pop(k, None)
+    return json.dumps(opts, sort_keys=True, default=str)
+
+
+def _load_checkpoint(part: Path, identity: str) -> dict[int, dict[str, np.ndarray]]:
+    import h5py
+
+    with h5py.File(part, "r") as f:
+        stored = str(f.attrs.get("identity", ""))
+        if stored != identity:
+            a, b = json.loads(stored or "{}"), json.loads(identity)
+            diff = sorted(k for k in set(a) | set(b) if a.get(k) != b.get(k))
+            raise UsageError(
+                f"cannot resume {part}: option {', '.join(diff) or '?'} differs; rerun with "
+                "the original options or use --force to restart"
+            )
+        return {
+            int(name.split("_")[1]): {k: np.asarray(v[()]) for k, v in g.items()}
+            for name, g in f.items()
+        }
+
+
+def _save_checkpoint(part: Path, identity: str, done: dict[int, dict[str, np.ndarray]]) -> None:
+    """Every finished chunk's tables, rewritten atomically (they are small)."""
+    with atomic_h5(part) as f:
+        f.attrs["identity"] = identity
+        for i, res in done.items():
+            g = f.create_group(f"chunk_{i}")
+            for k, v in res.items():
+                g.create_dataset(k, data=v)
+
+
+def _steps(step: Callable[[int], None], batch: list[int]) -> Callable[[int], None]:
+    """Progress for a batch: its j-th chunk is chunk batch[j] of the sweep."""
+    return lambda j: step(batch[j])
 
 
 def _sweep_chunk(src: TapSource, chunk: tuple[Any, ...]) -> dict[str, np.ndarray]:
@@ -360,8 +428,23 @@ def _sweep(
             progress(done[0], total)
 
     t0 = time.perf_counter()
+    checkpoint = partial_path(Path(cfg.out))
+    identity = _sweep_identity(cfg)
+    done_chunks = _load_checkpoint(checkpoint, identity) if cfg.resume else {}
+    resumed = len(done_chunks)
+    for i in done_chunks:
+        step(i)
+    todo = [i for i in range(len(chunks)) if i not in done_chunks]
     with executor_from(cfg.executor) as ex:
-        results = ex.map(_sweep_chunk, src, chunks, step)
+        # Batches of chunks, each checkpointed to OUT.partial: an interrupted sweep
+        # continues with --resume from the last finished batch.
+        for b in range(0, len(todo), CHECKPOINT_CHUNKS):
+            batch = todo[b : b + CHECKPOINT_CHUNKS]
+            got = ex.map(_sweep_chunk, src, [chunks[i] for i in batch], _steps(step, batch))
+            done_chunks.update(zip(batch, got, strict=True))
+            if b + CHECKPOINT_CHUNKS < len(todo):
+                _save_checkpoint(checkpoint, identity, done_chunks)
+    results = [done_chunks[i] for i in range(len(chunks))]
     groups: dict[str, dict[str, np.ndarray]] = {}
     for name, _, _, alphas in plan:
         shape = (len(alphas), len(th))
@@ -381,5 +464,6 @@ def _sweep(
         "chunks": len(chunks),
         "chunk_cells": cfg.chunk_cells,
         "executor": cfg.executor,
+        "chunks_resumed": resumed,
     }
     return summary, groups
