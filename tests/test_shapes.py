@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from tactcli.shapes import Circle, Polygon
+from tactcli.shapes.library import load_shape
 
 
 def test_circle_signed_distance_and_edge_angle() -> None:
@@ -38,3 +39,16 @@ def test_polygon_approximates_circle() -> None:
 def test_polygon_rejects_degenerate_input() -> None:
     with pytest.raises(ValueError):
         Polygon(np.array([[0.0, 0.0], [1.0, 1.0]]))
+
+
+@pytest.mark.parametrize("name", ["tape-holder", "star", "square"])
+def test_polygon_distances_equal_shapely(name: str) -> None:
+    import shapely
+
+    poly = load_shape(name)
+    rng = np.random.default_rng(1)
+    centre = poly.boundary(50)[7]
+    pts = centre + rng.uniform(-12, 12, (3000, 2))  # a tap-sized cluster across the edge
+    ref = shapely.distance(shapely.Polygon(poly.vertices).boundary, shapely.points(pts))
+    inside = shapely.contains_xy(shapely.Polygon(poly.vertices), pts[:, 0], pts[:, 1])
+    np.testing.assert_allclose(poly.signed_distance(pts), np.where(inside, -ref, ref), atol=1e-9)

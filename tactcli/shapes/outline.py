@@ -14,6 +14,7 @@ from __future__ import annotations
 from abc import ABC, abstractmethod
 from dataclasses import dataclass
 
+import numba as nb
 import numpy as np
 
 
@@ -124,23 +125,9 @@ class Polygon(Outline):
         closest = a[None] + t[..., None] * seg[None]
         return np.hypot(p[:, None, 0] - closest[..., 0], p[:, None, 1] - closest[..., 1]), t
 
-    def _distance(self, flat: np.ndarray, block: int = 1024) -> np.ndarray:
-        """Exact unsigned distances to the outline.
-
-        Points come in spatial clusters (a tap's footprint), so each block of points is
-        projected only onto the segments that can hold its nearest points: those within
-        min + 2 rho of the block's centre, rho the block's radius (triangle inequality).
-        """
-        out = np.empty(len(flat))
-        for s in range(0, len(flat), block):
-            p = flat[s : s + block]
-            c = 0.5 * (p.min(axis=0) + p.max(axis=0))
-            rho = float(np.sqrt(np.max(np.sum((p - c) ** 2, axis=1))))
-            dc, _ = self._project(c[None, :])
-            cand = np.flatnonzero(dc[0] <= dc[0].min() + 2.0 * rho + 1e-9)
-            d, _ = self._project(p, cand)
-            out[s : s + block] = d.min(axis=1)
-        return out
+    def _distance(self, flat: np.ndarray) -> np.ndarray:
+        """Exact unsigned distances to the outline (compiled; see `_cluster_distances`)."""
+        return _cluster_distances(np.ascontiguousarray(flat), self._a, self._seg, self._len2, 256)
 
     def signed_distance(self, points: np.ndarray) -> np.ndarray:
         import shapely
@@ -186,3 +173,51 @@ class Polygon(Outline):
         k = np.clip(np.searchsorted(cum, s, side="right") - 1, 0, len(lengths) - 1)
         t = (s - cum[k]) / lengths[k]
         return np.asarray(self._a[k] + t[:, None] * self._seg[k])
+
+
+@nb.njit(cache=True, inline="always")
+def _segment_distance(
+    x: float, y: float, a: np.ndarray, seg: np.ndarray, len2: np.ndarray, k: int
+) -> float:
+    """Distance of (x, y) to segment k, a + t seg with t in [0, 1] (as `Polygon._project`)."""
+    t = min(max(((x - a[k, 0]) * seg[k, 0] + (y - a[k, 1]) * seg[k, 1]) / len2[k], 0.0), 1.0)
+    return float(np.hypot(x - (a[k, 0] + t * seg[k, 0]), y - (a[k, 1] + t * seg[k, 1])))
+
+
+@nb.njit(cache=True)
+def _cluster_distances(
+    p: np.ndarray, a: np.ndarray, seg: np.ndarray, len2: np.ndarray, block: int
+) -> np.ndarray:
+    """Distance of each point (n, 2) to the nearest segment.
+
+    Points come in spatial clusters (a tap's footprint), so each block of points is
+    measured only against the segments that can hold its nearest points, nearest to the
+    block's centre first: a segment at distance D from the centre is at least D - r from
+    a point r from the centre, so the search stops once that exceeds the best so far.
+    """
+    n, m = p.shape[0], a.shape[0]
+    out = np.empty(n)
+    dc = np.empty(m)
+    for s in range(0, n, block):
+        e = min(s + block, n)
+        lo_x, hi_x = p[s:e, 0].min(), p[s:e, 0].max()
+        lo_y, hi_y = p[s:e, 1].min(), p[s:e, 1].max()
+        cx, cy = 0.5 * (lo_x + hi_x), 0.5 * (lo_y + hi_y)
+        rho = 0.0
+        for i in range(s, e):
+            rho = max(rho, np.hypot(p[i, 0] - cx, p[i, 1] - cy))
+        best = np.inf
+        for k in range(m):
+            dc[k] = _segment_distance(cx, cy, a, seg, len2, k)
+            best = min(best, dc[k])
+        order = np.argsort(dc)  # nearest to the centre first, so the bound below bites
+        for i in range(s, e):
+            r_i = np.hypot(p[i, 0] - cx, p[i, 1] - cy)
+            d = np.inf
+            for j in range(m):
+                k = order[j]
+                if dc[k] - r_i > d or dc[k] > best + 2.0 * rho + 1e-9:
+                    break  # no farther segment can be nearer (triangle inequality)
+                d = min(d, _segment_distance(p[i, 0], p[i, 1], a, seg, len2, k))
+            out[i] = d
+    return out
