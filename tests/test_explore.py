@@ -297,3 +297,19 @@ def test_interrupted_sweep_resumes_to_the_same_tables(
             np.testing.assert_array_equal(a[g][k], b[g][k], err_msg=f"{g}/{k}")
     with pytest.raises(UsageError, match="already complete"):
         explore_run.run(ExploreConfig(out=out, resume=True, **base))  # type: ignore[arg-type]
+
+
+def test_ctrl_c_during_a_sweep_says_how_to_resume(
+    small_data: dict[str, Path], tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    import tactcli.cli.explore as cli_explore
+
+    def interrupted(*_: object, **__: object) -> None:
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(cli_explore, "run", interrupted)
+    out = tmp_path / "s.h5"
+    m, t = str(small_data["model"]), str(small_data["test"])
+    res = runner.invoke(app, ["explore", "--model", m, "--replay", t, "--sweep", "--out", str(out)])
+    assert res.exit_code == 130
+    assert f"{out}.partial" in res.stderr and "--resume" in res.stderr

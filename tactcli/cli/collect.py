@@ -9,7 +9,7 @@ from typing import Annotated
 import typer
 
 from tactcli.cli import hardware_options as hw
-from tactcli.cli.common import LazyBar, console, handle_errors, out
+from tactcli.cli.common import handle_errors, out, run_resumable
 from tactcli.collect.grid import GridConfig
 from tactcli.collect.run import PAPER_CIRCLE_RADIUS_MM, CollectConfig, partial_path, run
 from tactcli.sensor.simulator import SimConfig
@@ -86,15 +86,9 @@ def collect(
             press_depth,
         ),
     )
-    with LazyBar("collect") as bar:
-        try:
-            result = run(cfg, progress=bar.update)
-        except KeyboardInterrupt:
-            console.print(
-                f"interrupted: completed rows are kept in {partial_path(out_path)}; "
-                "run the same command with --resume to continue"
-            )
-            raise typer.Exit(130) from None
+    result = run_resumable(
+        "collect", lambda bar: run(cfg, progress=bar), partial_path(out_path), "completed rows"
+    )
     resumed = f", resumed after {result.rows_resumed} rows" if result.rows_resumed else ""
     out.print(
         f"wrote {result.path}: {result.n_taps} taps ({grid.n_angles} angles x "

@@ -80,3 +80,22 @@ class LazyBar:
     def __exit__(self, *exc: object) -> None:
         if self._progress is not None:
             self._progress.stop()
+
+
+R = TypeVar("R")
+
+
+def run_resumable(
+    label: str, fn: Callable[[Callable[[int, int], None]], R], partial: object, kept: str
+) -> R:
+    """fn(progress) under a progress bar; on Ctrl-C say what `partial` keeps and how to go
+    on (the same command with --resume), and exit 130."""
+    with LazyBar(label) as bar:
+        try:
+            return fn(bar.update)
+        except KeyboardInterrupt:
+            console.print(
+                f"interrupted: {kept} are kept in {partial}; run the same command with "
+                "--resume to continue"
+            )
+            raise typer.Exit(130) from None

@@ -11,13 +11,13 @@ from rich.live import Live
 from rich.table import Table
 
 from tactcli.cli import hardware_options as hw
-from tactcli.cli.common import LazyBar, console, handle_errors, out
+from tactcli.cli.common import LazyBar, console, handle_errors, out, run_resumable
 from tactcli.cli.evaluate import parse_floats
 from tactcli.errors import UsageError
 from tactcli.evaluate.run import PAPER_THRESHOLDS
 from tactcli.explore.control import Strategy
 from tactcli.explore.engine import Trace
-from tactcli.explore.run import PAPER_ALPHAS, ExploreConfig, run
+from tactcli.explore.run import PAPER_ALPHAS, ExploreConfig, partial_path, run
 from tactcli.shapes.library import BUILT_IN
 
 
@@ -209,15 +209,12 @@ def explore(
         ),
     )
     if sweep:
-        with LazyBar("sweep (contours)") as bar:
-            try:
-                r = run(cfg, progress=bar.update)
-            except KeyboardInterrupt:
-                console.print(
-                    f"interrupted: finished cells are kept in {out_path}.partial; run the same "
-                    "command with --resume to continue"
-                )
-                raise typer.Exit(130) from None
+        r = run_resumable(
+            "sweep (contours)",
+            lambda bar: run(cfg, progress=bar),
+            partial_path(out_path),
+            "finished cells",
+        )
         again = r.summary.get("chunks_resumed", 0)
         resumed = f", resumed after {again} of {r.summary['chunks']} chunks" if again else ""
         out.print(

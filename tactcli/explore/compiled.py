@@ -12,7 +12,7 @@ from __future__ import annotations
 import numba as nb
 import numpy as np
 
-from tactcli.explore.engine import CLOSE_TOL_MM, FollowParams, Trace
+from tactcli.explore.engine import CLOSE_TOL_MM, FollowParams, Trace, sensing_reach
 from tactcli.explore.sources import ReplaySource
 from tactcli.shapes.outline import Circle, Outline, Polygon
 
@@ -308,24 +308,9 @@ def follow(source: ReplaySource, start: np.ndarray, params: FollowParams, ids: n
         raise TypeError(f"no compiled geometry for {type(source.outline).__name__}")
     kind, shape, verts = arrays
     n = len(start)
-    big_d = params.max_decisions
-    tr = Trace(
-        start=start.copy(),
-        position=np.full((n, big_d, 2), np.nan),
-        angle_dec=np.full((n, big_d), np.nan),
-        position_dec=np.full((n, big_d), np.nan),
-        angle_true=np.full((n, big_d), np.nan),
-        position_true=np.full((n, big_d), np.nan),
-        taps=np.zeros((n, big_d), dtype=np.int64),
-        belief=np.full((n, big_d), np.nan),
-        n_decisions=np.zeros(n, dtype=np.int64),
-        moves=np.zeros(n, dtype=np.int64),
-        progress_mm=np.zeros(n),
-        closed=np.zeros(n, dtype=bool),
-        lost=np.zeros(n, dtype=np.int64),
-    )
+    tr = Trace.empty(start, params.max_decisions)
     cp = source.class_position_mm
-    reach = 0.5 * float(np.ptp(cp) + np.median(np.diff(cp)))
+    reach = sensing_reach(cp)
     follow_replay(
         kind,
         shape,

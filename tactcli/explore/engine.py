@@ -70,6 +70,26 @@ class Trace:
     lost: np.ndarray  # (n,) LOST_* code
     tap_log: list[tuple[int, int, int, float, float]] = field(default_factory=list)
 
+    @classmethod
+    def empty(cls, start: np.ndarray, big_d: int) -> Trace:
+        """Records for len(start) contours of up to big_d decisions, nothing decided yet."""
+        n = len(start)
+        return cls(
+            start=start.copy(),
+            position=np.full((n, big_d, 2), np.nan),
+            angle_dec=np.full((n, big_d), np.nan),
+            position_dec=np.full((n, big_d), np.nan),
+            angle_true=np.full((n, big_d), np.nan),
+            position_true=np.full((n, big_d), np.nan),
+            taps=np.zeros((n, big_d), dtype=np.int64),
+            belief=np.full((n, big_d), np.nan),
+            n_decisions=np.zeros(n, dtype=np.int64),
+            moves=np.zeros(n, dtype=np.int64),
+            progress_mm=np.zeros(n),
+            closed=np.zeros(n, dtype=bool),
+            lost=np.zeros(n, dtype=np.int64),
+        )
+
     @property
     def angle_error(self) -> np.ndarray:
         return decision.circular_error_deg(self.angle_dec, self.angle_true)
@@ -77,6 +97,13 @@ class Trace:
     @property
     def position_error(self) -> np.ndarray:
         return np.asarray(np.abs(self.position_dec - self.position_true))
+
+
+def sensing_reach(class_position_mm: np.ndarray) -> float:
+    """How far one decision's repositioning may move from where it began: half the
+    recorded position range plus half a class (as `evaluate` clips to the grid)."""
+    cp = class_position_mm
+    return 0.5 * float(np.ptp(cp) + np.median(np.diff(cp)))
 
 
 def _decide(
@@ -134,25 +161,9 @@ def follow(
     alpha = np.broadcast_to(np.asarray(params.alpha, dtype=np.float64), (n,)).copy()
     theta = np.broadcast_to(np.asarray(params.threshold, dtype=np.float64), (n,)).copy()
     x_fix = float(source.class_position_mm[params.fixation_class])
-    reach = 0.5 * float(
-        np.ptp(source.class_position_mm) + np.median(np.diff(source.class_position_mm))
-    )
+    reach = sensing_reach(source.class_position_mm)
     perim = source.outline.perimeter_mm
-    tr = Trace(
-        start=start.copy(),
-        position=np.full((n, big_d, 2), np.nan),
-        angle_dec=np.full((n, big_d), np.nan),
-        position_dec=np.full((n, big_d), np.nan),
-        angle_true=np.full((n, big_d), np.nan),
-        position_true=np.full((n, big_d), np.nan),
-        taps=np.zeros((n, big_d), dtype=np.int64),
-        belief=np.full((n, big_d), np.nan),
-        n_decisions=np.zeros(n, dtype=np.int64),
-        moves=np.zeros(n, dtype=np.int64),
-        progress_mm=np.zeros(n),
-        closed=np.zeros(n, dtype=bool),
-        lost=np.zeros(n, dtype=np.int64),
-    )
+    tr = Trace.empty(start, big_d)
     pos = start.astype(np.float64).copy()
     arc_prev = source.outline.arc_position(pos)
     p_fwd = np.zeros((n, n_cls))
