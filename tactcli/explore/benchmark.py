@@ -28,6 +28,7 @@ from tactcli.shapes.library import BUILT_IN, load_shape
 from tactcli.shapes.outline import Outline, Polygon
 
 CORNER_TURN_DEG = 45.0  # a polygon vertex turning at least this much is a corner
+ON_EDGE_MM = 3.0  # a decision this close to the outline is still on the edge
 
 
 @dataclass(frozen=True)
@@ -139,15 +140,18 @@ def _cell(model: Path, chunk: tuple[str, Setting, BenchmarkConfig]) -> dict[str,
     res["corners_true"] = float(len(cp))
     found = runs["corners"]
     res["corners_found"] = float(len(found)) / n
-    res["lost_corner_mm"] = np.nan  # median distance from a lost loop's last pose to a corner
+    # Where a lost loop left the outline: its last decision within ON_EDGE_MM of the edge;
+    # the median distance from there to the nearest corner.
+    res["lost_corner_mm"] = np.nan
     if len(cp) and np.any(lost):
-        last = []
+        left = []
         for i in np.flatnonzero(lost):
-            j = int(runs["n_decisions"][i]) - 1
-            if j >= 0:
-                last.append(runs["position"][i, j])
-        if last:
-            d = np.hypot(*(np.asarray(last)[:, None, :] - cp[None]).transpose(2, 0, 1))
+            pos = runs["position"][i, : int(runs["n_decisions"][i])]
+            on = np.flatnonzero(np.abs(outline.signed_distance(pos)) <= ON_EDGE_MM)
+            if on.size:
+                left.append(pos[on[-1]])
+        if left:
+            d = np.hypot(*(np.asarray(left)[:, None, :] - cp[None]).transpose(2, 0, 1))
             res["lost_corner_mm"] = float(np.median(d.min(axis=1)))
     e = runs["edge_points"][0]
     res["trace"] = e[~np.isnan(e[:, 0])]

@@ -112,10 +112,11 @@ def benchmark_section(path: Path) -> list[str]:
         f"Live simulator, {opts['contours']} random starts per cell, θ {opts['threshold']:g}, "
         "α 0.7; mean ± standard error over starts. *fixed* is the paper's Δ = 5° shift, "
         "*adaptive* the turn-rate filter of docs/forward.md. Corners: found per loop / the "
-        "outline's; a lost loop's last pose to the nearest corner (median).",
+        "outline's; where a lost loop left the edge (its last decision within 3 mm of it), the "
+        "distance to the nearest corner (median).",
         "",
         "| shape | setting | angle (°) | position (mm) | taps / decision | closed | "
-        "left the edge | Hausdorff (mm) | corners | lost near a corner (mm) |",
+        "left the edge | Hausdorff (mm) | corners | left the edge from a corner (mm) |",
         "|---|---|---|---|---|---|---|---|---|---|",
     ]
     for r in rows:
