@@ -44,7 +44,6 @@ benchmark: $(STAMP)
 	$(PY) benchmarks/bench_evaluate.py
 	$(PY) benchmarks/bench_explore.py
 	$(PY) benchmarks/bench_scaling.py
-	$(PY) benchmarks/bench_shapes.py
 
 clean:
 	rm -rf data/*.h5 data/*.csv data/quick reports
