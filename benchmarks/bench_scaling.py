@@ -29,7 +29,7 @@ def main() -> None:
                 out=d / "s.h5",
                 replay=d / "test.h5",
                 sweep=True,
-                contours=40,
+                contours=300,
                 alphas=(0.0, 0.5, 0.9),
                 thresholds=(0.2, 0.5, 0.9),
                 chunk_cells=2,
@@ -39,7 +39,7 @@ def main() -> None:
             t = time.perf_counter()
             run(cfg)
             times[ex] = time.perf_counter() - t
-            report(f"sweep 24 cells x 40 contours, --executor {ex}", times[ex])
+            report(f"sweep 24 cells x 300 contours, --executor {ex}", times[ex])
         print(
             f"{'speed-up, processes 2 workers over 1':<58} "
             f"{times['processes:1'] / times['processes:2']:10.2f} x"
