@@ -35,7 +35,7 @@ class AdaptiveParams:
     q_deg2: float = 0.25  # process noise: how fast the turn rate may change, (0.5 deg)^2
     r_deg2: float = 25.0  # decision noise: about one 5 deg class
     gate: float = 3.0  # innovations beyond gate * sqrt(S) are jumps, not turn rates
-    gamma: float = 1.0  # how much a jump widens the prediction
+    gamma: float = 4.0  # how much a jump widens the prediction
 
 
 def wrap_deg(a: F64) -> F64:
