@@ -166,9 +166,10 @@ def test_quick_study_end_to_end_and_skips_unchanged_stages(tmp_path: Path) -> No
 
 
 def test_benchmark_file_holds_every_cell_with_standard_errors(results: dict) -> None:
-    from tactcli.explore.benchmark import DEFAULT_SETTINGS, read_rows
+    from tactcli.explore.benchmark import DEFAULT_SETTINGS, read_benchmark
 
-    rows = read_rows(results["bench"])
+    opts, rows = read_benchmark(results["bench"])
+    assert opts["contours"] == 2
     assert [(r["shape"], r["setting"]) for r in rows] == [
         (sh, s.label) for sh in ("circle-2cm", "square") for s in DEFAULT_SETTINGS
     ]

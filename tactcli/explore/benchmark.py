@@ -10,6 +10,7 @@ plot benchmark` and `tactcli plot forward` draw from it alone.
 
 from __future__ import annotations
 
+import json
 import tempfile
 import time
 from collections.abc import Callable
@@ -219,8 +220,9 @@ def write(out: Path, cfg: BenchmarkConfig, rows: list[dict[str, Any]]) -> None:
     )
 
 
-def read_rows(path: Path) -> list[dict[str, Any]]:
-    """A benchmark file's cells as rows (strings decoded), for plots and the report."""
+def read_benchmark(path: Path) -> tuple[dict[str, Any], list[dict[str, Any]]]:
+    """A benchmark file's options and its cells as rows (strings decoded), in one read,
+    for plots and the report."""
     attrs, groups = exploration.read(path)
     if attrs.get("kind") != "benchmark" or "benchmark" not in groups:
         raise UsageError(
@@ -236,4 +238,4 @@ def read_rows(path: Path) -> list[dict[str, Any]]:
         t = row["trace"]
         row["trace"] = t[~np.isnan(t[:, 0])]
         rows.append(row)
-    return rows
+    return json.loads(attrs["options_json"]), rows

@@ -301,11 +301,15 @@ def outline_arrays(outline: Outline) -> tuple[int, np.ndarray, np.ndarray] | Non
     return None
 
 
-def follow(source: ReplaySource, start: np.ndarray, params: FollowParams, ids: np.ndarray) -> Trace:
-    """`engine.follow` for a replay source and the fixed forward model, compiled."""
-    arrays = outline_arrays(source.outline)
-    if arrays is None:
-        raise TypeError(f"no compiled geometry for {type(source.outline).__name__}")
+def follow(
+    source: ReplaySource,
+    start: np.ndarray,
+    params: FollowParams,
+    ids: np.ndarray,
+    arrays: tuple[int, np.ndarray, np.ndarray],
+) -> Trace:
+    """`engine.follow` for a replay source and the fixed forward model, compiled;
+    `arrays` is the outline as `outline_arrays` gives it."""
     kind, shape, verts = arrays
     n = len(start)
     tr = Trace.empty(start, params.max_decisions)

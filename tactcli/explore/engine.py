@@ -153,8 +153,9 @@ def follow(
     ):
         from tactcli.explore import compiled
 
-        if compiled.outline_arrays(source.outline) is not None:
-            return compiled.follow(source, start, params, ids)
+        arrays = compiled.outline_arrays(source.outline)
+        if arrays is not None:
+            return compiled.follow(source, start, params, ids, arrays)
     a_n, p_n = source.n_angles, source.n_positions
     n_cls = a_n * p_n
     big_d = params.max_decisions
@@ -176,7 +177,7 @@ def follow(
     rate_var = np.full(n, params.adaptive.p0_deg2)
     running = np.arange(n)
     flat = 1.0 / n_cls
-    ids_all = np.arange(n) if ids is None else np.asarray(ids)
+    ids_all = np.asarray(ids)
     for k in range(big_d):
         if running.size == 0:
             break

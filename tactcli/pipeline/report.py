@@ -101,11 +101,9 @@ def _sweep_rows(path: Path) -> dict[str, str]:
 
 def benchmark_section(path: Path) -> list[str]:
     """The shape benchmark's table (beyond the paper: docs/forward.md)."""
-    from tactcli.explore.benchmark import read_rows
+    from tactcli.explore.benchmark import read_benchmark
 
-    rows = read_rows(path)
-    attrs, _ = exploration.read(path)
-    opts = json.loads(attrs["options_json"])
+    opts, rows = read_benchmark(path)
     lines = [
         "## Beyond the paper: forward models across shapes",
         "",

@@ -346,12 +346,12 @@ def shapes(inputs: list[Path], out: Path) -> Path:
     return _trace_panels(inputs, out, taps=False, title="Shapes traced live (perceived edge)")
 
 
-def _benchmark_rows(inputs: list[Path]) -> list[dict[str, Any]]:
-    from tactcli.explore.benchmark import read_rows
+def _benchmark(inputs: list[Path]) -> tuple[dict[str, Any], list[dict[str, Any]]]:
+    from tactcli.explore.benchmark import read_benchmark
 
     if len(inputs) != 1:
         raise UsageError("give one shape benchmark file (from `tactcli explore --benchmark`)")
-    return read_rows(inputs[0])
+    return read_benchmark(inputs[0])
 
 
 #: Okabe-Ito colours for the benchmark's settings, in order
@@ -360,7 +360,7 @@ SETTING_COLOURS = ("#999999", "#E69F00", "#56B4E9", "#CC79A7", "#0072B2", "#009E
 
 def benchmark(inputs: list[Path], out: Path) -> Path:
     """Shape benchmark: angle error (mean +- SE) and loop closure per shape and setting."""
-    rows = _benchmark_rows(inputs)
+    opts, rows = _benchmark(inputs)
     shapes = list(dict.fromkeys(str(r["shape"]) for r in rows))
     settings = list(dict.fromkeys(str(r["setting"]) for r in rows))
     cell = {(str(r["shape"]), str(r["setting"])): r for r in rows}
@@ -399,8 +399,6 @@ def benchmark(inputs: list[Path], out: Path) -> Path:
         fontsize=8,
         frameon=False,
     )
-    attrs, _ = exploration.read(inputs[0])
-    opts = json.loads(attrs["options_json"])
     fig.suptitle(
         f"Shape benchmark, live simulator: {opts['contours']} starts per cell, "
         f"θ {opts['threshold']:g} (bars: mean ± SE; hatched: adaptive forward model)"
@@ -411,7 +409,7 @@ def benchmark(inputs: list[Path], out: Path) -> Path:
 def forward_traces(inputs: list[Path], out: Path) -> Path:
     """Traced shapes for the best setting of each forward model (lowest mean angle error
     over the shapes), one row per forward model."""
-    rows = _benchmark_rows(inputs)
+    _, rows = _benchmark(inputs)
     shapes = list(dict.fromkeys(str(r["shape"]) for r in rows))
     best: dict[str, str] = {}
     for fwd in ("fixed", "adaptive"):
