@@ -56,7 +56,8 @@ def test_compiled_equals_vectorised(
     for name in ("taps", "n_decisions", "moves", "closed", "lost"):
         np.testing.assert_array_equal(getattr(fast, name), getattr(plain, name), err_msg=name)
     np.testing.assert_allclose(fast.position, plain.position, atol=1e-9)
-    np.testing.assert_allclose(fast.belief, plain.belief, rtol=1e-9)
+    # the compiled loop keeps beliefs in float32 (fpu.py): agreement to float32's precision
+    np.testing.assert_allclose(fast.belief, plain.belief, rtol=2e-5)
     np.testing.assert_allclose(fast.progress_mm, plain.progress_mm, atol=1e-9)
 
 
@@ -75,3 +76,22 @@ def test_outline_arrays_know_circles_and_polygons_only() -> None:
     assert compiled.outline_arrays(load_shape("circle"))[0] == compiled.CIRCLE  # type: ignore[index]
     kind, shape, verts = compiled.outline_arrays(load_shape("square"))  # type: ignore[misc]
     assert kind == compiled.POLYGON and len(shape) == 3 * len(verts)
+
+
+def test_decisions_from_the_prior_alone_keep_turning_by_the_shift() -> None:
+    """At threshold 0 the weighted prior decides every step from eq. 11's prior, whose
+    argmax is the last decision shifted by one class for any alpha > 0, however flat
+    (1 - alpha)^k has made it."""
+    outline = load_shape("circle")
+    src = ReplaySource(outline, noisy_bank(2), draws.key(3, 7))
+    n = 3
+    params = FollowParams(
+        strategy=Strategy.weighted_prior,
+        alpha=np.full(n, 0.05),
+        threshold=np.zeros(n),
+        max_decisions=60,
+    )
+    tr = follow(src, random_starts(outline, n, 4, (-8.5, 8.5)), params, ids=np.arange(n))
+    assert np.all(tr.taps[:, 0] == 1) and np.all(tr.taps[:, 1:] == 0)
+    turn = (np.diff(tr.angle_dec[:, :60], axis=1) + 180.0) % 360.0 - 180.0
+    np.testing.assert_array_equal(turn, 5.0)

@@ -13,6 +13,7 @@ import numba as nb
 import numpy as np
 
 from tactcli.explore.engine import CLOSE_TOL_MM, FollowParams, Trace, sensing_reach
+from tactcli.explore.fpu import FTZ_DAZ, get_csr, set_csr
 from tactcli.explore.sources import ReplaySource
 from tactcli.shapes.outline import Circle, Outline, Polygon
 
@@ -98,6 +99,14 @@ def _nearest_class(
     return int(a * n_p + p)
 
 
+@nb.njit(cache=True, fastmath=True)
+def _max(v: np.ndarray) -> float:
+    best: float = v[0]
+    for i in range(1, v.shape[0]):
+        best = max(best, v[i])
+    return best
+
+
 @nb.njit(cache=True)
 def _argmax(v: np.ndarray) -> int:
     k, best = 0, v[0]
@@ -105,6 +114,58 @@ def _argmax(v: np.ndarray) -> int:
         if v[i] > best:
             k, best = i, v[i]
     return k
+
+
+@nb.njit(cache=True, fastmath=True, inline="never")
+def _tap_update(
+    post: np.ndarray, r: np.ndarray, inv: np.float32, ab: np.ndarray, pb: np.ndarray, n_a: int
+) -> np.float32:
+    """Eq. 3 for one tap, renormalising the last tap's belief on the way, with the
+    unnormalised marginals (eqs. 5-6) in the same pass; returns the normaliser (eq. 4).
+    Beliefs are position-major: class (angle m, position q) sits at q * n_a + m."""
+    total = np.float32(0.0)
+    ab[:] = 0.0
+    for q in range(pb.shape[0]):
+        b = q * n_a
+        s_q = np.float32(0.0)
+        for m in range(n_a):
+            v = post[b + m] * inv * r[b + m]
+            post[b + m] = v
+            ab[m] += v
+            s_q += v
+        pb[q] = s_q
+        total += s_q
+    return total
+
+
+@nb.njit(cache=True, fastmath=True)
+def _forward(
+    belief: np.ndarray,
+    scale: np.float32,
+    shift: int,
+    n_a: int,
+    p_fwd: np.ndarray,
+) -> None:
+    """Eq. 12: the decided belief (times `scale`) shifted by `shift` angle classes.
+    Unsigned indices spare numba's negative-index checks, so the copy vectorises."""
+    u = np.uint64
+    na = u(n_a)
+    s = u(shift % n_a)
+    for q in range(u(belief.shape[0] // n_a)):
+        b = q * na
+        for m in range(na - s):
+            p_fwd[b + m + s] = belief[b + m] * scale
+        for m in range(na - s, na):
+            p_fwd[b + m + s - na] = belief[b + m] * scale
+
+
+@nb.njit(cache=True)
+def _roll(v: np.ndarray, shift: int, tmp: np.ndarray) -> None:
+    """v[m + shift] = v[m], cyclically, in place (tmp: scratch of v's size)."""
+    n = v.shape[0]
+    tmp[:] = v
+    for m in range(n):
+        v[(m + shift) % n] = tmp[m]
 
 
 @nb.njit(cache=True, fastmath=True)
@@ -147,116 +208,129 @@ def follow_replay(
     closed: np.ndarray,
     lost: np.ndarray,
 ) -> None:
-    """Follow each contour (row of `start`) and fill the Trace arrays in place."""
+    """Follow each contour (row of `start`) and fill the Trace arrays in place.
+
+    `ratios` rows are position-major (see `_tap_update`). Beliefs are float32 with
+    flush-to-zero set (fpu.py) for the run.
+    """
+    f32 = np.float32
     n_a, n_p = class_angle.shape[0], class_pos.shape[0]
     n_cls = n_a * n_p
     big_d = angle_dec.shape[1]
-    flat = 1.0 / n_cls
-    post = np.empty(n_cls)
-    p_fwd = np.empty(n_cls)
-    dec_belief = np.empty(n_cls)
-    ab = np.empty(n_a)
-    pb = np.empty(n_p)
-    fwd_ab = np.empty(n_a)
-    fwd_pb = np.empty(n_p)
+    flat = f32(1.0 / n_cls)
+    post = np.empty(n_cls, f32)  # the belief times `total`; `inv` renormalises it lazily
+    p_fwd = np.empty(n_cls, f32)  # eq. 12's forward belief and its marginals
+    fwd_ab = np.empty(n_a, f32)
+    fwd_pb = np.empty(n_p, f32)
+    ab = np.empty(n_a, f32)  # the decision's angle and position marginals
+    pb = np.empty(n_p, f32)
+    # The forward marginals' order, kept exact: a decision from eq. 11's prior alone
+    # flattens the belief by (1 - alpha) each step, which float32 loses after a few
+    # steps, but the prior's argmax is the forward belief's argmax for any alpha > 0.
+    rank_ab = np.empty(n_a, f32)
+    rank_pb = np.empty(n_p, f32)
+    scratch = np.empty(n_a, f32)
+    csr: np.uint32 = get_csr()
+    set_csr(csr | FTZ_DAZ)
     for i in range(start.shape[0]):
         x, y = start[i, 0], start[i, 1]
         arc_prev = _geometry(kind, shape, verts, x, y)[2]
         has_fwd = False
-        a_i, th_i = alpha[i], theta[i]
+        a_i, th_i = f32(alpha[i]), f32(theta[i])
+        b_i = f32(1.0) - a_i
         state = 2  # lost for want of decisions unless it closes or leaves the edge
         for k in range(big_d):
             # The decision's starting belief: flat, or eq. 11's weighted prior.
-            if strategy == 1 and has_fwd:
+            prior = strategy == 1 and has_fwd
+            if prior:
+                rest = b_i * flat
                 for c in range(n_cls):
-                    post[c] = a_i * p_fwd[c] + (1.0 - a_i) / n_cls
+                    post[c] = a_i * p_fwd[c] + rest
             else:
-                for c in range(n_cls):
-                    post[c] = flat
+                post[:] = flat
+            inv = f32(1.0)
             offset = 0.0
-            t_dec = 0
-            pending = True
-            if strategy == 1 and has_fwd and a_i > 0:
-                for m in range(n_a):
-                    ab[m] = post[m * n_p : (m + 1) * n_p].sum()
-                for q in range(n_p):
-                    pb[q] = post[q::n_p].sum()
-                if ab.max() > th_i:  # eq. 11's prior crosses before any tap (alpha = 1)
-                    t_dec = 0
-                    pending = False
-                    dec_belief[:] = post
-            if strategy == 2 and has_fwd:
-                for m in range(n_a):
-                    fwd_ab[m] = p_fwd[m * n_p : (m + 1) * n_p].sum()
-                for q in range(n_p):
-                    fwd_pb[q] = p_fwd[q::n_p].sum()
             t = 0
-            inv = 1.0  # post holds the belief times `total`; inv renormalises it on the fly
+            pending = True
+            if prior and a_i > 0:
+                for m in range(n_a):
+                    ab[m] = a_i * fwd_ab[m] + b_i / n_a
+                for q in range(n_p):
+                    pb[q] = a_i * fwd_pb[q] + b_i / n_p
+                pending = not _max(ab) > th_i  # the prior crosses before any tap (alpha = 1)
+            mix = strategy == 2 and has_fwd
+            ang, sd, _ = _geometry(kind, shape, verts, x, y)
+            c0 = _nearest_class(ang, sd, class_angle, class_pos, uniform)
             while pending and t < max_taps:
                 t += 1
-                ang, sd, _ = _geometry(kind, shape, verts, x, y)
-                c0 = _nearest_class(ang, sd, class_angle, class_pos, uniform)
                 j = _draw_index(key, ids[i], k * (max_taps + 1) + t, 1, counts[c0])
                 r = ratios[order[starts[c0] + j]]
-                for c in range(n_cls):  # eq. 3, renormalising the last tap's belief
-                    post[c] = post[c] * inv * r[c]
-                total = 0.0
-                for m in range(n_a):  # eqs. 4-6: the normaliser and the marginals
-                    s_m = 0.0
-                    for q in range(n_p):
-                        s_m += post[m * n_p + q]
-                    ab[m] = s_m
-                    total += s_m
-                pb[:] = 0.0
-                for m in range(n_a):
-                    for q in range(n_p):
-                        pb[q] += post[m * n_p + q]
-                inv = 1.0 / total
-                for m in range(n_a):
-                    ab[m] *= inv
-                for q in range(n_p):
-                    pb[q] *= inv
-                if strategy == 2 and has_fwd:  # eq. 13: the belief tested is the mixture
+                total = _tap_update(post, r, inv, ab, pb, n_a)
+                if not total > f32(1e-30):  # every class flushed to 0: restart from this tap
+                    post[:] = flat
+                    total = _tap_update(post, r, f32(1.0), ab, pb, n_a)
+                inv = f32(1.0) / total
+                if mix:  # eq. 13: the belief tested is the mixture
+                    best = f32(0.0)
                     for m in range(n_a):
-                        ab[m] = a_i * fwd_ab[m] + (1.0 - a_i) * ab[m]
-                    for m in range(n_p):
-                        pb[m] = a_i * fwd_pb[m] + (1.0 - a_i) * pb[m]
-                if ab.max() > th_i or t == max_taps:  # eq. 7
-                    t_dec = t
+                        best = max(best, a_i * fwd_ab[m] + b_i * ab[m] * inv)
+                else:
+                    best = _max(ab) * inv
+                if best > th_i or t == max_taps:  # eq. 7
                     pending = False
-                    if strategy == 2 and has_fwd:
-                        for c in range(n_cls):
-                            dec_belief[c] = a_i * p_fwd[c] + (1.0 - a_i) * post[c] * inv
-                    else:
-                        for c in range(n_cls):
-                            dec_belief[c] = post[c] * inv
                 elif active:
-                    # eqs. 8-9; replay repositions along the true normal, as `evaluate`
-                    x_loc = class_pos[_argmax(pb)]
+                    # eqs. 8-9 on the tested belief; replay repositions along the true
+                    # normal, as `evaluate`
+                    if mix:
+                        q_best, v_best = 0, f32(-1.0)
+                        for q in range(n_p):
+                            v = a_i * fwd_pb[q] + b_i * pb[q] * inv
+                            if v > v_best:
+                                q_best, v_best = q, v
+                        x_loc = class_pos[q_best]
+                    else:
+                        x_loc = class_pos[_argmax(pb)]
                     new = min(max(offset + (x_fix - x_loc), -reach), reach)
                     nrm = np.radians(ang - 90.0)
                     dist = new - offset
-                    x += dist * np.cos(nrm)
-                    y += dist * np.sin(nrm)
-                    offset = new
                     moves[i] += 1
+                    if dist != 0.0:
+                        x += dist * np.cos(nrm)
+                        y += dist * np.sin(nrm)
+                        offset = new
+                        ang, sd, _ = _geometry(kind, shape, verts, x, y)
+                        c0 = _nearest_class(ang, sd, class_angle, class_pos, uniform)
+            # The decided belief and its marginals (eq. 14 for the weighted posterior).
+            if t > 0:
+                if mix:
+                    for c in range(n_cls):
+                        post[c] = a_i * p_fwd[c] + b_i * post[c] * inv
+                    for m in range(n_a):
+                        ab[m] = a_i * fwd_ab[m] + b_i * ab[m] * inv
+                    for q in range(n_p):
+                        pb[q] = a_i * fwd_pb[q] + b_i * pb[q] * inv
+                    inv = f32(1.0)
+                else:
+                    ab *= inv
+                    pb *= inv
             # Record the decision and the truth where it was made.
-            angle_dec[i, k] = class_angle[_argmax(ab)]
-            position_dec[i, k] = class_pos[_argmax(pb)]
-            ang, sd, _ = _geometry(kind, shape, verts, x, y)
-            c0 = _nearest_class(ang, sd, class_angle, class_pos, uniform)
+            if t > 0:
+                rank_ab[:] = ab
+                rank_pb[:] = pb
+            angle_dec[i, k] = class_angle[_argmax(rank_ab)]
+            position_dec[i, k] = class_pos[_argmax(rank_pb)]
             angle_true[i, k] = class_angle[c0 // n_p]
             position_true[i, k] = class_pos[c0 % n_p]
-            taps[i, k] = t_dec
-            belief_out[i, k] = ab.max()
+            taps[i, k] = t
+            belief_out[i, k] = _max(ab)
             position_out[i, k, 0] = x
             position_out[i, k, 1] = y
             # Control layer: eq. 12's forward shift, then eq. 10's move along the edge.
-            for m in range(n_a):
-                src = ((m - shift) % n_a) * n_p
-                dst = m * n_p
-                for q in range(n_p):
-                    p_fwd[dst + q] = dec_belief[src + q]
+            _forward(post, inv, shift, n_a, p_fwd)
+            fwd_ab[:] = ab
+            _roll(fwd_ab, shift, scratch)
+            fwd_pb[:] = pb
+            _roll(rank_ab, shift, scratch)
             has_fwd = True
             w = np.radians(angle_dec[i, k])
             x += d_mm * np.cos(w)
@@ -274,6 +348,7 @@ def follow_replay(
                 state = 1
                 break
         lost[i] = state
+    set_csr(csr)
 
 
 def _uniform(centres: np.ndarray, period: float | None) -> bool:
@@ -321,7 +396,7 @@ def follow(
         verts,
         float(source.outline.perimeter_mm),
         CLOSE_TOL_MM,
-        source.ratios,
+        source.ratios_by_position,
         source.order.astype(np.int64),
         source.starts.astype(np.int64),
         source.counts.astype(np.int64),

@@ -78,6 +78,21 @@ class ReplaySource(TapSource):
         self.ratios = np.exp(ll - ll.max(axis=1, keepdims=True)).astype(np.float32)
         self.order, self.starts, self.counts = bank.order, bank.starts, bank.counts
         self.key = key
+        self._by_position: np.ndarray | None = None
+
+    @property
+    def ratios_by_position(self) -> np.ndarray:
+        """The ratio rows position-major (class (a, p) at p * n_angles + a), as the
+        compiled loop reads them; built on first use, where the loop runs."""
+        if self._by_position is None:
+            rows = self.ratios.reshape(-1, self.n_angles, self.n_positions)
+            self._by_position = np.ascontiguousarray(rows.transpose(0, 2, 1)).reshape(
+                len(self.ratios), -1
+            )
+        return self._by_position
+
+    def __getstate__(self) -> dict[str, object]:
+        return {**self.__dict__, "_by_position": None}  # rebuilt where it is used
 
     def truth(self, pos: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         c = self.nearest_class(*self.geometry(pos))

@@ -1,0 +1,34 @@
+"""Flush-to-zero is scoped to the compiled loop and does what it says."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from tactcli.evaluate import draws
+from tactcli.explore import fpu
+from tactcli.explore.engine import FollowParams, follow
+from tactcli.explore.run import random_starts
+from tactcli.explore.sources import ReplaySource
+from tactcli.shapes.library import load_shape
+
+from .test_explore import noisy_bank
+
+FACTORS = np.array([1e-30, 1e-10, 1e20], dtype=np.float32)  # 1e-40 half way: subnormal
+
+
+@pytest.mark.skipif(not fpu.X86, reason="MXCSR is x86's")
+def test_flush_to_zero_flushes_only_when_set() -> None:
+    assert fpu.subnormal_product(FACTORS, True) == 0.0
+    assert fpu.subnormal_product(FACTORS, False) == pytest.approx(1e-20, rel=1e-3)
+
+
+def test_the_compiled_loop_restores_the_control_word() -> None:
+    before = fpu.control_word()
+    outline = load_shape("circle")
+    src = ReplaySource(outline, noisy_bank(2), draws.key(3, 7))
+    start = random_starts(outline, 2, 4, (-8.5, 8.5))
+    tr = follow(src, start, FollowParams(max_taps=5, max_decisions=4), ids=np.arange(2))
+    assert tr.n_decisions.sum() == 8
+    assert fpu.control_word() == before
+    assert fpu.subnormal_product(FACTORS, False) > 0.0  # gradual underflow is back
