@@ -2,7 +2,8 @@
 
 Bars: one live-sim loop round the 4 cm circle <= 5 s; the paper's full replay sweep
 (21 alpha x 21 theta x 5,000 contours x 2 strategies, plus passive and active over
-theta) <= 15 min. The sweep is timed on a slice and extrapolated per contour-cell.
+theta) <= 15 min. The sweep is timed on the whole grid at 200 contours a cell and
+extrapolated per contour-cell; the numpy engine beside it is the plain reference.
 """
 
 from __future__ import annotations
@@ -11,11 +12,15 @@ import tempfile
 import time
 from pathlib import Path
 
+import h5py
 import numpy as np
 from _common import median_seconds, paper_study, report
 
 from tactcli.explore.control import Strategy
-from tactcli.explore.run import ExploreConfig, run
+from tactcli.explore.engine import follow
+from tactcli.explore.run import ExploreConfig, _params, _source, random_starts, run
+from tactcli.perception.model import HistogramModel
+from tactcli.shapes.library import load_shape
 
 
 def main() -> None:
@@ -37,22 +42,21 @@ def main() -> None:
             median_seconds(lambda: run(live), repeats=3),
             bar=5.0,
         )
-        alphas, thetas, n = (0.0, 0.5, 0.9, 0.99), (0.05, 0.5, 0.9, 0.99), 200
+        # The paper's whole grid (21 alpha x 21 theta x 2 strategies, plus passive and
+        # active over theta) at a few contours a cell, on both cores, as `make reproduce`.
+        n = 200
         sweep = ExploreConfig(
             model=d / "model.h5",
             out=d / "sweep.h5",
             replay=d / "test.h5",
             sweep=True,
             contours=n,
-            alphas=alphas,
-            thresholds=thetas,
+            executor="processes:2",
             force=True,
         )
         t = time.perf_counter()
-        r = run(sweep)
+        run(sweep)
         took = time.perf_counter() - t
-        import h5py
-
         with h5py.File(d / "sweep.h5") as f:
             per_decision = np.concatenate(
                 [
@@ -60,19 +64,29 @@ def main() -> None:
                     for name in ("passive", "active", "weighted-prior", "weighted-posterior")
                 ]
             )
-    cells = 2 * len(thetas) + 2 * len(alphas) * len(thetas)
-    per = took / (cells * n)
-    report(f"sweep slice: {cells} cells x {n} contours", took)
-    for k, v in r.summary.items():
-        print(f"  {k:<56} {v:>10}")
-    taps = 72 * float(per_decision.mean())  # a loop of the paper's circle: 72 decisions
-    report("  per contour-cell", per, unit="ms")
-    print(f"{'  taps per contour-cell (72 decisions x mean taps)':<58} {taps:10.0f}")
-    report("  per tap", per / taps, unit="us")
-    full_cells = 2 * 21 + 2 * 21 * 21
-    full = per * full_cells * 5000
-    report(f"paper sweep extrapolated ({full_cells} cells x 5,000 contours)", full, bar=900.0)
-    print(f"{'  = hours, one process':<58} {full / 3600:10.1f} h")
+        cells = len(per_decision)
+        per = took / (cells * n)
+        report(f"paper grid: {cells} cells x {n} contours, 2 processes", took)
+        report("  per contour-cell (wall)", per, unit="ms")
+        print(f"{'  mean taps per decision over the grid':<58} {per_decision.mean():10.1f}")
+        full = per * cells * 5000
+        report(f"paper sweep extrapolated ({cells} cells x 5,000 contours)", full, bar=900.0)
+        # Reference: the vectorised numpy engine on the same kind of cells, one process.
+        model = HistogramModel.load(d / "model.h5")
+        outline = load_shape("circle")
+        src = _source(sweep, model, outline)
+        start = random_starts(outline, 20, 0, (-8.5, 8.5))
+        a, th = np.repeat([0.5, 0.9], 20), np.repeat([0.5, 0.9], 20)
+        timing = {}
+        for compiled in (True, False):
+            p = _params(sweep, model, outline, Strategy.weighted_posterior, a, th, True, False)
+            p.compiled = compiled
+            timing[compiled] = median_seconds(
+                lambda p=p: follow(src, np.tile(start, (2, 1)), p, ids=np.arange(40)), repeats=3
+            )
+        report("one process, 40 contour-cells: compiled loop", timing[True])
+        report("  same cells, numpy engine (reference)", timing[False])
+        print(f"{'  ratio (reference / compiled)':<58} {timing[False] / timing[True]:10.1f} x")
 
 
 if __name__ == "__main__":
