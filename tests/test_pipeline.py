@@ -7,6 +7,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 from typer.testing import CliRunner
 
@@ -180,6 +181,22 @@ def test_benchmark_file_holds_every_cell_with_standard_errors(results: dict) -> 
     square = [r for r in rows if r["shape"] == "square"]
     assert all(r["corners_true"] == 4 for r in square)
     assert all(r["corners_true"] == 0 for r in rows if r["shape"] == "circle-2cm")
+    # a 2 mm step turns a 2 cm circle by 360 * 2 / (20 pi) = 11.46 deg, the square by 0
+    # along its sides and 90 at its corners
+    small = [r for r in rows if r["shape"] == "circle-2cm"]
+    assert all(abs(r["turn_mean_deg"] - 11.459) < 0.05 and r["turn_sd_deg"] < 0.01 for r in small)
+    assert all(abs(r["fixed_misfit_deg"] - (30.0 - 11.459)) < 0.05 for r in small)  # --delta 30
+    assert all(abs(r["turn_mean_deg"] - 4.5) < 0.05 and r["turn_sd_deg"] > 15 for r in square)
+
+
+def test_step_turns_of_the_papers_circle_are_one_class() -> None:
+    from tactcli.explore.benchmark import step_turns
+    from tactcli.shapes.library import load_shape
+
+    turn = step_turns(load_shape("circle"), 2.0)
+    np.testing.assert_allclose(turn, 5.0, atol=0.01)
+    sq = step_turns(load_shape("square"), 2.0)
+    assert np.mean(np.abs(sq) < 0.01) > 0.9 and np.abs(sq).max() == pytest.approx(90, abs=1)
 
 
 def test_benchmark_bad_input_one_line_exit_2(small_data: dict[str, Path], tmp_path: Path) -> None:

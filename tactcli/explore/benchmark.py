@@ -30,6 +30,7 @@ from tactcli.shapes.outline import Outline, Polygon
 
 CORNER_TURN_DEG = 45.0  # a polygon vertex turning at least this much is a corner
 ON_EDGE_MM = 3.0  # a decision this close to the outline is still on the edge
+STEP_MM = 2.0  # the benchmark's exploratory step (eq. 10's d, the paper's)
 
 
 @dataclass(frozen=True)
@@ -100,6 +101,17 @@ def corner_points(outline: Outline) -> np.ndarray:
     return np.asarray(v[np.abs(turn) >= CORNER_TURN_DEG])
 
 
+def step_turns(outline: Outline, d_mm: float, spacing_mm: float = 0.05) -> np.ndarray:
+    """How much the edge angle turns over each d_mm step along the outline (deg, signed),
+    from every point of a fine ring: what a perfect forward model would shift by."""
+    n = max(int(outline.perimeter_mm / spacing_mm), 16)
+    ring = outline.boundary(n)
+    _, angle = outline.nearest(ring)
+    angle = angle[np.argsort(outline.arc_position(ring))]
+    k = max(round(d_mm / (outline.perimeter_mm / n)), 1)
+    return np.asarray((np.roll(angle, -k) - angle + 180.0) % 360.0 - 180.0)
+
+
 def _cell(model: Path, chunk: tuple[str, Setting, BenchmarkConfig]) -> dict[str, Any]:
     """Run one cell live on the simulator; its means, SEs and first trace (module level,
     so it pickles)."""
@@ -137,6 +149,11 @@ def _cell(model: Path, chunk: tuple[str, Setting, BenchmarkConfig]) -> dict[str,
     res["left_edge"] = float(np.mean(lost == LOST_FAR))
     res["out_of_decisions"] = float(np.mean(lost == LOST_STEPS))
     outline = load_shape(shape)
+    # How far the paper's fixed shift is from this shape's turn per step.
+    turn = step_turns(outline, STEP_MM)
+    res["turn_mean_deg"] = float(np.mean(turn))
+    res["turn_sd_deg"] = float(np.std(turn))
+    res["fixed_misfit_deg"] = float(np.mean(np.abs(turn - cfg.delta_deg)))
     cp = corner_points(outline)
     res["corners_true"] = float(len(cp))
     found = runs["corners"]

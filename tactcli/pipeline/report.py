@@ -101,7 +101,7 @@ def _sweep_rows(path: Path) -> dict[str, str]:
 
 def benchmark_section(path: Path) -> list[str]:
     """The shape benchmark's table (beyond the paper: docs/forward.md)."""
-    from tactcli.explore.benchmark import read_benchmark
+    from tactcli.explore.benchmark import STEP_MM, read_benchmark
 
     opts, rows = read_benchmark(path)
     lines = [
@@ -128,6 +128,23 @@ def benchmark_section(path: Path) -> list[str]:
             f"{r['position_error_mm_se']:.2f} | {r['taps_per_decision']:.1f} | "
             f"{r['closed']:.2f} ± {r['closed_se']:.2f} | {r['left_edge']:.2f} | "
             f"{r['hausdorff_mm']:.1f} | {corners} | {near} |"
+        )
+    lines += [
+        "",
+        f"What a forward model has to learn: the edge's turn per {STEP_MM:g} mm step along each "
+        f"outline, against the fixed shift Δ = {opts['delta_deg']:g}° (one angle class).",
+        "",
+        "| shape | turn per step (°), mean ± SD | mean abs(turn − Δ) (°) |",
+        "|---|---|---|",
+    ]
+    seen = set()
+    for r in rows:
+        if r["shape"] in seen or "fixed_misfit_deg" not in r:
+            continue
+        seen.add(r["shape"])
+        lines.append(
+            f"| {r['shape']} | {r['turn_mean_deg']:.1f} ± {r['turn_sd_deg']:.1f} | "
+            f"{r['fixed_misfit_deg']:.1f} |"
         )
     lines += ["", "Adaptive against fixed, same strategy (angle error, closure):", ""]
     cell = {(r["shape"], r["setting"]): r for r in rows}
