@@ -2,9 +2,10 @@
 
 The same algorithm as `engine.follow` with a `ReplaySource` and the fixed forward
 model (paper eqs. 3-14), one contour at a time with no temporaries: each tap is one
-pass over the 1,296 classes. The draws are the same counter-based hashes
-(`evaluate.draws`), so a contour takes the same taps here as in the vectorised
-engine; `tests/test_compiled.py` holds the two to the same decisions.
+fused pass over the 1,296 classes (position-major, float32, flush-to-zero: fpu.py).
+The draws are the same counter-based hashes (`evaluate.draws`), so a contour takes the
+same taps here as in the float64 vectorised engine; `tests/test_compiled.py` holds the
+two to the same decisions. Speeds are in docs/exploration.md.
 """
 
 from __future__ import annotations
