@@ -112,6 +112,16 @@ def step_turns(outline: Outline, d_mm: float, spacing_mm: float = 0.05) -> np.nd
     return np.asarray((np.roll(angle, -k) - angle + 180.0) % 360.0 - 180.0)
 
 
+def turn_stats(outline: Outline, delta_deg: float) -> dict[str, float]:
+    """The shape's turn per benchmark step, and how far the fixed shift Delta is from it."""
+    turn = step_turns(outline, STEP_MM)
+    return {
+        "turn_mean_deg": float(np.mean(turn)),
+        "turn_sd_deg": float(np.std(turn)),
+        "fixed_misfit_deg": float(np.mean(np.abs(turn - delta_deg))),
+    }
+
+
 def _cell(model: Path, chunk: tuple[str, Setting, BenchmarkConfig]) -> dict[str, Any]:
     """Run one cell live on the simulator; its means, SEs and first trace (module level,
     so it pickles)."""
@@ -149,11 +159,6 @@ def _cell(model: Path, chunk: tuple[str, Setting, BenchmarkConfig]) -> dict[str,
     res["left_edge"] = float(np.mean(lost == LOST_FAR))
     res["out_of_decisions"] = float(np.mean(lost == LOST_STEPS))
     outline = load_shape(shape)
-    # How far the paper's fixed shift is from this shape's turn per step.
-    turn = step_turns(outline, STEP_MM)
-    res["turn_mean_deg"] = float(np.mean(turn))
-    res["turn_sd_deg"] = float(np.std(turn))
-    res["fixed_misfit_deg"] = float(np.mean(np.abs(turn - cfg.delta_deg)))
     cp = corner_points(outline)
     res["corners_true"] = float(len(cp))
     found = runs["corners"]
@@ -193,8 +198,8 @@ def run(
     if cfg.contours < 2:
         raise UsageError("--contours must be at least 2 for standard errors")
     out = check_output(cfg.out, cfg.force)
-    for shape in cfg.shapes:
-        load_shape(shape)  # a bad shape fails before any cell runs
+    # a bad shape fails before any cell runs; each shape's turns are worked out once
+    turns = {shape: turn_stats(load_shape(shape), cfg.delta_deg) for shape in cfg.shapes}
     t0 = time.perf_counter()
     chunks = [(shape, s, cfg) for shape in cfg.shapes for s in cfg.settings]
     done = [0]
@@ -209,7 +214,7 @@ def run(
     rows = []
     for (shape, s, _), r in zip(chunks, results, strict=True):
         name = Path(shape).stem if Path(shape).suffix else shape
-        rows.append({"shape": name, "setting": s.label, "forward": s.forward, **r})
+        rows.append({"shape": name, "setting": s.label, "forward": s.forward, **r, **turns[shape]})
     write(out, cfg, rows)
     return BenchmarkResult(out, time.perf_counter() - t0, rows)
 

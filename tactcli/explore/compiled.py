@@ -161,12 +161,11 @@ def _forward(
 
 
 @nb.njit(cache=True)
-def _roll(v: np.ndarray, shift: int, tmp: np.ndarray) -> None:
-    """v[m + shift] = v[m], cyclically, in place (tmp: scratch of v's size)."""
-    n = v.shape[0]
-    tmp[:] = v
+def _roll(src: np.ndarray, shift: int, dst: np.ndarray) -> None:
+    """dst[m + shift] = src[m], cyclically (dst is not src)."""
+    n = src.shape[0]
     for m in range(n):
-        v[(m + shift) % n] = tmp[m]
+        dst[(m + shift) % n] = src[m]
 
 
 @nb.njit(cache=True, fastmath=True)
@@ -211,8 +210,8 @@ def follow_replay(
 ) -> None:
     """Follow each contour (row of `start`) and fill the Trace arrays in place.
 
-    `ratios` rows are position-major (see `_tap_update`). Beliefs are float32 with
-    flush-to-zero set (fpu.py) for the run.
+    `ratios` rows are position-major (`ReplaySource.ratios`, `_tap_update`). Beliefs
+    are float32 with flush-to-zero set (fpu.py) for the run.
     """
     f32 = np.float32
     n_a, n_p = class_angle.shape[0], class_pos.shape[0]
@@ -230,7 +229,7 @@ def follow_replay(
     # steps, but the prior's argmax is the forward belief's argmax for any alpha > 0.
     rank_ab = np.empty(n_a, f32)
     rank_pb = np.empty(n_p, f32)
-    scratch = np.empty(n_a, f32)
+    rolled = np.empty(n_a, f32)
     csr: np.uint32 = get_csr()
     set_csr(csr | FTZ_DAZ)
     for i in range(start.shape[0]):
@@ -314,10 +313,9 @@ def follow_replay(
                 else:
                     ab *= inv
                     pb *= inv
-            # Record the decision and the truth where it was made.
-            if t > 0:
                 rank_ab[:] = ab
                 rank_pb[:] = pb
+            # Record the decision and the truth where it was made.
             angle_dec[i, k] = class_angle[_argmax(rank_ab)]
             position_dec[i, k] = class_pos[_argmax(rank_pb)]
             angle_true[i, k] = class_angle[c0 // n_p]
@@ -328,10 +326,10 @@ def follow_replay(
             position_out[i, k, 1] = y
             # Control layer: eq. 12's forward shift, then eq. 10's move along the edge.
             _forward(post, inv, shift, n_a, p_fwd)
-            fwd_ab[:] = ab
-            _roll(fwd_ab, shift, scratch)
+            _roll(ab, shift, fwd_ab)
             fwd_pb[:] = pb
-            _roll(rank_ab, shift, scratch)
+            _roll(rank_ab, shift, rolled)
+            rank_ab, rolled = rolled, rank_ab
             has_fwd = True
             w = np.radians(angle_dec[i, k])
             x += d_mm * np.cos(w)
@@ -397,7 +395,7 @@ def follow(
         verts,
         float(source.outline.perimeter_mm),
         CLOSE_TOL_MM,
-        source.ratios_by_position,
+        source.ratios,
         source.order.astype(np.int64),
         source.starts.astype(np.int64),
         source.counts.astype(np.int64),

@@ -71,21 +71,3 @@ else:  # other CPUs: the loop runs with the default (gradual underflow), just sl
     @nb.njit(cache=True)
     def set_csr(value: np.uint32) -> None:
         return None
-
-
-@nb.njit(cache=True)
-def subnormal_product(a: np.ndarray, flush: bool) -> np.float32:
-    """a[0] * a[1] * a[2] in float32, with flush-to-zero set or not (for the tests);
-    the factors come in an array so that nothing is folded at compile time."""
-    old: np.uint32 = get_csr()
-    if flush:
-        set_csr(old | FTZ_DAZ)
-    v: np.float32 = a[0] * a[1] * a[2]
-    set_csr(old)
-    return v
-
-
-@nb.njit(cache=True)
-def control_word() -> np.uint32:
-    """The calling thread's MXCSR (0 off x86), to check that the loop restores it."""
-    return get_csr()

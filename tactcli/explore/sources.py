@@ -74,25 +74,14 @@ class ReplaySource(TapSource):
         ll = bank.log_lik
         # Only the ratios and the tap index are kept: the source travels to sweep workers.
         # float32 halves what each tap reads (and ships); 1e-7 relative is far below the
-        # histogram model's own uncertainty.
-        self.ratios = np.exp(ll - ll.max(axis=1, keepdims=True)).astype(np.float32)
+        # histogram model's own uncertainty. Rows are position-major (class (a, p) at
+        # p * n_angles + a), the layout the compiled loop runs along; `evidence` turns
+        # its few rows back to the model's order.
+        rows = np.exp(ll - ll.max(axis=1, keepdims=True)).astype(np.float32)
+        rows = rows.reshape(-1, self.n_angles, self.n_positions).transpose(0, 2, 1)
+        self.ratios = np.ascontiguousarray(rows).reshape(len(ll), -1)
         self.order, self.starts, self.counts = bank.order, bank.starts, bank.counts
         self.key = key
-        self._by_position: np.ndarray | None = None
-
-    @property
-    def ratios_by_position(self) -> np.ndarray:
-        """The ratio rows position-major (class (a, p) at p * n_angles + a), as the
-        compiled loop reads them; built on first use, where the loop runs."""
-        if self._by_position is None:
-            rows = self.ratios.reshape(-1, self.n_angles, self.n_positions)
-            self._by_position = np.ascontiguousarray(rows.transpose(0, 2, 1)).reshape(
-                len(self.ratios), -1
-            )
-        return self._by_position
-
-    def __getstate__(self) -> dict[str, object]:
-        return {**self.__dict__, "_by_position": None}  # rebuilt where it is used
 
     def truth(self, pos: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         c = self.nearest_class(*self.geometry(pos))
@@ -103,7 +92,10 @@ class ReplaySource(TapSource):
     def evidence(self, pos: np.ndarray, ids: np.ndarray, step: int) -> np.ndarray:
         c = self.nearest_class(*self.geometry(pos))
         j = draws.integers(self.key, ids, step, 1, self.counts[c])
-        return np.asarray(self.ratios[self.order[self.starts[c] + j]])
+        rows = self.ratios[self.order[self.starts[c] + j]]
+        return np.asarray(
+            rows.reshape(-1, self.n_positions, self.n_angles).transpose(0, 2, 1).reshape(len(c), -1)
+        )
 
 
 class LiveSource(TapSource):
