@@ -111,6 +111,7 @@ class Polygon(Outline):
         self._mid = 0.5 * (self._a + self._b)
         self._half = 0.5 * np.sqrt(self._len2)
         self._angle = np.degrees(np.arctan2(self._seg[:, 1], self._seg[:, 0])) % 360.0
+        self._chunks = segment_chunks(self._a, self._b)
         self._shape: object = None  # a prepared shapely polygon, built on first use
 
     def _project(
@@ -127,7 +128,9 @@ class Polygon(Outline):
 
     def _distance(self, flat: np.ndarray) -> np.ndarray:
         """Exact unsigned distances to the outline (compiled; see `_cluster_distances`)."""
-        return _cluster_distances(np.ascontiguousarray(flat), self._a, self._seg, self._len2, 256)
+        return _cluster_distances(
+            np.ascontiguousarray(flat), self._a, self._seg, self._len2, self._chunks, 64
+        )
 
     def signed_distance(self, points: np.ndarray) -> np.ndarray:
         import shapely
@@ -184,20 +187,65 @@ def _segment_distance(
     return float(np.hypot(x - (a[k, 0] + t * seg[k, 0]), y - (a[k, 1] + t * seg[k, 1])))
 
 
+CHUNK = 4  # consecutive segments per bounding circle in `_cluster_distances`
+
+
+def segment_chunks(a: np.ndarray, b: np.ndarray, size: int = CHUNK) -> np.ndarray:
+    """Bounding circles (k, 3: centre x, y, radius) of runs of `size` consecutive
+    segments a -> b: a chunk's segments lie inside its circle, so a point's distance
+    to any of them is at least |p - centre| - radius."""
+    m = len(a)
+    out = np.empty(((m + size - 1) // size, 3))
+    for j, s in enumerate(range(0, m, size)):
+        ends = np.vstack([a[s : s + size], b[s : s + size]])
+        c = 0.5 * (ends.min(axis=0) + ends.max(axis=0))
+        out[j, :2] = c
+        out[j, 2] = np.sqrt(np.max(np.sum((ends - c) ** 2, axis=1)))
+    return out
+
+
+@nb.njit(cache=True, inline="always")
+def _segment_distance2(
+    x: float, y: float, a: np.ndarray, seg: np.ndarray, len2: np.ndarray, k: int
+) -> float:
+    """Squared distance of (x, y) to segment k."""
+    t = min(max(((x - a[k, 0]) * seg[k, 0] + (y - a[k, 1]) * seg[k, 1]) / len2[k], 0.0), 1.0)
+    dx, dy = x - (a[k, 0] + t * seg[k, 0]), y - (a[k, 1] + t * seg[k, 1])
+    return dx * dx + dy * dy
+
+
+@nb.njit(cache=True)
+def _chunk_distance2(
+    x: float, y: float, a: np.ndarray, seg: np.ndarray, len2: np.ndarray, j: int, d2: float
+) -> float:
+    """min(d2, squared distance of (x, y) to the segments of chunk j)."""
+    for k in range(j * CHUNK, min((j + 1) * CHUNK, a.shape[0])):
+        d2 = min(d2, _segment_distance2(x, y, a, seg, len2, k))
+    return d2
+
+
 @nb.njit(cache=True)
 def _cluster_distances(
-    p: np.ndarray, a: np.ndarray, seg: np.ndarray, len2: np.ndarray, block: int
+    p: np.ndarray,
+    a: np.ndarray,
+    seg: np.ndarray,
+    len2: np.ndarray,
+    chunks: np.ndarray,
+    block: int,
 ) -> np.ndarray:
-    """Distance of each point (n, 2) to the nearest segment.
+    """Distance of each point (n, 2) to the nearest segment, exactly.
 
-    Points come in spatial clusters (a tap's footprint), so each block of points is
-    measured only against the segments that can hold its nearest points, nearest to the
-    block's centre first: a segment at distance D from the centre is at least D - r from
-    a point r from the centre, so the search stops once that exceeds the best so far.
+    Points come in spatial clusters (a tap's footprint) and segments in runs along the
+    outline (`segment_chunks`). Each block of points keeps the chunks that can hold its
+    points' nearest segments: every point of a block of radius rho about centre c is
+    within d(c) + rho of the outline, and a chunk whose circle is farther than that from
+    all of them is skipped (triangle inequality). Each point then measures the kept
+    chunks nearest first and stops once a chunk's bound exceeds its best so far, so the
+    result is the same minimum over segments as a full scan.
     """
-    n, m = p.shape[0], a.shape[0]
+    n, m_c = p.shape[0], chunks.shape[0]
     out = np.empty(n)
-    dc = np.empty(m)
+    lb = np.empty(m_c)
     for s in range(0, n, block):
         e = min(s + block, n)
         lo_x, hi_x = p[s:e, 0].min(), p[s:e, 0].max()
@@ -205,19 +253,28 @@ def _cluster_distances(
         cx, cy = 0.5 * (lo_x + hi_x), 0.5 * (lo_y + hi_y)
         rho = 0.0
         for i in range(s, e):
-            rho = max(rho, np.hypot(p[i, 0] - cx, p[i, 1] - cy))
-        best = np.inf
-        for k in range(m):
-            dc[k] = _segment_distance(cx, cy, a, seg, len2, k)
-            best = min(best, dc[k])
-        order = np.argsort(dc)  # nearest to the centre first, so the bound below bites
+            rho = max(rho, np.sqrt((p[i, 0] - cx) ** 2 + (p[i, 1] - cy) ** 2))
+        for j in range(m_c):
+            dj = np.sqrt((cx - chunks[j, 0]) ** 2 + (cy - chunks[j, 1]) ** 2)
+            lb[j] = max(dj - chunks[j, 2], 0.0)
+        order = np.argsort(lb)
+        d2 = np.inf  # the block centre's own distance, from its nearest chunks
+        for j in order:
+            if lb[j] ** 2 > d2:
+                break
+            d2 = _chunk_distance2(cx, cy, a, seg, len2, j, d2)
+        reach = np.sqrt(d2) + 2.0 * rho + 1e-9
+        keep = order[: np.searchsorted(lb[order], reach, side="right")]
         for i in range(s, e):
-            r_i = np.hypot(p[i, 0] - cx, p[i, 1] - cy)
-            d = np.inf
-            for j in range(m):
-                k = order[j]
-                if dc[k] - r_i > d or dc[k] > best + 2.0 * rho + 1e-9:
-                    break  # no farther segment can be nearer (triangle inequality)
-                d = min(d, _segment_distance(p[i, 0], p[i, 1], a, seg, len2, k))
+            x, y = p[i, 0], p[i, 1]
+            r_i = np.sqrt((x - cx) ** 2 + (y - cy) ** 2)
+            d2, d = np.inf, np.inf
+            for j in keep:
+                if lb[j] - r_i > d + 1e-9:
+                    break  # every later chunk is at least this far (sorted bounds)
+                dj = np.sqrt((x - chunks[j, 0]) ** 2 + (y - chunks[j, 1]) ** 2)
+                if dj - chunks[j, 2] <= d + 1e-9:
+                    d2 = _chunk_distance2(x, y, a, seg, len2, j, d2)
+                    d = np.sqrt(d2)
             out[i] = d
     return out
