@@ -1,4 +1,5 @@
-"""Simulating the paper's 6,480-tap grid (bar: 30 s), against a tap-at-a-time loop."""
+"""Simulating the paper's 6,480-tap grid (bar: 30 s), against a tap-at-a-time loop; and
+a live tap's signed distances on a 720-vertex outline, against a scan of every segment."""
 
 from __future__ import annotations
 
@@ -11,6 +12,7 @@ from _common import median_seconds, report
 from tactcli.collect.run import PAPER_CIRCLE_RADIUS_MM, CollectConfig, run
 from tactcli.sensor.simulator import TapSimulator
 from tactcli.shapes import Circle
+from tactcli.shapes.library import load_shape
 
 
 def main() -> None:
@@ -33,6 +35,14 @@ def main() -> None:
     report("simulate one angle row of 90 taps, batched", row)
     report("simulate one angle row, one tap per call (plain reference)", plain)
     print(f"{'ratio plain / batched':<58} {plain / row:10.1f} x")
+    tape = load_shape("tape-holder")
+    pts = tape.edge_point(30.0) + sim.footprint  # one tap's skin points
+    tape.signed_distance(pts)  # compile
+    fast = median_seconds(lambda: tape.signed_distance(pts), repeats=51)
+    scan = median_seconds(lambda: tape._project(pts)[0].min(axis=1), repeats=21)
+    report(f"tape holder: signed distance of a tap's {len(pts)} skin points", fast, unit="ms")
+    report("tape holder: the same, scanning every segment (plain reference)", scan, unit="ms")
+    print(f"{'ratio scan / compiled':<58} {scan / fast:10.1f} x")
 
 
 if __name__ == "__main__":

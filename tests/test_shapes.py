@@ -52,3 +52,21 @@ def test_polygon_distances_equal_shapely(name: str) -> None:
     ref = shapely.distance(shapely.Polygon(poly.vertices).boundary, shapely.points(pts))
     inside = shapely.contains_xy(shapely.Polygon(poly.vertices), pts[:, 0], pts[:, 1])
     np.testing.assert_allclose(poly.signed_distance(pts), np.where(inside, -ref, ref), atol=1e-9)
+
+
+def test_polygon_distances_equal_a_full_scan_for_a_ragged_outline() -> None:
+    """A 997-vertex outline with radius noise (segments of very different lengths, runs
+    that fold back), points from on the edge to far off it: the chunked search gives the
+    minimum over every segment."""
+    rng = np.random.default_rng(3)
+    phi = np.sort(rng.uniform(0, 2 * np.pi, 997))
+    r = 15 + 2 * np.sin(7 * phi) + rng.uniform(-0.8, 0.8, phi.size)
+    poly = Polygon(np.column_stack([r * np.cos(phi), r * np.sin(phi)]))
+    pts = np.vstack(
+        [
+            poly.boundary(40)[rng.integers(0, 40)] + rng.normal(0, 3, (900, 2)),
+            rng.uniform(-40, 40, (300, 2)),
+        ]
+    )
+    dist, _ = poly._project(pts)
+    np.testing.assert_allclose(np.abs(poly.signed_distance(pts)), dist.min(axis=1), atol=1e-12)
