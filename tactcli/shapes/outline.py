@@ -178,15 +178,6 @@ class Polygon(Outline):
         return np.asarray(self._a[k] + t[:, None] * self._seg[k])
 
 
-@nb.njit(cache=True, inline="always")
-def _segment_distance(
-    x: float, y: float, a: np.ndarray, seg: np.ndarray, len2: np.ndarray, k: int
-) -> float:
-    """Distance of (x, y) to segment k, a + t seg with t in [0, 1] (as `Polygon._project`)."""
-    t = min(max(((x - a[k, 0]) * seg[k, 0] + (y - a[k, 1]) * seg[k, 1]) / len2[k], 0.0), 1.0)
-    return float(np.hypot(x - (a[k, 0] + t * seg[k, 0]), y - (a[k, 1] + t * seg[k, 1])))
-
-
 CHUNK = 4  # consecutive segments per bounding circle in `_cluster_distances`
 
 
@@ -211,7 +202,7 @@ def _segment_distance2(
     """Squared distance of (x, y) to segment k."""
     t = min(max(((x - a[k, 0]) * seg[k, 0] + (y - a[k, 1]) * seg[k, 1]) / len2[k], 0.0), 1.0)
     dx, dy = x - (a[k, 0] + t * seg[k, 0]), y - (a[k, 1] + t * seg[k, 1])
-    return dx * dx + dy * dy
+    return float(dx * dx + dy * dy)
 
 
 @nb.njit(cache=True)
