@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from tactcli.explore import control, forward
 from tactcli.explore.control import Strategy
@@ -72,3 +73,46 @@ def test_fixed_forward_is_the_default_and_unchanged() -> None:
     a = _follow(noisy_bank(3), Strategy.weighted_posterior, 0.7, 0.6)
     b = _run(noisy_bank(3), "fixed", 0.7, 0.6)
     np.testing.assert_array_equal(a.angle_dec, b.angle_dec)
+
+
+def test_oracle_shifts_by_the_true_turn_and_only_with_the_outline() -> None:
+    """Weighted prior at alpha = 1 decides from the prediction alone after its first
+    decision: along the square's straight side the true turn is 0, so the oracle keeps
+    every decision on the side's angle while the fixed model turns 5 deg a step."""
+    from tactcli.evaluate import draws
+    from tactcli.explore.engine import FollowParams, follow
+    from tactcli.explore.sources import ReplaySource
+    from tactcli.shapes.library import load_shape
+
+    square = load_shape("square")  # 40 mm side; the bottom side runs along +x at angle 0
+    src = ReplaySource(square, perfect_bank(), draws.key(5))
+    start = np.array([[-14.0, -20.0], [-12.0, -20.0]])
+    runs = {}
+    for model in ("fixed", "oracle"):
+        p = FollowParams(
+            strategy=Strategy.weighted_prior,
+            alpha=np.ones(2),
+            threshold=np.full(2, 0.9),
+            max_decisions=8,
+            forward=model,
+        )
+        runs[model] = follow(src, start, p)
+    oracle, fixed = runs["oracle"], runs["fixed"]
+    np.testing.assert_array_equal(oracle.angle_dec, 0.0)
+    assert np.all(oracle.taps[:, 1:] == 0)  # decided from the prior, no taps
+    np.testing.assert_array_equal(fixed.angle_dec[0], np.arange(8) * 5.0)
+
+
+def test_oracle_needs_the_true_outline(tmp_path) -> None:  # type: ignore[no-untyped-def]
+    from tactcli.errors import UsageError
+    from tactcli.explore.run import ExploreConfig, validate
+
+    with pytest.raises(UsageError, match="oracle"):
+        validate(
+            ExploreConfig(
+                model=tmp_path / "m.h5", out=tmp_path / "o.h5", live="rcx", forward="oracle"
+            )
+        )
+    validate(
+        ExploreConfig(model=tmp_path / "m.h5", out=tmp_path / "o.h5", live="sim", forward="oracle")
+    )

@@ -117,7 +117,11 @@ def explore(
     step: Annotated[float, typer.Option(help="Exploratory step d, mm.")] = 2.0,
     delta: Annotated[float, typer.Option(help="Forward-model shift per step, deg.")] = 5.0,
     forward: Annotated[
-        str, typer.Option(help="Forward model: fixed (shift by --delta) or adaptive.")
+        str,
+        typer.Option(
+            help="Forward model: fixed (shift by --delta), adaptive, or oracle (the true "
+            "turn from the outline: a bound for any model, replay and sim only)."
+        ),
     ] = "fixed",
     max_taps: Annotated[int, typer.Option(help="Cap on taps per decision.")] = 50,
     max_decisions: Annotated[int | None, typer.Option(help="Cap on decisions per contour.")] = None,
@@ -128,7 +132,7 @@ def explore(
         bool,
         typer.Option(
             help="Shape benchmark: live-sim on --shapes, none and both strategies (alpha 0.7) "
-            "with fixed and adaptive forward models, --contours starts per cell."
+            "with the fixed, adaptive and oracle forward models, --contours starts per cell."
         ),
     ] = False,
     shapes: Annotated[

@@ -52,8 +52,10 @@ DEFAULT_SETTINGS = (
     Setting(Strategy.none, 0.0, "fixed"),
     Setting(Strategy.weighted_prior, 0.7, "fixed"),
     Setting(Strategy.weighted_prior, 0.7, "adaptive"),
+    Setting(Strategy.weighted_prior, 0.7, "oracle"),
     Setting(Strategy.weighted_posterior, 0.7, "fixed"),
     Setting(Strategy.weighted_posterior, 0.7, "adaptive"),
+    Setting(Strategy.weighted_posterior, 0.7, "oracle"),
 )
 CELL_METRICS = (
     "angle_error_deg",

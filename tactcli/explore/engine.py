@@ -46,7 +46,7 @@ class FollowParams:
     max_decisions: int = 200
     lost_mm: float | None = None  # |signed distance| beyond which a contour is lost
     record_taps: bool = False
-    forward: str = "fixed"  # "fixed" (eq. 12) or "adaptive" (docs/forward.md)
+    forward: str = "fixed"  # "fixed" (eq. 12), "adaptive" or "oracle" (docs/forward.md)
     adaptive: AdaptiveParams = field(default_factory=AdaptiveParams)
     compiled: bool = True  # replay with the fixed model runs the compiled loop (compiled.py)
 
@@ -259,6 +259,15 @@ def follow(
             )
             p_fwd[idx] = forward.gaussian_shift(
                 dec_belief, a_n, p_n, rate[idx], sigma, source.angle_step
+            )
+        elif params.forward == "oracle":
+            # The edge's true turn between here and the next decision's position: the
+            # best any forward model could predict (a bound, not a model; docs/forward.md).
+            here = source.geometry(pos[idx])[0]
+            nxt = pos[idx] + control.exploratory_move(tr.angle_dec[idx, k], params.d_mm)
+            turn = forward.wrap_deg(source.geometry(nxt)[0] - here)
+            p_fwd[idx] = forward.gaussian_shift(
+                dec_belief, a_n, p_n, turn, np.zeros(len(idx)), source.angle_step
             )
         else:
             p_fwd[idx] = control.forward_shift(dec_belief, a_n, p_n, params.shift_classes)

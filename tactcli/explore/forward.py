@@ -16,6 +16,9 @@ It starts from the fixed model's turn (r0 = Delta) with a wide variance, so on t
 paper's circle it is the fixed model from the first step, and elsewhere it learns
 the turn within a few decisions. A jump is not learnt as a turn rate (a corner
 turns once); it widens the next prediction through g nu^2 instead of locking onto it.
+
+`oracle` (engine.py) shifts by the edge's true turn read from the outline: not a model
+a robot can run, but the bound on what any forward model could gain on a shape.
 """
 
 from __future__ import annotations

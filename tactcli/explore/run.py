@@ -52,7 +52,7 @@ class ExploreConfig:
     sweep: bool = False
     alphas: tuple[float, ...] = PAPER_ALPHAS
     thresholds: tuple[float, ...] = PAPER_THRESHOLDS
-    forward: str = "fixed"  # fixed (eq. 12) | adaptive (docs/forward.md)
+    forward: str = "fixed"  # fixed (eq. 12) | adaptive | oracle (docs/forward.md)
     adaptive: AdaptiveParams = field(default_factory=AdaptiveParams)
     chunk_cells: int = 4  # sweep cells per executor task (recorded in the results)
     resume: bool = False  # sweep: continue from OUT.partial
@@ -106,8 +106,12 @@ def validate(cfg: ExploreConfig) -> None:
         raise UsageError("--contours must be at least 1")
     if cfg.chunk_cells < 1:
         raise UsageError("--chunk-cells must be at least 1")
-    if cfg.forward not in ("fixed", "adaptive"):
-        raise UsageError(f"--forward {cfg.forward!r}: choose fixed or adaptive")
+    if cfg.forward not in ("fixed", "adaptive", "oracle"):
+        raise UsageError(f"--forward {cfg.forward!r}: choose fixed, adaptive or oracle")
+    if cfg.forward == "oracle" and cfg.replay is None and cfg.live != "sim":
+        raise UsageError(
+            "--forward oracle reads the true outline: use it with --replay or --live sim"
+        )
     if cfg.max_taps < 1:
         raise UsageError("--max-taps must be at least 1")
     if cfg.resume and not cfg.sweep:

@@ -109,7 +109,9 @@ def benchmark_section(path: Path) -> list[str]:
         "",
         f"Live simulator, {opts['contours']} random starts per cell, θ {opts['threshold']:g}, "
         "α 0.7; mean ± standard error over starts. *fixed* is the paper's Δ = 5° shift, "
-        "*adaptive* the turn-rate filter of docs/forward.md. Corners: found per loop / the "
+        "*adaptive* the turn-rate filter of docs/forward.md, *oracle* the edge's true turn "
+        "from the outline (a bound for any forward model, not one a robot can run). "
+        "Corners: found per loop / the "
         "outline's; where a lost loop left the edge (its last decision within 3 mm of it), the "
         "distance to the nearest corner (median).",
         "",
@@ -146,21 +148,26 @@ def benchmark_section(path: Path) -> list[str]:
             f"| {r['shape']} | {r['turn_mean_deg']:.1f} ± {r['turn_sd_deg']:.1f} | "
             f"{r['fixed_misfit_deg']:.1f} |"
         )
-    lines += ["", "Adaptive against fixed, same strategy (angle error, closure):", ""]
     cell = {(r["shape"], r["setting"]): r for r in rows}
-    for r in rows:
-        if r["forward"] != "adaptive":
-            continue
-        fixed = cell.get((r["shape"], r["setting"].replace("adaptive", "fixed")))
-        if fixed is None:
-            continue
-        d = r["angle_error_deg"] - fixed["angle_error_deg"]
-        se = float(np.hypot(r["angle_error_deg_se"], fixed["angle_error_deg_se"]))
-        verdict = "better" if d < -2 * se else ("worse" if d > 2 * se else "within 2 SE")
-        lines.append(
-            f"- {r['shape']}, {r['setting'].removesuffix(' adaptive')}: {d:+.1f} ± {se:.1f}° "
-            f"({verdict}); closed {fixed['closed']:.2f} -> {r['closed']:.2f}"
-        )
+    for model in ("adaptive", "oracle"):
+        lines += [
+            "",
+            f"{model.capitalize()} against fixed, same strategy (angle error, closure):",
+            "",
+        ]
+        for r in rows:
+            if r["forward"] != model:
+                continue
+            fixed = cell.get((r["shape"], r["setting"].replace(model, "fixed")))
+            if fixed is None:
+                continue
+            d = r["angle_error_deg"] - fixed["angle_error_deg"]
+            se = float(np.hypot(r["angle_error_deg_se"], fixed["angle_error_deg_se"]))
+            verdict = "better" if d < -2 * se else ("worse" if d > 2 * se else "within 2 SE")
+            lines.append(
+                f"- {r['shape']}, {r['setting'].removesuffix(' ' + model)}: {d:+.1f} ± {se:.1f}° "
+                f"({verdict}); closed {fixed['closed']:.2f} -> {r['closed']:.2f}"
+            )
     lines.append("")
     return lines
 

@@ -354,8 +354,9 @@ def _benchmark(inputs: list[Path]) -> tuple[dict[str, Any], list[dict[str, Any]]
     return read_benchmark(inputs[0])
 
 
-#: Okabe-Ito colours for the benchmark's settings, in order
-SETTING_COLOURS = ("#999999", "#E69F00", "#56B4E9", "#CC79A7", "#0072B2", "#009E73", "#D55E00")
+#: Okabe-Ito colours for the benchmark's strategies; hatches for its forward models
+STRATEGY_COLOURS = {"none": "#999999", "prior": "#E69F00", "posterior": "#0072B2"}
+FORWARD_HATCHES = {"fixed": None, "adaptive": "//", "oracle": "xx"}
 
 
 def benchmark(inputs: list[Path], out: Path) -> Path:
@@ -368,8 +369,8 @@ def benchmark(inputs: list[Path], out: Path) -> Path:
     width = 0.8 / len(settings)
     x = np.arange(len(shapes))
     for j, name in enumerate(settings):
-        colour = SETTING_COLOURS[j % len(SETTING_COLOURS)]
-        hatch = "//" if name.endswith("adaptive") else None
+        colour = STRATEGY_COLOURS.get(name.split(" ", 1)[0], "#56B4E9")
+        hatch = FORWARD_HATCHES.get(name.rsplit(" ", 1)[-1])
         pos = x - 0.4 + (j + 0.5) * width
         for ax, key in zip(axes, ("angle_error_deg", "position_error_mm", "closed"), strict=True):
             v = np.array([float(cell[(sh, name)][key]) for sh in shapes])
@@ -401,9 +402,14 @@ def benchmark(inputs: list[Path], out: Path) -> Path:
     )
     fig.suptitle(
         f"Shape benchmark, live simulator: {opts['contours']} starts per cell, "
-        f"θ {opts['threshold']:g} (bars: mean ± SE; hatched: adaptive forward model)"
+        f"θ {opts['threshold']:g}\n(bars: mean ± SE; colour: strategy; plain: fixed forward "
+        "model, //: adaptive, xx: oracle, the true turn)"
     )
     return save(fig, out)
+
+
+#: a colour per forward model in `forward_traces` (Okabe-Ito)
+FORWARD_COLOURS = {"fixed": PASSIVE, "adaptive": ACTIVE, "oracle": "#0072B2"}
 
 
 def forward_traces(inputs: list[Path], out: Path) -> Path:
@@ -412,7 +418,7 @@ def forward_traces(inputs: list[Path], out: Path) -> Path:
     _, rows = _benchmark(inputs)
     shapes = list(dict.fromkeys(str(r["shape"]) for r in rows))
     best: dict[str, str] = {}
-    for fwd in ("fixed", "adaptive"):
+    for fwd in ("fixed", "adaptive", "oracle"):
         cand = {str(r["setting"]) for r in rows if r["forward"] == fwd and r["setting"] != "none"}
         if cand:
             best[fwd] = min(
@@ -439,7 +445,7 @@ def forward_traces(inputs: list[Path], out: Path) -> Path:
             ring_ = np.vstack([ring_, ring_[:1]])
             ax.plot(ring_[:, 0], ring_[:, 1], ":", color=INK, lw=1.1)
             tr = np.asarray(r["trace"])
-            ax.plot(tr[:, 0], tr[:, 1], "-", color=ACTIVE if fwd == "adaptive" else PASSIVE, lw=1.2)
+            ax.plot(tr[:, 0], tr[:, 1], "-", color=FORWARD_COLOURS.get(fwd, PASSIVE), lw=1.2)
             ax.set_aspect("equal")
             ax.set_title(
                 f"{sh}: {float(r['angle_error_deg']):.1f} ± {float(r['angle_error_deg_se']):.1f}°, "
