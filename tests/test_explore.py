@@ -46,6 +46,21 @@ def noisy_bank(seed: int = 0) -> EvidenceBank:
     return b
 
 
+@pytest.mark.parametrize("shape", ["square", "star"])
+def test_perfect_replay_goes_round_corners(shape: str) -> None:
+    """Perfectly informative taps on outlines with corners: beyond a convex corner the true
+    angle turns with the distance field, so the fingertip follows the corner round and
+    every loop closes with no angle error (compiled and vectorised alike)."""
+    outline = load_shape(shape)
+    src = ReplaySource(outline, perfect_bank(), draws.key(5))
+    start = random_starts(outline, 4, 1, (-2.0, 2.0))
+    for use_compiled in (False, True):
+        p = FollowParams(threshold=np.full(4, 0.9), max_decisions=200, compiled=use_compiled)
+        tr = follow(src, start, p)
+        assert np.all(tr.closed)
+        assert np.nanmax(tr.angle_error) == 0.0
+
+
 def test_forward_model_shifts_by_exactly_one_class() -> None:
     belief = np.zeros(72 * 18)
     belief[3 * 18 + 7] = 0.6

@@ -70,3 +70,26 @@ def test_polygon_distances_equal_a_full_scan_for_a_ragged_outline() -> None:
     )
     dist, _ = poly._project(pts)
     np.testing.assert_allclose(np.abs(poly.signed_distance(pts)), dist.min(axis=1), atol=1e-12)
+
+
+def test_polygon_angle_turns_smoothly_round_a_corner() -> None:
+    """Off a convex corner, and inside a concave one, the nearest outline point is the
+    vertex: the edge angle is that of the distance field's level line there, so it
+    runs from one side's angle to the other's instead of jumping."""
+    sq = load_shape("square")  # corner (20, -20): bottom side at 0 deg, right side at 90
+    pts = np.array([[20.0, -22.0], [21.0, -21.0], [22.0, -20.0], [10.0, -21.0]])
+    _, ang = sq.nearest(pts)
+    np.testing.assert_allclose(ang, [0.0, 45.0, 90.0, 0.0], atol=1e-9)
+    # an L: the reflex vertex (2, 2) is nearest to points inside the notch's corner
+    ell = Polygon(np.array([[0, 0], [4, 0], [4, 2], [2, 2], [2, 4], [0, 4]], dtype=float))
+    near, ang = ell.nearest(np.array([[1.8, 1.8], [1.0, 1.0]]))
+    np.testing.assert_allclose(near[0], [2.0, 2.0])
+    np.testing.assert_allclose(ang[0], 135.0, atol=1e-9)  # level line at 45 deg to both sides
+    assert ang[1] in (0.0, 270.0)  # nearest a side: that side's angle
+
+
+def test_vertices_themselves_keep_a_side_angle() -> None:
+    sq = load_shape("square")
+    _, ang = sq.nearest(sq.vertices)
+    for i, a in enumerate(ang):
+        assert a in (sq._angle[i - 1], sq._angle[i])

@@ -16,7 +16,7 @@ import numpy as np
 from tactcli.explore.engine import CLOSE_TOL_MM, FollowParams, Trace, sensing_reach
 from tactcli.explore.fpu import FTZ_DAZ, get_csr, set_csr
 from tactcli.explore.sources import ReplaySource
-from tactcli.shapes.outline import Circle, Outline, Polygon
+from tactcli.shapes.outline import VERTEX_TOL_MM, Circle, Outline, Polygon
 
 CIRCLE, POLYGON = 0, 1
 STRATEGY_CODES = {"none": 0, "weighted-prior": 1, "weighted-posterior": 2}
@@ -71,6 +71,12 @@ def _geometry(
         if (ay > y) != (by > y) and x < ax + (y - ay) * sx / (by - ay):
             inside = not inside  # even-odd ray cast
     angle = shape[best_k]
+    if (best_t <= 0.0 or best_t >= 1.0) and best > VERTEX_TOL_MM:  # as `Polygon.nearest`
+        k1 = (best_k + 1) % n if best_t >= 1.0 else best_k
+        ox, oy = x - verts[k1, 0], y - verts[k1, 1]
+        if inside:
+            ox, oy = -ox, -oy
+        angle = (np.degrees(np.arctan2(oy, ox)) + 90.0) % 360.0
     arc = shape[n + best_k] + best_t * shape[2 * n + best_k]
     return angle, -best if inside else best, arc
 

@@ -90,6 +90,9 @@ class Circle(Outline):
         return np.asarray(self.centre) + self.radius_mm * np.array([np.cos(phi), np.sin(phi)])
 
 
+VERTEX_TOL_MM = 1e-9  # nearer a vertex than this, a point takes its segment's angle
+
+
 class Polygon(Outline):
     """A simple polygon given by its vertices (any winding; stored counter-clockwise)."""
 
@@ -145,13 +148,25 @@ class Polygon(Outline):
         return np.asarray(np.where(inside, -d, d).reshape(pts.shape[:-1]))
 
     def nearest(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Nearest outline points and the edge angle there. A point whose nearest outline
+        point is a vertex (off a convex corner, or inside a concave one) takes the angle of
+        the distance field's level line through it, perpendicular to the vertex-to-point
+        direction: the angle turns smoothly round a corner instead of jumping at it."""
         pts = np.asarray(points, dtype=np.float64)
         flat = pts.reshape(-1, 2)
         dist, t = self._project(flat)
         k = np.argmin(dist, axis=1)
         tk = t[np.arange(len(flat)), k]
         near = self._a[k] + tk[:, None] * self._seg[k]
-        return near.reshape(pts.shape), self._angle[k].reshape(pts.shape[:-1])
+        angle = self._angle[k].copy()
+        d = dist[np.arange(len(flat)), k]
+        corner = ((tk <= 0.0) | (tk >= 1.0)) & (d > VERTEX_TOL_MM)
+        if corner.any():
+            off = flat[corner] - near[corner]  # outline to point: outward if the point is off
+            inside = self.signed_distance(flat[corner]) < 0.0
+            off[inside] *= -1.0
+            angle[corner] = (np.degrees(np.arctan2(off[:, 1], off[:, 0])) + 90.0) % 360.0
+        return near.reshape(pts.shape), angle.reshape(pts.shape[:-1])
 
     @property
     def perimeter_mm(self) -> float:
