@@ -263,9 +263,10 @@ def follow(
         elif params.forward == "oracle":
             # The edge's true turn between here and the next decision's position: the
             # best any forward model could predict (a bound, not a model; docs/forward.md).
-            here = source.geometry(pos[idx])[0]
             nxt = pos[idx] + control.exploratory_move(tr.angle_dec[idx, k], params.d_mm)
-            turn = forward.wrap_deg(source.geometry(nxt)[0] - here)
+            _, here = source.outline.nearest(pos[idx])
+            _, there = source.outline.nearest(nxt)
+            turn = forward.wrap_deg(there - here)
             p_fwd[idx] = forward.gaussian_shift(
                 dec_belief, a_n, p_n, turn, np.zeros(len(idx)), source.angle_step
             )

@@ -111,8 +111,6 @@ class Polygon(Outline):
         self._b = np.roll(self.vertices, -1, axis=0)
         self._seg = self._b - self._a
         self._len2 = np.maximum(np.sum(self._seg * self._seg, axis=1), 1e-300)
-        self._mid = 0.5 * (self._a + self._b)
-        self._half = 0.5 * np.sqrt(self._len2)
         self._angle = np.degrees(np.arctan2(self._seg[:, 1], self._seg[:, 0])) % 360.0
         self._chunks = segment_chunks(self._a, self._b)
         self._shape: object = None  # a prepared shapely polygon, built on first use
@@ -135,17 +133,20 @@ class Polygon(Outline):
             np.ascontiguousarray(flat), self._a, self._seg, self._len2, self._chunks, 64
         )
 
-    def signed_distance(self, points: np.ndarray) -> np.ndarray:
+    def _inside(self, flat: np.ndarray) -> np.ndarray:
+        """Whether each point (n, 2) lies over the object (a prepared shapely polygon)."""
         import shapely
 
-        pts = np.asarray(points, dtype=np.float64)
-        flat = pts.reshape(-1, 2)
         if self._shape is None:
             self._shape = shapely.Polygon(self.vertices)
             shapely.prepare(self._shape)
-        inside = shapely.contains_xy(self._shape, flat[:, 0], flat[:, 1])
+        return np.asarray(shapely.contains_xy(self._shape, flat[:, 0], flat[:, 1]))
+
+    def signed_distance(self, points: np.ndarray) -> np.ndarray:
+        pts = np.asarray(points, dtype=np.float64)
+        flat = pts.reshape(-1, 2)
         d = self._distance(flat)
-        return np.asarray(np.where(inside, -d, d).reshape(pts.shape[:-1]))
+        return np.asarray(np.where(self._inside(flat), -d, d).reshape(pts.shape[:-1]))
 
     def nearest(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Nearest outline points and the edge angle there. A point whose nearest outline
@@ -158,13 +159,12 @@ class Polygon(Outline):
         k = np.argmin(dist, axis=1)
         tk = t[np.arange(len(flat)), k]
         near = self._a[k] + tk[:, None] * self._seg[k]
-        angle = self._angle[k].copy()
+        angle = self._angle[k]
         d = dist[np.arange(len(flat)), k]
         corner = ((tk <= 0.0) | (tk >= 1.0)) & (d > VERTEX_TOL_MM)
         if corner.any():
             off = flat[corner] - near[corner]  # outline to point: outward if the point is off
-            inside = self.signed_distance(flat[corner]) < 0.0
-            off[inside] *= -1.0
+            off[self._inside(flat[corner])] *= -1.0
             angle[corner] = (np.degrees(np.arctan2(off[:, 1], off[:, 0])) + 90.0) % 360.0
         return near.reshape(pts.shape), angle.reshape(pts.shape[:-1])
 
