@@ -13,6 +13,8 @@ PIPELINE := pipelines/quick.toml
 else
 PIPELINE := pipelines/paper.toml
 endif
+# CONTOURS=N: contours per sweep cell (the paper's count is 5000; default 1500, see README).
+SETTINGS := $(if $(CONTOURS),--set contours=$(CONTOURS))
 
 .PHONY: install test lint reproduce benchmark clean
 .DELETE_ON_ERROR:
@@ -36,7 +38,7 @@ lint: $(STAMP)
 # The study, stage by stage (pipelines/*.toml): unchanged stages are skipped, and a re-run
 # says why a stage ran again. The report lands in reports/REPORT.md.
 reproduce: $(STAMP)
-	$(TACT) pipeline $(PIPELINE)
+	$(TACT) pipeline $(PIPELINE) $(SETTINGS)
 
 benchmark: $(STAMP)
 	$(PY) benchmarks/bench_simulator.py

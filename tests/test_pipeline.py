@@ -145,6 +145,27 @@ def test_pipeline_file_errors(tmp_path: Path) -> None:
     assert all("{" not in arg for s in study.stages for arg in s.run)
 
 
+def test_pipeline_params_are_filled_in_and_overridden(tmp_path: Path) -> None:
+    paper = ROOT / "pipelines" / "paper.toml"
+    sweep = {s.name: s for s in spec.load(paper).stages}["explore-sweep"]
+    assert sweep.run[sweep.run.index("--contours") + 1] == "1500"
+    full = spec.load(paper, {"contours": "5000"})
+    sweep = {s.name: s for s in full.stages}["explore-sweep"]
+    assert sweep.run[sweep.run.index("--contours") + 1] == "5000"
+    assert full.params == {"contours": "5000"}
+    for args, words in [
+        (["--set", "countours=5000"], "no parameter 'countours' to set (it defines: contours)"),
+        (["--set", "contours"], "is not NAME=VALUE"),
+    ]:
+        res = runner.invoke(app, ["pipeline", str(paper), *args])
+        assert res.exit_code == 2, res.output
+        assert words in res.stderr and len(res.stderr.strip().splitlines()) == 1, res.stderr
+    bad = tmp_path / "bad.toml"
+    bad.write_text("[[stage]]\nname = 'a'\nrun = ['info', '{nope}']\n")
+    res = runner.invoke(app, ["pipeline", str(bad)])
+    assert res.exit_code == 2 and "unknown {name}" in res.stderr, res.stderr
+
+
 def test_quick_study_end_to_end_and_skips_unchanged_stages(tmp_path: Path) -> None:
     """`make reproduce QUICK=1`'s pipeline, run as a subprocess in a scratch copy."""
     work = tmp_path / "w"
@@ -164,6 +185,16 @@ def test_quick_study_end_to_end_and_skips_unchanged_stages(tmp_path: Path) -> No
     third = subprocess.run(cmd, cwd=work, capture_output=True, text=True, timeout=300)
     assert "[evaluate] runs: output data/quick/evaluation.h5 is missing" in third.stderr
     assert "[plot-fig09_ring] runs: input data/quick/evaluation.h5 changed" in third.stderr
+    # A parameter set on the command line re-runs only the stages that use it (and those
+    # downstream of their outputs), and the report names the value used.
+    fourth = subprocess.run(
+        [*cmd, "--set", "contours=4"], cwd=work, capture_output=True, text=True, timeout=300
+    )
+    assert fourth.returncode == 0, fourth.stderr[-2000:]
+    assert "[explore-sweep] runs: its command changed" in fourth.stderr
+    assert "[train] up to date" in fourth.stderr and "[evaluate] up to date" in fourth.stderr
+    report = (work / "reports" / "quick" / "REPORT.md").read_text()
+    assert "x 4 contours per cell" in report and "contours = 4" in report
 
 
 def test_benchmark_file_holds_every_cell_with_standard_errors(results: dict) -> None:

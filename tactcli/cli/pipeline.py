@@ -15,11 +15,19 @@ from tactcli.cli.common import console, handle_errors, out
 def pipeline(
     path: Annotated[Path, typer.Argument(help="Pipeline file, e.g. pipelines/paper.toml.")],
     force: Annotated[bool, typer.Option(help="Re-run every stage.")] = False,
+    settings: Annotated[
+        list[str] | None,
+        typer.Option(
+            "--set",
+            metavar="NAME=VALUE",
+            help="Override one of the file's [params], e.g. --set contours=5000 (repeatable).",
+        ),
+    ] = None,
 ) -> None:
     """Run the study stage by stage and write <reports>/REPORT.md."""
     from tactcli.pipeline import report, runner, spec
 
-    study = spec.load(path)
+    study = spec.load(path, spec.parse_settings(settings or []))
     t0 = time.perf_counter()
     results = runner.run(study, log=lambda m: console.print(m, markup=False), force=force)
     rep = report.write(study, results, time.perf_counter() - t0)

@@ -259,6 +259,11 @@ def write(study: Study, results: list[StageResult], seconds: float) -> Path:
         "5,000 contours; its time here is measured by benchmarks/bench_explore.py and "
         "discussed in docs/exploration.md).",
         "",
+        "Pipeline parameters: "
+        + (", ".join(f"{k} = {v}" for k, v in study.params.items()) or "none")
+        + " (`tactcli pipeline FILE --set NAME=VALUE` or `make reproduce CONTOURS=N` "
+        "changes one).",
+        "",
         "Where the numbers differ from the paper's and why: docs/simulator.md (how the "
         "defaults were chosen) and docs/exploration.md.",
         "",

@@ -26,6 +26,7 @@ class Study:
     reports: Path
     stages: list[Stage]
     report: dict[str, Any]
+    params: dict[str, str] = field(default_factory=dict)
 
 
 def _fill(value: Any, subs: dict[str, str]) -> Any:
@@ -38,8 +39,40 @@ def _fill(value: Any, subs: dict[str, str]) -> Any:
     return value
 
 
-def load(path: str | Path) -> Study:
-    """Read a pipeline file; {data} and {reports} in any string are filled in."""
+def _params(p: Path, raw: dict[str, Any], overrides: dict[str, str]) -> dict[str, str]:
+    """The file's [params] table as strings, with `overrides` (from --set) applied."""
+    table = raw.get("params", {})
+    if not isinstance(table, dict):
+        raise UsageError(f"{p}: [params] must be a table of name = value; fix the file")
+    params = {str(k): str(v) for k, v in table.items()}
+    for name in ("data", "reports"):
+        if name in params:
+            raise UsageError(f"{p}: [params] may not define {name!r}; set it under [study]")
+    for name, value in overrides.items():
+        if name not in params:
+            known = ", ".join(sorted(params)) or "none"
+            raise UsageError(
+                f"{p} has no parameter {name!r} to set (it defines: {known}); "
+                "check the name or add it under [params]"
+            )
+        params[name] = value
+    return params
+
+
+def parse_settings(items: list[str]) -> dict[str, str]:
+    """NAME=VALUE pairs (`tactcli pipeline --set`) as a dict."""
+    out: dict[str, str] = {}
+    for item in items:
+        name, sep, value = item.partition("=")
+        if not sep or not name.strip() or not value.strip():
+            raise UsageError(f"--set {item!r} is not NAME=VALUE; write e.g. --set contours=5000")
+        out[name.strip()] = value.strip()
+    return out
+
+
+def load(path: str | Path, overrides: dict[str, str] | None = None) -> Study:
+    """Read a pipeline file; {data}, {reports} and each [params] name in any string are
+    filled in, with `overrides` replacing the file's parameter values."""
     p = Path(path)
     if not p.exists():
         raise UsageError(f"{p} does not exist; give a pipeline file such as pipelines/paper.toml")
@@ -48,7 +81,9 @@ def load(path: str | Path) -> Study:
     except tomllib.TOMLDecodeError as e:
         raise UsageError(f"{p} is not valid TOML ({e}); fix the file") from e
     study = raw.get("study", {})
+    params = _params(p, raw, overrides or {})
     subs = {"data": study.get("data", "data"), "reports": study.get("reports", "reports")}
+    subs.update(params)
     stages = []
     names = set()
     for i, s in enumerate(raw.get("stage", [])):
@@ -57,7 +92,13 @@ def load(path: str | Path) -> Study:
         if s["name"] in names:
             raise UsageError(f"{p}: two stages are called {s['name']!r}; rename one")
         names.add(s["name"])
-        s = _fill(s, subs)
+        try:
+            s = _fill(s, subs)
+        except (KeyError, IndexError, ValueError) as e:
+            raise UsageError(
+                f"{p}: stage {s['name']!r} uses an unknown {{name}} ({e}); "
+                "define it under [params] or fix the braces"
+            ) from e
         stages.append(
             Stage(s["name"], list(s["run"]), list(s.get("deps", [])), list(s.get("outs", [])))
         )
@@ -70,4 +111,5 @@ def load(path: str | Path) -> Study:
         Path(subs["reports"]),
         stages,
         _fill(raw.get("report", {}), subs),
+        params,
     )
