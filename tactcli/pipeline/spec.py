@@ -39,6 +39,16 @@ def _fill(value: Any, subs: dict[str, str]) -> Any:
     return value
 
 
+def _fill_checked(p: Path, where: str, value: Any, subs: dict[str, str]) -> Any:
+    try:
+        return _fill(value, subs)
+    except (KeyError, IndexError, ValueError) as e:
+        raise UsageError(
+            f"{p}: {where} uses an unknown {{name}} ({e}); define it under [params] "
+            "or fix the braces"
+        ) from e
+
+
 def _params(p: Path, raw: dict[str, Any], overrides: dict[str, str]) -> dict[str, str]:
     """The file's [params] table as strings, with `overrides` (from --set) applied."""
     table = raw.get("params", {})
@@ -92,13 +102,7 @@ def load(path: str | Path, overrides: dict[str, str] | None = None) -> Study:
         if s["name"] in names:
             raise UsageError(f"{p}: two stages are called {s['name']!r}; rename one")
         names.add(s["name"])
-        try:
-            s = _fill(s, subs)
-        except (KeyError, IndexError, ValueError) as e:
-            raise UsageError(
-                f"{p}: stage {s['name']!r} uses an unknown {{name}} ({e}); "
-                "define it under [params] or fix the braces"
-            ) from e
+        s = _fill_checked(p, f"stage {s['name']!r}", s, subs)
         stages.append(
             Stage(s["name"], list(s["run"]), list(s.get("deps", [])), list(s.get("outs", [])))
         )
@@ -110,6 +114,6 @@ def load(path: str | Path, overrides: dict[str, str] | None = None) -> Study:
         Path(subs["data"]),
         Path(subs["reports"]),
         stages,
-        _fill(raw.get("report", {}), subs),
+        _fill_checked(p, "[report]", raw.get("report", {}), subs),
         params,
     )
