@@ -40,6 +40,7 @@ def _fill(value: Any, subs: dict[str, str]) -> Any:
 
 
 def _fill_checked(p: Path, where: str, value: Any, subs: dict[str, str]) -> Any:
+    """`_fill`, with a brace that names nothing known turned into a one-line UsageError."""
     try:
         return _fill(value, subs)
     except (KeyError, IndexError, ValueError) as e:
