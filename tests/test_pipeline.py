@@ -185,6 +185,24 @@ def test_quick_study_end_to_end_and_skips_unchanged_stages(tmp_path: Path) -> No
     third = subprocess.run(cmd, cwd=work, capture_output=True, text=True, timeout=300)
     assert "[evaluate] runs: output data/quick/evaluation.h5 is missing" in third.stderr
     assert "[plot-fig09_ring] runs: input data/quick/evaluation.h5 changed" in third.stderr
+    # --dry-run says what a parameter change would re-run, and runs nothing.
+    sweep = work / "data" / "quick" / "sweep.h5"
+    before = sweep.stat().st_mtime_ns
+    dry = subprocess.run(
+        [*cmd, "--set", "contours=4", "--dry-run"],
+        cwd=work,
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+    assert dry.returncode == 0, dry.stderr[-2000:]
+    assert "[explore-sweep] would run: its command changed" in dry.stdout
+    assert (
+        "[plot-fig12_contour_acuity] would run: input data/quick/sweep.h5 is remade by "
+        "explore-sweep" in dry.stdout
+    )
+    assert "[train] up to date" in dry.stdout and "[evaluate] up to date" in dry.stdout
+    assert sweep.stat().st_mtime_ns == before
     # A parameter set on the command line re-runs only the stages that use it (and those
     # downstream of their outputs), and the report names the value used.
     fourth = subprocess.run(

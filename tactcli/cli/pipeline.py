@@ -15,6 +15,9 @@ from tactcli.cli.common import console, handle_errors, out
 def pipeline(
     path: Annotated[Path, typer.Argument(help="Pipeline file, e.g. pipelines/paper.toml.")],
     force: Annotated[bool, typer.Option(help="Re-run every stage.")] = False,
+    dry_run: Annotated[
+        bool, typer.Option("--dry-run", help="Say which stages would run and why; run none.")
+    ] = False,
     settings: Annotated[
         list[str] | None,
         typer.Option(
@@ -28,6 +31,14 @@ def pipeline(
     from tactcli.pipeline import report, runner, spec
 
     study = spec.load(path, spec.parse_settings(settings or []))
+    if dry_run:
+        steps = runner.plan(study, force=force)
+        for name, reason in steps:
+            what = "up to date" if reason is None else f"would run: {reason}"
+            out.print(f"[{name}] {what}", markup=False)
+        n = sum(r is not None for _, r in steps)
+        out.print(f"{n} of {len(steps)} stages would run")
+        return
     t0 = time.perf_counter()
     results = runner.run(study, log=lambda m: console.print(m, markup=False), force=force)
     rep = report.write(study, results, time.perf_counter() - t0)

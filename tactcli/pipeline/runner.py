@@ -68,6 +68,30 @@ def _why(stage: Stage, entry: dict[str, Any] | None, deps: dict[str, str]) -> st
     return None
 
 
+def plan(study: Study, force: bool = False) -> list[tuple[str, str | None]]:
+    """What `run` would do, running nothing: each stage's reason to run, or None when it
+    is up to date. A stage that reads an output of a stage that will run runs too."""
+    lock = read_lock(study)
+    remade: dict[str, str] = {}  # output path -> the stage that will write it again
+    steps: list[tuple[str, str | None]] = []
+    for stage in study.stages:
+        by = [(d, remade[d]) for d in stage.deps if d in remade]
+        absent = [d for d in stage.deps if d not in remade and not Path(d).exists()]
+        reason: str | None
+        if force:
+            reason = "forced"
+        elif by:
+            reason = f"input {by[0][0]} is remade by {by[0][1]}"
+        elif absent:
+            reason = f"input {absent[0]} does not exist and no earlier stage makes it"
+        else:
+            reason = _why(stage, lock.get(stage.name), {d: sha256_file(d) for d in stage.deps})
+        if reason is not None:
+            remade.update((o, stage.name) for o in stage.outs)
+        steps.append((stage.name, reason))
+    return steps
+
+
 def run(study: Study, log: Callable[[str], None] = print, force: bool = False) -> list[StageResult]:
     lock = read_lock(study)
     study.data.mkdir(parents=True, exist_ok=True)
