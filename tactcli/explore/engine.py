@@ -247,6 +247,7 @@ def follow(
                 offset[rs] = new
                 tr.moves[gs] += 1
         # Control layer: move along the decided edge (eq. 10); forward model (eq. 12).
+        move = control.exploratory_move(tr.angle_dec[idx, k], params.d_mm)
         if params.forward == "adaptive":
             seen = has_fwd[idx]  # contours with an earlier decision to measure a turn from
             turn = forward.wrap_deg(tr.angle_dec[idx, k] - last_angle[idx])
@@ -263,9 +264,8 @@ def follow(
         elif params.forward == "oracle":
             # The edge's true turn between here and the next decision's position: the
             # best any forward model could predict (a bound, not a model; docs/forward.md).
-            nxt = pos[idx] + control.exploratory_move(tr.angle_dec[idx, k], params.d_mm)
             _, here = source.outline.nearest(pos[idx])
-            _, there = source.outline.nearest(nxt)
+            _, there = source.outline.nearest(pos[idx] + move)
             turn = forward.wrap_deg(there - here)
             p_fwd[idx] = forward.gaussian_shift(
                 dec_belief, a_n, p_n, turn, np.zeros(len(idx)), source.angle_step
@@ -273,7 +273,7 @@ def follow(
         else:
             p_fwd[idx] = control.forward_shift(dec_belief, a_n, p_n, params.shift_classes)
         has_fwd[idx] = True
-        pos[idx] += control.exploratory_move(tr.angle_dec[idx, k], params.d_mm)
+        pos[idx] += move
         last_angle[idx] = tr.angle_dec[idx, k]
         tr.moves[idx] += 1
         tr.n_decisions[idx] += 1

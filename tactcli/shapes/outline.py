@@ -196,14 +196,14 @@ class Polygon(Outline):
 CHUNK = 4  # consecutive segments per bounding circle in `_cluster_distances`
 
 
-def segment_chunks(a: np.ndarray, b: np.ndarray, size: int = CHUNK) -> np.ndarray:
-    """Bounding circles (k, 3: centre x, y, radius) of runs of `size` consecutive
-    segments a -> b: a chunk's segments lie inside its circle, so a point's distance
-    to any of them is at least |p - centre| - radius."""
+def segment_chunks(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Bounding circles (k, 3: centre x, y, radius) of runs of CHUNK consecutive
+    segments a -> b (the runs `_chunk_distance2` scans): a chunk's segments lie inside
+    its circle, so a point's distance to any of them is at least |p - centre| - radius."""
     m = len(a)
-    out = np.empty(((m + size - 1) // size, 3))
-    for j, s in enumerate(range(0, m, size)):
-        ends = np.vstack([a[s : s + size], b[s : s + size]])
+    out = np.empty(((m + CHUNK - 1) // CHUNK, 3))
+    for j, s in enumerate(range(0, m, CHUNK)):
+        ends = np.vstack([a[s : s + CHUNK], b[s : s + CHUNK]])
         c = 0.5 * (ends.min(axis=0) + ends.max(axis=0))
         out[j, :2] = c
         out[j, 2] = np.sqrt(np.max(np.sum((ends - c) ** 2, axis=1)))
