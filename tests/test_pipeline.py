@@ -178,6 +178,13 @@ def test_quick_study_end_to_end_and_skips_unchanged_stages(tmp_path: Path) -> No
     for key in [f"| P{i} |" for i in range(1, 12)]:
         assert key in report
     assert "![Fig. 9" in report and (work / "reports" / "quick" / "fig09_ring.png").exists()
+    # The paper's qualitative conclusions that the quick study's files can test, judged.
+    assert "## The paper's qualitative conclusions" in report
+    judged = [line for line in report.splitlines() if line.startswith("| both strategies")]
+    assert len(judged) == 1 and any(
+        v in judged[0] for v in ("| holds |", "| partly |", "| does not hold |")
+    )
+    assert "of 4 hold on this run." in report  # no live circle or alpha = 1 run in it
     again = subprocess.run(cmd, cwd=work, capture_output=True, text=True, timeout=300)
     assert again.returncode == 0
     assert "[train] up to date" in again.stderr and "runs:" not in again.stderr

@@ -18,6 +18,8 @@ import numpy as np
 
 from tactcli import __version__
 from tactcli.formats import evaluation, exploration
+from tactcli.pipeline import conclusions
+from tactcli.pipeline.conclusions import run_summary
 from tactcli.pipeline.runner import StageResult, read_lock
 from tactcli.pipeline.spec import Study
 
@@ -172,32 +174,12 @@ def benchmark_section(path: Path) -> list[str]:
     return lines
 
 
-def _run_summary(path: Path) -> dict[str, Any]:
-    attrs, g = exploration.read(path)
-    opts = json.loads(attrs["options_json"])
-    m = g["metrics"]
-    return {
-        "shape": attrs.get("shape"),
-        "strategy": opts["strategy"],
-        "alpha": opts["alpha"],
-        "threshold": opts["threshold"],
-        "active": not opts["passive"],
-        "closed": bool(m["closed"][0]),
-        "angle": float(m["angle_error_deg"][0]),
-        "position": float(m["position_error_mm"][0]),
-        "taps": float(m["taps_per_decision"][0]),
-        "lost": json.loads(attrs["lost_reasons"])[0]
-        if isinstance(attrs.get("lost_reasons"), str)
-        else "",
-    }
-
-
 def _live_rows(report: dict[str, Any]) -> dict[str, str]:
     rows = {}
     if report.get("live_circle"):
         parts = []
         for f in report["live_circle"]:
-            r = _run_summary(Path(f))
+            r = run_summary(Path(f))
             parts.append(
                 f"{'active' if r['active'] else 'passive'} θ {r['threshold']:g}: "
                 f"{'completes' if r['closed'] else 'fails'}"
@@ -206,7 +188,7 @@ def _live_rows(report: dict[str, Any]) -> dict[str, str]:
     if report.get("live_shapes"):
         parts = []
         for f in report["live_shapes"]:
-            r = _run_summary(Path(f))
+            r = run_summary(Path(f))
             parts.append(
                 f"{r['shape']}: {'traced' if r['closed'] else 'not closed'} "
                 f"({r['angle']:.1f}°, {r['position']:.2f} mm)"
@@ -215,7 +197,7 @@ def _live_rows(report: dict[str, Any]) -> dict[str, str]:
     if report.get("live_strategies"):
         best: dict[str, tuple[float, float]] = {}
         for f in report["live_strategies"]:
-            r = _run_summary(Path(f))
+            r = run_summary(Path(f))
             if r["alpha"] > 0:
                 cur = best.get(r["strategy"], (np.inf, 0.0))
                 if r["angle"] < cur[0]:
@@ -267,9 +249,9 @@ def write(study: Study, results: list[StageResult], seconds: float) -> Path:
         "Where the numbers differ from the paper's and why: docs/simulator.md (how the "
         "defaults were chosen) and docs/exploration.md.",
         "",
-        "## Figures",
-        "",
     ]
+    lines += conclusions.section(conclusions.check(rep))
+    lines += ["## Figures", ""]
     for fig in rep.get("figures", []):
         rel = os.path.relpath(fig["file"], study.reports)
         lines += [f"### {fig['caption']}", "", f"![{fig['caption']}]({rel})", ""]

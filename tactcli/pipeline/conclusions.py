@@ -1,0 +1,226 @@
+"""The paper's qualitative conclusions, each checked against the study's result files.
+
+The paper ends its results with six claims (active beats passive, ..., the weighted prior
+at alpha = 1 decides from the prior alone). REPORT.md states for each whether it holds
+on this run and the numbers that decide it, so a reader need not infer it from the
+headline table. The tests are written out here, one function each, so that what
+"holds" means is visible and tested; every number is read from the result files.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from tactcli.formats import evaluation, exploration
+
+HOLDS, PARTLY, FAILS = "holds", "partly", "does not hold"
+WIDE_MARGIN = 2.0  # "by a wide margin": the passive error at least this many times the active
+CENTRE_FRACTION = 1 / 3  # "near the centre": within the middle third of the position range
+
+
+@dataclass(frozen=True)
+class Conclusion:
+    claim: str
+    verdict: str  # HOLDS, PARTLY or FAILS
+    evidence: str
+
+
+def run_summary(path: Path) -> dict[str, Any]:
+    """One exploration run's settings, outcome and contour-averaged errors (contour 0)."""
+    attrs, g = exploration.read(path)
+    opts = json.loads(attrs["options_json"])
+    m = g["metrics"]
+    return {
+        "shape": attrs.get("shape"),
+        "strategy": opts["strategy"],
+        "alpha": opts["alpha"],
+        "threshold": opts["threshold"],
+        "active": not opts["passive"],
+        "closed": bool(m["closed"][0]),
+        "angle": float(m["angle_error_deg"][0]),
+        "position": float(m["position_error_mm"][0]),
+        "taps": float(m["taps_per_decision"][0]),
+        "decision_taps": np.asarray(g["runs"]["taps"][0, : int(g["runs"]["n_decisions"][0])]),
+        "decision_belief": np.asarray(g["runs"]["belief"][0, : int(g["runs"]["n_decisions"][0])]),
+        "lost": json.loads(attrs["lost_reasons"])[0]
+        if isinstance(attrs.get("lost_reasons"), str)
+        else "",
+    }
+
+
+def wide_margin(passive: float, active: float) -> bool:
+    """Active perception beats passive by a wide margin (WIDE_MARGIN times or more)."""
+    return bool(passive >= WIDE_MARGIN * active)
+
+
+def near_centre(best_mm: float, positions_mm: np.ndarray) -> bool:
+    """A position lies within the middle CENTRE_FRACTION of the recorded range."""
+    lo, hi = float(np.min(positions_mm)), float(np.max(positions_mm))
+    half = 0.5 * CENTRE_FRACTION * (hi - lo)
+    return bool(abs(best_mm - 0.5 * (lo + hi)) <= half)
+
+
+def improves(best: float, best_se: float, base: float, base_se: float) -> bool:
+    """`best` is below `base` by more than two standard errors of the difference."""
+    return bool(base - best > 2.0 * float(np.hypot(best_se, base_se)))
+
+
+def prior_alone(decision_taps: np.ndarray) -> bool:
+    """Every decision after the first took no tap: it was decided from the prior (eq. 11)."""
+    return bool(len(decision_taps) > 1 and np.all(decision_taps[1:] == 0))
+
+
+def _both(first: bool, second: bool) -> str:
+    return HOLDS if first and second else PARTLY if first or second else FAILS
+
+
+def _active_beats_passive(ev: Any, sweep: dict[str, Any] | None) -> Conclusion:
+    p = float(np.min(ev.modes["passive"].summary["angle_error_deg"]))
+    a = float(np.min(ev.modes["active"].summary["angle_error_deg"]))
+    parts = [f"evaluate {p:.1f}° passive against {a:.1f}° active ({p / a:.1f}x)"]
+    ok = [wide_margin(p, a)]
+    if sweep is not None:
+        cp = float(np.nanmin(sweep["sweep/passive"]["angle_error_deg"]))
+        ca = float(np.nanmin(sweep["sweep/active"]["angle_error_deg"]))
+        parts.append(f"replayed contours {cp:.1f}° against {ca:.1f}° ({cp / ca:.1f}x)")
+        ok.append(wide_margin(cp, ca))
+    verdict = HOLDS if all(ok) else PARTLY if any(ok) else FAILS
+    return Conclusion(
+        "active beats passive by a wide margin",
+        verdict,
+        "best angle errors: " + "; ".join(parts) + f" (a wide margin: {WIDE_MARGIN:g}x or more)",
+    )
+
+
+def _best_near_centre(ev: Any) -> Conclusion:
+    per_pos, _ = ev.modes["passive"].angle_error_by_position(0.5)
+    pos = ev.class_position_mm
+    j = int(np.argmin(per_pos))
+    ends = f"{per_pos[0]:.0f}° and {per_pos[-1]:.0f}° at the ends"
+    return Conclusion(
+        "perception is best near the sensor centre",
+        HOLDS if near_centre(float(pos[j]), pos) else FAILS,
+        f"passive angle error is lowest at position class {pos[j]:+g} mm ({per_pos[j]:.1f}°; "
+        f"{ends}), range {pos.min():+g} to {pos.max():+g} mm (near: its middle third)",
+    )
+
+
+def _needs_active_and_high(runs: list[dict[str, Any]]) -> Conclusion | None:
+    passive = [r for r in runs if not r["active"]]
+    active = [r for r in runs if r["active"]]
+    if not passive or not active:
+        return None
+    high = max(r["threshold"] for r in active)
+    low = min(r["threshold"] for r in active)
+    needs_active = not any(r["closed"] for r in passive) and any(
+        r["closed"] for r in active if r["threshold"] == high
+    )
+    needs_high = low < high and not any(r["closed"] for r in active if r["threshold"] == low)
+    outcome = "; ".join(
+        f"{'active' if r['active'] else 'passive'} θ {r['threshold']:g} "
+        f"{'completes' if r['closed'] else 'fails'}"
+        for r in runs
+    )
+    return Conclusion(
+        "contour following needs active perception and a high threshold",
+        _both(needs_active, needs_high),
+        f"live circle: {outcome}",
+    )
+
+
+def _strategies_improve(sweep: dict[str, Any]) -> Conclusion:
+    parts, ok = [], []
+    for name in ("weighted-prior", "weighted-posterior"):
+        s = sweep[f"sweep/{name}"]
+        err, se = s["angle_error_deg"], s["angle_error_deg_se"]
+        zero = s["alphas"] == 0
+        if not zero.any() or zero.all():
+            continue
+        i0 = np.unravel_index(np.nanargmin(np.where(zero[:, None], err, np.inf)), err.shape)
+        i1 = np.unravel_index(np.nanargmin(np.where(zero[:, None], np.inf, err)), err.shape)
+        better = improves(err[i1], se[i1], err[i0], se[i0])
+        ok.append(better)
+        parts.append(
+            f"{name} {err[i1]:.1f} ± {se[i1]:.2f}° (α {s['alphas'][i1[0]]:g}) against "
+            f"{err[i0]:.1f} ± {se[i0]:.2f}° at α 0"
+        )
+    verdict = HOLDS if ok and all(ok) else PARTLY if any(ok) else FAILS
+    return Conclusion(
+        "both strategies improve on α = 0",
+        verdict,
+        "best angle errors over the sweep: " + "; ".join(parts) + " (by more than 2 SE)",
+    )
+
+
+def _posterior_best(sweep: dict[str, Any]) -> Conclusion:
+    best = {}
+    for name in ("weighted-prior", "weighted-posterior"):
+        s = sweep[f"sweep/{name}"]
+        err = np.where(s["alphas"][:, None] > 0, s["angle_error_deg"], np.inf)
+        i = np.unravel_index(np.argmin(err), err.shape)
+        pos, taps = s["position_error_mm"][i], s["taps_per_decision"][i]
+        best[name] = (float(err[i]), float(pos), float(taps))
+    wpost, wprior = best["weighted-posterior"], best["weighted-prior"]
+    return Conclusion(
+        "the weighted posterior is best overall",
+        HOLDS if wpost[0] < wprior[0] else FAILS,
+        "best angle errors over α > 0: weighted posterior "
+        f"{wpost[0]:.1f}° / {wpost[1]:.2f} mm ({wpost[2]:.1f} taps), weighted prior "
+        f"{wprior[0]:.1f}° / {wprior[1]:.2f} mm ({wprior[2]:.1f} taps)",
+    )
+
+
+def _prior_alone(runs: list[dict[str, Any]]) -> Conclusion | None:
+    ones = [r for r in runs if r["strategy"] == "weighted-prior" and r["alpha"] == 1]
+    if not ones:
+        return None
+    r = ones[0]
+    taps, belief = r["decision_taps"], r["decision_belief"]
+    if len(taps) == 0:
+        return None
+    later = taps[1:]
+    return Conclusion(
+        "weighted prior with α = 1 decides from the prior alone after the first decision",
+        HOLDS if prior_alone(taps) else FAILS,
+        f"live circle, θ {r['threshold']:g}: the first decision took {int(taps[0])} taps "
+        f"(belief {belief[0]:.2f}), the other {len(later)} decisions {int(later.sum())} taps "
+        "in all",
+    )
+
+
+def check(report: dict[str, Any]) -> list[Conclusion]:
+    """The conclusions the study's result files can test (a study without, say, a sweep
+    leaves out the claims that need one)."""
+    out: list[Conclusion | None] = []
+    ev = evaluation.read(Path(report["evaluation"])) if report.get("evaluation") else None
+    sweep = exploration.read(Path(report["sweep"]))[1] if report.get("sweep") else None
+    if ev is not None:
+        out += [_active_beats_passive(ev, sweep), _best_near_centre(ev)]
+    if report.get("live_circle"):
+        out.append(_needs_active_and_high([run_summary(Path(f)) for f in report["live_circle"]]))
+    if sweep is not None:
+        out += [_strategies_improve(sweep), _posterior_best(sweep)]
+    if report.get("live_strategies"):
+        out.append(_prior_alone([run_summary(Path(f)) for f in report["live_strategies"]]))
+    return [c for c in out if c is not None]
+
+
+def section(conclusions: list[Conclusion]) -> list[str]:
+    """REPORT.md's table of the paper's qualitative conclusions."""
+    if not conclusions:
+        return []
+    lines = [
+        "## The paper's qualitative conclusions",
+        "",
+        "| conclusion (paper) | on this run | the numbers |",
+        "|---|---|---|",
+    ]
+    lines += [f"| {c.claim} | {c.verdict} | {c.evidence} |" for c in conclusions]
+    held = sum(c.verdict == HOLDS for c in conclusions)
+    lines += ["", f"{held} of {len(conclusions)} hold on this run.", ""]
+    return lines
