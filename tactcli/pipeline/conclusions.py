@@ -16,7 +16,8 @@ from typing import Any
 
 import numpy as np
 
-from tactcli.formats import evaluation, exploration
+from tactcli.formats import exploration
+from tactcli.formats.evaluation import EvaluationFile
 
 HOLDS, PARTLY, FAILS = "holds", "partly", "does not hold"
 WIDE_MARGIN = 2.0  # "by a wide margin": the passive error at least this many times the active
@@ -35,6 +36,7 @@ def run_summary(path: Path) -> dict[str, Any]:
     attrs, g = exploration.read(path)
     opts = json.loads(attrs["options_json"])
     m = g["metrics"]
+    k = int(g["runs"]["n_decisions"][0])
     return {
         "shape": attrs.get("shape"),
         "strategy": opts["strategy"],
@@ -45,8 +47,8 @@ def run_summary(path: Path) -> dict[str, Any]:
         "angle": float(m["angle_error_deg"][0]),
         "position": float(m["position_error_mm"][0]),
         "taps": float(m["taps_per_decision"][0]),
-        "decision_taps": np.asarray(g["runs"]["taps"][0, : int(g["runs"]["n_decisions"][0])]),
-        "decision_belief": np.asarray(g["runs"]["belief"][0, : int(g["runs"]["n_decisions"][0])]),
+        "decision_taps": np.asarray(g["runs"]["taps"][0, :k]),
+        "decision_belief": np.asarray(g["runs"]["belief"][0, :k]),
         "lost": json.loads(attrs["lost_reasons"])[0]
         if isinstance(attrs.get("lost_reasons"), str)
         else "",
@@ -75,11 +77,20 @@ def prior_alone(decision_taps: np.ndarray) -> bool:
     return bool(len(decision_taps) > 1 and np.all(decision_taps[1:] == 0))
 
 
-def _both(first: bool, second: bool) -> str:
-    return HOLDS if first and second else PARTLY if first or second else FAILS
+def best_over_alpha(table: dict[str, np.ndarray]) -> tuple[int, int]:
+    """A strategy's best sweep cell (alpha index, threshold index) by angle error, over
+    alpha > 0 (its alpha = 0 row is the strategy-free active loop)."""
+    err = np.where(table["alphas"][:, None] > 0, table["angle_error_deg"], np.inf)
+    i, j = np.unravel_index(np.nanargmin(err), err.shape)
+    return int(i), int(j)
 
 
-def _active_beats_passive(ev: Any, sweep: dict[str, Any] | None) -> Conclusion:
+def _verdict(parts: list[bool]) -> str:
+    """HOLDS when every part of a claim holds, PARTLY when some do."""
+    return HOLDS if parts and all(parts) else PARTLY if any(parts) else FAILS
+
+
+def _active_beats_passive(ev: EvaluationFile, sweep: dict[str, Any] | None) -> Conclusion:
     p = float(np.min(ev.modes["passive"].summary["angle_error_deg"]))
     a = float(np.min(ev.modes["active"].summary["angle_error_deg"]))
     parts = [f"evaluate {p:.1f}° passive against {a:.1f}° active ({p / a:.1f}x)"]
@@ -89,15 +100,14 @@ def _active_beats_passive(ev: Any, sweep: dict[str, Any] | None) -> Conclusion:
         ca = float(np.nanmin(sweep["sweep/active"]["angle_error_deg"]))
         parts.append(f"replayed contours {cp:.1f}° against {ca:.1f}° ({cp / ca:.1f}x)")
         ok.append(wide_margin(cp, ca))
-    verdict = HOLDS if all(ok) else PARTLY if any(ok) else FAILS
     return Conclusion(
         "active beats passive by a wide margin",
-        verdict,
+        _verdict(ok),
         "best angle errors: " + "; ".join(parts) + f" (a wide margin: {WIDE_MARGIN:g}x or more)",
     )
 
 
-def _best_near_centre(ev: Any) -> Conclusion:
+def _best_near_centre(ev: EvaluationFile) -> Conclusion:
     per_pos, _ = ev.modes["passive"].angle_error_by_position(0.5)
     pos = ev.class_position_mm
     j = int(np.argmin(per_pos))
@@ -128,7 +138,7 @@ def _needs_active_and_high(runs: list[dict[str, Any]]) -> Conclusion | None:
     )
     return Conclusion(
         "contour following needs active perception and a high threshold",
-        _both(needs_active, needs_high),
+        _verdict([needs_active, needs_high]),
         f"live circle: {outcome}",
     )
 
@@ -142,17 +152,15 @@ def _strategies_improve(sweep: dict[str, Any]) -> Conclusion:
         if not zero.any() or zero.all():
             continue
         i0 = np.unravel_index(np.nanargmin(np.where(zero[:, None], err, np.inf)), err.shape)
-        i1 = np.unravel_index(np.nanargmin(np.where(zero[:, None], np.inf, err)), err.shape)
-        better = improves(err[i1], se[i1], err[i0], se[i0])
-        ok.append(better)
+        i1 = best_over_alpha(s)
+        ok.append(improves(err[i1], se[i1], err[i0], se[i0]))
         parts.append(
             f"{name} {err[i1]:.1f} ± {se[i1]:.2f}° (α {s['alphas'][i1[0]]:g}) against "
             f"{err[i0]:.1f} ± {se[i0]:.2f}° at α 0"
         )
-    verdict = HOLDS if ok and all(ok) else PARTLY if any(ok) else FAILS
     return Conclusion(
         "both strategies improve on α = 0",
-        verdict,
+        _verdict(ok),
         "best angle errors over the sweep: " + "; ".join(parts) + " (by more than 2 SE)",
     )
 
@@ -161,10 +169,11 @@ def _posterior_best(sweep: dict[str, Any]) -> Conclusion:
     best = {}
     for name in ("weighted-prior", "weighted-posterior"):
         s = sweep[f"sweep/{name}"]
-        err = np.where(s["alphas"][:, None] > 0, s["angle_error_deg"], np.inf)
-        i = np.unravel_index(np.argmin(err), err.shape)
-        pos, taps = s["position_error_mm"][i], s["taps_per_decision"][i]
-        best[name] = (float(err[i]), float(pos), float(taps))
+        i = best_over_alpha(s)
+        err, pos, taps = (
+            s[k][i] for k in ("angle_error_deg", "position_error_mm", "taps_per_decision")
+        )
+        best[name] = (float(err), float(pos), float(taps))
     wpost, wprior = best["weighted-posterior"], best["weighted-prior"]
     return Conclusion(
         "the weighted posterior is best overall",
@@ -193,20 +202,23 @@ def _prior_alone(runs: list[dict[str, Any]]) -> Conclusion | None:
     )
 
 
-def check(report: dict[str, Any]) -> list[Conclusion]:
-    """The conclusions the study's result files can test (a study without, say, a sweep
-    leaves out the claims that need one)."""
+def check(
+    ev: EvaluationFile | None,
+    sweep: dict[str, Any] | None,
+    live: dict[str, list[dict[str, Any]]],
+) -> list[Conclusion]:
+    """The conclusions a study's results can test: its evaluation, its sweep's tables and
+    its live runs (`run_summary`s under the report's keys, e.g. "live_circle"). A study
+    without, say, a sweep leaves out the claims that need one."""
     out: list[Conclusion | None] = []
-    ev = evaluation.read(Path(report["evaluation"])) if report.get("evaluation") else None
-    sweep = exploration.read(Path(report["sweep"]))[1] if report.get("sweep") else None
     if ev is not None:
         out += [_active_beats_passive(ev, sweep), _best_near_centre(ev)]
-    if report.get("live_circle"):
-        out.append(_needs_active_and_high([run_summary(Path(f)) for f in report["live_circle"]]))
+    if live.get("live_circle"):
+        out.append(_needs_active_and_high(live["live_circle"]))
     if sweep is not None:
         out += [_strategies_improve(sweep), _posterior_best(sweep)]
-    if report.get("live_strategies"):
-        out.append(_prior_alone([run_summary(Path(f)) for f in report["live_strategies"]]))
+    if live.get("live_strategies"):
+        out.append(_prior_alone(live["live_strategies"]))
     return [c for c in out if c is not None]
 
 

@@ -41,8 +41,7 @@ PAPER = {
 }
 
 
-def _evaluation_rows(path: Path) -> dict[str, str]:
-    ev = evaluation.read(path)
+def _evaluation_rows(ev: evaluation.EvaluationFile) -> dict[str, str]:
     p, a = ev.modes["passive"], ev.modes["active"]
     # Pooled as the ring figure is: one threshold leaves too few trials per class.
     per_pos, trials = p.angle_error_by_position(0.5)
@@ -74,8 +73,7 @@ def _evaluation_rows(path: Path) -> dict[str, str]:
     return rows
 
 
-def _sweep_rows(path: Path) -> dict[str, str]:
-    attrs, g = exploration.read(path)
+def _sweep_rows(attrs: dict[str, Any], g: dict[str, dict[str, np.ndarray]]) -> dict[str, str]:
     contours = json.loads(attrs["options_json"]).get("contours", "?")
     seconds = attrs.get("sweep_seconds")
     rows = {}
@@ -86,8 +84,7 @@ def _sweep_rows(path: Path) -> dict[str, str]:
         )
     for key, name in (("P7", "weighted-prior"), ("P8", "weighted-posterior")):
         s = g[f"sweep/{name}"]
-        err = np.where(s["alphas"][:, None] > 0, s["angle_error_deg"], np.inf)  # alpha 0 = none
-        i, j = np.unravel_index(np.argmin(err), err.shape)
+        i, j = conclusions.best_over_alpha(s)
         rows[key] = (
             f"{s['angle_error_deg'][i, j]:.1f}° / {s['position_error_mm'][i, j]:.2f} mm "
             f"({s['taps_per_decision'][i, j]:.1f} taps; α {s['alphas'][i]:g}, "
@@ -174,30 +171,27 @@ def benchmark_section(path: Path) -> list[str]:
     return lines
 
 
-def _live_rows(report: dict[str, Any]) -> dict[str, str]:
+def _live_rows(live: dict[str, list[dict[str, Any]]]) -> dict[str, str]:
     rows = {}
-    if report.get("live_circle"):
+    if live.get("live_circle"):
         parts = []
-        for f in report["live_circle"]:
-            r = run_summary(Path(f))
+        for r in live["live_circle"]:
             parts.append(
                 f"{'active' if r['active'] else 'passive'} θ {r['threshold']:g}: "
                 f"{'completes' if r['closed'] else 'fails'}"
             )
         rows["P9"] = "; ".join(parts)
-    if report.get("live_shapes"):
+    if live.get("live_shapes"):
         parts = []
-        for f in report["live_shapes"]:
-            r = run_summary(Path(f))
+        for r in live["live_shapes"]:
             parts.append(
                 f"{r['shape']}: {'traced' if r['closed'] else 'not closed'} "
                 f"({r['angle']:.1f}°, {r['position']:.2f} mm)"
             )
         rows["P10"] = "; ".join(parts)
-    if report.get("live_strategies"):
+    if live.get("live_strategies"):
         best: dict[str, tuple[float, float]] = {}
-        for f in report["live_strategies"]:
-            r = run_summary(Path(f))
+        for r in live["live_strategies"]:
             if r["alpha"] > 0:
                 cur = best.get(r["strategy"], (np.inf, 0.0))
                 if r["angle"] < cur[0]:
@@ -208,12 +202,19 @@ def _live_rows(report: dict[str, Any]) -> dict[str, str]:
 
 def write(study: Study, results: list[StageResult], seconds: float) -> Path:
     rep = study.report
+    # Each result file is read once, for the headline table and the conclusions alike.
+    ev = evaluation.read(Path(rep["evaluation"])) if rep.get("evaluation") else None
+    sweep = exploration.read(Path(rep["sweep"])) if rep.get("sweep") else None
+    live = {
+        key: [run_summary(Path(f)) for f in rep.get(key) or []]
+        for key in ("live_circle", "live_shapes", "live_strategies")
+    }
     measured: dict[str, str] = {}
-    if rep.get("evaluation"):
-        measured.update(_evaluation_rows(Path(rep["evaluation"])))
-    if rep.get("sweep"):
-        measured.update(_sweep_rows(Path(rep["sweep"])))
-    measured.update(_live_rows(rep))
+    if ev is not None:
+        measured.update(_evaluation_rows(ev))
+    if sweep is not None:
+        measured.update(_sweep_rows(*sweep))
+    measured.update(_live_rows(live))
     lock = read_lock(study)
     import h5py
     import matplotlib
@@ -250,7 +251,9 @@ def write(study: Study, results: list[StageResult], seconds: float) -> Path:
         "defaults were chosen) and docs/exploration.md.",
         "",
     ]
-    lines += conclusions.section(conclusions.check(rep))
+    lines += conclusions.section(
+        conclusions.check(ev, sweep[1] if sweep is not None else None, live)
+    )
     lines += ["## Figures", ""]
     for fig in rep.get("figures", []):
         rel = os.path.relpath(fig["file"], study.reports)
