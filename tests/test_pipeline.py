@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import shutil
 import subprocess
 import sys
@@ -12,7 +13,7 @@ import pytest
 from typer.testing import CliRunner
 
 from tactcli.cli import app
-from tactcli.pipeline import spec
+from tactcli.pipeline import fingerprint, spec
 
 runner = CliRunner()
 ROOT = Path(__file__).resolve().parents[1]
@@ -166,6 +167,23 @@ def test_pipeline_params_are_filled_in_and_overridden(tmp_path: Path) -> None:
     assert res.exit_code == 2 and "unknown {name}" in res.stderr, res.stderr
 
 
+def test_source_hash_changes_with_any_module(tmp_path: Path) -> None:
+    pkg = tmp_path / "pkg"
+    (pkg / "sensor").mkdir(parents=True)
+    (pkg / "__init__.py").write_text("")
+    (pkg / "sensor" / "simulator.py").write_text("GAIN = 1.0\n")
+    before = fingerprint.source_hash(pkg)
+    assert fingerprint.source_hash(pkg) == before
+    (pkg / "sensor" / "simulator.py").write_text("GAIN = 2.0\n")
+    changed = fingerprint.source_hash(pkg)
+    assert changed != before
+    (pkg / "sensor" / "simulator.py").rename(pkg / "sensor" / "sim.py")
+    assert fingerprint.source_hash(pkg) not in (before, changed)  # a rename counts too
+    assert fingerprint.source_hash(fingerprint.PACKAGE_ROOT) == (
+        fingerprint.code_fingerprint()["source_sha256"]
+    )
+
+
 def test_quick_study_end_to_end_and_skips_unchanged_stages(tmp_path: Path) -> None:
     """`make reproduce QUICK=1`'s pipeline, run as a subprocess in a scratch copy."""
     work = tmp_path / "w"
@@ -188,6 +206,25 @@ def test_quick_study_end_to_end_and_skips_unchanged_stages(tmp_path: Path) -> No
     again = subprocess.run(cmd, cwd=work, capture_output=True, text=True, timeout=300)
     assert again.returncode == 0
     assert "[train] up to date" in again.stderr and "runs:" not in again.stderr
+    # A lock written by other code (another source hash, or another version) is stale:
+    # the stages it covers run again, whatever their commands and inputs say.
+    lock_file = work / "reports" / "quick" / "pipeline.lock.json"
+    lock = json.loads(lock_file.read_text())
+    assert lock["train"]["code"] == fingerprint.code_fingerprint()
+    lock["train"]["code"]["source_sha256"] = "0" * 64
+    lock["evaluate"]["code"]["version"] = "0.0.1"
+    lock_file.write_text(json.dumps(lock))
+    stale = subprocess.run([*cmd, "--dry-run"], cwd=work, capture_output=True, text=True)
+    assert "[train] would run: tactcli's code changed" in stale.stdout, stale.stdout
+    assert "[evaluate] would run: input data/quick/model.h5 is remade by train" in stale.stdout
+    assert "[collect-train] up to date" in stale.stdout
+    lock["evaluate"]["code"] = fingerprint.code_fingerprint()
+    lock["train"]["code"] = {**fingerprint.code_fingerprint(), "version": "0.0.1"}
+    lock_file.write_text(json.dumps(lock))
+    stale = subprocess.run([*cmd, "--dry-run"], cwd=work, capture_output=True, text=True)
+    assert "[train] would run: tactcli's version changed (0.0.1 -> " in stale.stdout
+    lock["train"]["code"] = fingerprint.code_fingerprint()
+    lock_file.write_text(json.dumps(lock))
     (work / "data" / "quick" / "evaluation.h5").unlink()
     third = subprocess.run(cmd, cwd=work, capture_output=True, text=True, timeout=300)
     assert "[evaluate] runs: output data/quick/evaluation.h5 is missing" in third.stderr

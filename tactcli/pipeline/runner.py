@@ -1,7 +1,8 @@
-"""Run a study's stages in order, skipping those whose command and inputs are unchanged.
+"""Run a study's stages in order, skipping those whose command, inputs and code are unchanged.
 
-Each stage's command, input hashes and time are kept in `<reports>/pipeline.lock.json`
-(like DVC's lock file), so a re-run says why a stage ran again.
+Each stage's command, input hashes, the code that ran it (tactcli's version and a hash of
+its source) and its time are kept in `<reports>/pipeline.lock.json` (like DVC's lock
+file), so a re-run says why a stage ran again.
 """
 
 from __future__ import annotations
@@ -19,6 +20,7 @@ from typing import Any
 
 from tactcli.errors import RunError
 from tactcli.formats.common import sha256_file
+from tactcli.pipeline.fingerprint import code_fingerprint
 from tactcli.pipeline.spec import Stage, Study
 
 
@@ -62,6 +64,12 @@ def _why(stage: Stage, entry: dict[str, Any] | None, deps: dict[str, str]) -> st
         return f"output {missing[0]} is missing"
     if entry.get("run") != stage.run:
         return "its command changed"
+    code = code_fingerprint()
+    was = entry.get("code") or {}
+    if was.get("version") != code["version"]:
+        return f"tactcli's version changed ({was.get('version', 'unknown')} -> {code['version']})"
+    if was.get("source_sha256") != code["source_sha256"]:
+        return "tactcli's code changed"
     for d, h in deps.items():
         if entry.get("deps", {}).get(d) != h:
             return f"input {d} changed"
@@ -128,6 +136,7 @@ def run(study: Study, log: Callable[[str], None] = print, force: bool = False) -
             "run": stage.run,
             "deps": deps,
             "outs": stage.outs,
+            "code": code_fingerprint(),
             "seconds": took,
             "finished_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
         }
