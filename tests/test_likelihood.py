@@ -82,6 +82,61 @@ def test_model_file_round_trip(small_data: dict[str, Path], tmp_path: Path) -> N
     np.testing.assert_allclose(ll, m2.log_likelihood(ds.taps[:50]))
 
 
+def test_evidence_normalisations_differ_exactly_by_their_scale(
+    small_data: dict[str, Path], tmp_path: Path
+) -> None:
+    """Eq. 2 as printed (mean), taxels summed, and everything summed: one log table, and
+    log-likelihoods in the ratio 1 : N_taxels : N_samples * N_taxels; the file keeps it."""
+    ds = dataset.read(small_data["train"])
+    lls = {}
+    for ev in lk.Evidence:
+        res = runner.invoke(
+            app,
+            ["train", str(small_data["train"]), "--out", str(tmp_path / f"{ev.value}.h5")]
+            + ["--evidence", ev.value],
+        )
+        assert res.exit_code == 0, res.output
+        assert "evidence (eq. 2)" in res.stdout and f" {ev.value} " in res.stdout
+        m = HistogramModel.load(tmp_path / f"{ev.value}.h5")
+        assert m.evidence is ev
+        with h5py.File(tmp_path / f"{ev.value}.h5") as f:
+            assert f.attrs["evidence"] == ev.value
+        lls[ev] = (m.log_likelihood(ds.taps[:40]), m.log_likelihood(ds.taps[:3]))
+    s_n, k_n = ds.taps.shape[1], ds.taps.shape[2]
+    for few in (0, 1):  # the batched product and the few-tap path alike
+        mean = lls[lk.Evidence.mean][few]
+        np.testing.assert_allclose(lls[lk.Evidence.taxel_sum][few], k_n * mean, rtol=1e-12)
+        np.testing.assert_allclose(lls[lk.Evidence.sum][few], s_n * k_n * mean, rtol=1e-12)
+    # A tap's own class wins in the same place under every normalisation.
+    assert (lls[lk.Evidence.mean][0].argmax(1) == lls[lk.Evidence.sum][0].argmax(1)).all()
+    res = runner.invoke(
+        app,
+        ["train", str(small_data["train"]), "--out", str(tmp_path / "x.h5")]
+        + ["--evidence", "median"],
+    )
+    assert res.exit_code == 2 and "median" in res.output
+
+
+def test_model_without_an_evidence_attribute_reads_as_printed(
+    small_data: dict[str, Path], tmp_path: Path
+) -> None:
+    """Files written before the normalisation was stored use eq. 2 as printed; a file
+    with an unknown one is refused on open, the field named."""
+    old = _copy_and(
+        small_data["model"], tmp_path / "old.h5", lambda f: f.attrs.__delitem__("evidence")
+    )
+    assert HistogramModel.load(old).evidence is lk.Evidence.mean
+    bad = _copy_and(
+        small_data["model"], tmp_path / "bad.h5", lambda f: f.attrs.__setitem__("evidence", "x")
+    )
+    res = runner.invoke(
+        app,
+        ["evaluate", str(small_data["test"]), "--model", str(bad), "--trials", "5"]
+        + ["--out", str(tmp_path / "ev.h5")],
+    )
+    assert res.exit_code == 2 and "attribute evidence" in res.stderr, res.output
+
+
 def test_train_on_another_grid_and_sensor_shape(tmp_path: Path) -> None:
     """Any schema-conforming file works: 2 angles x 3 positions, 4 taxels, 10 samples."""
     from .test_dataset_format import toy

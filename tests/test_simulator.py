@@ -86,3 +86,30 @@ def test_sample_noise_matches_its_parameter() -> None:
     taps = row(sim, 0.0, np.full(50, 9.0)).astype(float)  # air: offset plus noise only
     sd = taps.std(axis=(0, 1)).mean()
     assert 1.8 < sd < 2.2
+
+
+def test_force_control_presses_a_partial_contact_deeper_to_the_same_force() -> None:
+    """Sec. 3.2's pressure feedback: the z axis stops at the flat press's force, so a tap
+    over the edge goes deeper than a full contact, never past the travel limit."""
+    sim = TapSimulator(SimConfig(press_control="force", max_depth_mm=5.0))
+    c = sim.cfg
+    edge = CIRCLE.edge_point(0.0)
+    n = np.radians(-90.0)
+    positions = np.array([-8.0, 0.0, 3.0, 5.0, 20.0])  # full contact .. far in the air
+    xy = edge + positions[:, None] * np.array([np.cos(n), np.sin(n)])
+    pts = xy[:, None, :] + sim.footprint[None]
+    sd = CIRCLE.signed_distance(pts)
+    inside = sd < 0
+    load = np.where(inside, 1.0 + c.edge_gain * np.exp(np.minimum(sd, 0) / c.edge_length_mm), 0)
+    depth = sim.force_depth(load, inside)
+    assert depth[0] == pytest.approx(c.press_depth_mm, abs=1e-3)  # flat: the nominal press
+    assert c.press_depth_mm < depth[2] < depth[3] <= c.max_depth_mm  # less contact, deeper
+    assert depth[-1] == c.max_depth_mm  # nothing to push against: the travel limit
+    for i in (1, 2):  # below the limit the load is exactly the target force
+        w = load[i] * sim.area
+        force = np.sum(w * np.maximum(depth[i] - sim.height, 0.0))
+        assert force == pytest.approx(sim.target_force, rel=1e-9)
+    flat = TapSimulator(SimConfig())
+    assert flat.target_force == pytest.approx(sim.target_force)
+    with pytest.raises(ValueError, match="press_control"):
+        TapSimulator(SimConfig(press_control="speed"))

@@ -9,7 +9,8 @@ import typer
 from rich.table import Table
 
 from tactcli.cli.common import console, handle_errors, out
-from tactcli.perception.model import DEFAULT_BINS, DEFAULT_EPSILON
+from tactcli.perception.likelihood import Evidence
+from tactcli.perception.model import DEFAULT_BINS, DEFAULT_EPSILON, DEFAULT_EVIDENCE
 from tactcli.train.run import TrainConfig, run
 
 
@@ -30,10 +31,17 @@ def train(
     test: Annotated[
         Path | None, typer.Option(help="Also score single taps of this dataset.")
     ] = None,
+    evidence: Annotated[
+        Evidence,
+        typer.Option(
+            help="Eq. 2's normalisation: mean (as printed), taxel-sum (taxels summed, "
+            "samples averaged) or sum (docs/evidence.md)."
+        ),
+    ] = DEFAULT_EVIDENCE,
     force: Annotated[bool, typer.Option(help="Overwrite an existing output.")] = False,
 ) -> None:
     """Fit per-class, per-taxel histograms and write a model file."""
-    cfg = TrainConfig(dataset, out_path, bins, epsilon, vmin, vmax, test, force)
+    cfg = TrainConfig(dataset, out_path, bins, epsilon, vmin, vmax, test, force, evidence)
     with console.status("fitting histograms"):
         r = run(cfg)
     m = r.model
@@ -43,6 +51,7 @@ def train(
         "taxels x bins", f"{m.n_taxels} x {m.n_bins}  (edges {m.edges[0]:g}..{m.edges[-1]:g})"
     )
     t.add_row("epsilon", f"{m.epsilon:g}")
+    t.add_row("evidence (eq. 2)", m.evidence.value)
     t.add_row(
         "single-tap MAP accuracy (train)",
         f"{100 * r.train_accuracy:.1f} %, angle error {r.train_angle_error_deg:.1f} deg",

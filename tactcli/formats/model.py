@@ -24,6 +24,11 @@ class ModelFile:
     epsilon: float
     counts: np.ndarray | None = None  # (n_angles, n_positions, n_taxels, n_bins) h_kn(b)
     attrs: dict[str, Any] = field(default_factory=dict)
+    #: eq. 2's normalisation (docs/evidence.md); files from before it was stored are "mean"
+    evidence: str = "mean"
+
+
+EVIDENCE_CHOICES = ("mean", "taxel-sum", "sum")
 
 
 def write(path: str | Path, m: ModelFile) -> None:
@@ -31,6 +36,7 @@ def write(path: str | Path, m: ModelFile) -> None:
         f.attrs["tactcli_format"] = FORMAT
         f.attrs["format_version"] = VERSION
         f.attrs["epsilon"] = float(m.epsilon)
+        f.attrs["evidence"] = m.evidence
         write_attrs(f, m.attrs)
         d = f.create_dataset(
             "log_likelihood",
@@ -68,6 +74,12 @@ def read(path: str | Path) -> ModelFile:
             raise FormatError(f"{Path(path).name}: 'bin_edges' must increase strictly")
         counts = read_array(f, "counts", ndim=4, kind="iu") if "counts" in f else None
         attrs = {k: (v.decode() if isinstance(v, bytes) else v) for k, v in f.attrs.items()}
+        evidence = str(attrs.get("evidence", "mean"))
+        if evidence not in EVIDENCE_CHOICES:
+            raise FormatError(
+                f"{Path(path).name}: attribute evidence is {evidence!r}; "
+                f"it must be one of {', '.join(EVIDENCE_CHOICES)}"
+            )
         return ModelFile(
             log_likelihood=ll.astype(np.float64),
             bin_edges=edges.astype(np.float64),
@@ -76,4 +88,5 @@ def read(path: str | Path) -> ModelFile:
             epsilon=attr_float(f, "epsilon"),
             counts=counts,
             attrs=attrs,
+            evidence=evidence,
         )

@@ -1,15 +1,39 @@
 """The histogram measurement model (paper Sec. 3.4.2, eqs. 1-2).
 
 Classes are flat indices c = angle_class * n_positions + position_class.
+
+How much one tap's log-likelihood weighs (docs/evidence.md): eq. 2 as printed is the
+mean over samples and taxels (`mean`); `taxel-sum` sums the taxels' terms and averages
+the samples (12 x eq. 2 for the iCub fingertip); `sum` sums both, the full i.i.d. joint
+likelihood (1,200 x eq. 2).
 """
 
 from __future__ import annotations
+
+from enum import StrEnum
 
 import numpy as np
 from numpy.typing import NDArray
 
 F64 = NDArray[np.float64]
 I64 = NDArray[np.int64]
+
+
+class Evidence(StrEnum):
+    """The normalisation of eq. 2: what one tap's log-likelihood is divided by."""
+
+    mean = "mean"  # eq. 2 as printed: / (N_samples * N_taxels)
+    taxel_sum = "taxel-sum"  # taxels summed, samples averaged: / N_samples
+    sum = "sum"  # every sample and taxel summed: / 1
+
+
+def evidence_divisor(evidence: Evidence, n_samples: int, n_taxels: int) -> int:
+    """The divisor of eq. 2's double sum under each normalisation."""
+    if evidence is Evidence.mean:
+        return n_samples * n_taxels
+    if evidence is Evidence.taxel_sum:
+        return n_samples
+    return 1
 
 
 def uniform_bin_edges(lo: float, hi: float, n_bins: int) -> F64:
@@ -59,11 +83,14 @@ def log_probabilities(counts: I64, epsilon: float) -> F64:
     return np.asarray(np.log(h + epsilon) - np.log(total))
 
 
-def log_likelihood(taps: NDArray[np.generic], log_p: F64, edges: F64) -> F64:
+def log_likelihood(
+    taps: NDArray[np.generic], log_p: F64, edges: F64, evidence: Evidence = Evidence.mean
+) -> F64:
     """log P(z|c) of eq. 2 for each tap and class (n_taps, n_classes).
 
-    The mean over samples and taxels of log P_k(s_k(j)|c), computed as each tap's
-    bin counts times the log table: one matrix product for all classes.
+    The sum over samples and taxels of log P_k(s_k(j)|c) divided as `evidence` says
+    (eq. 2 as printed: the mean), computed as each tap's bin counts times the log table:
+    one matrix product for all classes.
     """
     n, s, k = taps.shape
     counts = tap_bin_counts(taps, edges).reshape(n, -1).astype(np.float64)
@@ -73,10 +100,12 @@ def log_likelihood(taps: NDArray[np.generic], log_p: F64, edges: F64) -> F64:
             f"taps give {k} taxels x {len(edges) - 1} bins but the model has "
             f"{log_p.shape[1]} x {log_p.shape[2]}"
         )
-    return np.asarray((counts @ table.T) / (s * k))
+    return np.asarray((counts @ table.T) / evidence_divisor(evidence, s, k))
 
 
-def log_likelihood_few(taps: NDArray[np.generic], table_t: F64, edges: F64) -> F64:
+def log_likelihood_few(
+    taps: NDArray[np.generic], table_t: F64, edges: F64, evidence: Evidence = Evidence.mean
+) -> F64:
     """Eq. 2 for a few taps (live perception), from the transposed log table
     (n_taxels * n_bins, n_classes): a tap fills at most n_samples of its taxel-bins, so
     only those rows are summed. Equals `log_likelihood`."""
@@ -91,4 +120,4 @@ def log_likelihood_few(taps: NDArray[np.generic], table_t: F64, edges: F64) -> F
     for i in range(n):
         nz = np.flatnonzero(counts[i])
         out[i] = counts[i, nz].astype(np.float64) @ table_t[nz]
-    return np.asarray(out / (s * k))
+    return np.asarray(out / evidence_divisor(evidence, s, k))

@@ -13,6 +13,7 @@ from tactcli.perception import likelihood as lk
 
 DEFAULT_BINS = 100
 DEFAULT_EPSILON = 0.01
+DEFAULT_EVIDENCE = lk.Evidence.mean  # eq. 2 as printed; docs/evidence.md
 FEW_TAPS = 16  # up to this many taps at once, eq. 2 sums only the bins they fill
 
 
@@ -26,6 +27,7 @@ class HistogramModel:
     class_position_mm: NDArray[np.float64]
     epsilon: float
     counts: NDArray[np.int64] | None = None
+    evidence: lk.Evidence = DEFAULT_EVIDENCE  # eq. 2's normalisation
     #: log_p as (n_taxels * n_bins, n_classes), built on the first live tap
     _table_t: NDArray[np.float64] | None = field(default=None, repr=False, compare=False)
 
@@ -60,6 +62,7 @@ class HistogramModel:
         n_bins: int = DEFAULT_BINS,
         epsilon: float = DEFAULT_EPSILON,
         value_range: tuple[float, float] | None = None,
+        evidence: lk.Evidence = DEFAULT_EVIDENCE,
     ) -> HistogramModel:
         """Fit eq. 1 on training taps; bins span the data's range unless `value_range` is given."""
         lo, hi = value_range if value_range else (float(taps.min()), float(taps.max()))
@@ -76,6 +79,7 @@ class HistogramModel:
             class_position_mm=np.asarray(class_position_mm, dtype=np.float64),
             epsilon=float(epsilon),
             counts=counts.reshape(n_a, n_p, k, n_bins),
+            evidence=lk.Evidence(evidence),
         )
 
     def log_likelihood(self, taps: NDArray[np.generic]) -> NDArray[np.float64]:
@@ -83,9 +87,12 @@ class HistogramModel:
         if len(taps) <= FEW_TAPS:
             if self._table_t is None:
                 self._table_t = np.ascontiguousarray(self.log_p.reshape(self.n_classes, -1).T)
-            return lk.log_likelihood_few(taps, self._table_t, self.edges)
+            return lk.log_likelihood_few(taps, self._table_t, self.edges, self.evidence)
         return lk.log_likelihood(
-            taps, self.log_p.reshape(self.n_classes, *self.log_p.shape[2:]), self.edges
+            taps,
+            self.log_p.reshape(self.n_classes, *self.log_p.shape[2:]),
+            self.edges,
+            self.evidence,
         )
 
     def save(self, path: str | Path, attrs: dict[str, Any] | None = None) -> None:
@@ -101,6 +108,7 @@ class HistogramModel:
                 self.epsilon,
                 self.counts,
                 attrs or {},
+                self.evidence.value,
             ),
         )
 
@@ -116,4 +124,5 @@ class HistogramModel:
             m.class_position_mm,
             m.epsilon,
             m.counts,
+            lk.Evidence(m.evidence),
         )

@@ -54,6 +54,11 @@ class SimConfig:
     hold_s: float = 1.4
     release_s: float = 0.2
     press_depth_mm: float = 2.0  # nominal indentation of the pad's lowest point
+    # "depth": every tap goes to press_depth_mm. "force": the z axis stops when the load
+    # reaches that of a flat full-contact press to press_depth_mm (the paper's pressure
+    # feedback, Sec. 3.2), so a partial contact presses deeper, up to max_depth_mm.
+    press_control: str = "depth"
+    max_depth_mm: float = 5.0
     # Mechanics
     stiffness_counts_per_mm: float = 70.0  # E: output counts per mm of indentation
     edge_gain: float = 1.5  # kappa: extra pressure at the edge line
@@ -141,7 +146,10 @@ class TapSimulator:
         world = pts @ rot.T
         z = world[:, 2]
         h = z - z.min()
-        reach = c.press_depth_mm + 6 * c.z_repeatability_mm + 4 * c.run_depth_offset_mm + 0.5
+        if c.press_control not in ("depth", "force"):
+            raise ValueError(f"press_control {c.press_control!r} is not 'depth' or 'force'")
+        deepest = max(c.press_depth_mm, c.max_depth_mm if c.press_control == "force" else 0.0)
+        reach = deepest + 6 * c.z_repeatability_mm + 4 * c.run_depth_offset_mm + 0.5
         keep = h < reach
         centre = np.array([c.centre_mm[0], 0.0, c.centre_mm[1]]) @ rot.T
         #: Skin points that can touch: x-y offsets from position 0 (G, 2) and heights (G,)
@@ -150,6 +158,9 @@ class TapSimulator:
         self.area = area[keep]
         self.weights = self._taxel_weights(world[keep], rot)  # (G, K)
         self.profile = press_profile(c)
+        # The force of a flat full-contact press to the nominal depth: the force target.
+        flat_load = np.maximum(c.press_depth_mm - self.height, 0.0) * self.area
+        self.target_force = float(flat_load.sum())
         self.active_samples = np.flatnonzero(self.profile > 0)
         rng = np.random.default_rng([c.sensor_seed, 7])
         k = fingertip.N_TAXELS
@@ -212,6 +223,9 @@ class TapSimulator:
         )
         out = np.zeros((len(xy), c.n_samples, fingertip.N_TAXELS))
         prof = self.profile[self.active_samples]
+        if c.press_control == "force":
+            depth_mm = depth_mm + self.force_depth(load, inside) - c.press_depth_mm
+            depth_mm = np.maximum(depth_mm, 0.0)
         for i in range(len(xy)):
             touching = np.flatnonzero(inside[i] & (self.height < depth_mm[i]))
             if touching.size == 0:
@@ -220,6 +234,25 @@ class TapSimulator:
             wk = self.weights[touching] * load[i, touching, None]
             out[i, self.active_samples] = indent @ wk
         return out * c.stiffness_counts_per_mm
+
+    def force_depth(self, load: np.ndarray, inside: np.ndarray) -> np.ndarray:
+        """Depth (n,) at which each tap's load reaches the flat press's force, capped at
+        `max_depth_mm`: F(delta) = sum_u w_u max(0, delta - h_u) is piecewise linear, so
+        the crossing is found exactly on the sorted heights."""
+        c = self.cfg
+        out = np.full(len(load), c.max_depth_mm)
+        order = np.argsort(self.height)
+        h = self.height[order]
+        for i in range(len(load)):
+            w = np.where(inside[i, order], load[i, order] * self.area[order], 0.0)
+            cw = np.cumsum(w)
+            cwh = np.cumsum(w * h)
+            # force at each breakpoint delta = h[j]: sum over u < j of w_u (h[j] - h_u)
+            f_at = cw * np.append(h[1:], h[-1] + 1e6) - cwh
+            j = int(np.searchsorted(f_at, self.target_force))
+            if j < len(h) and cw[j] > 0:
+                out[i] = min((self.target_force + cwh[j]) / cw[j], c.max_depth_mm)
+        return out
 
     def simulate(
         self,

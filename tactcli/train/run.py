@@ -10,7 +10,13 @@ import numpy as np
 from tactcli.errors import FormatError, IncompatibleError, UsageError
 from tactcli.formats import dataset
 from tactcli.formats.common import check_output, provenance_attrs
-from tactcli.perception.model import DEFAULT_BINS, DEFAULT_EPSILON, HistogramModel
+from tactcli.perception.likelihood import Evidence
+from tactcli.perception.model import (
+    DEFAULT_BINS,
+    DEFAULT_EPSILON,
+    DEFAULT_EVIDENCE,
+    HistogramModel,
+)
 
 
 @dataclass
@@ -23,6 +29,7 @@ class TrainConfig:
     value_max: float | None = None
     test: Path | None = None
     force: bool = False
+    evidence: Evidence = DEFAULT_EVIDENCE
 
 
 @dataclass
@@ -113,12 +120,14 @@ def run(cfg: TrainConfig) -> TrainResult:
         cfg.n_bins,
         cfg.epsilon,
         rng,
+        cfg.evidence,
     )
     if test is not None:
         check_compatible(model, test)
     options = {
         "n_bins": cfg.n_bins,
         "epsilon": cfg.epsilon,
+        "evidence": Evidence(cfg.evidence).value,
         "value_min": cfg.value_min,
         "value_max": cfg.value_max,
     }
