@@ -7,7 +7,7 @@ import pytest
 
 from tactcli.evaluate import draws
 from tactcli.explore import compiled
-from tactcli.explore.control import Strategy
+from tactcli.explore.control import Prediction, Strategy, prediction_source
 from tactcli.explore.engine import FollowParams, follow
 from tactcli.explore.run import random_starts
 from tactcli.explore.sources import ReplaySource
@@ -16,18 +16,26 @@ from tactcli.shapes.library import load_shape
 from .test_explore import noisy_bank
 
 CASES = [
-    ("circle", Strategy.none, 0.0, True),
-    ("circle", Strategy.none, 0.0, False),
-    ("circle", Strategy.weighted_prior, 1.0, True),  # decides from the prior after one decision
-    ("circle", Strategy.weighted_posterior, 0.9, True),
-    ("square", Strategy.weighted_prior, 0.6, True),
-    ("tape-holder", Strategy.weighted_posterior, 0.5, True),  # concave: the ray cast's sign
+    ("circle", Strategy.none, 0.0, True, Prediction.mixture),
+    ("circle", Strategy.none, 0.0, False, Prediction.mixture),
+    # decides from the prior after one decision
+    ("circle", Strategy.weighted_prior, 1.0, True, Prediction.mixture),
+    ("circle", Strategy.weighted_prior, 1.0, True, Prediction.angle),
+    ("circle", Strategy.weighted_posterior, 0.9, True, Prediction.mixture),
+    ("circle", Strategy.weighted_posterior, 0.9, True, Prediction.posterior),
+    ("circle", Strategy.weighted_posterior, 0.9, True, Prediction.angle),
+    ("square", Strategy.weighted_prior, 0.6, True, Prediction.mixture),
+    ("square", Strategy.weighted_prior, 0.6, True, Prediction.angle),
+    # concave: the ray cast's sign
+    ("tape-holder", Strategy.weighted_posterior, 0.5, True, Prediction.mixture),
+    ("square", Strategy.weighted_posterior, 0.7, True, Prediction.posterior),
+    ("square", Strategy.weighted_posterior, 0.7, True, Prediction.angle),
 ]
 
 
-@pytest.mark.parametrize(("shape", "strategy", "alpha", "active"), CASES)
+@pytest.mark.parametrize(("shape", "strategy", "alpha", "active", "prediction"), CASES)
 def test_compiled_equals_vectorised(
-    shape: str, strategy: Strategy, alpha: float, active: bool
+    shape: str, strategy: Strategy, alpha: float, active: bool, prediction: Prediction
 ) -> None:
     outline = load_shape(shape)
     src = ReplaySource(outline, noisy_bank(2), draws.key(3, 7))
@@ -46,6 +54,7 @@ def test_compiled_equals_vectorised(
             max_decisions=90,
             lost_mm=6.0 if not active else None,
             compiled=use_compiled,
+            prediction=prediction,
         )
 
     plain = follow(src, start, params(False), ids=ids)
@@ -95,3 +104,20 @@ def test_decisions_from_the_prior_alone_keep_turning_by_the_shift() -> None:
     assert np.all(tr.taps[:, 0] == 1) and np.all(tr.taps[:, 1:] == 0)
     turn = (np.diff(tr.angle_dec[:, :60], axis=1) + 180.0) % 360.0 - 180.0
     np.testing.assert_array_equal(turn, 5.0)
+
+
+def test_the_readings_of_eq_12_shift_what_they_say() -> None:
+    """mixture shifts the decided belief, posterior the active posterior, angle that
+    posterior's angle marginal spread flat over positions; the shift itself is eq. 12."""
+    rng = np.random.default_rng(0)
+    n_a, n_p = 6, 4
+    decided = rng.dirichlet(np.ones(n_a * n_p), size=2)
+    post = rng.dirichlet(np.ones(n_a * n_p), size=2)
+    src = prediction_source(decided, post, n_a, n_p, Prediction.mixture)
+    np.testing.assert_array_equal(src, decided)
+    np.testing.assert_array_equal(
+        prediction_source(decided, post, n_a, n_p, Prediction.posterior), post
+    )
+    flat = prediction_source(decided, post, n_a, n_p, Prediction.angle).reshape(2, n_a, n_p)
+    np.testing.assert_allclose(flat.sum(-1), post.reshape(2, n_a, n_p).sum(-1))
+    np.testing.assert_allclose(flat, flat[..., :1] * np.ones(n_p))  # no position information

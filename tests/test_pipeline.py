@@ -179,8 +179,9 @@ def test_source_hash_changes_with_any_module(tmp_path: Path) -> None:
     assert changed != before
     (pkg / "sensor" / "simulator.py").rename(pkg / "sensor" / "sim.py")
     assert fingerprint.source_hash(pkg) not in (before, changed)  # a rename counts too
-    assert fingerprint.source_hash(fingerprint.PACKAGE_ROOT) == (
-        fingerprint.code_fingerprint()["source_sha256"]
+    assert (
+        fingerprint.source_hash(fingerprint.PACKAGE_ROOT)
+        == (fingerprint.code_fingerprint()["source_sha256"])
     )
 
 

@@ -12,7 +12,8 @@ from tactcli.cli import hardware_options as hw
 from tactcli.cli.common import handle_errors, out, run_resumable
 from tactcli.collect.grid import GridConfig
 from tactcli.collect.run import PAPER_CIRCLE_RADIUS_MM, CollectConfig, partial_path, run
-from tactcli.sensor.simulator import SimConfig
+from tactcli.sensor import profiles
+from tactcli.sensor.profiles import DEFAULT_PROFILE
 
 
 @handle_errors
@@ -34,6 +35,13 @@ def collect(
     press_depth: Annotated[
         float | None, typer.Option(help="Simulator: indentation of the pad, mm.")
     ] = None,
+    sim_profile: Annotated[
+        str,
+        typer.Option(
+            help="Simulator: profile (calibrated, geometric, ideal; docs/simulator.md) or a "
+            "profile file from `tactcli sim calibrate`."
+        ),
+    ] = DEFAULT_PROFILE,
     sensor_seed: Annotated[int, typer.Option(help="Simulator: which simulated fingertip.")] = 0,
     sim_tap_seconds: Annotated[
         float, typer.Option(help="Simulator: pace each tap like a real rig, s (0 = flat out).")
@@ -56,7 +64,7 @@ def collect(
     grid = GridConfig(
         angle_start, angle_step, n_angles, position_step, position_range, taps_per_class
     )
-    sim = SimConfig(sensor_seed=sensor_seed)
+    sim = replace(profiles.load(sim_profile), sensor_seed=sensor_seed)
     if press_depth is not None:
         sim = replace(sim, press_depth_mm=press_depth)
     cfg = CollectConfig(

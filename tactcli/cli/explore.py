@@ -15,7 +15,7 @@ from tactcli.cli.common import LazyBar, console, handle_errors, out, run_resumab
 from tactcli.cli.evaluate import parse_floats
 from tactcli.errors import UsageError
 from tactcli.evaluate.run import PAPER_THRESHOLDS
-from tactcli.explore.control import Strategy
+from tactcli.explore.control import Prediction, Strategy
 from tactcli.explore.engine import Trace
 from tactcli.explore.run import PAPER_ALPHAS, ExploreConfig, partial_path, run
 from tactcli.shapes.library import BUILT_IN
@@ -152,6 +152,21 @@ def explore(
     resume: Annotated[
         bool, typer.Option(help="Sweep: continue an interrupted sweep from OUT.partial.")
     ] = False,
+    prediction: Annotated[
+        Prediction,
+        typer.Option(
+            help="What eq. 12 shifts into the next decision's P_fwd: the decided belief "
+            "(mixture), the active posterior (posterior), or its angle marginal with "
+            "positions flat (angle); docs/exploration.md."
+        ),
+    ] = Prediction.mixture,
+    sim_profile: Annotated[
+        str | None,
+        typer.Option(
+            help="--live sim: simulator profile (calibrated, geometric, ideal) or profile "
+            "file; default: the simulator the model was trained on."
+        ),
+    ] = None,
     port: hw.Port = "",
     z_port: hw.ZPort = None,
     object_x: hw.ObjectX = 300.0,
@@ -195,6 +210,8 @@ def explore(
         chunk_cells=chunk_cells,
         resume=resume,
         forward=forward,
+        sim_profile=sim_profile,
+        prediction=prediction,
         hardware=hw.build(
             live or "sim",
             out_path,

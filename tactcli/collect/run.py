@@ -16,7 +16,7 @@ from tactcli.formats import dataset
 from tactcli.formats.common import check_output, provenance_attrs, utc_now
 from tactcli.robot.hardware import HardwareOptions
 from tactcli.robot.rig import Rig, make_rig
-from tactcli.sensor import fingertip
+from tactcli.sensor import fingertip, profiles
 from tactcli.sensor.simulator import SimConfig
 from tactcli.shapes.outline import Circle
 
@@ -31,7 +31,7 @@ class CollectConfig:
     seed: int = 1
     robot: str = "sim"
     object_radius_mm: float = PAPER_CIRCLE_RADIUS_MM
-    sim: SimConfig = field(default_factory=SimConfig)
+    sim: SimConfig = field(default_factory=lambda: profiles.PROFILES[profiles.DEFAULT_PROFILE])
     force: bool = False
     resume: bool = False
     sim_tap_seconds: float = 0.0

@@ -13,6 +13,7 @@ from __future__ import annotations
 import numba as nb
 import numpy as np
 
+from tactcli.explore.control import PREDICTION_CODES
 from tactcli.explore.engine import CLOSE_TOL_MM, FollowParams, Trace, sensing_reach
 from tactcli.explore.fpu import FTZ_DAZ, get_csr, set_csr
 from tactcli.explore.sources import ReplaySource
@@ -166,6 +167,17 @@ def _forward(
             p_fwd[b + m + s - na] = belief[b + m] * scale
 
 
+@nb.njit(cache=True, fastmath=True)
+def _forward_angle(ab: np.ndarray, shift: int, n_p: int, p_fwd: np.ndarray) -> None:
+    """Eq. 12 on the angle marginal alone, positions flat (the `angle` reading)."""
+    n_a = ab.shape[0]
+    w = np.float32(1.0 / n_p)
+    for q in range(n_p):
+        b = q * n_a
+        for m in range(n_a):
+            p_fwd[b + (m + shift) % n_a] = ab[m] * w
+
+
 @nb.njit(cache=True)
 def _roll(src: np.ndarray, shift: int, dst: np.ndarray) -> None:
     """dst[m + shift] = src[m], cyclically (dst is not src)."""
@@ -197,6 +209,7 @@ def follow_replay(
     reach: float,
     d_mm: float,
     shift: int,
+    prediction: int,
     max_taps: int,
     lost_mm: float,
     start: np.ndarray,
@@ -230,6 +243,8 @@ def follow_replay(
     fwd_pb = np.empty(n_p, f32)
     ab = np.empty(n_a, f32)  # the decision's angle and position marginals
     pb = np.empty(n_p, f32)
+    mab = np.empty(n_a, f32)  # eq. 13's mixture marginals, where the posterior is carried
+    mpb = np.empty(n_p, f32)
     # The forward marginals' order, kept exact: a decision from eq. 11's prior alone
     # flattens the belief by (1 - alpha) each step, which float32 loses after a few
     # steps, but the prior's argmax is the forward belief's argmax for any alpha > 0.
@@ -307,8 +322,20 @@ def follow_replay(
                         ang, sd, _ = _geometry(kind, shape, verts, x, y)
                         c0 = _nearest_class(ang, sd, class_angle, class_pos, uniform)
             # The decided belief and its marginals (eq. 14 for the weighted posterior).
+            rec_ab = ab
+            carried = False
             if t > 0:
-                if mix:
+                if mix and prediction != 0:
+                    # Record the mixture's decision (eq. 14), carry the posterior (eq. 12).
+                    for m in range(n_a):
+                        mab[m] = a_i * fwd_ab[m] + b_i * ab[m] * inv
+                    for q in range(n_p):
+                        mpb[q] = a_i * fwd_pb[q] + b_i * pb[q] * inv
+                    ab *= inv
+                    pb *= inv
+                    rec_ab = mab
+                    carried = True
+                elif mix:
                     for c in range(n_cls):
                         post[c] = a_i * p_fwd[c] + b_i * post[c] * inv
                     for m in range(n_a):
@@ -319,21 +346,29 @@ def follow_replay(
                 else:
                     ab *= inv
                     pb *= inv
-                rank_ab[:] = ab
-                rank_pb[:] = pb
+                rank_ab[:] = rec_ab
+                if carried:
+                    rank_pb[:] = mpb
+                else:
+                    rank_pb[:] = pb
             # Record the decision and the truth where it was made.
             angle_dec[i, k] = class_angle[_argmax(rank_ab)]
             position_dec[i, k] = class_pos[_argmax(rank_pb)]
             angle_true[i, k] = class_angle[c0 // n_p]
             position_true[i, k] = class_pos[c0 % n_p]
             taps[i, k] = t
-            belief_out[i, k] = _max(ab)
+            belief_out[i, k] = _max(rec_ab)
             position_out[i, k, 0] = x
             position_out[i, k, 1] = y
             # Control layer: eq. 12's forward shift, then eq. 10's move along the edge.
-            _forward(post, inv, shift, n_a, p_fwd)
+            if prediction == 2:
+                _forward_angle(ab, shift, n_p, p_fwd)
+                fwd_pb[:] = f32(1.0 / n_p)
+                rank_pb[:] = fwd_pb  # a decision from this prior alone has no position
+            else:
+                _forward(post, inv, shift, n_a, p_fwd)
+                fwd_pb[:] = pb
             _roll(ab, shift, fwd_ab)
-            fwd_pb[:] = pb
             _roll(rank_ab, shift, rolled)
             rank_ab, rolled = rolled, rank_ab
             has_fwd = True
@@ -417,6 +452,7 @@ def follow(
         reach,
         float(params.d_mm),
         int(params.shift_classes),
+        PREDICTION_CODES[params.prediction.value],
         int(params.max_taps),
         -1.0 if params.lost_mm is None else float(params.lost_mm),
         np.ascontiguousarray(start, dtype=np.float64),

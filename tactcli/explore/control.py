@@ -22,6 +22,33 @@ class Strategy(StrEnum):
     weighted_posterior = "weighted-posterior"
 
 
+class Prediction(StrEnum):
+    """What eq. 12 shifts into P_fwd for the next decision (docs/exploration.md).
+
+    For the weighted prior, `mixture` and `posterior` are the same belief.
+    """
+
+    mixture = "mixture"  # the decided belief: for the weighted posterior, eq. 13's mixture
+    posterior = "posterior"  # the active-perception posterior P(c|z_t), positions carried
+    angle = "angle"  # that posterior's angle marginal, positions flat (Sec. 3.6.1)
+
+
+PREDICTION_CODES = {p.value: i for i, p in enumerate(Prediction)}
+
+
+def prediction_source(
+    decided: F64, posterior: F64, n_angles: int, n_positions: int, prediction: Prediction
+) -> F64:
+    """The belief the forward model (eq. 12) shifts, under each reading of eqs. 11-13."""
+    if prediction is Prediction.mixture:
+        return decided
+    if prediction is Prediction.posterior:
+        return posterior
+    joint = posterior.reshape(*posterior.shape[:-1], n_angles, n_positions)
+    angle = joint.sum(axis=-1, keepdims=True) / n_positions
+    return np.asarray(np.broadcast_to(angle, joint.shape).reshape(posterior.shape))
+
+
 def exploratory_move(angle_deg: F64, d_mm: float) -> F64:
     """Eq. 10: MOVE = (d cos w_dec, d sin w_dec), along the perceived edge (..., 2)."""
     w = np.radians(np.asarray(angle_deg, dtype=np.float64))

@@ -49,6 +49,7 @@ class FollowParams:
     forward: str = "fixed"  # "fixed" (eq. 12), "adaptive" or "oracle" (docs/forward.md)
     adaptive: AdaptiveParams = field(default_factory=AdaptiveParams)
     compiled: bool = True  # replay with the fixed model runs the compiled loop (compiled.py)
+    prediction: control.Prediction = control.Prediction.mixture  # eq. 12's source
 
 
 @dataclass
@@ -189,6 +190,7 @@ def follow(
         else:
             post = np.full((len(idx), n_cls), flat)
         dec_belief = np.zeros((len(idx), n_cls))
+        dec_post = np.zeros((len(idx), n_cls))  # the active posterior at the decision
         ref_angle = np.zeros(len(idx))
         offset = np.zeros(len(idx))
         local = np.arange(len(idx))
@@ -202,6 +204,7 @@ def follow(
                 rn = local[now]
                 _decide(tr, source, k, idx[rn], pos, ab[now], pb[now], 0)
                 dec_belief[rn] = post[now]
+                dec_post[rn] = post[now]
                 pending[rn] = False
         for t in range(1, params.max_taps + 1):
             rows = local[pending]
@@ -228,6 +231,7 @@ def follow(
                 rc = rows[cross]
                 _decide(tr, source, k, idx[rc], pos, ab[cross], pb[cross], t)
                 dec_belief[rc] = belief[cross]
+                dec_post[rc] = p[cross]
                 pending[rc] = False
             stay = ~cross
             if params.active and stay.any():
@@ -248,6 +252,7 @@ def follow(
                 tr.moves[gs] += 1
         # Control layer: move along the decided edge (eq. 10); forward model (eq. 12).
         move = control.exploratory_move(tr.angle_dec[idx, k], params.d_mm)
+        dec_belief = control.prediction_source(dec_belief, dec_post, a_n, p_n, params.prediction)
         if params.forward == "adaptive":
             seen = has_fwd[idx]  # contours with an earlier decision to measure a turn from
             turn = forward.wrap_deg(tr.angle_dec[idx, k] - last_angle[idx])

@@ -11,10 +11,10 @@ from typing import Any
 
 import numpy as np
 
-from tactcli.errors import OutputExistsError, UsageError
+from tactcli.errors import FormatError, OutputExistsError, UsageError
 from tactcli.evaluate import draws
 from tactcli.evaluate.run import PAPER_THRESHOLDS, build_bank, fixation_class
-from tactcli.explore.control import Strategy
+from tactcli.explore.control import Prediction, Strategy
 from tactcli.explore.engine import LOST_REASONS, FollowParams, Trace, follow
 from tactcli.explore.forward import AdaptiveParams
 from tactcli.explore.metrics import contour_metrics, corners, edge_points
@@ -23,6 +23,8 @@ from tactcli.formats import dataset, exploration
 from tactcli.formats.common import atomic_h5, check_output, provenance_attrs
 from tactcli.perception.model import HistogramModel
 from tactcli.robot.hardware import HardwareOptions
+from tactcli.sensor import profiles
+from tactcli.sensor.simulator import SimConfig
 from tactcli.shapes.library import load_shape
 from tactcli.shapes.outline import Outline
 from tactcli.train.run import check_compatible
@@ -59,6 +61,10 @@ class ExploreConfig:
     executor: str = "local"  # local | processes[:N] | dask[:ADDRESS]
     force: bool = False
     hardware: HardwareOptions | None = None  # for --live rcx | grbl
+    #: --live sim: a profile name or file; None = the simulator the model was trained on
+    sim_profile: str | None = None
+    #: what eq. 12 shifts into P_fwd: the decided belief, or the posterior (docs/exploration.md)
+    prediction: Prediction = Prediction.mixture
 
     def options(self) -> dict[str, Any]:
         d = {
@@ -74,6 +80,7 @@ class ExploreConfig:
                 "object_xy": list(self.hardware.object_xy),
             }
         d["strategy"] = self.strategy.value
+        d["prediction"] = self.prediction.value
         d["alphas"] = list(self.alphas)
         d["thresholds"] = list(self.thresholds)
         return d
@@ -153,13 +160,29 @@ def _source(cfg: ExploreConfig, model: HistogramModel, outline: Outline) -> TapS
             raise UsageError(f"--live {cfg.live} needs --port (and --z-port for an RCX robot)")
         rig = make_rig(str(cfg.live), opts=cfg.hardware)
     else:
-        rig = make_rig("sim", outline=outline, run_seed=run_seed)
+        rig = make_rig("sim", outline=outline, run_seed=run_seed, sim=live_simulator(cfg, model))
     if rig.n_taxels != model.n_taxels:
         raise UsageError(
             f"the {cfg.live} rig has {rig.n_taxels} taxels but the model "
             f"{model.n_taxels}; use a model trained on this sensor"
         )
     return LiveSource(outline, rig, model, run_seed)
+
+
+def live_simulator(cfg: ExploreConfig, model: HistogramModel) -> SimConfig:
+    """The fingertip a live-sim run taps with: `--sim-profile`, else the simulator the
+    model's training taps came from (a lab explores with the finger it trained), else
+    the default profile."""
+    if cfg.sim_profile is not None:
+        return profiles.load(cfg.sim_profile)
+    recorded = model.attrs.get("simulator_json")
+    if recorded:
+        try:
+            values = json.loads(str(recorded))
+        except ValueError as e:
+            raise FormatError(f"{cfg.model}: simulator_json is not JSON ({e})") from e
+        return profiles.with_values(SimConfig(), values, f"{cfg.model} simulator_json")
+    return profiles.PROFILES[profiles.DEFAULT_PROFILE]
 
 
 def _params(
@@ -191,6 +214,7 @@ def _params(
         record_taps=record,
         forward=cfg.forward,
         adaptive=cfg.adaptive,
+        prediction=cfg.prediction,
     )
 
 

@@ -28,6 +28,8 @@ class HistogramModel:
     epsilon: float
     counts: NDArray[np.int64] | None = None
     evidence: lk.Evidence = DEFAULT_EVIDENCE  # eq. 2's normalisation
+    #: the model file's provenance attributes (empty for a model fitted in memory)
+    attrs: dict[str, Any] = field(default_factory=dict, repr=False, compare=False)
     #: log_p as (n_taxels * n_bins, n_classes), built on the first live tap
     _table_t: NDArray[np.float64] | None = field(default=None, repr=False, compare=False)
 
@@ -125,4 +127,5 @@ class HistogramModel:
             m.epsilon,
             m.counts,
             lk.Evidence(m.evidence),
+            dict(m.attrs),
         )

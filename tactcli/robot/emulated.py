@@ -12,7 +12,7 @@ import numpy as np
 
 from tactcli.robot.emulators import FakeGrbl, FakeRCX
 from tactcli.sensor.can_sensor import VirtualMTB
-from tactcli.sensor.simulator import SimConfig, TapSimulator
+from tactcli.sensor.simulator import SimConfig, make_simulator
 from tactcli.shapes.outline import Outline
 
 
@@ -32,7 +32,7 @@ class EmulatedRig:
         self.outline = outline
         self.seed = run_seed
         self.object_xy = np.asarray(object_xy, dtype=np.float64)
-        self.simulator = TapSimulator(sim)
+        self.simulator = make_simulator(sim)
         self.run = self.simulator.run_effects(run_seed)
         self.idle_readings = idle_readings
         self.taps = 0

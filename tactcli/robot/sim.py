@@ -8,7 +8,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from tactcli.robot.rig import Rig
-from tactcli.sensor.simulator import RunEffects, SimConfig, TapSimulator
+from tactcli.sensor.simulator import RunEffects, SimConfig, make_simulator
 from tactcli.shapes.outline import Outline
 
 
@@ -25,7 +25,7 @@ class SimRig(Rig):
         tap_seconds: float = 0.0,
     ) -> None:
         self.tap_seconds = tap_seconds
-        self.simulator = TapSimulator(sim)
+        self.simulator = make_simulator(sim)
         self.outline = outline
         self.run_seed = run_seed
         self.run: RunEffects = self.simulator.run_effects(run_seed)

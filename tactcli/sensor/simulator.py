@@ -39,8 +39,12 @@ OUTPUT_MAX = 255
 
 @dataclass(frozen=True)
 class SimConfig:
-    """Every parameter of the tap simulator, with the defaults tactcli is calibrated on."""
+    """Every parameter of the tap simulator; `profiles.py` names the calibrated sets."""
 
+    # Which transduction: "contact" (the physical model below) or "ideal" (each taxel a
+    # sigmoid of the edge's signed distance under it: the bound on a tap's evidence)
+    model: str = "contact"
+    profile: str = "custom"  # the named profile these values came from (recorded)
     # Geometry and pose
     pitch_deg: float = 0.0  # fingertip axis tilt; 0 = pad facing the object
     roll_deg: float = 0.0  # pad roll about the fingertip axis
@@ -83,6 +87,9 @@ class SimConfig:
     run_depth_offset_mm: float = 0.02  # z zero of the tapping axis
     run_gain_drift: float = 0.01  # relative sd of per-taxel gain drift
     run_offset_drift_counts: float = 0.3
+    # The ideal fingertip ("model = ideal")
+    ideal_width_mm: float = 1.0  # 10-90 % width of each taxel's sigmoid
+    ideal_amplitude_counts: float = 100.0  # a taxel fully over the object
 
     def to_dict(self) -> dict[str, object]:
         return asdict(self)
@@ -141,6 +148,7 @@ class TapSimulator:
     def __init__(self, cfg: SimConfig | None = None) -> None:
         self.cfg = cfg or SimConfig()
         c = self.cfg
+        self._init_sensor()
         rot = fingertip.pad_down_rotation(c.pitch_deg, c.roll_deg)
         pts, _nrm, area = fingertip.outer_surface(c.surface_spacing_mm)
         world = pts @ rot.T
@@ -157,10 +165,14 @@ class TapSimulator:
         self.height = h[keep]
         self.area = area[keep]
         self.weights = self._taxel_weights(world[keep], rot)  # (G, K)
-        self.profile = press_profile(c)
         # The force of a flat full-contact press to the nominal depth: the force target.
         flat_load = np.maximum(c.press_depth_mm - self.height, 0.0) * self.area
         self.target_force = float(flat_load.sum())
+
+    def _init_sensor(self) -> None:
+        """The press time course and one physical fingertip's taxel gains and offsets."""
+        c = self.cfg
+        self.profile = press_profile(c)
         self.active_samples = np.flatnonzero(self.profile > 0)
         rng = np.random.default_rng([c.sensor_seed, 7])
         k = fingertip.N_TAXELS
@@ -294,3 +306,52 @@ class TapSimulator:
         for i, start, taxels, amp in jerks:
             counts[i, start : start + 3, taxels] += amp * np.array([1.0, 0.6, 0.3])[None, :]
         return np.asarray(np.clip(np.rint(counts), 0, OUTPUT_MAX).astype(np.uint8))
+
+
+class IdealTapSimulator(TapSimulator):
+    """The ideal fingertip: each taxel, at its FTX2 position projected on the pad, reads
+    a sigmoid of the edge's signed distance under it (1 over the object, 0 off it).
+
+    Not a model of the iCub fingertip but the bound on what one tap of any 12-taxel
+    fingertip could tell (as `--forward oracle` is for forward models): every taxel is
+    modulated by the edge, with little noise. Position 0 is the taxels' centroid. Noise,
+    run effects and the draw order are the contact model's.
+    """
+
+    def __init__(self, cfg: SimConfig | None = None) -> None:
+        self.cfg = cfg or SimConfig(model="ideal")
+        self._init_sensor()
+        c = self.cfg
+        rot = fingertip.pad_down_rotation(c.pitch_deg, c.roll_deg)
+        world = fingertip.TAXEL_POSITIONS_MM @ rot.T
+        #: Each taxel's x-y offset from position 0 (K, 2)
+        self.taxel_xy = world[:, :2] - world[:, :2].mean(axis=0)
+        self.footprint = self.taxel_xy
+        # A logistic whose 10-90 % rise spans ideal_width_mm: scale = width / (2 ln 9).
+        self.scale_mm = c.ideal_width_mm / (2.0 * np.log(9.0))
+
+    def pressure(
+        self, outline: Outline, xy: np.ndarray, depth_mm: np.ndarray, run: RunEffects
+    ) -> np.ndarray:
+        """Taxel responses (n, n_samples, K) in counts: amplitude x sigmoid x press profile,
+        scaled by the depth reached against the nominal depth."""
+        c = self.cfg
+        pts = xy[:, None, :] + self.taxel_xy[None] - np.asarray(run.object_offset_mm)
+        sd = outline.signed_distance(pts)  # (n, K)
+        r = 0.5 * (1.0 - np.tanh(0.5 * sd / self.scale_mm))  # 1 / (1 + exp(sd / scale))
+        depth = depth_mm / c.press_depth_mm if c.press_depth_mm > 0 else np.ones(len(xy))
+        return (
+            c.ideal_amplitude_counts
+            * (r * depth[:, None])[:, None, :]
+            * self.profile[None, :, None]
+        )
+
+
+def make_simulator(cfg: SimConfig | None = None) -> TapSimulator:
+    """The simulator `cfg.model` names."""
+    c = cfg or SimConfig()
+    if c.model == "ideal":
+        return IdealTapSimulator(c)
+    if c.model == "contact":
+        return TapSimulator(c)
+    raise ValueError(f"simulator model {c.model!r} is not 'contact' or 'ideal'")

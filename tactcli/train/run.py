@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -94,6 +95,16 @@ def single_tap_scores(model: HistogramModel, ds: dataset.Dataset) -> tuple[float
     return correct / len(ds.taps), err / len(ds.taps)
 
 
+def simulator_of(ds: dataset.Dataset) -> dict[str, object] | None:
+    """The simulator parameters a simulated dataset was collected with (rig_json)."""
+    try:
+        rig = json.loads(str(ds.attrs.get("rig_json", "{}")))
+    except ValueError:
+        return None
+    sim = rig.get("simulator") if isinstance(rig, dict) else None
+    return sim if isinstance(sim, dict) else None
+
+
 def run(cfg: TrainConfig) -> TrainResult:
     import time
 
@@ -146,6 +157,9 @@ def run(cfg: TrainConfig) -> TrainResult:
             "sensor": ds.sensor,
         }
     )
+    sim = simulator_of(ds)
+    if sim is not None:
+        attrs["simulator_json"] = json.dumps(sim)
     if t_acc is not None:
         attrs.update({"test_single_tap_accuracy": t_acc, "test_single_tap_angle_error_deg": t_err})
     model.save(out, attrs)
