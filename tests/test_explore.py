@@ -14,7 +14,7 @@ from tactcli.cli import app
 from tactcli.evaluate import draws
 from tactcli.evaluate.montecarlo import EvidenceBank
 from tactcli.explore import control
-from tactcli.explore.control import Strategy
+from tactcli.explore.control import DEFAULT_PREDICTION, Prediction, Strategy
 from tactcli.explore.engine import FollowParams, follow
 from tactcli.explore.metrics import contour_metrics, corners, edge_points
 from tactcli.explore.run import random_starts
@@ -92,6 +92,7 @@ def _follow(
     theta: float,
     n: int = 6,
     active: bool = True,
+    prediction: Prediction = DEFAULT_PREDICTION,
 ) -> object:
     circle = load_shape("circle")
     src = ReplaySource(circle, bank, draws.key(5))
@@ -103,6 +104,7 @@ def _follow(
         active=active,
         fixation_class=9,
         max_decisions=120,
+        prediction=prediction,
     )
     return follow(src, start, p)
 
@@ -139,12 +141,35 @@ def test_weighted_prior_alpha_one_decides_from_the_prior_after_the_first_decisio
 
 
 def test_both_strategies_beat_none_with_an_exact_forward_model() -> None:
-    """On the paper's circle the forward model is exact, so past decisions help (Sec. 4.2)."""
+    """On the paper's circle the forward model is exact, so past decisions help (Sec. 4.2):
+    with weak taps, the weighted prior under every reading of eq. 12, the weighted
+    posterior when the decided mixture is carried forward."""
     bank = noisy_bank(3)
     none = contour_metrics(_follow(bank, Strategy.none, 0.0, 0.6, n=10))
-    for strategy, alpha in ((Strategy.weighted_posterior, 0.7), (Strategy.weighted_prior, 0.5)):
-        m = contour_metrics(_follow(bank, strategy, alpha, 0.6, n=10))
-        assert m.angle_error_deg.mean() < 0.5 * none.angle_error_deg.mean()
+    cases = [(Strategy.weighted_posterior, 0.7, Prediction.mixture)]
+    cases += [(Strategy.weighted_prior, 0.5, p) for p in Prediction]
+    for strategy, alpha, prediction in cases:
+        m = contour_metrics(_follow(bank, strategy, alpha, 0.6, n=10, prediction=prediction))
+        assert m.angle_error_deg.mean() < 0.5 * none.angle_error_deg.mean(), prediction
+
+
+def test_a_carried_mixture_locks_in_a_wrong_prediction_and_the_posterior_does_not() -> None:
+    """With decisive taps, eq. 13's mixture carried forward (`mixture`) keeps its own
+    prediction however the taps disagree: the true class reaches at most (1 - alpha) +
+    alpha P_fwd(true). The posterior carried forward (`posterior`, the default) follows
+    the taps, as `none` does (docs/exploration.md, the readings of eqs. 11-14)."""
+    bank = noisy_bank(3)
+    rows = np.arange(len(bank.log_lik))
+    bank.log_lik[rows, rows // 2] += 8.0  # +12 nats for a tap's own class: decisive
+    none = contour_metrics(_follow(bank, Strategy.none, 0.0, 0.6, n=10))
+    carried = {
+        p: contour_metrics(_follow(bank, Strategy.weighted_posterior, 0.9, 0.6, n=10, prediction=p))
+        for p in Prediction
+    }
+    assert none.angle_error_deg.mean() < 0.5
+    assert carried[Prediction.mixture].angle_error_deg.mean() > 10.0
+    for p in (Prediction.posterior, Prediction.angle):
+        assert carried[p].angle_error_deg.mean() < 1.5, p
 
 
 def test_live_sim_on_the_square_reports_its_corners(

@@ -92,8 +92,14 @@ def test_evidence_normalisations_differ_exactly_by_their_scale(
     for ev in lk.Evidence:
         res = runner.invoke(
             app,
-            ["train", str(small_data["train"]), "--out", str(tmp_path / f"{ev.value}.h5")]
-            + ["--evidence", ev.value],
+            [
+                "train",
+                str(small_data["train"]),
+                "--out",
+                str(tmp_path / f"{ev.value}.h5"),
+                "--evidence",
+                ev.value,
+            ],
         )
         assert res.exit_code == 0, res.output
         assert "evidence (eq. 2)" in res.stdout and f" {ev.value} " in res.stdout
@@ -111,8 +117,14 @@ def test_evidence_normalisations_differ_exactly_by_their_scale(
     assert (lls[lk.Evidence.mean][0].argmax(1) == lls[lk.Evidence.sum][0].argmax(1)).all()
     res = runner.invoke(
         app,
-        ["train", str(small_data["train"]), "--out", str(tmp_path / "x.h5")]
-        + ["--evidence", "median"],
+        [
+            "train",
+            str(small_data["train"]),
+            "--out",
+            str(tmp_path / "x.h5"),
+            "--evidence",
+            "median",
+        ],
     )
     assert res.exit_code == 2 and "median" in res.output
 
@@ -131,8 +143,16 @@ def test_model_without_an_evidence_attribute_reads_as_printed(
     )
     res = runner.invoke(
         app,
-        ["evaluate", str(small_data["test"]), "--model", str(bad), "--trials", "5"]
-        + ["--out", str(tmp_path / "ev.h5")],
+        [
+            "evaluate",
+            str(small_data["test"]),
+            "--model",
+            str(bad),
+            "--trials",
+            "5",
+            "--out",
+            str(tmp_path / "ev.h5"),
+        ],
     )
     assert res.exit_code == 2 and "attribute evidence" in res.stderr, res.output
 

@@ -113,3 +113,26 @@ def test_force_control_presses_a_partial_contact_deeper_to_the_same_force() -> N
     assert flat.target_force == pytest.approx(sim.target_force)
     with pytest.raises(ValueError, match="press_control"):
         TapSimulator(SimConfig(press_control="speed"))
+
+
+def test_yaw_turns_the_finger_about_position_0() -> None:
+    """A fingertip yawed on its mount (per run, or tap to tap) meets the edge at another
+    angle: its taps change where the edge is under the pad, not in the air, and a whole
+    turn gives back the unturned tap."""
+    sim = TapSimulator()
+    edge = CIRCLE.edge_point(0.0)
+    n = np.radians(-90.0)
+    positions = np.array([0.0, 30.0])  # over the edge, and far off the object
+    xy = edge + positions[:, None] * np.array([np.cos(n), np.sin(n)])
+    run = sim.run_effects(1)
+    depth = np.full(2, sim.cfg.press_depth_mm)
+    plain = sim.pressure(CIRCLE, xy, depth, run)
+    turned = sim.pressure(CIRCLE, xy, depth, run, np.full(2, 10.0))
+    whole = sim.pressure(CIRCLE, xy, depth, run, np.full(2, 360.0))
+    assert np.abs(turned[0] - plain[0]).max() > 1.0
+    assert np.all(turned[1] == 0) and np.all(plain[1] == 0)
+    np.testing.assert_allclose(whole, plain, atol=1e-6)
+    # The run's yaw is one draw per run seed; with no yaw set, none is drawn into the taps.
+    yawed = TapSimulator(SimConfig(run_yaw_deg=2.0))
+    assert yawed.run_effects(1).yaw_deg != 0.0 and sim.run_effects(1).yaw_deg == 0.0
+    np.testing.assert_array_equal(yawed.run_effects(1).gain, run.gain)

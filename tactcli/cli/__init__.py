@@ -5,7 +5,7 @@ from __future__ import annotations
 import typer
 
 from tactcli import __version__
-from tactcli.cli import collect, evaluate, explore, info, pipeline, plot, sensor, train
+from tactcli.cli import collect, evaluate, explore, info, pipeline, plot, sensor, sim, train
 from tactcli.cli.common import state
 
 app = typer.Typer(
@@ -41,6 +41,7 @@ app.command("plot")(plot.plot)
 app.command("pipeline")(pipeline.pipeline)
 app.command("info")(info.info)
 app.add_typer(sensor.app, name="sensor")
+app.add_typer(sim.app, name="sim")
 
 
 def main() -> None:

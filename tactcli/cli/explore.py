@@ -15,7 +15,7 @@ from tactcli.cli.common import LazyBar, console, handle_errors, out, run_resumab
 from tactcli.cli.evaluate import parse_floats
 from tactcli.errors import UsageError
 from tactcli.evaluate.run import PAPER_THRESHOLDS
-from tactcli.explore.control import Prediction, Strategy
+from tactcli.explore.control import DEFAULT_PREDICTION, Prediction, Strategy
 from tactcli.explore.engine import Trace
 from tactcli.explore.run import PAPER_ALPHAS, ExploreConfig, partial_path, run
 from tactcli.shapes.library import BUILT_IN
@@ -159,7 +159,7 @@ def explore(
             "(mixture), the active posterior (posterior), or its angle marginal with "
             "positions flat (angle); docs/exploration.md."
         ),
-    ] = Prediction.mixture,
+    ] = DEFAULT_PREDICTION,
     sim_profile: Annotated[
         str | None,
         typer.Option(

@@ -34,6 +34,9 @@ class Prediction(StrEnum):
 
 
 PREDICTION_CODES = {p.value: i for i, p in enumerate(Prediction)}
+#: Eq. 12 as printed: P(x_l, w_i + Delta | z~_T), the preceding step's active posterior
+#: (Fig. 8b: "the updated posterior is shifted") with its positions carried.
+DEFAULT_PREDICTION = Prediction.posterior
 
 
 def prediction_source(

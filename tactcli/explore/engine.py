@@ -49,7 +49,7 @@ class FollowParams:
     forward: str = "fixed"  # "fixed" (eq. 12), "adaptive" or "oracle" (docs/forward.md)
     adaptive: AdaptiveParams = field(default_factory=AdaptiveParams)
     compiled: bool = True  # replay with the fixed model runs the compiled loop (compiled.py)
-    prediction: control.Prediction = control.Prediction.mixture  # eq. 12's source
+    prediction: control.Prediction = control.DEFAULT_PREDICTION  # eq. 12's source
 
 
 @dataclass

@@ -14,7 +14,7 @@ import numpy as np
 from tactcli.errors import FormatError, OutputExistsError, UsageError
 from tactcli.evaluate import draws
 from tactcli.evaluate.run import PAPER_THRESHOLDS, build_bank, fixation_class
-from tactcli.explore.control import Prediction, Strategy
+from tactcli.explore.control import DEFAULT_PREDICTION, Prediction, Strategy
 from tactcli.explore.engine import LOST_REASONS, FollowParams, Trace, follow
 from tactcli.explore.forward import AdaptiveParams
 from tactcli.explore.metrics import contour_metrics, corners, edge_points
@@ -64,7 +64,7 @@ class ExploreConfig:
     #: --live sim: a profile name or file; None = the simulator the model was trained on
     sim_profile: str | None = None
     #: what eq. 12 shifts into P_fwd: the decided belief, or the posterior (docs/exploration.md)
-    prediction: Prediction = Prediction.mixture
+    prediction: Prediction = DEFAULT_PREDICTION
 
     def options(self) -> dict[str, Any]:
         d = {

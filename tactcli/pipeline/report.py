@@ -17,6 +17,7 @@ from typing import Any
 import numpy as np
 
 from tactcli import __version__
+from tactcli.calibrate import sec41
 from tactcli.formats import evaluation, exploration
 from tactcli.pipeline import conclusions
 from tactcli.pipeline.conclusions import run_summary
@@ -60,17 +61,122 @@ def _evaluation_rows(ev: evaluation.EvaluationFile) -> dict[str, str]:
             f"(θ {res.thresholds[i]:g} / {res.thresholds[k]:g})"
         )
     s = a.summary
-    best = s["angle_error_deg"].min()
-    near = np.flatnonzero(s["angle_error_deg"] <= 1.5 * best)
-    i = near[np.argmin(s["decision_taps"][near])]
+    got = sec41.statistics(ev)
+    i = int(np.flatnonzero(a.thresholds == got.p4_threshold)[0])
     rows["P4"] = (
-        f"{s['decision_taps'][i]:.1f} taps to within 1.5x of the minimum "
-        f"({s['angle_error_deg'][i]:.1f}° at θ {a.thresholds[i]:g}; "
+        f"{got.p4_taps:.1f} taps: the lowest θ within 25 % of the minimum angle error "
+        f"({s['angle_error_deg'][i]:.1f}° at θ {got.p4_threshold:g}; "
         f"{100 * s['capped_fraction'][-1]:.0f} % of θ {a.thresholds[-1]:g} trials "
         "hit the tap cap)"
     )
     rows["fixation"] = f"{ev.fixation_mm:+g} mm (class {ev.fixation_class})"
     return rows
+
+
+def _pct(got: float, want: float) -> str:
+    return f"{100 * (got / want - 1):+.0f} %"
+
+
+def sec41_section(ev: evaluation.EvaluationFile, variants: list[dict[str, str]]) -> list[str]:
+    """The Sec. 4.1 targets the simulator was fitted to, met or not, and the same figures
+    for the other profiles and normalisations the study ran (docs/simulator.md)."""
+    got = sec41.statistics(ev)
+    ok = sec41.verdicts(got)
+    tol = f"±{100 * sec41.TOLERANCE:.0f} %"
+    mark = {True: "met", False: "**not met**"}
+    pa = sec41.PAPER
+    rows = [
+        (
+            "P1 passive, best class: angle",
+            f"{pa.p1_angle_deg:g}° {tol}",
+            f"{got.p1_angle_deg:.1f}° ({_pct(got.p1_angle_deg, pa.p1_angle_deg)})",
+            "p1_angle_deg",
+        ),
+        (
+            "P1 its position class",
+            f"within {sec41.P1_CLASS_WITHIN_MM:g} mm of 0",
+            f"{got.p1_class_mm:+.1f} mm",
+            "p1_class_mm",
+        ),
+        (
+            "P2 passive, all classes: angle",
+            f"{pa.p2_angle_deg:g}° {tol}",
+            f"{got.p2_angle_deg:.1f}° ({_pct(got.p2_angle_deg, pa.p2_angle_deg)})",
+            "p2_angle_deg",
+        ),
+        (
+            "P2 position",
+            f"{pa.p2_position_mm:g} mm {tol}",
+            f"{got.p2_position_mm:.2f} mm ({_pct(got.p2_position_mm, pa.p2_position_mm)})",
+            "p2_position_mm",
+        ),
+        (
+            "P3 active: angle",
+            f"{pa.p3_angle_deg:g}° {tol}",
+            f"{got.p3_angle_deg:.1f}° ({_pct(got.p3_angle_deg, pa.p3_angle_deg)})",
+            "p3_angle_deg",
+        ),
+        (
+            "P3 position",
+            f"{pa.p3_position_mm:g} mm {tol}",
+            f"{got.p3_position_mm:.2f} mm ({_pct(got.p3_position_mm, pa.p3_position_mm)})",
+            "p3_position_mm",
+        ),
+        (
+            "P4 active: taps near the minimum",
+            f"<= {pa.p4_taps:g} taps",
+            f"{got.p4_taps:.1f} (θ {got.p4_threshold:g})",
+            "p4_taps",
+        ),
+    ]
+    met = sum(ok.values())
+    lines = [
+        "## The simulator against Sec. 4.1 (the evidence it was fitted to)",
+        "",
+        f"{met} of {len(ok)} targets met (tactcli/calibrate/sec41.py defines each).",
+        "",
+        "| target | paper | tactcli | verdict |",
+        "|---|---|---|---|",
+    ]
+    lines += [f"| {a} | {b} | {c} | {mark[ok[k]]} |" for a, b, c, k in rows]
+    lines.append("")
+    present = [v for v in variants if Path(v["evaluation"]).exists()]
+    if present:
+        lines += [
+            "The same figures for the other simulator profiles and eq. 2's normalisations "
+            "(docs/simulator.md, docs/evidence.md):",
+            "",
+            "| profile / evidence | P1 | P2 | P3 | P4 (θ) | passive taps at θ 0.2 | targets met |",
+            "|---|---|---|---|---|---|---|",
+        ]
+        for v in present:
+            e = evaluation.read(Path(v["evaluation"]))
+            g = sec41.statistics(e)
+            p = e.modes["passive"]
+            j = np.flatnonzero(np.isclose(p.thresholds, 0.2))
+            taps = f"{p.summary['decision_taps'][j[0]]:.1f}" if j.size else "-"
+            lines.append(
+                f"| {v['label']} | {g.p1_angle_deg:.1f}° ({g.p1_class_mm:+.1f} mm) | "
+                f"{g.p2_angle_deg:.1f}° / {g.p2_position_mm:.2f} mm | "
+                f"{g.p3_angle_deg:.1f}° / {g.p3_position_mm:.2f} mm | "
+                f"{g.p4_taps:.1f} ({g.p4_threshold:g}) | {taps} | "
+                f"{sum(sec41.verdicts(g).values())} of 7 |"
+            )
+        lines.append("")
+    return lines
+
+
+def model_line(path: Path) -> str:
+    """Which simulator profile and eq. 2 normalisation the study's model was made with."""
+    from tactcli.perception.model import HistogramModel
+
+    m = HistogramModel.load(path)
+    sim = json.loads(str(m.attrs.get("simulator_json", "{}")) or "{}")
+    prof = sim.get("profile", "not recorded") if sim else "none (not simulated)"
+    return (
+        f"Simulator profile: **{prof}**; eq. 2's normalisation: **{m.evidence.value}** "
+        f"(model `{path}`; docs/simulator.md, docs/evidence.md)."
+    )
 
 
 def _sweep_rows(attrs: dict[str, Any], g: dict[str, dict[str, np.ndarray]]) -> dict[str, str]:
@@ -171,6 +277,9 @@ def benchmark_section(path: Path) -> list[str]:
     return lines
 
 
+HEADLINE_CAP = 50  # explore's default --max-taps
+
+
 def _live_rows(live: dict[str, list[dict[str, Any]]]) -> dict[str, str]:
     rows = {}
     if live.get("live_circle"):
@@ -197,6 +306,15 @@ def _live_rows(live: dict[str, list[dict[str, Any]]]) -> dict[str, str]:
                 if r["angle"] < cur[0]:
                     best[r["strategy"]] = (r["angle"], r["alpha"])
         rows["P11"] = "; ".join(f"{k}: {v[0]:.2f}° (α {v[1]:g})" for k, v in sorted(best.items()))
+    for r in live.get("live_headline") or []:
+        capped = int(np.sum(r["decision_taps"] >= HEADLINE_CAP))
+        rows["headline"] = (
+            f"`tactcli explore --live sim --shape circle --strategy {r['strategy']} --alpha "
+            f"{r['alpha']:g} --threshold {r['threshold']:g} --seed 4`: "
+            f"{'closes the loop' if r['closed'] else 'does not close the loop'}, "
+            f"{r['taps']:.1f} taps a decision, {capped} of {len(r['decision_taps'])} "
+            f"decisions at the {HEADLINE_CAP}-tap cap, {r['angle']:.1f}° / {r['position']:.2f} mm."
+        )
     return rows
 
 
@@ -207,7 +325,7 @@ def write(study: Study, results: list[StageResult], seconds: float) -> Path:
     sweep = exploration.read(Path(rep["sweep"])) if rep.get("sweep") else None
     live = {
         key: [run_summary(Path(f)) for f in rep.get(key) or []]
-        for key in ("live_circle", "live_shapes", "live_strategies")
+        for key in ("live_circle", "live_shapes", "live_strategies", "live_headline")
     }
     measured: dict[str, str] = {}
     if ev is not None:
@@ -238,6 +356,7 @@ def write(study: Study, results: list[StageResult], seconds: float) -> Path:
     lines += [
         "",
         f"Fixation position used by active perception: {measured.get('fixation', '?')}.",
+        *(["", f"The headline command: {measured['headline']}"] if "headline" in measured else []),
         f"Contour sweep: {measured.get('sweep_grid', '?')} (the paper: 21 α x 21 θ x "
         "5,000 contours; its time here is measured by benchmarks/bench_explore.py and "
         "discussed in docs/exploration.md).",
@@ -251,6 +370,13 @@ def write(study: Study, results: list[StageResult], seconds: float) -> Path:
         "defaults were chosen) and docs/exploration.md.",
         "",
     ]
+    if rep.get("model") and Path(rep["model"]).exists():
+        lines[lines.index("## Headline figures") : lines.index("## Headline figures")] = [
+            model_line(Path(rep["model"])),
+            "",
+        ]
+    if ev is not None:
+        lines += sec41_section(ev, list(rep.get("variants") or []))
     lines += conclusions.section(
         conclusions.check(ev, sweep[1] if sweep is not None else None, live)
     )

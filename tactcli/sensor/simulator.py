@@ -87,8 +87,10 @@ class SimConfig:
     run_depth_offset_mm: float = 0.02  # z zero of the tapping axis
     run_gain_drift: float = 0.01  # relative sd of per-taxel gain drift
     run_offset_drift_counts: float = 0.3
+    run_yaw_deg: float = 0.0  # sd of the fingertip's yaw on its mount, drawn once per run
+    yaw_repeatability_deg: float = 0.0  # sd of its yaw tap to tap (play in the z mechanism)
     # The ideal fingertip ("model = ideal")
-    ideal_width_mm: float = 1.0  # 10-90 % width of each taxel's sigmoid
+    ideal_scale_mm: float = 1.0  # s of each taxel's logistic 1 / (1 + exp(sd / s))
     ideal_amplitude_counts: float = 100.0  # a taxel fully over the object
 
     def to_dict(self) -> dict[str, object]:
@@ -103,6 +105,7 @@ class RunEffects:
     depth_offset_mm: float = 0.0
     gain: np.ndarray = field(default_factory=lambda: np.ones(fingertip.N_TAXELS))
     offset: np.ndarray = field(default_factory=lambda: np.zeros(fingertip.N_TAXELS))
+    yaw_deg: float = 0.0
 
     def to_dict(self) -> dict[str, object]:
         return {
@@ -110,7 +113,23 @@ class RunEffects:
             "depth_offset_mm": self.depth_offset_mm,
             "gain": self.gain.tolist(),
             "offset": self.offset.tolist(),
+            "yaw_deg": self.yaw_deg,
         }
+
+
+def place(
+    xy: np.ndarray, local: np.ndarray, offset: np.ndarray, yaw_deg: np.ndarray | None
+) -> np.ndarray:
+    """Object-frame x-y (n, G, 2) of fingertip-fixed points `local` (G, 2) for taps at xy
+    (n, 2) on an object moved by `offset`, the fingertip turned by yaw_deg (n,) about
+    position 0 (None: not turned)."""
+    if yaw_deg is None:
+        return np.asarray(xy[:, None, :] + local[None] - offset)
+    w = np.radians(yaw_deg)[:, None]
+    c, s = np.cos(w), np.sin(w)
+    x, y = local[None, :, 0], local[None, :, 1]
+    turned = np.stack([c * x - s * y, s * x + c * y], axis=-1)
+    return np.asarray(xy[:, None, :] + turned - offset)
 
 
 def press_profile(cfg: SimConfig) -> np.ndarray:
@@ -215,19 +234,28 @@ class TapSimulator:
         rng = np.random.default_rng([seed, 1])
         k = fingertip.N_TAXELS
         off = c.run_object_offset_mm * rng.standard_normal(2)
+        depth = float(c.run_depth_offset_mm * rng.standard_normal())
+        gain = 1.0 + c.run_gain_drift * rng.standard_normal(k)
+        offset = c.run_offset_drift_counts * rng.standard_normal(k)
         return RunEffects(
             object_offset_mm=(float(off[0]), float(off[1])),
-            depth_offset_mm=float(c.run_depth_offset_mm * rng.standard_normal()),
-            gain=1.0 + c.run_gain_drift * rng.standard_normal(k),
-            offset=c.run_offset_drift_counts * rng.standard_normal(k),
+            depth_offset_mm=depth,
+            gain=gain,
+            offset=offset,
+            yaw_deg=float(c.run_yaw_deg * rng.standard_normal()),
         )
 
     def pressure(
-        self, outline: Outline, xy: np.ndarray, depth_mm: np.ndarray, run: RunEffects
+        self,
+        outline: Outline,
+        xy: np.ndarray,
+        depth_mm: np.ndarray,
+        run: RunEffects,
+        yaw_deg: np.ndarray | None = None,
     ) -> np.ndarray:
         """Noise-free taxel stress (n, n_samples, K) in counts for taps at xy (n, 2)."""
         c = self.cfg
-        pts = xy[:, None, :] + self.footprint[None] - np.asarray(run.object_offset_mm)
+        pts = place(xy, self.footprint, np.asarray(run.object_offset_mm), yaw_deg)
         sd = outline.signed_distance(pts)  # (n, G)
         inside = sd < 0.0
         load = np.where(
@@ -290,6 +318,7 @@ class TapSimulator:
         depth_noise = np.empty(n)
         noise = np.empty((n, c.n_samples, k))
         jerks: list[tuple[int, int, np.ndarray, float]] = []
+        yaw_noise = np.zeros(n)
         for i, g in enumerate(gens):  # each tap's draws, in a fixed order
             jitter[i] = g.standard_normal(2)
             depth_noise[i] = g.standard_normal()
@@ -298,9 +327,14 @@ class TapSimulator:
                 start = int(g.integers(0, c.n_samples - 3))
                 taxels = g.choice(k, size=int(g.integers(1, 5)), replace=False)
                 jerks.append((i, start, taxels, c.jerk_counts * g.uniform(0.5, 1.0)))
+            if c.yaw_repeatability_deg > 0:  # drawn last, so the draws above never move
+                yaw_noise[i] = g.standard_normal()
         actual = xy + c.xy_repeatability_mm * jitter
         depth = c.press_depth_mm + run.depth_offset_mm + c.z_repeatability_mm * depth_noise
-        stress = self.pressure(outline, actual, np.maximum(depth, 0.0), run)
+        yaw = None
+        if run.yaw_deg != 0.0 or c.yaw_repeatability_deg > 0:
+            yaw = run.yaw_deg + c.yaw_repeatability_deg * yaw_noise
+        stress = self.pressure(outline, actual, np.maximum(depth, 0.0), run, yaw)
         counts = self.offset + run.offset + self.gain * run.gain * stress
         counts = counts + c.sample_noise_counts * noise
         for i, start, taxels, amp in jerks:
@@ -327,16 +361,20 @@ class IdealTapSimulator(TapSimulator):
         #: Each taxel's x-y offset from position 0 (K, 2)
         self.taxel_xy = world[:, :2] - world[:, :2].mean(axis=0)
         self.footprint = self.taxel_xy
-        # A logistic whose 10-90 % rise spans ideal_width_mm: scale = width / (2 ln 9).
-        self.scale_mm = c.ideal_width_mm / (2.0 * np.log(9.0))
+        self.scale_mm = c.ideal_scale_mm
 
     def pressure(
-        self, outline: Outline, xy: np.ndarray, depth_mm: np.ndarray, run: RunEffects
+        self,
+        outline: Outline,
+        xy: np.ndarray,
+        depth_mm: np.ndarray,
+        run: RunEffects,
+        yaw_deg: np.ndarray | None = None,
     ) -> np.ndarray:
         """Taxel responses (n, n_samples, K) in counts: amplitude x sigmoid x press profile,
         scaled by the depth reached against the nominal depth."""
         c = self.cfg
-        pts = xy[:, None, :] + self.taxel_xy[None] - np.asarray(run.object_offset_mm)
+        pts = place(xy, self.taxel_xy, np.asarray(run.object_offset_mm), yaw_deg)
         sd = outline.signed_distance(pts)  # (n, K)
         r = 0.5 * (1.0 - np.tanh(0.5 * sd / self.scale_mm))  # 1 / (1 + exp(sd / scale))
         depth = depth_mm / c.press_depth_mm if c.press_depth_mm > 0 else np.ones(len(xy))

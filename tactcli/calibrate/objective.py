@@ -1,0 +1,142 @@
+"""The calibration objective file: what to match, with which settings, over which
+parameters, with which optimiser (docs/simulator.md, "Calibration")."""
+
+from __future__ import annotations
+
+import hashlib
+import tomllib
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+from typing import Any
+
+from tactcli.calibrate import sec41
+from tactcli.errors import FormatError, UsageError
+from tactcli.perception.likelihood import Evidence
+from tactcli.sensor import profiles
+from tactcli.sensor.simulator import SimConfig
+
+KINDS = ("paper-sec41", "dataset")
+METHODS = ("differential-evolution", "nelder-mead")
+
+
+@dataclass(frozen=True)
+class Optimiser:
+    method: str = "differential-evolution"
+    seed: int = 0
+    maxiter: int = 10
+    popsize: int = 4  # differential evolution: candidates per generation = popsize x dims
+    workers: int = 2
+
+
+@dataclass(frozen=True)
+class Objective:
+    path: Path
+    kind: str
+    base: SimConfig  # the fixed parameters the search starts from
+    bounds: dict[str, tuple[float, float]]  # searched parameter -> (low, high)
+    optimiser: Optimiser
+    seeds: tuple[int, int] = (1, 2)  # the two collection runs: train and test
+    trials: int = 2000
+    evidence: Evidence = Evidence.taxel_sum
+    epsilon: float = 0.01
+    targets: sec41.Sec41 = sec41.PAPER
+    dataset: Path | None = None  # kind = dataset: the recorded grid to match
+    sha256: str = ""
+    start: dict[str, float] = field(default_factory=dict)  # the base's searched values
+
+    def candidate(self, values: dict[str, float]) -> SimConfig:
+        """The simulator a candidate's searched values give."""
+        return replace(self.base, **values)
+
+
+def _table(data: dict[str, Any], name: str, p: Path) -> dict[str, Any]:
+    t = data.get(name, {})
+    if not isinstance(t, dict):
+        raise FormatError(f"{p}: [{name}] must be a table")
+    return t
+
+
+def load(path: str | Path) -> Objective:
+    """Read and check an objective file; every problem is one line naming the field."""
+    p = Path(path)
+    if not p.is_file():
+        raise UsageError(f"objective file {p} does not exist; give a .toml objective")
+    try:
+        raw = p.read_bytes()
+        data = tomllib.loads(raw.decode())
+    except (UnicodeDecodeError, tomllib.TOMLDecodeError) as e:
+        raise FormatError(f"{p}: not valid TOML ({e})") from e
+    obj = _table(data, "objective", p)
+    kind = str(obj.get("kind", "paper-sec41"))
+    if kind not in KINDS:
+        raise FormatError(f"{p}: objective kind {kind!r} is not one of {', '.join(KINDS)}")
+    sim = dict(_table(data, "simulator", p))
+    base_name = str(sim.pop("base", profiles.DEFAULT_PROFILE))
+    if base_name not in profiles.PROFILES:
+        raise FormatError(
+            f"{p}: base {base_name!r} is not a profile ({', '.join(profiles.PROFILES)})"
+        )
+    base = profiles.with_values(profiles.PROFILES[base_name], sim, f"{p} [simulator]")
+    bounds: dict[str, tuple[float, float]] = {}
+    for name, b in _table(data, "search", p).items():
+        if name not in profiles.FIELDS or not isinstance(getattr(base, name), float):
+            raise FormatError(f"{p}: [search] {name} is not a real-valued simulator parameter")
+        ok = isinstance(b, list) and len(b) == 2 and all(isinstance(v, int | float) for v in b)
+        if not ok or not float(b[0]) < float(b[1]):
+            raise FormatError(f"{p}: [search] {name} must be [low, high] with low < high")
+        bounds[name] = (float(b[0]), float(b[1]))
+    if not bounds:
+        raise FormatError(f"{p}: [search] names no parameter; add e.g. edge_gain = [0.5, 8.0]")
+    opt = _table(data, "optimiser", p)
+    unknown = sorted(set(opt) - {"method", "seed", "maxiter", "popsize", "workers"})
+    if unknown:
+        raise FormatError(f"{p}: [optimiser] has no field {unknown[0]!r}")
+    o = Optimiser(**{k: (str(v) if k == "method" else int(v)) for k, v in opt.items()})
+    if o.method not in METHODS:
+        raise FormatError(f"{p}: optimiser method {o.method!r} is not one of {', '.join(METHODS)}")
+    if o.maxiter < 1 or o.popsize < 1 or o.workers < 1:
+        raise FormatError(f"{p}: [optimiser] maxiter, popsize and workers must be at least 1")
+    seeds = obj.get("seeds", [1, 2])
+    if not (isinstance(seeds, list) and len(seeds) == 2 and all(isinstance(s, int) for s in seeds)):
+        raise FormatError(f"{p}: seeds must be two run seeds, [train, test]")
+    if seeds[0] == seeds[1]:
+        raise FormatError(f"{p}: the train and test seeds must differ, as two collection runs")
+    trials = int(obj.get("trials", 2000))
+    if trials < 1:
+        raise FormatError(f"{p}: trials must be at least 1")
+    try:
+        evidence = Evidence(str(obj.get("evidence", Evidence.taxel_sum.value)))
+    except ValueError as e:
+        raise FormatError(f"{p}: evidence must be one of mean, taxel-sum, sum") from e
+    epsilon = float(obj.get("epsilon", 0.01))
+    if not epsilon > 0:
+        raise FormatError(f"{p}: epsilon must be positive")
+    targets = sec41.PAPER
+    t = _table(data, "targets", p)
+    if t:
+        unknown = sorted(set(t) - set(sec41.PAPER.to_dict()))
+        if unknown:
+            raise FormatError(f"{p}: [targets] has no field {unknown[0]!r}")
+        targets = replace(sec41.PAPER, **{k: float(v) for k, v in t.items()})
+    dataset = None
+    if kind == "dataset":
+        if "dataset" not in obj:
+            raise FormatError(f"{p}: kind = dataset needs dataset = 'path/to/recorded.h5'")
+        dataset = (p.parent / str(obj["dataset"])).resolve()
+        if not dataset.is_file():
+            raise UsageError(f"{p}: dataset {dataset} does not exist")
+    return Objective(
+        path=p,
+        kind=kind,
+        base=base,
+        bounds=bounds,
+        optimiser=o,
+        seeds=(int(seeds[0]), int(seeds[1])),
+        trials=trials,
+        evidence=evidence,
+        epsilon=epsilon,
+        targets=targets,
+        dataset=dataset,
+        sha256=hashlib.sha256(raw).hexdigest(),
+        start={k: float(getattr(base, k)) for k in bounds},
+    )

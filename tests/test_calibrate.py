@@ -1,0 +1,166 @@
+"""`tactcli sim calibrate`: it recovers known simulator parameters from a recorded grid,
+resumes an interrupted search to the same result, and refuses bad objective files."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+from typer.testing import CliRunner
+
+from tactcli.calibrate import sec41
+from tactcli.cli import app
+from tactcli.collect.grid import GridConfig
+from tactcli.collect.run import CollectConfig
+from tactcli.collect.run import run as collect
+from tactcli.sensor import profiles
+
+runner = CliRunner()
+#: Four edge angles a quarter turn apart: a grid that simulates in a tenth of a second.
+TINY = GridConfig(angle_step_deg=90.0, n_angles=4)
+TRUE = {"edge_gain": 3.0, "stiffness_counts_per_mm": 90.0}
+
+
+def _objective(tmp: Path, recorded: Path, method: str, **opt: int) -> Path:
+    p = tmp / "objective.toml"
+    extra = "".join(f"{k} = {v}\n" for k, v in opt.items())
+    p.write_text(
+        "[objective]\n"
+        'kind = "dataset"\n'
+        f'dataset = "{recorded.name}"\n'
+        "seeds = [7, 8]\n"  # not the recorded run's seed: a new run of the same finger
+        '[simulator]\nbase = "geometric"\n'
+        "[search]\n"
+        "edge_gain = [0.5, 8.0]\n"
+        "stiffness_counts_per_mm = [40.0, 140.0]\n"
+        f'[optimiser]\nmethod = "{method}"\nworkers = 1\n{extra}'
+    )
+    return p
+
+
+@pytest.fixture(scope="module")
+def recorded(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """A grid tapped by a finger whose edge gain and stiffness are off the defaults."""
+    d = tmp_path_factory.mktemp("recorded")
+    sim = profiles.with_values(profiles.GEOMETRIC, TRUE, "test")
+    collect(CollectConfig(out=d / "rig.h5", grid=TINY, seed=5, sim=sim))
+    return d / "rig.h5"
+
+
+def test_calibrate_recovers_the_parameters_of_a_recorded_grid(
+    recorded: Path, tmp_path: Path
+) -> None:
+    (tmp_path / recorded.name).symlink_to(recorded)
+    obj = _objective(tmp_path, recorded, "nelder-mead", maxiter=11, popsize=3)
+    out = tmp_path / "fitted.toml"
+    res = runner.invoke(app, ["sim", "calibrate", str(obj), "--out", str(out)])
+    assert res.exit_code == 0, res.output
+    fitted = profiles.load(str(out))
+    start = profiles.GEOMETRIC
+    for name, want in TRUE.items():
+        got = getattr(fitted, name)
+        assert abs(got - want) < 0.1 * want, (name, got, want)
+        assert abs(got - want) < 0.5 * abs(getattr(start, name) - want)  # it moved there
+    assert fitted.profile == "objective" and "loss" in out.read_text()
+    log = (tmp_path / "fitted.log.jsonl").read_text().splitlines()
+    assert json.loads(log[0])["objective_sha256"]
+    assert len(log) - 1 <= 6 * 12  # the budget: max(popsize x dims, 5) x (maxiter + 1)
+    # The profile drives collect as a named one does.
+    again = runner.invoke(
+        app,
+        [
+            "collect",
+            "--out",
+            str(tmp_path / "again.h5"),
+            "--sim-profile",
+            str(out),
+            "--n-angles",
+            "4",
+            "--angle-step",
+            "90",
+        ],
+    )
+    assert again.exit_code == 0, again.output
+
+
+def test_an_interrupted_search_resumes_to_the_same_profile(recorded: Path, tmp_path: Path) -> None:
+    (tmp_path / recorded.name).symlink_to(recorded)
+    obj = _objective(tmp_path, recorded, "differential-evolution", maxiter=2, popsize=3, seed=4)
+    whole = tmp_path / "whole.toml"
+    assert runner.invoke(app, ["sim", "calibrate", str(obj), "--out", str(whole)]).exit_code == 0
+    lines = (tmp_path / "whole.log.jsonl").read_text().splitlines()
+    cut = tmp_path / "cut.log.jsonl"  # killed after four candidates, a fifth half written
+    cut.write_text("\n".join(lines[:5]) + "\n" + lines[5][:40])
+    part = tmp_path / "part.toml"
+    args = ["sim", "calibrate", str(obj), "--out", str(part), "--log", str(cut)]
+    res = runner.invoke(app, [*args, "--resume"])
+    assert res.exit_code == 0, res.output
+    assert f"({len(lines) - 5} measured now)" in " ".join(res.stdout.split())
+    assert part.read_text() == whole.read_text()
+    # Without --resume an existing log is kept, and the message says what to do.
+    part.unlink()
+    res = runner.invoke(app, args)
+    assert res.exit_code == 2 and "--resume" in res.stderr
+    resumed = cut.read_text().splitlines()  # the cut line dropped, every candidate once
+    assert len(resumed) == len(lines) and all(json.loads(x) for x in resumed)
+    assert not part.exists()
+
+
+@pytest.mark.parametrize(
+    ("text", "words"),
+    [
+        ("[objective]\nkind = 'paper'\n", "objective kind 'paper'"),
+        ("[search]\nspeed = [1, 2]\n", "[search] speed is not a real-valued"),
+        ("[search]\nedge_gain = [2, 1]\n", "low < high"),
+        ("[search]\npress_control = [0, 1]\n", "is not a real-valued"),
+        ("[objective]\nseeds = [1, 1]\n[search]\nedge_gain = [1, 2]\n", "must differ"),
+        ("[simulator]\nwarp = 1.0\n[search]\nedge_gain = [1, 2]\n", "'warp' is not a simulator"),
+        ("[objective]\nkind = 'dataset'\n[search]\nedge_gain = [1, 2]\n", "needs dataset"),
+        ("[optimiser]\nmethod = 'grid'\n[search]\nedge_gain = [1, 2]\n", "method 'grid'"),
+        ("[search]\n", "names no parameter"),
+        ("[search\n", "not valid TOML"),
+    ],
+)
+def test_bad_objective_files_one_line_exit_2(tmp_path: Path, text: str, words: str) -> None:
+    obj = tmp_path / "bad.toml"
+    obj.write_text(text)
+    out = tmp_path / "p.toml"
+    res = runner.invoke(app, ["sim", "calibrate", str(obj), "--out", str(out)])
+    assert res.exit_code == 2, res.output
+    assert words in res.stderr and len(res.stderr.strip().splitlines()) == 1, res.stderr
+    assert not out.exists() and not (tmp_path / "p.log.jsonl").exists()
+
+
+def test_missing_objective_and_profile_errors(tmp_path: Path) -> None:
+    res = runner.invoke(app, ["sim", "calibrate", str(tmp_path / "no.toml"), "--out", "x.toml"])
+    assert res.exit_code == 2 and "does not exist" in res.stderr
+    res = runner.invoke(
+        app, ["collect", "--out", str(tmp_path / "d.h5"), "--sim-profile", "rubber"]
+    )
+    assert res.exit_code == 2 and "neither a profile" in res.stderr
+    bad = tmp_path / "bad-profile.toml"
+    bad.write_text("[simulator]\nedge_gain = 'high'\n")
+    res = runner.invoke(
+        app, ["collect", "--out", str(tmp_path / "d.h5"), "--sim-profile", str(bad)]
+    )
+    assert res.exit_code == 2 and "edge_gain must be a float" in res.stderr
+
+
+def test_sec41_statistics_verdicts_and_loss() -> None:
+    at_paper = sec41.PAPER
+    assert sec41.loss(at_paper) == pytest.approx(0.0)
+    assert all(sec41.verdicts(at_paper).values())
+    off = sec41.Sec41(3.7 * 1.5, 3.0, 12.2, 0.8, 3.3, 0.2, 9.0, 0.9)
+    v = sec41.verdicts(off)
+    assert not v["p1_angle_deg"] and not v["p1_class_mm"] and not v["p4_taps"]
+    assert v["p2_angle_deg"] and v["p3_position_mm"]
+    assert sec41.loss(off) > 1.0
+
+
+def test_sim_profiles_lists_every_profile() -> None:
+    res = runner.invoke(app, ["sim", "profiles"])
+    assert res.exit_code == 0
+    for name in profiles.PROFILES:
+        assert name in res.stdout
+    assert "(default)" in res.stdout
