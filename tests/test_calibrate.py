@@ -164,3 +164,21 @@ def test_sim_profiles_lists_every_profile() -> None:
     for name in profiles.PROFILES:
         assert name in res.stdout
     assert "(default)" in res.stdout
+
+
+def test_the_default_profile_is_the_shipped_objectives_result() -> None:
+    """The calibrated profile is the file `tactcli sim calibrate` wrote from the shipped
+    objective: its hash matches that objective, and every searched parameter sits
+    inside the objective's bounds."""
+    import tomllib
+
+    from tactcli.calibrate import objective
+
+    obj = objective.load(Path(sec41.__file__).with_name("objectives") / "paper-sec41.toml")
+    fitted = tomllib.loads(profiles.CALIBRATED_FILE.read_text())
+    assert fitted["calibration"]["objective_sha256"] == obj.sha256
+    cal = profiles.PROFILES["calibrated"]
+    assert cal.profile == "calibrated" and cal.press_control == "force"
+    for name, (lo, hi) in obj.bounds.items():
+        assert lo <= getattr(cal, name) <= hi, name
+        assert getattr(cal, name) == fitted["simulator"][name]

@@ -13,7 +13,7 @@ from tactcli.perception import likelihood as lk
 
 DEFAULT_BINS = 100
 DEFAULT_EPSILON = 0.01
-DEFAULT_EVIDENCE = lk.Evidence.mean  # eq. 2 as printed; docs/evidence.md
+DEFAULT_EVIDENCE = lk.Evidence.taxel_sum  # what Sec. 4.1 supports: docs/evidence.md
 FEW_TAPS = 16  # up to this many taps at once, eq. 2 sums only the bins they fill
 
 

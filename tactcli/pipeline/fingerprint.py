@@ -15,10 +15,16 @@ import tactcli
 PACKAGE_ROOT = Path(tactcli.__file__).resolve().parent
 
 
+#: What the package runs: its modules and the data files they read (the calibrated
+#: profile, the objective files).
+SOURCE_SUFFIXES = (".py", ".toml")
+
+
 def source_hash(root: Path = PACKAGE_ROOT) -> str:
-    """sha256 over every .py file below `root`, by relative path and content."""
+    """sha256 over every module and data file below `root`, by relative path and content."""
     h = hashlib.sha256()
-    for p in sorted(root.rglob("*.py")):
+    files = [p for p in root.rglob("*") if p.suffix in SOURCE_SUFFIXES and p.is_file()]
+    for p in sorted(files):
         rel = p.relative_to(root).as_posix()
         h.update(rel.encode() + b"\0")
         h.update(p.read_bytes())

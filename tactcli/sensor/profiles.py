@@ -37,16 +37,9 @@ IDEAL = SimConfig(
     run_gain_drift=0.0,
     run_offset_drift_counts=0.0,
 )
-#: Fitted by `tactcli sim calibrate tactcli/calibrate/objectives/paper-sec41.toml`.
-CALIBRATED = SimConfig(profile="calibrated", press_control="force")
-
-PROFILES: dict[str, SimConfig] = {
-    "calibrated": CALIBRATED,
-    "geometric": GEOMETRIC,
-    "ideal": IDEAL,
-}
-DEFAULT_PROFILE = "geometric"
 FIELDS = {f.name for f in fields(SimConfig)}
+#: The file `tactcli sim calibrate tactcli/calibrate/objectives/paper-sec41.toml` wrote.
+CALIBRATED_FILE = Path(__file__).with_name("calibrated.toml")
 
 
 def with_values(base: SimConfig, values: dict[str, Any], where: str) -> SimConfig:
@@ -65,6 +58,14 @@ def with_values(base: SimConfig, values: dict[str, Any], where: str) -> SimConfi
             raise UsageError(f"{where}: {k} must be a {want.__name__}, not {v!r}")
         typed[k] = v
     return replace(base, **typed)
+
+
+def _calibrated() -> SimConfig:
+    data = tomllib.loads(CALIBRATED_FILE.read_text())["simulator"]
+    base = data.pop("base")
+    assert base == "geometric", "the calibrated profile is fitted on the geometric one"
+    data["profile"] = "calibrated"
+    return with_values(GEOMETRIC, data, str(CALIBRATED_FILE))
 
 
 def load(name_or_path: str) -> SimConfig:
@@ -90,3 +91,12 @@ def load(name_or_path: str) -> SimConfig:
         raise FormatError(f"{p}: base {base_name!r} is not a profile ({', '.join(PROFILES)})")
     values.setdefault("profile", p.stem)
     return with_values(PROFILES[base_name], values, str(p))
+
+
+CALIBRATED = _calibrated()
+PROFILES: dict[str, SimConfig] = {
+    "calibrated": CALIBRATED,
+    "geometric": GEOMETRIC,
+    "ideal": IDEAL,
+}
+DEFAULT_PROFILE = "calibrated"
