@@ -14,11 +14,16 @@ from tactcli.collect.run import PAPER_CIRCLE_RADIUS_MM
 from tactcli.formats import dataset
 from tactcli.robot.emulated import EmulatedRig
 from tactcli.robot.emulators import Faults
+from tactcli.sensor import profiles
 from tactcli.shapes import Circle
 
 runner = CliRunner()
 _channels = itertools.count()
 GRID = ["--angle-step", "90", "--n-angles", "2"]
+# The MTB's 8-bit pressure tops out at its no-load level (240), so a simulated finger
+# whose taps stay below it goes through the CAN path unchanged: the geometric profile.
+GEOMETRIC = profiles.GEOMETRIC
+SIM = ["--sim-profile", "geometric"]
 
 
 def _collect_hil(world: EmulatedRig, out: Path, channel: str, *extra: str) -> object:
@@ -46,10 +51,14 @@ def _collect_hil(world: EmulatedRig, out: Path, channel: str, *extra: str) -> ob
 
 def test_collect_through_rcx_grbl_and_can_matches_the_simulator(tmp_path: Path) -> None:
     ch = f"hil-{next(_channels)}"
-    with EmulatedRig(Circle(PAPER_CIRCLE_RADIUS_MM), run_seed=4, channel=ch) as world:
+    with EmulatedRig(
+        Circle(PAPER_CIRCLE_RADIUS_MM), run_seed=4, channel=ch, sim=GEOMETRIC
+    ) as world:
         res = _collect_hil(world, tmp_path / "hw.h5", ch)
         assert res.exit_code == 0, res.output
-    res = runner.invoke(app, ["collect", "--out", str(tmp_path / "sim.h5"), "--seed", "4", *GRID])
+    res = runner.invoke(
+        app, ["collect", "--out", str(tmp_path / "sim.h5"), "--seed", "4", *GRID, *SIM]
+    )
     assert res.exit_code == 0
     hw, sim = dataset.read(tmp_path / "hw.h5"), dataset.read(tmp_path / "sim.h5")
     assert hw.taps.shape == (180, 100, 12) and hw.source == "robot:rcx"
@@ -63,7 +72,9 @@ def test_collect_through_rcx_grbl_and_can_matches_the_simulator(tmp_path: Path) 
 def test_robot_fault_mid_grid_keeps_the_taps_and_resumes(tmp_path: Path) -> None:
     ch = f"hil-{next(_channels)}"
     out = tmp_path / "hw.h5"
-    with EmulatedRig(Circle(PAPER_CIRCLE_RADIUS_MM), run_seed=4, channel=ch) as world:
+    with EmulatedRig(
+        Circle(PAPER_CIRCLE_RADIUS_MM), run_seed=4, channel=ch, sim=GEOMETRIC
+    ) as world:
         world.xy.faults = Faults(disconnect_after_moves=100)  # the link drops in row 2
         res = _collect_hil(world, out, ch)
     assert res.exit_code == 1
@@ -71,11 +82,13 @@ def test_robot_fault_mid_grid_keeps_the_taps_and_resumes(tmp_path: Path) -> None
     kept = dataset.read(out.with_name(out.name + ".partial"))
     assert kept.taps.shape[0] == 90  # row 1 complete, nothing half-written
     ch2 = f"hil-{next(_channels)}"
-    with EmulatedRig(Circle(PAPER_CIRCLE_RADIUS_MM), run_seed=4, channel=ch2) as world:
+    with EmulatedRig(
+        Circle(PAPER_CIRCLE_RADIUS_MM), run_seed=4, channel=ch2, sim=GEOMETRIC
+    ) as world:
         world.taps = 90  # the emulated world resumes its tap count with the grid
         res = _collect_hil(world, out, ch2, "--resume")
         assert res.exit_code == 0, res.output
-    runner.invoke(app, ["collect", "--out", str(tmp_path / "sim.h5"), "--seed", "4", *GRID])
+    runner.invoke(app, ["collect", "--out", str(tmp_path / "sim.h5"), "--seed", "4", *GRID, *SIM])
     np.testing.assert_array_equal(dataset.read(out).taps, dataset.read(tmp_path / "sim.h5").taps)
 
 
@@ -101,7 +114,17 @@ def test_explore_live_through_the_drivers_matches_live_sim(tmp_path: Path) -> No
     """`explore --live rcx` on the emulated rig traces what `--live sim` traces."""
 
     runner.invoke(
-        app, ["collect", "--out", str(tmp_path / "t.h5"), "--angle-step", "10", "--n-angles", "36"]
+        app,
+        [
+            "collect",
+            "--out",
+            str(tmp_path / "t.h5"),
+            "--angle-step",
+            "10",
+            "--n-angles",
+            "36",
+            *SIM,
+        ],
     )
     runner.invoke(app, ["train", str(tmp_path / "t.h5"), "--out", str(tmp_path / "m.h5")])
     common = [
@@ -122,7 +145,9 @@ def test_explore_live_through_the_drivers_matches_live_sim(tmp_path: Path) -> No
     ch = f"hil-{next(_channels)}"
     from tactcli.shapes.library import load_shape
 
-    with EmulatedRig(load_shape("circle-2cm"), run_seed=5 + 1000, channel=ch) as world:
+    with EmulatedRig(
+        load_shape("circle-2cm"), run_seed=5 + 1000, channel=ch, sim=GEOMETRIC
+    ) as world:
         res = runner.invoke(
             app,
             [
@@ -170,7 +195,7 @@ def test_reflex_lifts_the_finger_and_drops_the_tap() -> None:
 
     ch = f"hil-{next(_channels)}"
     circle = Circle(PAPER_CIRCLE_RADIUS_MM)
-    with EmulatedRig(circle, run_seed=4, channel=ch) as world:
+    with EmulatedRig(circle, run_seed=4, channel=ch, sim=GEOMETRIC) as world:
         rig = _rig(world, ch, reflex_counts=100)  # full contact presses ~180 counts
         try:
             inside = circle.edge_point(0.0) + np.array([[0.0, 5.0]])  # over the object
@@ -183,7 +208,9 @@ def test_reflex_lifts_the_finger_and_drops_the_tap() -> None:
 
 def test_safe_stop_lifts_then_stops_the_axes() -> None:
     ch = f"hil-{next(_channels)}"
-    with EmulatedRig(Circle(PAPER_CIRCLE_RADIUS_MM), run_seed=4, channel=ch) as world:
+    with EmulatedRig(
+        Circle(PAPER_CIRCLE_RADIUS_MM), run_seed=4, channel=ch, sim=GEOMETRIC
+    ) as world:
         rig = _rig(world, ch)
         rig.xy.move_to(300.0, 130.0)
         world.z.position[2] = -2.0  # as if interrupted mid-tap

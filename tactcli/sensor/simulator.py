@@ -386,8 +386,12 @@ class IdealTapSimulator(TapSimulator):
 
 
 def make_simulator(cfg: SimConfig | None = None) -> TapSimulator:
-    """The simulator `cfg.model` names."""
-    c = cfg or SimConfig()
+    """The simulator `cfg.model` names; None is the default profile (profiles.py)."""
+    if cfg is None:
+        from tactcli.sensor.profiles import DEFAULT_PROFILE, PROFILES
+
+        cfg = PROFILES[DEFAULT_PROFILE]
+    c = cfg
     if c.model == "ideal":
         return IdealTapSimulator(c)
     if c.model == "contact":
