@@ -136,3 +136,18 @@ def test_yaw_turns_the_finger_about_position_0() -> None:
     yawed = TapSimulator(SimConfig(run_yaw_deg=2.0))
     assert yawed.run_effects(1).yaw_deg != 0.0 and sim.run_effects(1).yaw_deg == 0.0
     np.testing.assert_array_equal(yawed.run_effects(1).gain, run.gain)
+
+
+def test_output_ceiling_is_the_skins_no_load_level_when_set() -> None:
+    """A skin read over CAN reports at most its no-load level (out = NOLOAD - raw, 240):
+    with `output_max_counts` set, no simulated sample exceeds it; unset, 8 bits do."""
+    hard = SimConfig(stiffness_counts_per_mm=400.0)
+    free = row(TapSimulator(hard), 0.0, np.linspace(-4, 4, 9))
+    capped = row(
+        TapSimulator(SimConfig(stiffness_counts_per_mm=400.0, output_max_counts=240.0)),
+        0.0,
+        np.linspace(-4, 4, 9),
+    )
+    assert free.max() == 255 and capped.max() == 240
+    below = free < 240
+    np.testing.assert_array_equal(capped[below], free[below])

@@ -87,6 +87,9 @@ class SimConfig:
     run_depth_offset_mm: float = 0.02  # z zero of the tapping axis
     run_gain_drift: float = 0.01  # relative sd of per-taxel gain drift
     run_offset_drift_counts: float = 0.3
+    #: The largest count a taxel reports: 8 bits (255), or the MTB's no-load level (240)
+    #: for a skin read over CAN, where out = NOLOAD - raw saturates at 0 (icub-hardware.md)
+    output_max_counts: float = float(OUTPUT_MAX)
     run_yaw_deg: float = 0.0  # sd of the fingertip's yaw on its mount, drawn once per run
     yaw_repeatability_deg: float = 0.0  # sd of its yaw tap to tap (play in the z mechanism)
     # The ideal fingertip ("model = ideal")
@@ -283,15 +286,20 @@ class TapSimulator:
         out = np.full(len(load), c.max_depth_mm)
         order = np.argsort(self.height)
         h = self.height[order]
-        for i in range(len(load)):
-            w = np.where(inside[i, order], load[i, order] * self.area[order], 0.0)
-            cw = np.cumsum(w)
-            cwh = np.cumsum(w * h)
-            # force at each breakpoint delta = h[j]: sum over u < j of w_u (h[j] - h_u)
-            f_at = cw * np.append(h[1:], h[-1] + 1e6) - cwh
-            j = int(np.searchsorted(f_at, self.target_force))
-            if j < len(h) and cw[j] > 0:
-                out[i] = min((self.target_force + cwh[j]) / cw[j], c.max_depth_mm)
+        w = np.where(inside[:, order], load[:, order] * self.area[order], 0.0)  # (n, G)
+        cw = np.cumsum(w, axis=1)
+        cwh = np.cumsum(w * h, axis=1)
+        # force at each breakpoint delta = h[j + 1]: sum over u <= j of w_u (h[j + 1] - h_u),
+        # non-decreasing in j, so the first j reaching the target is a count
+        f_at = cw * np.append(h[1:], h[-1] + 1e6) - cwh
+        j = np.sum(f_at < self.target_force, axis=1)
+        rows = np.flatnonzero(j < len(h))
+        jj = j[rows]
+        hit = cw[rows, jj] > 0
+        rows, jj = rows[hit], jj[hit]
+        out[rows] = np.minimum(
+            (self.target_force + cwh[rows, jj]) / cw[rows, jj], c.max_depth_mm
+        )
         return out
 
     def simulate(
@@ -339,7 +347,8 @@ class TapSimulator:
         counts = counts + c.sample_noise_counts * noise
         for i, start, taxels, amp in jerks:
             counts[i, start : start + 3, taxels] += amp * np.array([1.0, 0.6, 0.3])[None, :]
-        return np.asarray(np.clip(np.rint(counts), 0, OUTPUT_MAX).astype(np.uint8))
+        top = min(float(OUTPUT_MAX), c.output_max_counts)
+        return np.asarray(np.clip(np.rint(counts), 0, top).astype(np.uint8))
 
 
 class IdealTapSimulator(TapSimulator):
