@@ -162,7 +162,13 @@ def sec41_section(ev: evaluation.EvaluationFile, variants: list[dict[str, str]])
                 f"{g.p4_taps:.1f} ({g.p4_threshold:g}) | {taps} | "
                 f"{sum(sec41.verdicts(g).values())} of 7 |"
             )
-        lines.append("")
+        lines += [
+            "",
+            "What moved: geometric / mean was tactcli's default before the calibrated "
+            'profile and the taxel-sum normalisation; docs/simulator.md ("What moved") '
+            "sets that default's contour-following figures (P5-P11) beside these.",
+            "",
+        ]
     return lines
 
 

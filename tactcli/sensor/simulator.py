@@ -297,9 +297,7 @@ class TapSimulator:
         jj = j[rows]
         hit = cw[rows, jj] > 0
         rows, jj = rows[hit], jj[hit]
-        out[rows] = np.minimum(
-            (self.target_force + cwh[rows, jj]) / cw[rows, jj], c.max_depth_mm
-        )
+        out[rows] = np.minimum((self.target_force + cwh[rows, jj]) / cw[rows, jj], c.max_depth_mm)
         return out
 
     def simulate(
