@@ -46,7 +46,7 @@ class Objective:
 
     def candidate(self, values: dict[str, float]) -> SimConfig:
         """The simulator a candidate's searched values give."""
-        return replace(self.base, **values)
+        return replace(self.base, **values)  # type: ignore[arg-type]
 
 
 def _table(data: dict[str, Any], name: str, p: Path) -> dict[str, Any]:
@@ -91,7 +91,14 @@ def load(path: str | Path) -> Objective:
     unknown = sorted(set(opt) - {"method", "seed", "maxiter", "popsize", "workers"})
     if unknown:
         raise FormatError(f"{p}: [optimiser] has no field {unknown[0]!r}")
-    o = Optimiser(**{k: (str(v) if k == "method" else int(v)) for k, v in opt.items()})
+    d = Optimiser()
+    o = Optimiser(
+        method=str(opt.get("method", d.method)),
+        seed=int(opt.get("seed", d.seed)),
+        maxiter=int(opt.get("maxiter", d.maxiter)),
+        popsize=int(opt.get("popsize", d.popsize)),
+        workers=int(opt.get("workers", d.workers)),
+    )
     if o.method not in METHODS:
         raise FormatError(f"{p}: optimiser method {o.method!r} is not one of {', '.join(METHODS)}")
     if o.maxiter < 1 or o.popsize < 1 or o.workers < 1:

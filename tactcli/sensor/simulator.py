@@ -385,7 +385,7 @@ class IdealTapSimulator(TapSimulator):
         sd = outline.signed_distance(pts)  # (n, K)
         r = 0.5 * (1.0 - np.tanh(0.5 * sd / self.scale_mm))  # 1 / (1 + exp(sd / scale))
         depth = depth_mm / c.press_depth_mm if c.press_depth_mm > 0 else np.ones(len(xy))
-        return (
+        return np.asarray(
             c.ideal_amplitude_counts
             * (r * depth[:, None])[:, None, :]
             * self.profile[None, :, None]
