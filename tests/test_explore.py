@@ -284,12 +284,17 @@ def test_explore_bad_input_one_line_exit_2(small_data: dict[str, Path], tmp_path
         ([*m, *rp, "--step", "0"], "--step"),
         ([*m, "--live", "sim", "--sweep"], "--sweep replays"),
         ([*m, *rp, "--resume"], "--resume continues an interrupted --sweep"),
+        ([*m, *rp, "--sim-profile", "ideal"], "--sim-profile chooses the simulated finger"),
+        ([*m, "--live", "sim", "--sim-profile", "rubber"], "neither a profile"),
     ]
     for args, words in cases:
         res = runner.invoke(app, args)
         assert res.exit_code == 2, (args, res.output)
         assert len(res.stderr.strip().splitlines()) == 1 and words in res.stderr, res.stderr
     assert not (tmp_path / "o.h5").exists()
+    # Choices typer checks itself: exit 2, the bad value named.
+    res = runner.invoke(app, [*m, *rp, "--prediction", "hunch"])
+    assert res.exit_code == 2 and "hunch" in res.output
 
 
 def test_interrupted_sweep_resumes_to_the_same_tables(
@@ -353,3 +358,23 @@ def test_ctrl_c_during_a_sweep_says_how_to_resume(
     res = runner.invoke(app, ["explore", "--model", m, "--replay", t, "--sweep", "--out", str(out)])
     assert res.exit_code == 130
     assert f"{out}.partial" in res.stderr and "--resume" in res.stderr
+
+
+def test_live_sim_taps_with_the_finger_the_model_was_trained_on(
+    small_data: dict[str, Path], tmp_path: Path
+) -> None:
+    """The model keeps its training simulator; a live-sim run taps with it, records it,
+    and `--sim-profile` swaps it."""
+    with h5py.File(small_data["model"]) as f:
+        trained = json.loads(f.attrs["simulator_json"])
+    base = ["explore", "--model", str(small_data["model"]), "--live", "sim"]
+    base += ["--shape", "circle-2cm", "--max-decisions", "3", "--delta", "30"]
+    runs = {}
+    for name, extra in (("same", []), ("ideal", ["--sim-profile", "ideal"])):
+        out = tmp_path / f"{name}.h5"
+        res = runner.invoke(app, [*base, *extra, "--out", str(out)])
+        assert res.exit_code == 0, res.output
+        with h5py.File(out) as f:
+            runs[name] = json.loads(f.attrs["rig_json"])["simulator"]
+    assert runs["same"] == trained and trained["profile"] == "calibrated"
+    assert runs["ideal"]["model"] == "ideal" and runs["ideal"]["profile"] == "ideal"

@@ -99,6 +99,10 @@ def validate(cfg: ExploreConfig) -> None:
         raise UsageError("give either --replay TEST.h5 or --live sim")
     if cfg.sweep and cfg.live is not None:
         raise UsageError("--sweep replays a test set; give --replay TEST.h5 instead of --live")
+    if cfg.sim_profile is not None:
+        if cfg.live != "sim":
+            raise UsageError("--sim-profile chooses the simulated finger of --live sim; drop it")
+        profiles.load(cfg.sim_profile)  # a name or a readable profile file, before any work
     for name, values in (("--alpha", (cfg.alpha,)), ("--alphas", cfg.alphas)):
         if any(not 0.0 <= a <= 1.0 for a in values):
             raise UsageError(f"{name} must be in [0, 1]")
@@ -305,6 +309,8 @@ def run(
         groups["runs"]["edge_points"][i, : len(e)] = e
     attrs["lost_reasons"] = [LOST_REASONS[int(c)] for c in tr.lost]
     attrs["kind"] = "runs"
+    if isinstance(src, LiveSource):  # the rig that tapped: for the simulator, its finger
+        attrs["rig_json"] = json.dumps(src.rig.describe(), default=str)
     exploration.write(
         out,
         attrs,
