@@ -204,6 +204,11 @@ def test_quick_study_end_to_end_and_skips_unchanged_stages(tmp_path: Path) -> No
         v in judged[0] for v in ("| holds |", "| partly |", "| does not hold |")
     )
     assert "of 4 hold on this run." in report  # no live circle or alpha = 1 run in it
+    # Which finger and which eq. 2 made the numbers, and Sec. 4.1's targets judged.
+    assert "Simulator profile: **calibrated**; eq. 2's normalisation: **taxel-sum**" in report
+    assert "## The simulator against Sec. 4.1" in report
+    targets = [line for line in report.splitlines() if line.startswith("| P3 position |")]
+    assert len(targets) == 1 and targets[0].endswith(("| met |", "| **not met** |"))
     again = subprocess.run(cmd, cwd=work, capture_output=True, text=True, timeout=300)
     assert again.returncode == 0
     assert "[train] up to date" in again.stderr and "runs:" not in again.stderr
