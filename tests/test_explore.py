@@ -378,3 +378,35 @@ def test_live_sim_taps_with_the_finger_the_model_was_trained_on(
             runs[name] = json.loads(f.attrs["rig_json"])["simulator"]
     assert runs["same"] == trained and trained["profile"] == "calibrated"
     assert runs["ideal"]["model"] == "ideal" and runs["ideal"]["profile"] == "ideal"
+
+
+@pytest.mark.parametrize("evidence", ["mean", "taxel-sum", "sum"])
+def test_alpha_zero_reproduces_none_under_every_normalisation(
+    small_data: dict[str, Path], tmp_path: Path, evidence: str
+) -> None:
+    """Eq. 2's normalisation changes how fast beliefs move, never what alpha = 0 means:
+    each strategy at alpha 0 replays exactly the decisions of `none` (every reading)."""
+    model = tmp_path / "m.h5"
+    res = runner.invoke(
+        app, ["train", str(small_data["train"]), "--evidence", evidence, "--out", str(model)]
+    )
+    assert res.exit_code == 0, res.output
+    base = ["explore", "--model", str(model), "--replay", str(small_data["test"])]
+    base += ["--delta", "30", "--contours", "3", "--threshold", "0.8", "--max-decisions", "25"]
+    runs = {}
+    for name, extra in (
+        ("none", []),
+        ("prior", ["--strategy", "weighted-prior", "--alpha", "0"]),
+        ("posterior", ["--strategy", "weighted-posterior", "--alpha", "0"]),
+        (
+            "mixture",
+            ["--strategy", "weighted-posterior", "--alpha", "0", "--prediction", "mixture"],
+        ),
+    ):
+        out = tmp_path / f"{name}.h5"
+        assert runner.invoke(app, [*base, *extra, "--out", str(out)]).exit_code == 0
+        with h5py.File(out) as f:
+            runs[name] = {k: f["runs"][k][()] for k in ("angle_dec_deg", "taps", "position")}
+    for name in ("prior", "posterior", "mixture"):
+        for k, v in runs["none"].items():
+            np.testing.assert_array_equal(runs[name][k], v, err_msg=f"{name} {k}")

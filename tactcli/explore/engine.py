@@ -217,7 +217,12 @@ def follow(
                 )
             e = source.evidence(pos[g], ids_all[g], k * (params.max_taps + 1) + t)
             p = post[rows] * e
-            p /= p.sum(axis=1, keepdims=True)
+            total = p.sum(axis=1, keepdims=True)
+            dead = ~(total[:, 0] > 0.0)
+            if dead.any():  # every class underflowed to 0: restart from this tap, as compiled
+                p[dead] = e[dead] * flat
+                total[dead] = p[dead].sum(axis=1, keepdims=True)
+            p /= total
             post[rows] = p
             if params.strategy is Strategy.weighted_posterior:
                 belief = np.where(
