@@ -21,9 +21,11 @@ runner = CliRunner()
 _channels = itertools.count()
 GRID = ["--angle-step", "90", "--n-angles", "2"]
 # The MTB's 8-bit pressure tops out at its no-load level (240), so a simulated finger
-# whose taps stay below it goes through the CAN path unchanged: the geometric profile.
-GEOMETRIC = profiles.GEOMETRIC
-SIM = ["--sim-profile", "geometric"]
+# goes through the CAN path unchanged only if its taps never exceed it: the default
+# (calibrated) profile is fitted with that ceiling. Named here so the world and the
+# simulated collection tap with the same finger.
+FINGER = profiles.PROFILES[profiles.DEFAULT_PROFILE]
+SIM = ["--sim-profile", profiles.DEFAULT_PROFILE]
 
 
 def _collect_hil(world: EmulatedRig, out: Path, channel: str, *extra: str) -> object:
@@ -51,9 +53,7 @@ def _collect_hil(world: EmulatedRig, out: Path, channel: str, *extra: str) -> ob
 
 def test_collect_through_rcx_grbl_and_can_matches_the_simulator(tmp_path: Path) -> None:
     ch = f"hil-{next(_channels)}"
-    with EmulatedRig(
-        Circle(PAPER_CIRCLE_RADIUS_MM), run_seed=4, channel=ch, sim=GEOMETRIC
-    ) as world:
+    with EmulatedRig(Circle(PAPER_CIRCLE_RADIUS_MM), run_seed=4, channel=ch, sim=FINGER) as world:
         res = _collect_hil(world, tmp_path / "hw.h5", ch)
         assert res.exit_code == 0, res.output
     res = runner.invoke(
@@ -72,9 +72,7 @@ def test_collect_through_rcx_grbl_and_can_matches_the_simulator(tmp_path: Path) 
 def test_robot_fault_mid_grid_keeps_the_taps_and_resumes(tmp_path: Path) -> None:
     ch = f"hil-{next(_channels)}"
     out = tmp_path / "hw.h5"
-    with EmulatedRig(
-        Circle(PAPER_CIRCLE_RADIUS_MM), run_seed=4, channel=ch, sim=GEOMETRIC
-    ) as world:
+    with EmulatedRig(Circle(PAPER_CIRCLE_RADIUS_MM), run_seed=4, channel=ch, sim=FINGER) as world:
         world.xy.faults = Faults(disconnect_after_moves=100)  # the link drops in row 2
         res = _collect_hil(world, out, ch)
     assert res.exit_code == 1
@@ -82,9 +80,7 @@ def test_robot_fault_mid_grid_keeps_the_taps_and_resumes(tmp_path: Path) -> None
     kept = dataset.read(out.with_name(out.name + ".partial"))
     assert kept.taps.shape[0] == 90  # row 1 complete, nothing half-written
     ch2 = f"hil-{next(_channels)}"
-    with EmulatedRig(
-        Circle(PAPER_CIRCLE_RADIUS_MM), run_seed=4, channel=ch2, sim=GEOMETRIC
-    ) as world:
+    with EmulatedRig(Circle(PAPER_CIRCLE_RADIUS_MM), run_seed=4, channel=ch2, sim=FINGER) as world:
         world.taps = 90  # the emulated world resumes its tap count with the grid
         res = _collect_hil(world, out, ch2, "--resume")
         assert res.exit_code == 0, res.output
@@ -145,9 +141,7 @@ def test_explore_live_through_the_drivers_matches_live_sim(tmp_path: Path) -> No
     ch = f"hil-{next(_channels)}"
     from tactcli.shapes.library import load_shape
 
-    with EmulatedRig(
-        load_shape("circle-2cm"), run_seed=5 + 1000, channel=ch, sim=GEOMETRIC
-    ) as world:
+    with EmulatedRig(load_shape("circle-2cm"), run_seed=5 + 1000, channel=ch, sim=FINGER) as world:
         res = runner.invoke(
             app,
             [
@@ -195,7 +189,7 @@ def test_reflex_lifts_the_finger_and_drops_the_tap() -> None:
 
     ch = f"hil-{next(_channels)}"
     circle = Circle(PAPER_CIRCLE_RADIUS_MM)
-    with EmulatedRig(circle, run_seed=4, channel=ch, sim=GEOMETRIC) as world:
+    with EmulatedRig(circle, run_seed=4, channel=ch, sim=FINGER) as world:
         rig = _rig(world, ch, reflex_counts=100)  # full contact presses ~180 counts
         try:
             inside = circle.edge_point(0.0) + np.array([[0.0, 5.0]])  # over the object
@@ -208,9 +202,7 @@ def test_reflex_lifts_the_finger_and_drops_the_tap() -> None:
 
 def test_safe_stop_lifts_then_stops_the_axes() -> None:
     ch = f"hil-{next(_channels)}"
-    with EmulatedRig(
-        Circle(PAPER_CIRCLE_RADIUS_MM), run_seed=4, channel=ch, sim=GEOMETRIC
-    ) as world:
+    with EmulatedRig(Circle(PAPER_CIRCLE_RADIUS_MM), run_seed=4, channel=ch, sim=FINGER) as world:
         rig = _rig(world, ch)
         rig.xy.move_to(300.0, 130.0)
         world.z.position[2] = -2.0  # as if interrupted mid-tap
