@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import tempfile
 from dataclasses import dataclass
+from functools import lru_cache
 from pathlib import Path
 
 import numpy as np
@@ -52,20 +53,26 @@ def recorded_grid(ds: dataset.Dataset) -> tuple[GridConfig, float]:
     return grid, radius
 
 
+@lru_cache(maxsize=2)
+def _recorded(path: Path) -> tuple[GridConfig, float, np.ndarray, np.ndarray, float]:
+    """A recorded grid's poses and statistics, read once per process, not per candidate."""
+    rec = dataset.read(path)
+    grid, radius = recorded_grid(rec)
+    m_rec, s_rec = taxel_statistics(rec)
+    return grid, radius, m_rec, s_rec, float(rec.taps.astype(np.float64).std()) or 1.0
+
+
 def dataset_loss(sim: SimConfig, obj: Objective, work: Path) -> Measured:
     """Per-class taxel means and spreads of a simulated grid against the recorded one's,
     each in units of the recorded samples' spread, squared and averaged."""
     assert obj.dataset is not None
-    rec = dataset.read(obj.dataset)
-    grid, radius = recorded_grid(rec)
+    grid, radius, m_rec, s_rec, scale = _recorded(obj.dataset)
     collect(
         CollectConfig(
             out=work / "sim.h5", grid=grid, seed=obj.seeds[0], object_radius_mm=radius, sim=sim
         )
     )
-    m_rec, s_rec = taxel_statistics(rec)
     m_sim, s_sim = taxel_statistics(dataset.read(work / "sim.h5"))
-    scale = float(rec.taps.astype(np.float64).std()) or 1.0
     d_mean = float(np.mean(((m_sim - m_rec) / scale) ** 2))
     d_spread = float(np.mean(((s_sim - s_rec) / scale) ** 2))
     return Measured(d_mean + d_spread, {"mean_term": d_mean, "spread_term": d_spread})

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import hashlib
 import tomllib
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -32,6 +32,7 @@ class Optimiser:
 class Objective:
     path: Path
     kind: str
+    base_name: str  # the profile the objective's [simulator] table modifies
     base: SimConfig  # the fixed parameters the search starts from
     bounds: dict[str, tuple[float, float]]  # searched parameter -> (low, high)
     optimiser: Optimiser
@@ -42,7 +43,11 @@ class Objective:
     targets: sec41.Sec41 = sec41.PAPER
     dataset: Path | None = None  # kind = dataset: the recorded grid to match
     sha256: str = ""
-    start: dict[str, float] = field(default_factory=dict)  # the base's searched values
+
+    @property
+    def start(self) -> dict[str, float]:
+        """The base's values of the searched parameters (Nelder-Mead starts there)."""
+        return {k: float(getattr(self.base, k)) for k in self.bounds}
 
     def candidate(self, values: dict[str, float]) -> SimConfig:
         """The simulator a candidate's searched values give."""
@@ -135,6 +140,7 @@ def load(path: str | Path) -> Objective:
     return Objective(
         path=p,
         kind=kind,
+        base_name=base_name,
         base=base,
         bounds=bounds,
         optimiser=o,
@@ -145,5 +151,4 @@ def load(path: str | Path) -> Objective:
         targets=targets,
         dataset=dataset,
         sha256=hashlib.sha256(raw).hexdigest(),
-        start={k: float(getattr(base, k)) for k in bounds},
     )

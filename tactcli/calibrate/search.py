@@ -118,10 +118,10 @@ class CandidateLog:
         self._fh.close()
 
 
-def _measure_task(task: tuple[str, dict[str, float]]) -> tuple[Measured, float]:
-    path, values = task
+def _measure_task(task: tuple[Objective, dict[str, float]]) -> tuple[Measured, float]:
+    obj, values = task
     t0 = time.perf_counter()
-    m = measure(objective_file.load(path), values)
+    m = measure(obj, values)
     return m, time.perf_counter() - t0
 
 
@@ -135,22 +135,19 @@ def expected_candidates(obj: Objective) -> int:
 def profile_toml(obj: Objective, best: dict[str, float], res: dict[str, Any]) -> str:
     """The fitted profile as a file `--sim-profile` reads: the base profile, the
     objective's fixed values and the best candidate's, with how it was found."""
-    base_name = obj.base.profile if obj.base.profile in profiles.PROFILES else "geometric"
-    ref = profiles.PROFILES[base_name]
     chosen = obj.candidate(best)
+    shown = {*profiles.differences(chosen, profiles.PROFILES[obj.base_name]), *best}
     lines = [
         f"# Written by tactcli {__version__} sim calibrate {obj.path.name}: loss "
         f"{res['loss']:.4g} after {res['candidates']} candidates.",
         "[simulator]",
-        f'base = "{base_name}"',
+        f'base = "{obj.base_name}"',
         f'profile = "{obj.path.stem}"',
     ]
     for f in fields(SimConfig):
-        if f.name in ("profile",):
+        if f.name not in shown:
             continue
         v = getattr(chosen, f.name)
-        if v == getattr(ref, f.name) and f.name not in best:
-            continue
         if isinstance(v, str):
             lines.append(f'{f.name} = "{v}"')
         elif isinstance(v, tuple):
@@ -200,7 +197,7 @@ def run(
         todo = [v for v in vals if _key(v) not in log.cache]
         unique = list({_key(v): v for v in todo}.values())
         for v, (m, secs) in zip(
-            unique, pool.map(_measure_task, [(str(obj.path), v) for v in unique]), strict=True
+            unique, pool.map(_measure_task, [(obj, v) for v in unique]), strict=True
         ):
             log.add(v, m, secs)
             measured[0] += 1

@@ -2,14 +2,13 @@
 
 from __future__ import annotations
 
-from dataclasses import fields
 from pathlib import Path
 from typing import Annotated
 
 import typer
 from rich.table import Table
 
-from tactcli.cli.common import LazyBar, console, handle_errors, out
+from tactcli.cli.common import handle_errors, out, run_resumable
 
 app = typer.Typer(help="The fingertip simulator: profiles and calibration.", no_args_is_help=True)
 
@@ -39,15 +38,9 @@ def calibrate(
     from tactcli.calibrate.search import CalibrateConfig, run
 
     cfg = CalibrateConfig(objective, out_path, log, resume, force)
-    with LazyBar("candidates") as bar:
-        try:
-            r = run(cfg, progress=bar.update)
-        except KeyboardInterrupt:
-            console.print(
-                f"interrupted: every candidate measured is kept in {cfg.log_path}; run the "
-                "same command with --resume to continue"
-            )
-            raise typer.Exit(130) from None
+    r = run_resumable(
+        "candidates", lambda bar: run(cfg, progress=bar), cfg.log_path, "the candidates measured"
+    )
     t = Table(title=f"profile {out_path}: loss {r.loss:.3g}", show_header=False)
     for k, v in r.best.items():
         t.add_row(k, f"{v:.4g}")
@@ -64,16 +57,11 @@ def list_profiles() -> None:
     """The named simulator profiles and how each differs from the geometric one."""
     from tactcli.sensor import profiles
 
-    ref = profiles.GEOMETRIC
     t = Table(title="simulator profiles (collect --sim-profile NAME)")
     t.add_column("profile")
     t.add_column("differs from geometric")
     for name, cfg in profiles.PROFILES.items():
-        diff = [
-            f"{f.name}={getattr(cfg, f.name)}"
-            for f in fields(cfg)
-            if f.name != "profile" and getattr(cfg, f.name) != getattr(ref, f.name)
-        ]
+        diff = [f"{k}={v}" for k, v in profiles.differences(cfg, profiles.GEOMETRIC).items()]
         default = " (default)" if name == profiles.DEFAULT_PROFILE else ""
         t.add_row(name + default, ", ".join(diff) or "-")
     out.print(t)

@@ -322,8 +322,7 @@ def follow_replay(
                         ang, sd, _ = _geometry(kind, shape, verts, x, y)
                         c0 = _nearest_class(ang, sd, class_angle, class_pos, uniform)
             # The decided belief and its marginals (eq. 14 for the weighted posterior).
-            rec_ab = ab
-            carried = False
+            rec_ab, rec_pb = ab, pb  # the marginals the decision is recorded from
             if t > 0:
                 if mix and prediction != 0:
                     # Record the mixture's decision (eq. 14), carry the posterior (eq. 12).
@@ -333,8 +332,7 @@ def follow_replay(
                         mpb[q] = a_i * fwd_pb[q] + b_i * pb[q] * inv
                     ab *= inv
                     pb *= inv
-                    rec_ab = mab
-                    carried = True
+                    rec_ab, rec_pb = mab, mpb
                 elif mix:
                     for c in range(n_cls):
                         post[c] = a_i * p_fwd[c] + b_i * post[c] * inv
@@ -347,10 +345,7 @@ def follow_replay(
                     ab *= inv
                     pb *= inv
                 rank_ab[:] = rec_ab
-                if carried:
-                    rank_pb[:] = mpb
-                else:
-                    rank_pb[:] = pb
+                rank_pb[:] = rec_pb
             # Record the decision and the truth where it was made.
             angle_dec[i, k] = class_angle[_argmax(rank_ab)]
             position_dec[i, k] = class_pos[_argmax(rank_pb)]

@@ -10,6 +10,7 @@ import numpy as np
 
 from tactcli.errors import FormatError
 from tactcli.formats.common import atomic_h5, attr_float, open_h5, read_array, write_attrs
+from tactcli.perception.likelihood import Evidence
 
 FORMAT = "model"
 VERSION = 1
@@ -26,9 +27,6 @@ class ModelFile:
     attrs: dict[str, Any] = field(default_factory=dict)
     #: eq. 2's normalisation (docs/evidence.md); files from before it was stored are "mean"
     evidence: str = "mean"
-
-
-EVIDENCE_CHOICES = ("mean", "taxel-sum", "sum")
 
 
 def write(path: str | Path, m: ModelFile) -> None:
@@ -75,10 +73,10 @@ def read(path: str | Path) -> ModelFile:
         counts = read_array(f, "counts", ndim=4, kind="iu") if "counts" in f else None
         attrs = {k: (v.decode() if isinstance(v, bytes) else v) for k, v in f.attrs.items()}
         evidence = str(attrs.get("evidence", "mean"))
-        if evidence not in EVIDENCE_CHOICES:
+        if evidence not in set(Evidence):
             raise FormatError(
                 f"{Path(path).name}: attribute evidence is {evidence!r}; "
-                f"it must be one of {', '.join(EVIDENCE_CHOICES)}"
+                f"it must be one of {', '.join(Evidence)}"
             )
         return ModelFile(
             log_likelihood=ll.astype(np.float64),

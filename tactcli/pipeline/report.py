@@ -174,13 +174,15 @@ def sec41_section(ev: evaluation.EvaluationFile, variants: list[dict[str, str]])
 
 def model_line(path: Path) -> str:
     """Which simulator profile and eq. 2 normalisation the study's model was made with."""
-    from tactcli.perception.model import HistogramModel
+    from tactcli.formats import model
+    from tactcli.formats.common import attr_str, open_h5
 
-    m = HistogramModel.load(path)
-    sim = json.loads(str(m.attrs.get("simulator_json", "{}")) or "{}")
+    with open_h5(path, model.FORMAT, model.VERSION) as f:  # the attributes, not the tables
+        sim = json.loads(attr_str(f, "simulator_json", "{}") or "{}")
+        evidence = attr_str(f, "evidence", "mean")
     prof = sim.get("profile", "not recorded") if sim else "none (not simulated)"
     return (
-        f"Simulator profile: **{prof}**; eq. 2's normalisation: **{m.evidence.value}** "
+        f"Simulator profile: **{prof}**; eq. 2's normalisation: **{evidence}** "
         f"(model `{path}`; docs/simulator.md, docs/evidence.md)."
     )
 

@@ -60,6 +60,15 @@ def with_values(base: SimConfig, values: dict[str, Any], where: str) -> SimConfi
     return replace(base, **typed)
 
 
+def differences(cfg: SimConfig, ref: SimConfig) -> dict[str, Any]:
+    """The fields (but the profile's name) where `cfg` differs from `ref`, in field order."""
+    return {
+        f.name: getattr(cfg, f.name)
+        for f in fields(SimConfig)
+        if f.name != "profile" and getattr(cfg, f.name) != getattr(ref, f.name)
+    }
+
+
 def _calibrated() -> SimConfig:
     data = tomllib.loads(CALIBRATED_FILE.read_text())["simulator"]
     base = data.pop("base")

@@ -237,14 +237,11 @@ class TapSimulator:
         rng = np.random.default_rng([seed, 1])
         k = fingertip.N_TAXELS
         off = c.run_object_offset_mm * rng.standard_normal(2)
-        depth = float(c.run_depth_offset_mm * rng.standard_normal())
-        gain = 1.0 + c.run_gain_drift * rng.standard_normal(k)
-        offset = c.run_offset_drift_counts * rng.standard_normal(k)
-        return RunEffects(
+        return RunEffects(  # drawn in this order; the yaw last, so the others never move
             object_offset_mm=(float(off[0]), float(off[1])),
-            depth_offset_mm=depth,
-            gain=gain,
-            offset=offset,
+            depth_offset_mm=float(c.run_depth_offset_mm * rng.standard_normal()),
+            gain=1.0 + c.run_gain_drift * rng.standard_normal(k),
+            offset=c.run_offset_drift_counts * rng.standard_normal(k),
             yaw_deg=float(c.run_yaw_deg * rng.standard_normal()),
         )
 
@@ -258,8 +255,7 @@ class TapSimulator:
     ) -> np.ndarray:
         """Noise-free taxel stress (n, n_samples, K) in counts for taps at xy (n, 2)."""
         c = self.cfg
-        pts = place(xy, self.footprint, np.asarray(run.object_offset_mm), yaw_deg)
-        sd = outline.signed_distance(pts)  # (n, G)
+        sd = self.signed_distances(outline, xy, run, yaw_deg)
         inside = sd < 0.0
         load = np.where(
             inside, 1.0 + c.edge_gain * np.exp(np.minimum(sd, 0.0) / c.edge_length_mm), 0
@@ -277,6 +273,13 @@ class TapSimulator:
             wk = self.weights[touching] * load[i, touching, None]
             out[i, self.active_samples] = indent @ wk
         return out * c.stiffness_counts_per_mm
+
+    def signed_distances(
+        self, outline: Outline, xy: np.ndarray, run: RunEffects, yaw_deg: np.ndarray | None
+    ) -> np.ndarray:
+        """Signed distance (n, G) of each footprint point from the outline, for taps at xy."""
+        pts = place(xy, self.footprint, np.asarray(run.object_offset_mm), yaw_deg)
+        return np.asarray(outline.signed_distance(pts))
 
     def force_depth(self, load: np.ndarray, inside: np.ndarray) -> np.ndarray:
         """Depth (n,) at which each tap's load reaches the flat press's force, capped at
@@ -365,10 +368,8 @@ class IdealTapSimulator(TapSimulator):
         c = self.cfg
         rot = fingertip.pad_down_rotation(c.pitch_deg, c.roll_deg)
         world = fingertip.TAXEL_POSITIONS_MM @ rot.T
-        #: Each taxel's x-y offset from position 0 (K, 2)
-        self.taxel_xy = world[:, :2] - world[:, :2].mean(axis=0)
-        self.footprint = self.taxel_xy
-        self.scale_mm = c.ideal_scale_mm
+        #: The footprint is the taxels themselves: each one's x-y offset from position 0 (K, 2)
+        self.footprint = world[:, :2] - world[:, :2].mean(axis=0)
 
     def pressure(
         self,
@@ -381,9 +382,8 @@ class IdealTapSimulator(TapSimulator):
         """Taxel responses (n, n_samples, K) in counts: amplitude x sigmoid x press profile,
         scaled by the depth reached against the nominal depth."""
         c = self.cfg
-        pts = place(xy, self.taxel_xy, np.asarray(run.object_offset_mm), yaw_deg)
-        sd = outline.signed_distance(pts)  # (n, K)
-        r = 0.5 * (1.0 - np.tanh(0.5 * sd / self.scale_mm))  # 1 / (1 + exp(sd / scale))
+        sd = self.signed_distances(outline, xy, run, yaw_deg)  # (n, K)
+        r = 0.5 * (1.0 - np.tanh(0.5 * sd / c.ideal_scale_mm))  # 1 / (1 + exp(sd / s))
         depth = depth_mm / c.press_depth_mm if c.press_depth_mm > 0 else np.ones(len(xy))
         return np.asarray(
             c.ideal_amplitude_counts
@@ -398,9 +398,8 @@ def make_simulator(cfg: SimConfig | None = None) -> TapSimulator:
         from tactcli.sensor.profiles import DEFAULT_PROFILE, PROFILES
 
         cfg = PROFILES[DEFAULT_PROFILE]
-    c = cfg
-    if c.model == "ideal":
-        return IdealTapSimulator(c)
-    if c.model == "contact":
-        return TapSimulator(c)
-    raise ValueError(f"simulator model {c.model!r} is not 'contact' or 'ideal'")
+    if cfg.model == "ideal":
+        return IdealTapSimulator(cfg)
+    if cfg.model == "contact":
+        return TapSimulator(cfg)
+    raise ValueError(f"simulator model {cfg.model!r} is not 'contact' or 'ideal'")
