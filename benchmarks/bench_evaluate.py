@@ -8,9 +8,10 @@ from pathlib import Path
 
 from _common import median_seconds, paper_study, report
 
-from tactcli.evaluate import draws
 from tactcli.evaluate.montecarlo import run_plain
-from tactcli.evaluate.run import EvaluateConfig, build_bank, run
+from tactcli.evaluate.run import EvaluateConfig, run
+from tactcli.evidence import draws
+from tactcli.evidence.bank import build_bank
 from tactcli.formats import dataset
 from tactcli.perception.model import HistogramModel
 from tactcli.perception.perceiver import Perceiver

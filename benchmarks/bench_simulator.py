@@ -9,7 +9,8 @@ from pathlib import Path
 import numpy as np
 from _common import median_seconds, report
 
-from tactcli.collect.run import PAPER_CIRCLE_RADIUS_MM, CollectConfig, run
+from tactcli.collect.run import CollectConfig, run
+from tactcli.paper import CIRCLE_RADIUS_MM as PAPER_CIRCLE_RADIUS_MM
 from tactcli.sensor.simulator import TapSimulator
 from tactcli.shapes import Circle
 from tactcli.shapes.library import load_shape

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from tactcli.evaluate import draws
+from tactcli.evidence import draws
 from tactcli.explore import compiled
 from tactcli.explore.control import Prediction, Strategy, prediction_source
 from tactcli.explore.engine import FollowParams, follow

@@ -11,15 +11,16 @@ import pytest
 from typer.testing import CliRunner
 
 from tactcli.cli import app
-from tactcli.evaluate import draws
-from tactcli.evaluate.montecarlo import EvidenceBank
+from tactcli.evidence import draws
+from tactcli.evidence.bank import EvidenceBank
 from tactcli.explore import control
 from tactcli.explore.control import DEFAULT_PREDICTION, Prediction, Strategy
 from tactcli.explore.engine import FollowParams, follow
 from tactcli.explore.metrics import contour_metrics, corners, edge_points
 from tactcli.explore.run import random_starts
 from tactcli.explore.sources import ReplaySource
-from tactcli.shapes.library import PAPER_CIRCLE_RADIUS_MM, load_shape
+from tactcli.paper import CIRCLE_RADIUS_MM as PAPER_CIRCLE_RADIUS_MM
+from tactcli.shapes.library import load_shape
 
 runner = CliRunner()
 ANGLES = np.arange(72) * 5.0

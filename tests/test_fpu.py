@@ -6,7 +6,7 @@ import numba as nb
 import numpy as np
 import pytest
 
-from tactcli.evaluate import draws
+from tactcli.evidence import draws
 from tactcli.explore import fpu
 from tactcli.explore.engine import FollowParams, follow
 from tactcli.explore.run import random_starts

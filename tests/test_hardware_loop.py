@@ -10,8 +10,8 @@ import pytest
 from typer.testing import CliRunner
 
 from tactcli.cli import app
-from tactcli.collect.run import PAPER_CIRCLE_RADIUS_MM
 from tactcli.formats import dataset
+from tactcli.paper import CIRCLE_RADIUS_MM as PAPER_CIRCLE_RADIUS_MM
 from tactcli.robot.emulated import EmulatedRig
 from tactcli.robot.emulators import Faults
 from tactcli.sensor import profiles

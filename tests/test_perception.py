@@ -7,8 +7,9 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
-from tactcli.evaluate import draws
-from tactcli.evaluate.montecarlo import EvidenceBank, run_batched, run_plain, run_trials
+from tactcli.evaluate.montecarlo import run_batched, run_plain, run_trials
+from tactcli.evidence import draws
+from tactcli.evidence.bank import EvidenceBank
 from tactcli.perception import active, bayes, decision
 
 

@@ -84,7 +84,8 @@ def test_dask_at_an_address_and_the_sweep(small_data: dict[str, Path], tmp_path:
 def test_a_killed_worker_does_not_change_the_result(
     small_data: dict[str, Path], tmp_path: Path
 ) -> None:
-    from tactcli.evaluate.run import _trial_chunk, build_bank
+    from tactcli.evaluate.run import _trial_chunk
+    from tactcli.evidence.bank import build_bank
     from tactcli.formats import dataset
     from tactcli.perception.model import HistogramModel
 

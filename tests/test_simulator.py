@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from tactcli.collect.run import PAPER_CIRCLE_RADIUS_MM
+from tactcli.paper import CIRCLE_RADIUS_MM as PAPER_CIRCLE_RADIUS_MM
 from tactcli.sensor import fingertip
 from tactcli.sensor.simulator import SimConfig, TapSimulator, press_profile
 from tactcli.shapes import Circle

@@ -8,10 +8,11 @@ from typing import Annotated
 
 import typer
 
+from tactcli import paper
 from tactcli.cli import hardware_options as hw
 from tactcli.cli.common import handle_errors, out, run_resumable
 from tactcli.collect.grid import GridConfig
-from tactcli.collect.run import PAPER_CIRCLE_RADIUS_MM, CollectConfig, partial_path, run
+from tactcli.collect.run import CollectConfig, partial_path, run
 from tactcli.sensor import profiles
 from tactcli.sensor.profiles import DEFAULT_PROFILE
 
@@ -22,16 +23,20 @@ def collect(
     seed: Annotated[int, typer.Option(help="Run seed: another seed gives an independent run.")] = 1,
     robot: Annotated[str, typer.Option(help="Rig backend.")] = "sim",
     angle_start: Annotated[float, typer.Option(help="First edge angle, deg.")] = 0.0,
-    angle_step: Annotated[float, typer.Option(help="Edge angle step, deg.")] = 5.0,
-    n_angles: Annotated[int, typer.Option(help="Number of edge angles.")] = 72,
+    angle_step: Annotated[float, typer.Option(help="Edge angle step, deg.")] = paper.ANGLE_STEP_DEG,
+    n_angles: Annotated[int, typer.Option(help="Number of edge angles.")] = paper.N_ANGLES,
     position_step: Annotated[
         float, typer.Option(help="Tap spacing along the edge normal, mm.")
-    ] = 0.2,
-    position_range: Annotated[float, typer.Option(help="Range tapped across the edge, mm.")] = 18.0,
-    taps_per_class: Annotated[int, typer.Option(help="Consecutive taps per position class.")] = 5,
+    ] = paper.POSITION_STEP_MM,
+    position_range: Annotated[
+        float, typer.Option(help="Range tapped across the edge, mm.")
+    ] = paper.POSITION_RANGE_MM,
+    taps_per_class: Annotated[
+        int, typer.Option(help="Consecutive taps per position class.")
+    ] = paper.TAPS_PER_CLASS,
     object_radius: Annotated[
         float, typer.Option(help="Radius of the circular object, mm (default: the paper's).")
-    ] = PAPER_CIRCLE_RADIUS_MM,
+    ] = paper.CIRCLE_RADIUS_MM,
     press_depth: Annotated[
         float | None, typer.Option(help="Simulator: indentation of the pad, mm.")
     ] = None,

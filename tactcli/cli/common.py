@@ -19,7 +19,7 @@ from rich.progress import (
     TimeRemainingColumn,
 )
 
-from tactcli.errors import TactcliError
+from tactcli.errors import TactcliError, UsageError
 
 F = TypeVar("F", bound=Callable[..., Any])
 
@@ -99,3 +99,11 @@ def run_resumable(
                 "--resume to continue"
             )
             raise typer.Exit(130) from None
+
+
+def parse_floats(text: str, what: str) -> tuple[float, ...]:
+    """A comma-separated list of numbers from the command line (--thresholds, --alphas)."""
+    try:
+        return tuple(float(x) for x in text.split(",") if x.strip())
+    except ValueError:
+        raise UsageError(f"{what} must be numbers separated by commas, got {text!r}") from None

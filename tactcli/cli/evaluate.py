@@ -9,22 +9,9 @@ import numpy as np
 import typer
 from rich.table import Table
 
-from tactcli.cli.common import LazyBar, handle_errors, out
-from tactcli.errors import UsageError
-from tactcli.evaluate.run import (
-    DEFAULT_MAX_TAPS,
-    DEFAULT_TRIALS,
-    PAPER_THRESHOLDS,
-    EvaluateConfig,
-    run,
-)
-
-
-def parse_floats(text: str, what: str) -> tuple[float, ...]:
-    try:
-        return tuple(float(x) for x in text.split(",") if x.strip())
-    except ValueError:
-        raise UsageError(f"{what} must be numbers separated by commas, got {text!r}") from None
+from tactcli import paper
+from tactcli.cli.common import LazyBar, handle_errors, out, parse_floats
+from tactcli.evaluate.run import EvaluateConfig, run
 
 
 @handle_errors
@@ -33,10 +20,10 @@ def evaluate(
     model: Annotated[Path, typer.Option(help="Model file from `tactcli train`.")],
     out_path: Annotated[Path, typer.Option("--out", "-o", help="Evaluation file to write.")],
     thresholds: Annotated[str, typer.Option(help="Belief thresholds, comma separated.")] = ",".join(
-        f"{t:g}" for t in PAPER_THRESHOLDS
+        f"{t:g}" for t in paper.THRESHOLDS
     ),
-    trials: Annotated[int, typer.Option(help="Monte Carlo trials per threshold.")] = DEFAULT_TRIALS,
-    max_taps: Annotated[int, typer.Option(help="Cap on taps per decision.")] = DEFAULT_MAX_TAPS,
+    trials: Annotated[int, typer.Option(help="Monte Carlo trials per threshold.")] = paper.TRIALS,
+    max_taps: Annotated[int, typer.Option(help="Cap on taps per decision.")] = paper.MAX_TAPS,
     fixation: Annotated[
         float | None,
         typer.Option(help="Fixation position, mm (default: the best passive position class)."),

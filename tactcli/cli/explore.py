@@ -10,14 +10,13 @@ import typer
 from rich.live import Live
 from rich.table import Table
 
+from tactcli import paper
 from tactcli.cli import hardware_options as hw
-from tactcli.cli.common import LazyBar, console, handle_errors, out, run_resumable
-from tactcli.cli.evaluate import parse_floats
+from tactcli.cli.common import LazyBar, console, handle_errors, out, parse_floats, run_resumable
 from tactcli.errors import UsageError
-from tactcli.evaluate.run import PAPER_THRESHOLDS
 from tactcli.explore.control import DEFAULT_PREDICTION, Prediction, Strategy
 from tactcli.explore.engine import Trace
-from tactcli.explore.run import PAPER_ALPHAS, ExploreConfig, partial_path, run
+from tactcli.explore.run import ExploreConfig, partial_path, run
 from tactcli.shapes.library import BUILT_IN
 
 
@@ -111,11 +110,15 @@ def explore(
     ] = "circle",
     strategy: Annotated[Strategy, typer.Option(help="Sensorimotor strategy.")] = Strategy.none,
     alpha: Annotated[float, typer.Option(help="Weight of the forward model (0-1).")] = 0.0,
-    threshold: Annotated[float, typer.Option(help="Belief threshold for a decision.")] = 0.9,
-    fixation: Annotated[float, typer.Option(help="Fixation position, mm.")] = 0.0,
+    threshold: Annotated[
+        float, typer.Option(help="Belief threshold for a decision.")
+    ] = paper.THRESHOLD,
+    fixation: Annotated[float, typer.Option(help="Fixation position, mm.")] = paper.FIXATION_MM,
     passive: Annotated[bool, typer.Option(help="No active repositioning.")] = False,
-    step: Annotated[float, typer.Option(help="Exploratory step d, mm.")] = 2.0,
-    delta: Annotated[float, typer.Option(help="Forward-model shift per step, deg.")] = 5.0,
+    step: Annotated[float, typer.Option(help="Exploratory step d, mm.")] = paper.STEP_MM,
+    delta: Annotated[
+        float, typer.Option(help="Forward-model shift per step, deg.")
+    ] = paper.DELTA_DEG,
     forward: Annotated[
         str,
         typer.Option(
@@ -123,7 +126,7 @@ def explore(
             "turn from the outline: a bound for any model, replay and sim only)."
         ),
     ] = "fixed",
-    max_taps: Annotated[int, typer.Option(help="Cap on taps per decision.")] = 50,
+    max_taps: Annotated[int, typer.Option(help="Cap on taps per decision.")] = paper.MAX_TAPS,
     max_decisions: Annotated[int | None, typer.Option(help="Cap on decisions per contour.")] = None,
     contours: Annotated[int, typer.Option(help="Contours from random starts.")] = 1,
     seed: Annotated[int, typer.Option(help="Seed of starts and draws.")] = 0,
@@ -139,10 +142,10 @@ def explore(
         str, typer.Option(help="Benchmark: shapes, comma separated (built-ins or files).")
     ] = ",".join(BUILT_IN),
     alphas: Annotated[str, typer.Option(help="Sweep: alphas, comma separated.")] = ",".join(
-        f"{a:g}" for a in PAPER_ALPHAS
+        f"{a:g}" for a in paper.ALPHAS
     ),
     thresholds: Annotated[str, typer.Option(help="Sweep: thresholds, comma separated.")] = ",".join(
-        f"{t:g}" for t in PAPER_THRESHOLDS
+        f"{t:g}" for t in paper.THRESHOLDS
     ),
     force: Annotated[bool, typer.Option(help="Overwrite an existing output.")] = False,
     executor: Annotated[

@@ -6,6 +6,7 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
+from tactcli import paper
 from tactcli.errors import UsageError
 
 
@@ -14,11 +15,11 @@ class GridConfig:
     """Edge angles x positions along the edge normal; consecutive taps form position classes."""
 
     angle_start_deg: float = 0.0
-    angle_step_deg: float = 5.0
-    n_angles: int = 72
-    position_step_mm: float = 0.2
-    position_range_mm: float = 18.0
-    taps_per_class: int = 5
+    angle_step_deg: float = paper.ANGLE_STEP_DEG
+    n_angles: int = paper.N_ANGLES
+    position_step_mm: float = paper.POSITION_STEP_MM
+    position_range_mm: float = paper.POSITION_RANGE_MM
+    taps_per_class: int = paper.TAPS_PER_CLASS
 
     def validate(self) -> None:
         if self.n_angles < 1:

@@ -10,6 +10,7 @@ from typing import Any
 
 import numpy as np
 
+from tactcli import paper
 from tactcli.collect.grid import GridConfig
 from tactcli.errors import OutputExistsError, UsageError
 from tactcli.formats import dataset
@@ -21,7 +22,6 @@ from tactcli.sensor.simulator import SimConfig
 from tactcli.shapes.outline import Circle
 
 #: Radius of the paper's circle: one 2 mm step along it turns one 5 deg class.
-PAPER_CIRCLE_RADIUS_MM = 2.0 / np.radians(5.0)
 
 
 @dataclass
@@ -30,7 +30,7 @@ class CollectConfig:
     grid: GridConfig = field(default_factory=GridConfig)
     seed: int = 1
     robot: str = "sim"
-    object_radius_mm: float = PAPER_CIRCLE_RADIUS_MM
+    object_radius_mm: float = paper.CIRCLE_RADIUS_MM
     sim: SimConfig = field(default_factory=lambda: profiles.PROFILES[profiles.DEFAULT_PROFILE])
     force: bool = False
     resume: bool = False

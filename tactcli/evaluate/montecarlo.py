@@ -13,35 +13,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from tactcli.evaluate import draws
+from tactcli.evidence import draws
+from tactcli.evidence.bank import EvidenceBank
 from tactcli.perception import active, bayes, decision
 
 MODES = ("passive", "active")
-
-
-@dataclass(frozen=True)
-class EvidenceBank:
-    """Precomputed test evidence: each test tap's log-likelihood against every class."""
-
-    log_lik: np.ndarray  # (n_taps, n_classes), eq. 2
-    order: np.ndarray  # tap indices sorted by true class
-    starts: np.ndarray  # (n_classes + 1,) class c's taps are order[starts[c]:starts[c+1]]
-    n_angles: int
-    n_positions: int
-    class_angle_deg: np.ndarray
-    class_position_mm: np.ndarray
-
-    @property
-    def n_classes(self) -> int:
-        return self.n_angles * self.n_positions
-
-    @property
-    def counts(self) -> np.ndarray:
-        return np.diff(self.starts)
-
-    @property
-    def present(self) -> np.ndarray:
-        return np.flatnonzero(self.counts > 0)
 
 
 @dataclass

@@ -13,19 +13,17 @@ from typing import Any
 
 import numpy as np
 
+from tactcli import paper
 from tactcli.errors import UsageError
-from tactcli.evaluate import draws
-from tactcli.evaluate.montecarlo import EvidenceBank, TrialResults, run_batched
+from tactcli.evaluate.montecarlo import TrialResults, run_batched
+from tactcli.evidence import draws
+from tactcli.evidence.bank import EvidenceBank, build_bank, check_compatible, fixation_class
 from tactcli.formats import dataset, evaluation
 from tactcli.formats.common import check_output, provenance_attrs
 from tactcli.perception.model import HistogramModel
 from tactcli.scale.executor import Executor, LocalExecutor
 from tactcli.scale.executor import parse as executor_from
-from tactcli.train.run import check_compatible
 
-PAPER_THRESHOLDS = tuple([round(0.05 * i, 2) for i in range(20)] + [0.99])
-DEFAULT_TRIALS = 10_000
-DEFAULT_MAX_TAPS = 50
 MODE_LABEL = {"passive": 1, "active": 2}
 
 
@@ -34,9 +32,9 @@ class EvaluateConfig:
     test: Path
     model: Path
     out: Path
-    thresholds: tuple[float, ...] = PAPER_THRESHOLDS
-    trials: int = DEFAULT_TRIALS
-    max_taps: int = DEFAULT_MAX_TAPS
+    thresholds: tuple[float, ...] = paper.THRESHOLDS
+    trials: int = paper.TRIALS
+    max_taps: int = paper.MAX_TAPS
     fixation_mm: float | None = None
     seed: int = 0
     batch: int = 1024
@@ -80,36 +78,6 @@ def validate(cfg: EvaluateConfig) -> None:
         raise UsageError("--batch must be at least 1")
     if cfg.chunk < 1:
         raise UsageError("--chunk must be at least 1")
-
-
-def build_bank(model: HistogramModel, test: dataset.Dataset, chunk: int = 2048) -> EvidenceBank:
-    """Each test tap's eq. 2 log-likelihood against all classes, computed once."""
-    ll = np.vstack(
-        [model.log_likelihood(test.taps[s : s + chunk]) for s in range(0, len(test.taps), chunk)]
-    )
-    order, starts = test.taps_by_class()
-    return EvidenceBank(
-        ll,
-        order,
-        starts,
-        model.n_angles,
-        model.n_positions,
-        model.class_angle_deg,
-        model.class_position_mm,
-    )
-
-
-def fixation_class(model: HistogramModel, fixation_mm: float) -> int:
-    """The position class whose centre is nearest `fixation_mm`; off the grid is an error."""
-    pos = model.class_position_mm
-    half = 0.5 * (np.median(np.diff(pos)) if len(pos) > 1 else 1.0)
-    if not pos.min() - half <= fixation_mm <= pos.max() + half:
-        raise UsageError(
-            f"--fixation {fixation_mm} mm is off the grid "
-            f"({pos.min() - half:g}..{pos.max() + half:g}"
-            " mm); choose a position inside it"
-        )
-    return int(np.argmin(np.abs(pos - fixation_mm)))
 
 
 def _trial_chunk(bank: EvidenceBank, chunk: tuple[Any, ...]) -> TrialResults:

@@ -20,6 +20,7 @@ from typing import Any
 
 import numpy as np
 
+from tactcli import paper
 from tactcli.errors import UsageError
 from tactcli.explore.control import Strategy
 from tactcli.explore.engine import LOST_FAR, LOST_STEPS
@@ -30,7 +31,7 @@ from tactcli.shapes.outline import Outline, Polygon
 
 CORNER_TURN_DEG = 45.0  # a polygon vertex turning at least this much is a corner
 ON_EDGE_MM = 3.0  # a decision this close to the outline is still on the edge
-STEP_MM = 2.0  # the benchmark's exploratory step (eq. 10's d, the paper's)
+STEP_MM = paper.STEP_MM  # the benchmark's exploratory step (eq. 10's d)
 
 
 @dataclass(frozen=True)
@@ -73,9 +74,9 @@ class BenchmarkConfig:
     shapes: tuple[str, ...] = tuple(BUILT_IN)
     settings: tuple[Setting, ...] = DEFAULT_SETTINGS
     contours: int = 8
-    threshold: float = 0.85
+    threshold: float = paper.LIVE_THRESHOLD
     seed: int = 11
-    max_taps: int = 50
+    max_taps: int = paper.MAX_TAPS
     delta_deg: float = 5.0
     executor: str = "local"
     force: bool = False

@@ -11,9 +11,10 @@ from typing import Any
 
 import numpy as np
 
+from tactcli import paper
 from tactcli.errors import FormatError, OutputExistsError, UsageError
-from tactcli.evaluate import draws
-from tactcli.evaluate.run import PAPER_THRESHOLDS, build_bank, fixation_class
+from tactcli.evidence import draws
+from tactcli.evidence.bank import build_bank, check_compatible, fixation_class
 from tactcli.explore.control import DEFAULT_PREDICTION, Prediction, Strategy
 from tactcli.explore.engine import LOST_REASONS, FollowParams, Trace, follow
 from tactcli.explore.forward import AdaptiveParams
@@ -27,9 +28,6 @@ from tactcli.sensor import profiles
 from tactcli.sensor.simulator import SimConfig
 from tactcli.shapes.library import load_shape
 from tactcli.shapes.outline import Outline
-from tactcli.train.run import check_compatible
-
-PAPER_ALPHAS = PAPER_THRESHOLDS
 
 
 @dataclass
@@ -41,19 +39,19 @@ class ExploreConfig:
     shape: str = "circle"
     strategy: Strategy = Strategy.none
     alpha: float = 0.0
-    threshold: float = 0.9
-    fixation_mm: float = 0.0
+    threshold: float = paper.THRESHOLD
+    fixation_mm: float = paper.FIXATION_MM
     passive: bool = False
-    d_mm: float = 2.0
-    delta_deg: float = 5.0
-    max_taps: int = 50
+    d_mm: float = paper.STEP_MM
+    delta_deg: float = paper.DELTA_DEG
+    max_taps: int = paper.MAX_TAPS
     max_decisions: int | None = None  # default: 3 perimeters' worth of steps
     contours: int = 1
     seed: int = 0
     # sweep
     sweep: bool = False
-    alphas: tuple[float, ...] = PAPER_ALPHAS
-    thresholds: tuple[float, ...] = PAPER_THRESHOLDS
+    alphas: tuple[float, ...] = paper.ALPHAS
+    thresholds: tuple[float, ...] = paper.THRESHOLDS
     forward: str = "fixed"  # fixed (eq. 12) | adaptive | oracle (docs/forward.md)
     adaptive: AdaptiveParams = field(default_factory=AdaptiveParams)
     chunk_cells: int = 4  # sweep cells per executor task (recorded in the results)

@@ -11,8 +11,8 @@ from abc import ABC, abstractmethod
 
 import numpy as np
 
-from tactcli.evaluate import draws
-from tactcli.evaluate.montecarlo import EvidenceBank
+from tactcli.evidence import draws
+from tactcli.evidence.bank import EvidenceBank
 from tactcli.perception.model import HistogramModel
 from tactcli.robot.rig import Rig
 from tactcli.shapes.outline import Outline

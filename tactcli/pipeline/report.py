@@ -16,7 +16,7 @@ from typing import Any
 
 import numpy as np
 
-from tactcli import __version__
+from tactcli import __version__, paper
 from tactcli.calibrate import sec41
 from tactcli.formats import evaluation, exploration
 from tactcli.pipeline import conclusions
@@ -285,7 +285,7 @@ def benchmark_section(path: Path) -> list[str]:
     return lines
 
 
-HEADLINE_CAP = 50  # explore's default --max-taps
+HEADLINE_CAP = paper.MAX_TAPS  # explore's default --max-taps
 
 
 def _live_rows(live: dict[str, list[dict[str, Any]]]) -> dict[str, str]:
@@ -359,8 +359,8 @@ def write(study: Study, results: list[StageResult], seconds: float) -> Path:
         "| id | what | paper | tactcli |",
         "|---|---|---|---|",
     ]
-    for key, (what, paper) in PAPER.items():
-        lines.append(f"| {key} | {what} | {paper} | {measured.get(key, 'not run in this study')} |")
+    for key, (what, ref) in PAPER.items():
+        lines.append(f"| {key} | {what} | {ref} | {measured.get(key, 'not run in this study')} |")
     lines += [
         "",
         f"Fixation position used by active perception: {measured.get('fixation', '?')}.",

@@ -20,11 +20,10 @@ from pathlib import Path
 
 import numpy as np
 
+from tactcli import paper
 from tactcli.errors import UsageError
 from tactcli.shapes.outline import Circle, Outline, Polygon
 from tactcli.shapes.svg import path_from_svg, path_vertices
-
-PAPER_CIRCLE_RADIUS_MM = 2.0 / np.radians(5.0)
 
 
 def _tape_holder(n: int = 720) -> Polygon:
@@ -45,7 +44,7 @@ def _square(side: float = 40.0) -> Polygon:
 
 
 BUILT_IN: dict[str, Callable[[], Outline]] = {
-    "circle": lambda: Circle(PAPER_CIRCLE_RADIUS_MM),
+    "circle": lambda: Circle(paper.CIRCLE_RADIUS_MM),
     "circle-2cm": lambda: Circle(10.0),
     "circle-4cm": lambda: Circle(20.0),
     "tape-holder": _tape_holder,

@@ -8,7 +8,8 @@ from pathlib import Path
 
 import numpy as np
 
-from tactcli.errors import FormatError, IncompatibleError, UsageError
+from tactcli.errors import FormatError, UsageError
+from tactcli.evidence.bank import check_compatible
 from tactcli.formats import dataset
 from tactcli.formats.common import check_output, provenance_attrs
 from tactcli.perception.likelihood import Evidence
@@ -53,28 +54,6 @@ def check_coverage(ds: dataset.Dataset) -> None:
             f"{ds.path}: class (angle {ds.class_angle_deg[a]:g} deg, position "
             f"{ds.class_position_mm[p]:g} mm) has no taps ({empty.size} empty classes); "
             "collect the full grid or resume the collection"
-        )
-
-
-def check_compatible(model: HistogramModel, ds: dataset.Dataset) -> None:
-    """A dataset can be scored by a model only if their classes and taxels agree."""
-    name = ds.path.name if ds.path else "dataset"
-    if ds.taps.shape[2] != model.n_taxels:
-        raise IncompatibleError(
-            f"{name} has {ds.taps.shape[2]} taxels but the model has {model.n_taxels}; "
-            "use a model trained on the same sensor"
-        )
-    if ds.n_angles != model.n_angles or ds.n_positions != model.n_positions:
-        raise IncompatibleError(
-            f"{name} has {ds.n_angles} x {ds.n_positions} classes but the model has "
-            f"{model.n_angles} x {model.n_positions}; use a model trained on the same grid"
-        )
-    if not (
-        np.allclose(ds.class_angle_deg, model.class_angle_deg)
-        and np.allclose(ds.class_position_mm, model.class_position_mm)
-    ):
-        raise IncompatibleError(
-            f"{name}'s class centres differ from the model's; use a model trained on the same grid"
         )
 
 
