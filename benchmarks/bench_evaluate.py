@@ -13,7 +13,7 @@ from tactcli.evaluate.run import EvaluateConfig, run
 from tactcli.evidence import draws
 from tactcli.evidence.bank import build_bank
 from tactcli.formats import dataset
-from tactcli.perception.model import HistogramModel
+from tactcli.formats import model as model_file
 from tactcli.perception.perceiver import Perceiver
 
 
@@ -24,7 +24,7 @@ def main() -> None:
         cfg = EvaluateConfig(d / "test.h5", d / "model.h5", d / "ev.h5", force=True)
         t_full = median_seconds(lambda: run(cfg), repeats=3)
         r = run(cfg)
-        model = HistogramModel.load(d / "model.h5")
+        model = model_file.load(d / "model.h5")
         test = dataset.read(d / "test.h5")
         ind = EvaluateConfig(
             d / "test.h5",

@@ -19,7 +19,7 @@ from _common import median_seconds, paper_study, report
 from tactcli.explore.control import Strategy
 from tactcli.explore.engine import follow
 from tactcli.explore.run import ExploreConfig, _params, _source, random_starts, run
-from tactcli.perception.model import HistogramModel
+from tactcli.formats import model as model_file
 from tactcli.shapes.library import load_shape
 
 
@@ -72,7 +72,7 @@ def main() -> None:
         full = per * cells * 5000
         report(f"paper sweep extrapolated ({cells} cells x 5,000 contours)", full, bar=900.0)
         # Reference: the vectorised numpy engine on the same kind of cells, one process.
-        model = HistogramModel.load(d / "model.h5")
+        model = model_file.load(d / "model.h5")
         outline = load_shape("circle")
         src = _source(sweep, model, outline)
         start = random_starts(outline, 20, 0, (-8.5, 8.5))

@@ -8,9 +8,10 @@ import pytest
 from tactcli.evidence import draws
 from tactcli.explore import compiled
 from tactcli.explore.control import Prediction, Strategy, prediction_source
-from tactcli.explore.engine import FollowParams, follow
+from tactcli.explore.engine import follow
 from tactcli.explore.run import random_starts
 from tactcli.explore.sources import ReplaySource
+from tactcli.explore.trace import FollowParams
 from tactcli.shapes.library import load_shape
 
 from .test_explore import noisy_bank

@@ -15,10 +15,11 @@ from tactcli.evidence import draws
 from tactcli.evidence.bank import EvidenceBank
 from tactcli.explore import control
 from tactcli.explore.control import DEFAULT_PREDICTION, Prediction, Strategy
-from tactcli.explore.engine import FollowParams, follow
+from tactcli.explore.engine import follow
 from tactcli.explore.metrics import contour_metrics, corners, edge_points
 from tactcli.explore.run import random_starts
 from tactcli.explore.sources import ReplaySource
+from tactcli.explore.trace import FollowParams
 from tactcli.paper import CIRCLE_RADIUS_MM as PAPER_CIRCLE_RADIUS_MM
 from tactcli.shapes.library import load_shape
 

@@ -39,9 +39,10 @@ def test_filter_learns_the_turn_and_a_corner_is_a_jump_not_a_rate() -> None:
 
 def _run(bank, forward_model: str, alpha: float, theta: float, n: int = 6, p0: float = 4.0):  # type: ignore[no-untyped-def]
     from tactcli.evidence import draws
-    from tactcli.explore.engine import FollowParams, follow
+    from tactcli.explore.engine import follow
     from tactcli.explore.run import random_starts
     from tactcli.explore.sources import ReplaySource
+    from tactcli.explore.trace import FollowParams
     from tactcli.shapes.library import load_shape
 
     circle = load_shape("circle")
@@ -80,8 +81,9 @@ def test_oracle_shifts_by_the_true_turn_and_only_with_the_outline() -> None:
     decision: along the square's straight side the true turn is 0, so the oracle keeps
     every decision on the side's angle while the fixed model turns 5 deg a step."""
     from tactcli.evidence import draws
-    from tactcli.explore.engine import FollowParams, follow
+    from tactcli.explore.engine import follow
     from tactcli.explore.sources import ReplaySource
+    from tactcli.explore.trace import FollowParams
     from tactcli.shapes.library import load_shape
 
     square = load_shape("square")  # 40 mm side; the bottom side runs along +x at angle 0

@@ -11,8 +11,8 @@ from typer.testing import CliRunner
 
 from tactcli.cli import app
 from tactcli.formats import dataset
+from tactcli.formats import model as model_file
 from tactcli.perception import likelihood as lk
-from tactcli.perception.model import HistogramModel
 
 runner = CliRunner()
 
@@ -68,9 +68,9 @@ def test_out_of_range_samples_go_to_end_bins() -> None:
 
 
 def test_model_file_round_trip(small_data: dict[str, Path], tmp_path: Path) -> None:
-    m = HistogramModel.load(small_data["model"])
-    m.save(tmp_path / "m2.h5")
-    m2 = HistogramModel.load(tmp_path / "m2.h5")
+    m = model_file.load(small_data["model"])
+    model_file.save(m, tmp_path / "m2.h5")
+    m2 = model_file.load(tmp_path / "m2.h5")
     np.testing.assert_array_equal(m.log_p, m2.log_p)
     np.testing.assert_array_equal(m.edges, m2.edges)
     with h5py.File(small_data["model"]) as f:
@@ -103,7 +103,7 @@ def test_evidence_normalisations_differ_exactly_by_their_scale(
         )
         assert res.exit_code == 0, res.output
         assert "evidence (eq. 2)" in res.stdout and f" {ev.value} " in res.stdout
-        m = HistogramModel.load(tmp_path / f"{ev.value}.h5")
+        m = model_file.load(tmp_path / f"{ev.value}.h5")
         assert m.evidence is ev
         with h5py.File(tmp_path / f"{ev.value}.h5") as f:
             assert f.attrs["evidence"] == ev.value
@@ -137,7 +137,7 @@ def test_model_without_an_evidence_attribute_reads_as_printed(
     old = _copy_and(
         small_data["model"], tmp_path / "old.h5", lambda f: f.attrs.__delitem__("evidence")
     )
-    assert HistogramModel.load(old).evidence is lk.Evidence.mean
+    assert model_file.load(old).evidence is lk.Evidence.mean
     bad = _copy_and(
         small_data["model"], tmp_path / "bad.h5", lambda f: f.attrs.__setitem__("evidence", "x")
     )
@@ -166,7 +166,7 @@ def test_train_on_another_grid_and_sensor_shape(tmp_path: Path) -> None:
         app, ["train", str(tmp_path / "toy.h5"), "--out", str(tmp_path / "m.h5"), "--bins", "8"]
     )
     assert res.exit_code == 0, res.output
-    m = HistogramModel.load(tmp_path / "m.h5")
+    m = model_file.load(tmp_path / "m.h5")
     assert m.log_p.shape == (2, 3, 4, 8)
 
 

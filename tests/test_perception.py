@@ -10,6 +10,7 @@ from hypothesis.extra.numpy import arrays
 from tactcli.evaluate.montecarlo import run_batched, run_plain, run_trials
 from tactcli.evidence import draws
 from tactcli.evidence.bank import EvidenceBank
+from tactcli.formats import model as model_file
 from tactcli.perception import active, bayes, decision
 
 
@@ -147,10 +148,9 @@ def test_batched_equals_plain_per_trial_loop() -> None:
 
 def test_perceiver_matches_the_pure_functions(small_data: dict) -> None:  # type: ignore[type-arg]
     from tactcli.formats import dataset
-    from tactcli.perception.model import HistogramModel
     from tactcli.perception.perceiver import Perceiver
 
-    model = HistogramModel.load(small_data["model"])
+    model = model_file.load(small_data["model"])
     taps = dataset.read(small_data["test"]).taps[400:404]
     p = Perceiver(model, threshold=0.999, fixation_mm=0.5)
     log_post = bayes.flat_log_prior(model.n_classes)

@@ -266,7 +266,8 @@ def test_quick_study_end_to_end_and_skips_unchanged_stages(tmp_path: Path) -> No
 
 
 def test_benchmark_file_holds_every_cell_with_standard_errors(results: dict) -> None:
-    from tactcli.explore.benchmark import DEFAULT_SETTINGS, read_benchmark
+    from tactcli.explore.benchmark import DEFAULT_SETTINGS
+    from tactcli.formats.exploration import read_benchmark
 
     opts, rows = read_benchmark(results["bench"])
     assert opts["contours"] == 2

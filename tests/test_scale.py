@@ -17,6 +17,7 @@ from tactcli.evaluate.run import EvaluateConfig, run
 from tactcli.explore.run import ExploreConfig
 from tactcli.explore.run import run as explore
 from tactcli.formats import exploration
+from tactcli.formats import model as model_file
 from tactcli.scale import executor as ex
 
 runner = CliRunner()
@@ -87,9 +88,8 @@ def test_a_killed_worker_does_not_change_the_result(
     from tactcli.evaluate.run import _trial_chunk
     from tactcli.evidence.bank import build_bank
     from tactcli.formats import dataset
-    from tactcli.perception.model import HistogramModel
 
-    bank = build_bank(HistogramModel.load(small_data["model"]), dataset.read(small_data["test"]))
+    bank = build_bank(model_file.load(small_data["model"]), dataset.read(small_data["test"]))
     th = np.array([0.5, 0.9])
     chunks = [(np.arange(s, s + 30), th, "active", 30, 9, 1234, 30) for s in range(0, 600, 30)]
     want = ex.LocalExecutor().map(_trial_chunk, bank, chunks)

@@ -15,8 +15,9 @@ from tactcli.cli import hardware_options as hw
 from tactcli.cli.common import LazyBar, console, handle_errors, out, parse_floats, run_resumable
 from tactcli.errors import UsageError
 from tactcli.explore.control import DEFAULT_PREDICTION, Prediction, Strategy
-from tactcli.explore.engine import Trace
+from tactcli.explore.forward import ForwardModel
 from tactcli.explore.run import ExploreConfig, partial_path, run
+from tactcli.explore.trace import Trace
 from tactcli.shapes.library import BUILT_IN
 
 
@@ -120,12 +121,12 @@ def explore(
         float, typer.Option(help="Forward-model shift per step, deg.")
     ] = paper.DELTA_DEG,
     forward: Annotated[
-        str,
+        ForwardModel,
         typer.Option(
             help="Forward model: fixed (shift by --delta), adaptive, or oracle (the true "
             "turn from the outline: a bound for any model, replay and sim only)."
         ),
-    ] = "fixed",
+    ] = ForwardModel.fixed,
     max_taps: Annotated[int, typer.Option(help="Cap on taps per decision.")] = paper.MAX_TAPS,
     max_decisions: Annotated[int | None, typer.Option(help="Cap on decisions per contour.")] = None,
     contours: Annotated[int, typer.Option(help="Contours from random starts.")] = 1,

@@ -16,8 +16,9 @@ import numpy as np
 from tactcli.evidence import draws
 from tactcli.evidence.bank import EvidenceBank
 from tactcli.perception import active, bayes, decision
+from tactcli.perception.active import Mode
 
-MODES = ("passive", "active")
+MODES = tuple(Mode)
 
 
 @dataclass
@@ -101,7 +102,7 @@ def run_trials(
             pending[idx, cols] = False
         keep = pending[alive].any(axis=1)
         alive_next = alive[keep]
-        if mode == "active" and alive_next.size:
+        if mode == Mode.active and alive_next.size:
             x_loc = decision.map_class(pb[keep])  # eq. 8
             pos[alive_next] = active.reposition_class(pos[alive_next], x_loc, fix_class, p_n)
         log_post[alive_next] = lp[keep]

@@ -19,8 +19,8 @@ from tactcli.evaluate.montecarlo import TrialResults, run_batched
 from tactcli.evidence import draws
 from tactcli.evidence.bank import EvidenceBank, build_bank, check_compatible, fixation_class
 from tactcli.formats import dataset, evaluation
+from tactcli.formats import model as model_file
 from tactcli.formats.common import check_output, provenance_attrs
-from tactcli.perception.model import HistogramModel
 from tactcli.scale.executor import Executor, LocalExecutor
 from tactcli.scale.executor import parse as executor_from
 
@@ -199,7 +199,7 @@ def run(cfg: EvaluateConfig, progress: Callable[[int, int], None] | None = None)
     validate(cfg)
     out = check_output(cfg.out, cfg.force)
     t0 = time.perf_counter()
-    model = HistogramModel.load(cfg.model)
+    model = model_file.load(cfg.model)
     test = dataset.read(cfg.test)
     check_compatible(model, test)
     fix_given = None if cfg.fixation_mm is None else fixation_class(model, cfg.fixation_mm)

@@ -10,7 +10,6 @@ plot benchmark` and `tactcli plot forward` draw from it alone.
 
 from __future__ import annotations
 
-import json
 import tempfile
 import time
 from collections.abc import Callable
@@ -23,7 +22,8 @@ import numpy as np
 from tactcli import paper
 from tactcli.errors import UsageError
 from tactcli.explore.control import Strategy
-from tactcli.explore.engine import LOST_FAR, LOST_STEPS
+from tactcli.explore.forward import ForwardModel
+from tactcli.explore.trace import LOST_FAR, LOST_STEPS
 from tactcli.formats import exploration
 from tactcli.formats.common import check_output, provenance_attrs
 from tactcli.shapes.library import BUILT_IN, load_shape
@@ -38,7 +38,7 @@ STEP_MM = paper.STEP_MM  # the benchmark's exploratory step (eq. 10's d)
 class Setting:
     strategy: Strategy
     alpha: float
-    forward: str
+    forward: ForwardModel
 
     @property
     def label(self) -> str:
@@ -46,17 +46,17 @@ class Setting:
         if self.strategy is Strategy.none:
             return "none"
         short = self.strategy.value.removeprefix("weighted-")
-        return f"{short} {self.alpha:g} {self.forward}"
+        return f"{short} {self.alpha:g} {self.forward.value}"
 
 
 DEFAULT_SETTINGS = (
-    Setting(Strategy.none, 0.0, "fixed"),
-    Setting(Strategy.weighted_prior, 0.7, "fixed"),
-    Setting(Strategy.weighted_prior, 0.7, "adaptive"),
-    Setting(Strategy.weighted_prior, 0.7, "oracle"),
-    Setting(Strategy.weighted_posterior, 0.7, "fixed"),
-    Setting(Strategy.weighted_posterior, 0.7, "adaptive"),
-    Setting(Strategy.weighted_posterior, 0.7, "oracle"),
+    Setting(Strategy.none, 0.0, ForwardModel.fixed),
+    Setting(Strategy.weighted_prior, 0.7, ForwardModel.fixed),
+    Setting(Strategy.weighted_prior, 0.7, ForwardModel.adaptive),
+    Setting(Strategy.weighted_prior, 0.7, ForwardModel.oracle),
+    Setting(Strategy.weighted_posterior, 0.7, ForwardModel.fixed),
+    Setting(Strategy.weighted_posterior, 0.7, ForwardModel.adaptive),
+    Setting(Strategy.weighted_posterior, 0.7, ForwardModel.oracle),
 )
 CELL_METRICS = (
     "angle_error_deg",
@@ -243,24 +243,3 @@ def write(out: Path, cfg: BenchmarkConfig, rows: list[dict[str, Any]]) -> None:
     exploration.write(
         out, attrs, groups, units={"benchmark/trace": "mm", "benchmark/outline": "mm"}
     )
-
-
-def read_benchmark(path: Path) -> tuple[dict[str, Any], list[dict[str, Any]]]:
-    """A benchmark file's options and its cells as rows (strings decoded), in one read,
-    for plots and the report."""
-    attrs, groups = exploration.read(path)
-    if attrs.get("kind") != "benchmark" or "benchmark" not in groups:
-        raise UsageError(
-            f"{path} is not a shape benchmark; write one with `tactcli explore --benchmark`"
-        )
-    g = groups["benchmark"]
-    rows = []
-    for i in range(len(g["shape"])):
-        row: dict[str, Any] = {}
-        for k, v in g.items():
-            x = v[i]
-            row[k] = x.decode() if isinstance(x, bytes) else x
-        t = row["trace"]
-        row["trace"] = t[~np.isnan(t[:, 0])]
-        rows.append(row)
-    return json.loads(attrs["options_json"]), rows

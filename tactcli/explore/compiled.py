@@ -13,14 +13,14 @@ from __future__ import annotations
 import numba as nb
 import numpy as np
 
-from tactcli.explore.control import PREDICTION_CODES
-from tactcli.explore.engine import CLOSE_TOL_MM, FollowParams, Trace, sensing_reach
+from tactcli.explore.control import PREDICTION_CODES, STRATEGY_CODES
 from tactcli.explore.fpu import FTZ_DAZ, get_csr, set_csr
 from tactcli.explore.sources import ReplaySource
+from tactcli.explore.trace import CLOSE_TOL_MM, FollowParams, Trace
+from tactcli.perception.active import sensing_reach
 from tactcli.shapes.outline import VERTEX_TOL_MM, Circle, Outline, Polygon
 
 CIRCLE, POLYGON = 0, 1
-STRATEGY_CODES = {"none": 0, "weighted-prior": 1, "weighted-posterior": 2}
 
 _C1 = np.uint64(0x9E3779B97F4A7C15)
 _C2 = np.uint64(0xD1B54A32D192ED03)

@@ -33,6 +33,8 @@ class Prediction(StrEnum):
     angle = "angle"  # that posterior's angle marginal, positions flat (Sec. 3.6.1)
 
 
+#: The compiled loop's integer codes (compiled.py branches on them).
+STRATEGY_CODES = {s.value: i for i, s in enumerate(Strategy)}
 PREDICTION_CODES = {p.value: i for i, p in enumerate(Prediction)}
 #: Eq. 12 as printed: P(x_l, w_i + Delta | z~_T), the preceding step's active posterior
 #: (Fig. 8b: "the updated posterior is shifted") with its positions carried.

@@ -14,97 +14,15 @@ by the forward model (eq. 12) for the next decision.
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass, field
 
 import numpy as np
 
-from tactcli.explore import control, forward
+from tactcli.explore import compiled, control, forward
 from tactcli.explore.control import Strategy
-from tactcli.explore.forward import AdaptiveParams
+from tactcli.explore.forward import ForwardModel
 from tactcli.explore.sources import ReplaySource, TapSource
-from tactcli.perception import bayes, decision
-
-LOST_NONE, LOST_FAR, LOST_STEPS = 0, 1, 2
-CLOSE_TOL_MM = 1e-6  # a loop within a nanometre of the perimeter has closed (rounding)
-LOST_REASONS = {
-    LOST_NONE: "",
-    LOST_FAR: "left the edge",
-    LOST_STEPS: "did not close within the decision limit",
-}
-
-
-@dataclass
-class FollowParams:
-    strategy: Strategy = Strategy.none
-    alpha: np.ndarray = field(default_factory=lambda: np.zeros(1))  # per contour
-    threshold: np.ndarray = field(default_factory=lambda: np.full(1, 0.9))  # per contour
-    active: bool = True
-    fixation_class: int = 9
-    d_mm: float = 2.0
-    shift_classes: int = 1
-    max_taps: int = 50
-    max_decisions: int = 200
-    lost_mm: float | None = None  # |signed distance| beyond which a contour is lost
-    record_taps: bool = False
-    forward: str = "fixed"  # "fixed" (eq. 12), "adaptive" or "oracle" (docs/forward.md)
-    adaptive: AdaptiveParams = field(default_factory=AdaptiveParams)
-    compiled: bool = True  # replay with the fixed model runs the compiled loop (compiled.py)
-    prediction: control.Prediction = control.DEFAULT_PREDICTION  # eq. 12's source
-
-
-@dataclass
-class Trace:
-    """Per contour (n) and decision (max_decisions) records; unused slots are NaN / 0."""
-
-    start: np.ndarray  # (n, 2)
-    position: np.ndarray  # (n, D, 2) fingertip position at each decision
-    angle_dec: np.ndarray  # (n, D) decided angle, deg
-    position_dec: np.ndarray  # (n, D) decided position, mm
-    angle_true: np.ndarray  # (n, D)
-    position_true: np.ndarray  # (n, D)
-    taps: np.ndarray  # (n, D) taps for the decision
-    belief: np.ndarray  # (n, D) largest angle belief at decision
-    n_decisions: np.ndarray  # (n,)
-    moves: np.ndarray  # (n,) exploratory plus repositioning moves
-    progress_mm: np.ndarray  # (n,) arc length travelled round the outline
-    closed: np.ndarray  # (n,) bool
-    lost: np.ndarray  # (n,) LOST_* code
-    tap_log: list[tuple[int, int, int, float, float]] = field(default_factory=list)
-
-    @classmethod
-    def empty(cls, start: np.ndarray, big_d: int) -> Trace:
-        """Records for len(start) contours of up to big_d decisions, nothing decided yet."""
-        n = len(start)
-        return cls(
-            start=start.copy(),
-            position=np.full((n, big_d, 2), np.nan),
-            angle_dec=np.full((n, big_d), np.nan),
-            position_dec=np.full((n, big_d), np.nan),
-            angle_true=np.full((n, big_d), np.nan),
-            position_true=np.full((n, big_d), np.nan),
-            taps=np.zeros((n, big_d), dtype=np.int64),
-            belief=np.full((n, big_d), np.nan),
-            n_decisions=np.zeros(n, dtype=np.int64),
-            moves=np.zeros(n, dtype=np.int64),
-            progress_mm=np.zeros(n),
-            closed=np.zeros(n, dtype=bool),
-            lost=np.zeros(n, dtype=np.int64),
-        )
-
-    @property
-    def angle_error(self) -> np.ndarray:
-        return decision.circular_error_deg(self.angle_dec, self.angle_true)
-
-    @property
-    def position_error(self) -> np.ndarray:
-        return np.asarray(np.abs(self.position_dec - self.position_true))
-
-
-def sensing_reach(class_position_mm: np.ndarray) -> float:
-    """How far one decision's repositioning may move from where it began: half the
-    recorded position range plus half a class (as `evaluate` clips to the grid)."""
-    cp = class_position_mm
-    return 0.5 * float(np.ptp(cp) + np.median(np.diff(cp)))
+from tactcli.explore.trace import CLOSE_TOL_MM, LOST_FAR, LOST_NONE, LOST_STEPS, FollowParams, Trace
+from tactcli.perception import active, bayes, decision
 
 
 def _decide(
@@ -148,12 +66,10 @@ def follow(
     if (
         params.compiled
         and isinstance(source, ReplaySource)
-        and params.forward == "fixed"
+        and params.forward == ForwardModel.fixed
         and not params.record_taps
         and on_decision is None
     ):
-        from tactcli.explore import compiled
-
         arrays = compiled.outline_arrays(source.outline)
         if arrays is not None:
             return compiled.follow(source, start, params, ids, arrays)
@@ -163,7 +79,7 @@ def follow(
     alpha = np.broadcast_to(np.asarray(params.alpha, dtype=np.float64), (n,)).copy()
     theta = np.broadcast_to(np.asarray(params.threshold, dtype=np.float64), (n,)).copy()
     x_fix = float(source.class_position_mm[params.fixation_class])
-    reach = sensing_reach(source.class_position_mm)
+    reach = active.sensing_reach(source.class_position_mm)
     perim = source.outline.perimeter_mm
     tr = Trace.empty(start, big_d)
     pos = start.astype(np.float64).copy()
@@ -258,7 +174,7 @@ def follow(
         # Control layer: move along the decided edge (eq. 10); forward model (eq. 12).
         move = control.exploratory_move(tr.angle_dec[idx, k], params.d_mm)
         dec_belief = control.prediction_source(dec_belief, dec_post, a_n, p_n, params.prediction)
-        if params.forward == "adaptive":
+        if params.forward == ForwardModel.adaptive:
             seen = has_fwd[idx]  # contours with an earlier decision to measure a turn from
             turn = forward.wrap_deg(tr.angle_dec[idx, k] - last_angle[idx])
             r_new, p_new, nu = forward.kalman_turn(rate[idx], rate_var[idx], turn, params.adaptive)
@@ -271,7 +187,7 @@ def follow(
             p_fwd[idx] = forward.gaussian_shift(
                 dec_belief, a_n, p_n, rate[idx], sigma, source.angle_step
             )
-        elif params.forward == "oracle":
+        elif params.forward == ForwardModel.oracle:
             # The edge's true turn between here and the next decision's position: the
             # best any forward model could predict (a bound, not a model; docs/forward.md).
             _, here = source.outline.nearest(pos[idx])

@@ -24,11 +24,20 @@ a robot can run, but the bound on what any forward model could gain on a shape.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from enum import StrEnum
 
 import numpy as np
 from numpy.typing import NDArray
 
 F64 = NDArray[np.float64]
+
+
+class ForwardModel(StrEnum):
+    """How eq. 12 carries the belief to the next step (docs/forward.md)."""
+
+    fixed = "fixed"  # the paper's: shift by Delta
+    adaptive = "adaptive"  # the turn per step, estimated online
+    oracle = "oracle"  # the outline's true turn: a bound, replay and sim only
 
 
 @dataclass(frozen=True)

@@ -6,7 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from tactcli.explore.engine import Trace
+from tactcli.explore.trace import Trace
 from tactcli.shapes.outline import Outline
 
 

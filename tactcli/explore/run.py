@@ -16,11 +16,13 @@ from tactcli.errors import FormatError, OutputExistsError, UsageError
 from tactcli.evidence import draws
 from tactcli.evidence.bank import build_bank, check_compatible, fixation_class
 from tactcli.explore.control import DEFAULT_PREDICTION, Prediction, Strategy
-from tactcli.explore.engine import LOST_REASONS, FollowParams, Trace, follow
-from tactcli.explore.forward import AdaptiveParams
+from tactcli.explore.engine import follow
+from tactcli.explore.forward import AdaptiveParams, ForwardModel
 from tactcli.explore.metrics import contour_metrics, corners, edge_points
 from tactcli.explore.sources import LiveSource, ReplaySource, TapSource
+from tactcli.explore.trace import LOST_REASONS, FollowParams, Trace
 from tactcli.formats import dataset, exploration
+from tactcli.formats import model as model_file
 from tactcli.formats.common import atomic_h5, check_output, provenance_attrs
 from tactcli.perception.model import HistogramModel
 from tactcli.robot.hardware import HardwareOptions
@@ -52,7 +54,7 @@ class ExploreConfig:
     sweep: bool = False
     alphas: tuple[float, ...] = paper.ALPHAS
     thresholds: tuple[float, ...] = paper.THRESHOLDS
-    forward: str = "fixed"  # fixed (eq. 12) | adaptive | oracle (docs/forward.md)
+    forward: ForwardModel = ForwardModel.fixed  # eq. 12 or beyond it (docs/forward.md)
     adaptive: AdaptiveParams = field(default_factory=AdaptiveParams)
     chunk_cells: int = 4  # sweep cells per executor task (recorded in the results)
     resume: bool = False  # sweep: continue from OUT.partial
@@ -70,7 +72,7 @@ class ExploreConfig:
             for k, v in self.__dict__.items()
             if k not in ("hardware", "adaptive", "resume")
         }
-        if self.forward == "adaptive":
+        if self.forward == ForwardModel.adaptive:
             d["adaptive"] = asdict(self.adaptive)
         if self.hardware is not None:
             d["hardware"] = {
@@ -115,9 +117,10 @@ def validate(cfg: ExploreConfig) -> None:
         raise UsageError("--contours must be at least 1")
     if cfg.chunk_cells < 1:
         raise UsageError("--chunk-cells must be at least 1")
-    if cfg.forward not in ("fixed", "adaptive", "oracle"):
-        raise UsageError(f"--forward {cfg.forward!r}: choose fixed, adaptive or oracle")
-    if cfg.forward == "oracle" and cfg.replay is None and cfg.live != "sim":
+    if cfg.forward not in set(ForwardModel):
+        choices = ", ".join(ForwardModel)
+        raise UsageError(f"--forward {cfg.forward!r}: choose one of {choices}")
+    if cfg.forward == ForwardModel.oracle and cfg.replay is None and cfg.live != "sim":
         raise UsageError(
             "--forward oracle reads the true outline: use it with --replay or --live sim"
         )
@@ -245,7 +248,7 @@ def run(
     out = _check_sweep_output(cfg) if cfg.sweep else check_output(cfg.out, cfg.force)
     t0 = time.perf_counter()
     outline = load_shape(cfg.shape)
-    model = HistogramModel.load(cfg.model)
+    model = model_file.load(cfg.model)
     pos_range = (float(model.class_position_mm.min()), float(model.class_position_mm.max()))
     inputs: dict[str, str | Path] = {"model": cfg.model}
     if cfg.replay:

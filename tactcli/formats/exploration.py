@@ -6,12 +6,14 @@ One file holds either runs (`runs/`, `taps/`, `metrics/`) or a sweep's tables
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 from typing import Any
 
 import h5py
 import numpy as np
 
+from tactcli.errors import UsageError
 from tactcli.formats.common import atomic_h5, open_h5, read_array, write_attrs
 
 FORMAT = "exploration"
@@ -67,3 +69,24 @@ def read(path: str | Path) -> tuple[dict[str, Any], dict[str, dict[str, np.ndarr
 
         f.visititems(collect)
         return attrs, groups
+
+
+def read_benchmark(path: Path) -> tuple[dict[str, Any], list[dict[str, Any]]]:
+    """A benchmark file's options and its cells as rows (strings decoded), in one read,
+    for plots and the report."""
+    attrs, groups = read(path)
+    if attrs.get("kind") != "benchmark" or "benchmark" not in groups:
+        raise UsageError(
+            f"{path} is not a shape benchmark; write one with `tactcli explore --benchmark`"
+        )
+    g = groups["benchmark"]
+    rows = []
+    for i in range(len(g["shape"])):
+        row: dict[str, Any] = {}
+        for k, v in g.items():
+            x = v[i]
+            row[k] = x.decode() if isinstance(x, bytes) else x
+        t = row["trace"]
+        row["trace"] = t[~np.isnan(t[:, 0])]
+        rows.append(row)
+    return json.loads(attrs["options_json"]), rows

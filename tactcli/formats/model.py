@@ -11,6 +11,7 @@ import numpy as np
 from tactcli.errors import FormatError
 from tactcli.formats.common import atomic_h5, attr_float, open_h5, read_array, write_attrs
 from tactcli.perception.likelihood import Evidence
+from tactcli.perception.model import HistogramModel
 
 FORMAT = "model"
 VERSION = 1
@@ -88,3 +89,35 @@ def read(path: str | Path) -> ModelFile:
             attrs=attrs,
             evidence=evidence,
         )
+
+
+def save(model: HistogramModel, path: str | Path, attrs: dict[str, Any] | None = None) -> None:
+    """Write a trained model (its tables and the provenance `attrs`) atomically."""
+    write(
+        path,
+        ModelFile(
+            model.log_p,
+            model.edges,
+            model.class_angle_deg,
+            model.class_position_mm,
+            model.epsilon,
+            model.counts,
+            attrs or {},
+            model.evidence.value,
+        ),
+    )
+
+
+def load(path: str | Path) -> HistogramModel:
+    """A trained model, checked, ready to score taps."""
+    m = read(path)
+    return HistogramModel(
+        m.log_likelihood,
+        m.bin_edges,
+        m.class_angle_deg,
+        m.class_position_mm,
+        m.epsilon,
+        m.counts,
+        Evidence(m.evidence),
+        dict(m.attrs),
+    )

@@ -2,8 +2,17 @@
 
 from __future__ import annotations
 
+from enum import StrEnum
+
 import numpy as np
 from numpy.typing import NDArray
+
+
+class Mode(StrEnum):
+    """Perception without (passive) or with (active) eqs. 8-9's repositioning."""
+
+    passive = "passive"
+    active = "active"
 
 
 def move_mm(x_fix_mm: float, x_loc_mm: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -20,3 +29,10 @@ def reposition_class(
     """Eqs. 8-9 on a grid of position classes: x <- x + (x_fix - x_loc), clipped to the grid."""
     moved = np.asarray(position_class) + (fix_class - np.asarray(x_loc_class))
     return np.asarray(np.clip(moved, 0, n_positions - 1), dtype=np.int64)
+
+
+def sensing_reach(class_position_mm: np.ndarray) -> float:
+    """How far one decision's repositioning may move from where it began: half the
+    recorded position range plus half a class (as `evaluate` clips to the grid)."""
+    cp = class_position_mm
+    return 0.5 * float(np.ptp(cp) + np.median(np.diff(cp)))

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -95,37 +94,4 @@ class HistogramModel:
             self.log_p.reshape(self.n_classes, *self.log_p.shape[2:]),
             self.edges,
             self.evidence,
-        )
-
-    def save(self, path: str | Path, attrs: dict[str, Any] | None = None) -> None:
-        from tactcli.formats import model as fmt
-
-        fmt.write(
-            path,
-            fmt.ModelFile(
-                self.log_p,
-                self.edges,
-                self.class_angle_deg,
-                self.class_position_mm,
-                self.epsilon,
-                self.counts,
-                attrs or {},
-                self.evidence.value,
-            ),
-        )
-
-    @classmethod
-    def load(cls, path: str | Path) -> HistogramModel:
-        from tactcli.formats import model as fmt
-
-        m = fmt.read(path)
-        return cls(
-            m.log_likelihood,
-            m.bin_edges,
-            m.class_angle_deg,
-            m.class_position_mm,
-            m.epsilon,
-            m.counts,
-            lk.Evidence(m.evidence),
-            dict(m.attrs),
         )

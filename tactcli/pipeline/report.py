@@ -214,7 +214,7 @@ def _sweep_rows(attrs: dict[str, Any], g: dict[str, dict[str, np.ndarray]]) -> d
 
 def benchmark_section(path: Path) -> list[str]:
     """The shape benchmark's table (beyond the paper: docs/forward.md)."""
-    from tactcli.explore.benchmark import STEP_MM, read_benchmark
+    from tactcli.formats.exploration import read_benchmark
 
     opts, rows = read_benchmark(path)
     lines = [
@@ -246,8 +246,9 @@ def benchmark_section(path: Path) -> list[str]:
         )
     lines += [
         "",
-        f"What a forward model has to learn: the edge's turn per {STEP_MM:g} mm step along each "
-        f"outline, against the fixed shift Δ = {opts['delta_deg']:g}° (one angle class).",
+        f"What a forward model has to learn: the edge's turn per {paper.STEP_MM:g} mm step "
+        "along each outline, "
+        f"against the fixed shift Δ = {opts['delta_deg']:g}° (one angle class).",
         "",
         "| shape | turn per step (°), mean ± SD | mean abs(turn − Δ) (°) |",
         "|---|---|---|",

@@ -347,7 +347,7 @@ def shapes(inputs: list[Path], out: Path) -> Path:
 
 
 def _benchmark(inputs: list[Path]) -> tuple[dict[str, Any], list[dict[str, Any]]]:
-    from tactcli.explore.benchmark import read_benchmark
+    from tactcli.formats.exploration import read_benchmark
 
     if len(inputs) != 1:
         raise UsageError("give one shape benchmark file (from `tactcli explore --benchmark`)")

@@ -11,6 +11,7 @@ import numpy as np
 from tactcli.errors import FormatError, UsageError
 from tactcli.evidence.bank import check_compatible
 from tactcli.formats import dataset
+from tactcli.formats import model as model_file
 from tactcli.formats.common import check_output, provenance_attrs
 from tactcli.perception.likelihood import Evidence
 from tactcli.perception.model import (
@@ -141,5 +142,5 @@ def run(cfg: TrainConfig) -> TrainResult:
         attrs["simulator_json"] = json.dumps(sim)
     if t_acc is not None:
         attrs.update({"test_single_tap_accuracy": t_acc, "test_single_tap_angle_error_deg": t_err})
-    model.save(out, attrs)
+    model_file.save(model, out, attrs)
     return TrainResult(model, acc, t_acc, err, t_err, time.perf_counter() - t0)
