@@ -20,6 +20,7 @@ from typing import Any
 import numpy as np
 
 from tactcli import paper
+from tactcli.angles import wrap_deg
 from tactcli.errors import UsageError
 from tactcli.explore.control import Strategy
 from tactcli.explore.forward import ForwardModel
@@ -100,7 +101,7 @@ def corner_points(outline: Outline) -> np.ndarray:
     v = outline.vertices
     seg = np.roll(v, -1, axis=0) - v
     ang = np.degrees(np.arctan2(seg[:, 1], seg[:, 0]))
-    turn = (ang - np.roll(ang, 1) + 180.0) % 360.0 - 180.0  # turn at each vertex
+    turn = wrap_deg(ang - np.roll(ang, 1))  # turn at each vertex
     return np.asarray(v[np.abs(turn) >= CORNER_TURN_DEG])
 
 
@@ -112,7 +113,7 @@ def step_turns(outline: Outline, d_mm: float, spacing_mm: float = 0.05) -> np.nd
     _, angle = outline.nearest(ring)
     angle = angle[np.argsort(outline.arc_position(ring))]
     k = max(round(d_mm / (outline.perimeter_mm / n)), 1)
-    return np.asarray((np.roll(angle, -k) - angle + 180.0) % 360.0 - 180.0)
+    return wrap_deg(np.roll(angle, -k) - angle)
 
 
 def turn_stats(outline: Outline, delta_deg: float) -> dict[str, float]:

@@ -17,6 +17,7 @@ from collections.abc import Callable
 
 import numpy as np
 
+from tactcli.angles import wrap_deg
 from tactcli.explore import compiled, control, forward
 from tactcli.explore.control import Strategy
 from tactcli.explore.forward import ForwardModel
@@ -115,7 +116,7 @@ def follow(
         if params.strategy is Strategy.weighted_prior:
             # Eq. 11's prior can cross the threshold before any tap (paper Sec. 4.2, alpha = 1).
             ab, pb = bayes.marginals(post, a_n, p_n)
-            now = has_fwd[idx] & (alpha[idx] > 0) & (ab.max(axis=1) > theta[idx])
+            now = has_fwd[idx] & (alpha[idx] > 0) & decision.crossed(ab, theta[idx])
             if now.any():
                 rn = local[now]
                 _decide(tr, source, k, idx[rn], pos, ab[now], pb[now], 0)
@@ -132,13 +133,7 @@ def follow(
                     (int(i), k, t, float(x), float(y)) for i, (x, y) in zip(g, pos[g], strict=True)
                 )
             e = source.evidence(pos[g], ids_all[g], k * (params.max_taps + 1) + t)
-            p = post[rows] * e
-            total = p.sum(axis=1, keepdims=True)
-            dead = ~(total[:, 0] > 0.0)
-            if dead.any():  # every class underflowed to 0: restart from this tap, as compiled
-                p[dead] = e[dead] * flat
-                total[dead] = p[dead].sum(axis=1, keepdims=True)
-            p /= total
+            p = bayes.update_prob(post[rows], e, flat)  # eqs. 3-4
             post[rows] = p
             if params.strategy is Strategy.weighted_posterior:
                 belief = np.where(
@@ -147,7 +142,7 @@ def follow(
             else:
                 belief = p
             ab, pb = bayes.marginals(belief, a_n, p_n)
-            cross = (ab.max(axis=1) > theta[g]) | (t == params.max_taps)
+            cross = decision.crossed(ab, theta[g]) | (t == params.max_taps)  # eq. 7
             if cross.any():
                 rc = rows[cross]
                 _decide(tr, source, k, idx[rc], pos, ab[cross], pb[cross], t)
@@ -166,8 +161,7 @@ def follow(
                 else:
                     w_ref = ref_angle[rs]
                 x_loc = source.class_position_mm[decision.map_class(pb[stay])]
-                # eqs. 8-9, keeping the decision's moves within the sensing range
-                new = np.clip(offset[rs] + (x_fix - x_loc), -reach, reach)
+                new = active.reposition_mm(offset[rs], x_fix, x_loc, reach)  # eqs. 8-9
                 pos[gs] += control.normal_move(w_ref, new - offset[rs])
                 offset[rs] = new
                 tr.moves[gs] += 1
@@ -176,7 +170,7 @@ def follow(
         dec_belief = control.prediction_source(dec_belief, dec_post, a_n, p_n, params.prediction)
         if params.forward == ForwardModel.adaptive:
             seen = has_fwd[idx]  # contours with an earlier decision to measure a turn from
-            turn = forward.wrap_deg(tr.angle_dec[idx, k] - last_angle[idx])
+            turn = wrap_deg(tr.angle_dec[idx, k] - last_angle[idx])
             r_new, p_new, nu = forward.kalman_turn(rate[idx], rate_var[idx], turn, params.adaptive)
             rate[idx] = np.where(seen, r_new, rate[idx])
             rate_var[idx] = np.where(seen, p_new, rate_var[idx])
@@ -192,7 +186,7 @@ def follow(
             # best any forward model could predict (a bound, not a model; docs/forward.md).
             _, here = source.outline.nearest(pos[idx])
             _, there = source.outline.nearest(pos[idx] + move)
-            turn = forward.wrap_deg(there - here)
+            turn = wrap_deg(there - here)
             p_fwd[idx] = forward.gaussian_shift(
                 dec_belief, a_n, p_n, turn, np.zeros(len(idx)), source.angle_step
             )

@@ -29,6 +29,8 @@ from enum import StrEnum
 import numpy as np
 from numpy.typing import NDArray
 
+from tactcli.angles import wrap_deg
+
 F64 = NDArray[np.float64]
 
 
@@ -48,10 +50,6 @@ class AdaptiveParams:
     r_deg2: float = 25.0  # decision noise: about one 5 deg class
     gate: float = 3.0  # innovations beyond gate * sqrt(S) are jumps, not turn rates
     gamma: float = 4.0  # how much a jump widens the prediction
-
-
-def wrap_deg(a: F64) -> F64:
-    return np.asarray((np.asarray(a) + 180.0) % 360.0 - 180.0)
 
 
 def kalman_turn(r: F64, p: F64, observed: F64, prm: AdaptiveParams) -> tuple[F64, F64, F64]:

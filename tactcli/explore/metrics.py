@@ -6,6 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from tactcli.angles import wrap_deg
 from tactcli.explore.trace import Trace
 from tactcli.shapes.outline import Outline
 
@@ -56,7 +57,7 @@ def corners(tr: Trace, i: int, turn_deg: float = 60.0, window: int = 3) -> np.nd
     a = tr.angle_dec[i, :k]
     if k <= window:
         return np.zeros(0, dtype=np.int64)
-    step = (np.diff(a) + 180.0) % 360.0 - 180.0  # signed turn per step
+    step = wrap_deg(np.diff(a))  # signed turn per step
     run = np.convolve(step, np.ones(window), mode="valid")  # turn over `window` steps
     hot = np.abs(run) >= turn_deg
     out = []

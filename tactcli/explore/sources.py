@@ -11,6 +11,7 @@ from abc import ABC, abstractmethod
 
 import numpy as np
 
+from tactcli.angles import wrap_deg
 from tactcli.evidence import draws
 from tactcli.evidence.bank import EvidenceBank
 from tactcli.perception.model import HistogramModel
@@ -36,7 +37,7 @@ class TapSource(ABC):
 
     def nearest_class(self, angle: np.ndarray, sd: np.ndarray) -> np.ndarray:
         """Class whose centres are nearest (position clamped to the recorded range)."""
-        da = (angle[:, None] - self.class_angle_deg[None, :] + 180.0) % 360.0 - 180.0
+        da = wrap_deg(angle[:, None] - self.class_angle_deg[None, :])
         a = np.argmin(np.abs(da), axis=1)
         p = np.argmin(np.abs(sd[:, None] - self.class_position_mm[None, :]), axis=1)
         return np.asarray(a * self.n_positions + p, dtype=np.int64)

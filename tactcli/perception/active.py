@@ -20,6 +20,14 @@ def move_mm(x_fix_mm: float, x_loc_mm: NDArray[np.float64]) -> NDArray[np.float6
     return np.asarray(x_fix_mm - np.asarray(x_loc_mm, dtype=np.float64))
 
 
+def reposition_mm(
+    offset_mm: NDArray[np.float64], x_fix_mm: float, x_loc_mm: NDArray[np.float64], reach_mm: float
+) -> NDArray[np.float64]:
+    """Eqs. 8-9 on a rig: the decision's offset along the normal after one more move, kept
+    within the sensing range (+-reach) of where the decision began, as the grid bounds it."""
+    return np.asarray(np.clip(offset_mm + move_mm(x_fix_mm, x_loc_mm), -reach_mm, reach_mm))
+
+
 def reposition_class(
     position_class: NDArray[np.int64],
     x_loc_class: NDArray[np.int64],

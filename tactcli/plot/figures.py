@@ -10,6 +10,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 from matplotlib.colors import Normalize
 
+from tactcli.angles import wrap_deg
 from tactcli.errors import UsageError
 from tactcli.formats import dataset, evaluation, exploration
 from tactcli.plot.style import ACTIVE, ERROR_CMAP, INK, PASSIVE, TAXEL_CMAP, save
@@ -64,7 +65,7 @@ def data_overview(inputs: list[Path], out: Path, every_deg: float = 20.0) -> Pat
 def single_taps(inputs: list[Path], out: Path, angle_deg: float = 0.0) -> Path:
     """Fig. 4: one tap on the surface, at the edge and in air, and the taxel layout."""
     ds = dataset.read(inputs[0])
-    a = ds.class_angle_deg[np.argmin(np.abs((ds.class_angle_deg - angle_deg + 180) % 360 - 180))]
+    a = ds.class_angle_deg[np.argmin(np.abs(wrap_deg(ds.class_angle_deg - angle_deg)))]
     sel = np.flatnonzero(np.isclose(ds.angle_deg, a))
     pos = ds.position_mm[sel]
     picks = {

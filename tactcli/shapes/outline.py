@@ -17,6 +17,8 @@ from dataclasses import dataclass
 import numba as nb
 import numpy as np
 
+from tactcli.angles import wrap_deg
+
 
 class Outline(ABC):
     """A closed object outline."""
@@ -47,7 +49,7 @@ class Outline(ABC):
         """A point of the outline whose edge angle is `angle_deg` (for tapping grids)."""
         pts = self.boundary(4096)
         _, ang = self.nearest(pts)
-        diff = np.abs((ang - angle_deg + 180.0) % 360.0 - 180.0)
+        diff = np.abs(wrap_deg(ang - angle_deg))
         return np.asarray(pts[int(np.argmin(diff))])
 
 

@@ -8,6 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
+from tactcli.angles import wrap_deg
 from tactcli.errors import FormatError, UsageError
 from tactcli.evidence.bank import check_compatible
 from tactcli.formats import dataset
@@ -71,7 +72,7 @@ def single_tap_scores(model: HistogramModel, ds: dataset.Dataset) -> tuple[float
             model.class_angle_deg[pred // model.n_positions]
             - ds.class_angle_deg[truth // ds.n_positions]
         )
-        err += float(np.sum(np.abs((da + 180.0) % 360.0 - 180.0)))
+        err += float(np.sum(np.abs(wrap_deg(da))))
     return correct / len(ds.taps), err / len(ds.taps)
 
 
