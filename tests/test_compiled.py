@@ -71,15 +71,35 @@ def test_compiled_equals_vectorised(
     np.testing.assert_allclose(fast.progress_mm, plain.progress_mm, atol=1e-9)
 
 
-def test_compiled_draws_equal_the_counter_hashes() -> None:
+def _splitmix_reference(key: int, trial: int, step: int, stream: int, n: int) -> int:
+    """The draw written out in Python integers: splitmix64's finaliser, twice."""
+    m64 = (1 << 64) - 1
+
+    def mix(z: int) -> int:
+        z = ((z ^ (z >> 30)) * 0xBF58476D1CE4E5B9) & m64
+        z = ((z ^ (z >> 27)) * 0x94D049BB133111EB) & m64
+        return z ^ (z >> 31)
+
+    z = (trial * 0x9E3779B97F4A7C15 + step * 0xD1B54A32D192ED03 + stream * 0xABC98388FB8FAC03) & m64
+    u = (mix(mix(z) ^ key) >> 11) / 2.0**53
+    return min(int(u * n), n - 1)
+
+
+def test_draws_equal_the_counter_hash_written_out_one_by_one_and_batched() -> None:
     key = draws.key(9, 7)
-    trials = np.array([0, 1, 17, 2**40])
-    n = np.array([5, 3, 1, 1000])
-    want = draws.integers(key, trials, 123, 1, n)
-    got = [
-        compiled._draw_index(np.uint64(key), t, 123, 1, m) for t, m in zip(trials, n, strict=True)
+    trials = np.array([0, 1, 17, 2**40, 2**63 - 1])
+    n = np.array([5, 3, 1, 1000, 7])
+    want = [
+        _splitmix_reference(key, int(t), 123, 1, int(m)) for t, m in zip(trials, n, strict=True)
     ]
-    np.testing.assert_array_equal(got, want)
+    got_one = [
+        draws.index_one(np.uint64(key), t, 123, 1, m) for t, m in zip(trials, n, strict=True)
+    ]
+    np.testing.assert_array_equal(got_one, want)
+    np.testing.assert_array_equal(draws.integers(key, trials, 123, 1, n), want)
+    # a batch's draws do not depend on its shape
+    grid = draws.integers(key, trials.reshape(1, -1), 123, 1, n.reshape(1, -1))
+    np.testing.assert_array_equal(grid[0], want)
 
 
 def test_outline_arrays_know_circles_and_polygons_only() -> None:
@@ -122,3 +142,24 @@ def test_the_readings_of_eq_12_shift_what_they_say() -> None:
     flat = prediction_source(decided, post, n_a, n_p, Prediction.angle).reshape(2, n_a, n_p)
     np.testing.assert_allclose(flat.sum(-1), post.reshape(2, n_a, n_p).sum(-1))
     np.testing.assert_allclose(flat, flat[..., :1] * np.ones(n_p))  # no position information
+
+
+@pytest.mark.parametrize("name", ["circle", "circle-2cm", "square", "star", "tape-holder"])
+def test_compiled_geometry_equals_the_outlines_own(name: str) -> None:
+    """The compiled loop's per-point geometry against Outline's vectorised methods, on
+    points scattered about the edge, corners and concave notches included."""
+    outline = load_shape(name)
+    arrays = compiled.outline_arrays(outline)
+    assert arrays is not None
+    kind, shape, verts = arrays
+    rng = np.random.default_rng(3)
+    edge = outline.boundary(400)
+    pts = edge + rng.normal(0.0, 3.0, edge.shape)
+    got = np.array([compiled._geometry(kind, shape, verts, x, y) for x, y in pts])
+    _, angle = outline.nearest(pts)
+    np.testing.assert_allclose(got[:, 1], outline.signed_distance(pts), atol=1e-9)
+    da = (got[:, 0] - angle + 180.0) % 360.0 - 180.0
+    np.testing.assert_allclose(da, 0.0, atol=1e-7)
+    arc = outline.arc_position(pts)
+    gap = (got[:, 2] - arc + 0.5 * outline.perimeter_mm) % outline.perimeter_mm
+    np.testing.assert_allclose(gap - 0.5 * outline.perimeter_mm, 0.0, atol=1e-7)

@@ -13,36 +13,16 @@ from __future__ import annotations
 import numba as nb
 import numpy as np
 
+from tactcli.evidence import draws
 from tactcli.explore.control import PREDICTION_CODES, STRATEGY_CODES
 from tactcli.explore.fpu import FTZ_DAZ, get_csr, set_csr
 from tactcli.explore.sources import ReplaySource
 from tactcli.explore.trace import CLOSE_TOL_MM, FollowParams, Trace
 from tactcli.perception.active import sensing_reach
+from tactcli.perception.classes import is_uniform, nearest_class
 from tactcli.shapes.outline import VERTEX_TOL_MM, Circle, Outline, Polygon
 
 CIRCLE, POLYGON = 0, 1
-
-_C1 = np.uint64(0x9E3779B97F4A7C15)
-_C2 = np.uint64(0xD1B54A32D192ED03)
-_C3 = np.uint64(0xABC98388FB8FAC03)
-_M1 = np.uint64(0xBF58476D1CE4E5B9)
-_M2 = np.uint64(0x94D049BB133111EB)
-
-
-@nb.njit(cache=True, inline="always")
-def _mix(z: np.uint64) -> np.uint64:
-    z = (z ^ (z >> np.uint64(30))) * _M1
-    z = (z ^ (z >> np.uint64(27))) * _M2
-    return z ^ (z >> np.uint64(31))
-
-
-@nb.njit(cache=True)
-def _draw_index(key: np.uint64, trial: int, step: int, stream: int, n: int) -> int:
-    """draws.integers for one trial: an integer in [0, n)."""
-    z = np.uint64(trial) * _C1 + np.uint64(step) * _C2 + np.uint64(stream) * _C3
-    z = _mix(_mix(z) ^ key)
-    u = np.float64(z >> np.uint64(11)) * (1.0 / 9007199254740992.0)
-    return min(int(u * n), n - 1)
 
 
 @nb.njit(cache=True)
@@ -80,31 +60,6 @@ def _geometry(
         angle = (np.degrees(np.arctan2(oy, ox)) + 90.0) % 360.0
     arc = shape[n + best_k] + best_t * shape[2 * n + best_k]
     return angle, -best if inside else best, arc
-
-
-@nb.njit(cache=True)
-def _nearest_class(
-    angle: float, sd: float, class_angle: np.ndarray, class_pos: np.ndarray, uniform: bool
-) -> int:
-    """The class whose centres are nearest, as `TapSource.nearest_class` (first on ties)."""
-    n_a, n_p = class_angle.shape[0], class_pos.shape[0]
-    if uniform:  # evenly spaced grids (every collected grid): no search
-        step_a = class_angle[1] - class_angle[0] if n_a > 1 else 360.0
-        a = int(np.ceil(((angle - class_angle[0]) % 360.0) / step_a - 0.5)) % n_a
-        step_p = class_pos[1] - class_pos[0] if n_p > 1 else 1.0
-        p = min(max(int(np.ceil((sd - class_pos[0]) / step_p - 0.5)), 0), n_p - 1)
-        return int(a * n_p + p)
-    a, best = 0, np.inf
-    for i in range(n_a):
-        d = abs((angle - class_angle[i] + 180.0) % 360.0 - 180.0)
-        if d < best:
-            a, best = i, d
-    p, best = 0, np.inf
-    for i in range(n_p):
-        d = abs(sd - class_pos[i])
-        if d < best:
-            p, best = i, d
-    return int(a * n_p + p)
 
 
 @nb.njit(cache=True, fastmath=True)
@@ -281,10 +236,10 @@ def follow_replay(
                 pending = not _max(ab) > th_i  # the prior crosses before any tap (alpha = 1)
             mix = strategy == 2 and has_fwd
             ang, sd, _ = _geometry(kind, shape, verts, x, y)
-            c0 = _nearest_class(ang, sd, class_angle, class_pos, uniform)
+            c0 = nearest_class(ang, sd, class_angle, class_pos, uniform)
             while pending and t < max_taps:
                 t += 1
-                j = _draw_index(key, ids[i], k * (max_taps + 1) + t, 1, counts[c0])
+                j = draws.index_one(key, ids[i], k * (max_taps + 1) + t, 1, counts[c0])
                 r = ratios[order[starts[c0] + j]]
                 total = _tap_update(post, r, inv, ab, pb, n_a)
                 if not total > f32(1e-30):  # every class flushed to 0: restart from this tap
@@ -320,7 +275,7 @@ def follow_replay(
                         y += dist * np.sin(nrm)
                         offset = new
                         ang, sd, _ = _geometry(kind, shape, verts, x, y)
-                        c0 = _nearest_class(ang, sd, class_angle, class_pos, uniform)
+                        c0 = nearest_class(ang, sd, class_angle, class_pos, uniform)
             # The decided belief and its marginals (eq. 14 for the weighted posterior).
             rec_ab, rec_pb = ab, pb  # the marginals the decision is recorded from
             if t > 0:
@@ -386,17 +341,6 @@ def follow_replay(
     set_csr(csr)
 
 
-def _uniform(centres: np.ndarray, period: float | None) -> bool:
-    """Evenly spaced, increasing class centres (covering the period, for angles)."""
-    if len(centres) < 2:
-        return True
-    d = np.diff(centres)
-    even = bool(np.all(d > 0) and np.allclose(d, d[0], rtol=0, atol=1e-9))
-    if period is not None:
-        even = even and abs(d[0] * len(centres) - period) < 1e-9
-    return even
-
-
 def outline_arrays(outline: Outline) -> tuple[int, np.ndarray, np.ndarray] | None:
     """The outline as the kernel takes it, or None for an outline it does not know."""
     if isinstance(outline, Circle):
@@ -438,7 +382,7 @@ def follow(
         np.uint64(source.key),
         source.class_angle_deg.astype(np.float64),
         cp.astype(np.float64),
-        _uniform(source.class_angle_deg, 360.0) and _uniform(cp, None),
+        is_uniform(source.class_angle_deg, 360.0) and is_uniform(cp, None),
         STRATEGY_CODES[params.strategy.value],
         np.broadcast_to(np.asarray(params.alpha, dtype=np.float64), (n,)).copy(),
         np.broadcast_to(np.asarray(params.threshold, dtype=np.float64), (n,)).copy(),

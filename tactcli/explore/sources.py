@@ -11,9 +11,9 @@ from abc import ABC, abstractmethod
 
 import numpy as np
 
-from tactcli.angles import wrap_deg
 from tactcli.evidence import draws
 from tactcli.evidence.bank import EvidenceBank
+from tactcli.perception import classes
 from tactcli.perception.model import HistogramModel
 from tactcli.robot.rig import Rig
 from tactcli.shapes.outline import Outline
@@ -37,10 +37,7 @@ class TapSource(ABC):
 
     def nearest_class(self, angle: np.ndarray, sd: np.ndarray) -> np.ndarray:
         """Class whose centres are nearest (position clamped to the recorded range)."""
-        da = wrap_deg(angle[:, None] - self.class_angle_deg[None, :])
-        a = np.argmin(np.abs(da), axis=1)
-        p = np.argmin(np.abs(sd[:, None] - self.class_position_mm[None, :]), axis=1)
-        return np.asarray(a * self.n_positions + p, dtype=np.int64)
+        return classes.nearest_classes(angle, sd, self.class_angle_deg, self.class_position_mm)
 
     #: Repositioning direction: "true" moves along the real edge normal (off-line
     #: replay, as in `evaluate`); "perceived" along the normal of the last decided
