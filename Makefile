@@ -27,7 +27,8 @@ $(STAMP): pyproject.toml
 
 install: $(STAMP)
 
-test: $(STAMP)
+# The tests run after the lint, so CI (.ci/run: make test) checks both.
+test: lint
 	$(PY) -m pytest -q
 
 lint: $(STAMP)

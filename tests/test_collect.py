@@ -9,6 +9,7 @@ import sys
 import time
 from pathlib import Path
 
+import h5py
 import numpy as np
 from typer.testing import CliRunner
 
@@ -56,6 +57,15 @@ def test_interrupted_then_resumed_equals_uninterrupted(tmp_path: Path) -> None:
     assert not partial_path(part_out).exists()
 
 
+def _rows_complete(part: Path) -> int:
+    """Rows a running collect has flushed to its partial file (0 while it cannot be read)."""
+    try:
+        with h5py.File(part, "r", locking=False) as f:
+            return int(f.attrs.get("rows_complete", 0))
+    except (OSError, KeyError):
+        return 0
+
+
 def test_killed_process_leaves_a_resumable_file(tmp_path: Path) -> None:
     out = tmp_path / "k.h5"
     args = [
@@ -76,10 +86,10 @@ def test_killed_process_leaves_a_resumable_file(tmp_path: Path) -> None:
         [*args, "--sim-tap-seconds", "0.004"], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL
     )
     part = partial_path(out)
-    deadline = time.time() + 60
-    while not part.exists() and time.time() < deadline:
-        time.sleep(0.02)
-    time.sleep(1.5)  # about four rows of 90 taps at 4 ms
+    deadline = time.time() + 120
+    while _rows_complete(part) < 3 and proc.poll() is None and time.time() < deadline:
+        time.sleep(0.02)  # kill once three rows are flushed, however fast the machine
+    assert proc.poll() is None, "collect finished before it could be killed"
     os.kill(proc.pid, signal.SIGKILL)
     proc.wait()
     assert not out.exists()

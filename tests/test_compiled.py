@@ -14,7 +14,7 @@ from tactcli.explore.sources import ReplaySource
 from tactcli.explore.trace import FollowParams
 from tactcli.shapes.library import load_shape
 
-from .test_explore import noisy_bank
+from .helpers import noisy_bank
 
 CASES = [
     ("circle", Strategy.none, 0.0, True, Prediction.mixture),

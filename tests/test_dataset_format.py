@@ -11,24 +11,7 @@ import pytest
 from tactcli.errors import FormatError
 from tactcli.formats import dataset
 
-
-def toy(n_angles: int = 2, n_positions: int = 3, taps_per_class: int = 2) -> dataset.Dataset:
-    rng = np.random.default_rng(0)
-    a, p = np.meshgrid(np.arange(n_angles), np.arange(n_positions), indexing="ij")
-    ac = np.repeat(a.ravel(), taps_per_class)
-    pc = np.repeat(p.ravel(), taps_per_class)
-    return dataset.Dataset(
-        taps=rng.integers(0, 255, (len(ac), 10, 4), dtype=np.uint8),
-        angle_deg=ac * 90.0,
-        position_mm=pc - 1.0,
-        angle_class=ac,
-        position_class=pc,
-        class_angle_deg=np.arange(n_angles) * 90.0,
-        class_position_mm=np.arange(n_positions) - 1.0,
-        sample_rate_hz=50.0,
-        sensor="toy",
-        source="test",
-    )
+from .helpers import toy
 
 
 def test_round_trip(tmp_path: Path) -> None:

@@ -12,9 +12,8 @@ from typer.testing import CliRunner
 
 from tactcli.cli import app
 from tactcli.evidence import draws
-from tactcli.evidence.bank import EvidenceBank
 from tactcli.explore import control
-from tactcli.explore.control import DEFAULT_PREDICTION, Prediction, Strategy
+from tactcli.explore.control import Prediction, Strategy
 from tactcli.explore.engine import follow
 from tactcli.explore.metrics import contour_metrics, corners, edge_points
 from tactcli.explore.run import random_starts
@@ -23,29 +22,9 @@ from tactcli.explore.trace import FollowParams
 from tactcli.paper import CIRCLE_RADIUS_MM as PAPER_CIRCLE_RADIUS_MM
 from tactcli.shapes.library import load_shape
 
+from .helpers import follow_circle, noisy_bank, perfect_bank
+
 runner = CliRunner()
-ANGLES = np.arange(72) * 5.0
-POSITIONS = np.arange(-8.5, 9.0, 1.0)
-
-
-def perfect_bank(taps_per_class: int = 2) -> EvidenceBank:
-    """The paper's 72 x 18 grid with taps that name their class exactly."""
-    n = 72 * 18
-    cls = np.repeat(np.arange(n), taps_per_class)
-    ll = np.full((len(cls), n), -40.0)
-    ll[np.arange(len(cls)), cls] = 0.0
-    order = np.argsort(cls, kind="stable")
-    starts = np.searchsorted(cls[order], np.arange(n + 1))
-    return EvidenceBank(ll, order, starts, 72, 18, ANGLES, POSITIONS)
-
-
-def noisy_bank(seed: int = 0) -> EvidenceBank:
-    b = perfect_bank()
-    rng = np.random.default_rng(seed)
-    b.log_lik[:] = rng.normal(-3.0, 1.0, b.log_lik.shape)
-    rows = np.arange(len(b.log_lik))
-    b.log_lik[rows, rows // 2] += 4.0  # each tap favours its class: informative, not decisive
-    return b
 
 
 @pytest.mark.parametrize("shape", ["square", "star"])
@@ -87,32 +66,8 @@ def test_strategy_mixtures_and_moves() -> None:
     )
 
 
-def _follow(
-    bank: EvidenceBank,
-    strategy: Strategy,
-    alpha: float,
-    theta: float,
-    n: int = 6,
-    active: bool = True,
-    prediction: Prediction = DEFAULT_PREDICTION,
-) -> object:
-    circle = load_shape("circle")
-    src = ReplaySource(circle, bank, draws.key(5))
-    start = random_starts(circle, n, 1, (-8.5, 8.5))
-    p = FollowParams(
-        strategy=strategy,
-        alpha=np.full(n, alpha),
-        threshold=np.full(n, theta),
-        active=active,
-        fixation_class=9,
-        max_decisions=120,
-        prediction=prediction,
-    )
-    return follow(src, start, p)
-
-
 def test_perfect_model_replay_follows_the_circle_exactly_and_closes() -> None:
-    tr = _follow(perfect_bank(), Strategy.none, 0.0, 0.9)
+    tr = follow_circle(perfect_bank(), Strategy.none, 0.0, 0.9)
     assert np.all(tr.closed)
     assert np.nanmax(tr.angle_error) == 0.0 and np.nanmax(tr.position_error) == 0.0
     # Every decision takes one tap, so no repositioning: the fingertip keeps (and, stepping
@@ -126,14 +81,14 @@ def test_perfect_model_replay_follows_the_circle_exactly_and_closes() -> None:
 @pytest.mark.parametrize("theta", [0.0, 0.6])
 def test_alpha_zero_reproduces_none(strategy: Strategy, theta: float) -> None:
     bank = noisy_bank()
-    a = _follow(bank, Strategy.none, 0.0, theta)
-    b = _follow(bank, strategy, 0.0, theta)
+    a = follow_circle(bank, Strategy.none, 0.0, theta)
+    b = follow_circle(bank, strategy, 0.0, theta)
     for f in ("angle_dec", "position_dec", "taps", "position", "n_decisions"):
         np.testing.assert_array_equal(getattr(a, f), getattr(b, f))
 
 
 def test_weighted_prior_alpha_one_decides_from_the_prior_after_the_first_decision() -> None:
-    tr = _follow(noisy_bank(), Strategy.weighted_prior, 1.0, 0.6)
+    tr = follow_circle(noisy_bank(), Strategy.weighted_prior, 1.0, 0.6)
     for i in range(len(tr.start)):
         k = int(tr.n_decisions[i])
         assert tr.taps[i, 0] >= 1
@@ -147,11 +102,11 @@ def test_both_strategies_beat_none_with_an_exact_forward_model() -> None:
     with weak taps, the weighted prior under every reading of eq. 12, the weighted
     posterior when the decided mixture is carried forward."""
     bank = noisy_bank(3)
-    none = contour_metrics(_follow(bank, Strategy.none, 0.0, 0.6, n=10))
+    none = contour_metrics(follow_circle(bank, Strategy.none, 0.0, 0.6, n=10))
     cases = [(Strategy.weighted_posterior, 0.7, Prediction.mixture)]
     cases += [(Strategy.weighted_prior, 0.5, p) for p in Prediction]
     for strategy, alpha, prediction in cases:
-        m = contour_metrics(_follow(bank, strategy, alpha, 0.6, n=10, prediction=prediction))
+        m = contour_metrics(follow_circle(bank, strategy, alpha, 0.6, n=10, prediction=prediction))
         assert m.angle_error_deg.mean() < 0.5 * none.angle_error_deg.mean(), prediction
 
 
@@ -163,9 +118,11 @@ def test_a_carried_mixture_locks_in_a_wrong_prediction_and_the_posterior_does_no
     bank = noisy_bank(3)
     rows = np.arange(len(bank.log_lik))
     bank.log_lik[rows, rows // 2] += 8.0  # +12 nats for a tap's own class: decisive
-    none = contour_metrics(_follow(bank, Strategy.none, 0.0, 0.6, n=10))
+    none = contour_metrics(follow_circle(bank, Strategy.none, 0.0, 0.6, n=10))
     carried = {
-        p: contour_metrics(_follow(bank, Strategy.weighted_posterior, 0.9, 0.6, n=10, prediction=p))
+        p: contour_metrics(
+            follow_circle(bank, Strategy.weighted_posterior, 0.9, 0.6, n=10, prediction=p)
+        )
         for p in Prediction
     }
     assert none.angle_error_deg.mean() < 0.5

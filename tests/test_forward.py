@@ -8,7 +8,7 @@ import pytest
 from tactcli.explore import control, forward
 from tactcli.explore.control import Strategy
 
-from .test_explore import _follow, noisy_bank, perfect_bank
+from .helpers import follow_circle, noisy_bank, perfect_bank
 
 
 def test_kernel_with_no_spread_is_the_fixed_shift() -> None:
@@ -71,7 +71,7 @@ def test_adaptive_learns_the_turn_the_fixed_model_gets_wrong_off_radius() -> Non
 
 
 def test_fixed_forward_is_the_default_and_unchanged() -> None:
-    a = _follow(noisy_bank(3), Strategy.weighted_posterior, 0.7, 0.6)
+    a = follow_circle(noisy_bank(3), Strategy.weighted_posterior, 0.7, 0.6)
     b = _run(noisy_bank(3), "fixed", 0.7, 0.6)
     np.testing.assert_array_equal(a.angle_dec, b.angle_dec)
 

@@ -14,7 +14,7 @@ from tactcli.explore.sources import ReplaySource
 from tactcli.explore.trace import FollowParams
 from tactcli.shapes.library import load_shape
 
-from .test_explore import noisy_bank
+from .helpers import noisy_bank
 
 FACTORS = np.array([1e-30, 1e-10, 1e20], dtype=np.float32)  # 1e-40 half way: subnormal
 

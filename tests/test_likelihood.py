@@ -159,7 +159,7 @@ def test_model_without_an_evidence_attribute_reads_as_printed(
 
 def test_train_on_another_grid_and_sensor_shape(tmp_path: Path) -> None:
     """Any schema-conforming file works: 2 angles x 3 positions, 4 taxels, 10 samples."""
-    from .test_dataset_format import toy
+    from .helpers import toy
 
     dataset.write(tmp_path / "toy.h5", toy())
     res = runner.invoke(
@@ -225,7 +225,7 @@ def test_train_bad_input_one_line_exit_2(
 
 
 def test_train_nan_taps(tmp_path: Path) -> None:
-    from .test_dataset_format import toy
+    from .helpers import toy
 
     dataset.write(tmp_path / "nan.h5", toy())
     with h5py.File(tmp_path / "nan.h5", "a") as f:  # another sensor's float taps, one NaN

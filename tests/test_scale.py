@@ -138,3 +138,54 @@ def test_bad_executor_specs(small_data: dict[str, Path], tmp_path: Path) -> None
         )
         assert res.exit_code == 2 and words in res.stderr, (spec, res.stderr)
     assert not (tmp_path / "e.h5").exists()
+
+
+def test_sweep_and_benchmark_on_two_processes_equal_local(
+    small_data: dict[str, Path], tmp_path: Path
+) -> None:
+    """The paper pipeline runs both on processes:2; each table must equal a local run's."""
+    from tactcli.explore import benchmark
+
+    def sweep(name: str, executor: str) -> dict:
+        explore(
+            ExploreConfig(
+                model=small_data["model"],
+                out=tmp_path / name,
+                replay=small_data["test"],
+                sweep=True,
+                contours=3,
+                alphas=(0.0, 0.5),
+                thresholds=(0.2, 0.9),
+                delta_deg=30,
+                max_decisions=15,
+                chunk_cells=1,
+                executor=executor,
+            )
+        )
+        return exploration.read(tmp_path / name)[1]
+
+    a, b = sweep("local.h5", "local"), sweep("proc.h5", "processes:2")
+    assert set(a) == set(b) and a
+    for group in a:
+        for k in a[group]:
+            np.testing.assert_array_equal(a[group][k], b[group][k], err_msg=f"{group}/{k}")
+
+    def bench(name: str, executor: str) -> list[dict]:
+        cfg = benchmark.BenchmarkConfig(
+            model=small_data["model"],
+            out=tmp_path / name,
+            shapes=("circle-2cm", "square"),
+            settings=benchmark.DEFAULT_SETTINGS[:3],
+            contours=2,
+            max_taps=8,
+            executor=executor,
+        )
+        return benchmark.run(cfg).rows
+
+    rows_l, rows_p = bench("bl.h5", "local"), bench("bp.h5", "processes:2")
+    assert len(rows_l) == len(rows_p) == 6
+    for rl, rp in zip(rows_l, rows_p, strict=True):
+        assert rl.keys() == rp.keys()
+        for k in rl:
+            if k != "seconds":
+                np.testing.assert_array_equal(rl[k], rp[k], err_msg=k)
