@@ -18,6 +18,7 @@ from tactcli.sensor.profiles import DEFAULT_PROFILE
 
 
 @handle_errors
+@hw.rig_options
 def collect(
     out_path: Annotated[Path, typer.Option("--out", "-o", help="Dataset file to write (.h5).")],
     seed: Annotated[int, typer.Option(help="Run seed: another seed gives an independent run.")] = 1,
@@ -53,17 +54,7 @@ def collect(
     ] = 0.0,
     force: Annotated[bool, typer.Option(help="Overwrite an existing output.")] = False,
     resume: Annotated[bool, typer.Option(help="Continue an interrupted run.")] = False,
-    port: hw.Port = "",
-    z_port: hw.ZPort = None,
-    object_x: hw.ObjectX = 300.0,
-    object_y: hw.ObjectY = 150.0,
-    can_interface: hw.CanInterface = "socketcan",
-    can_channel: hw.CanChannel = "can0",
-    can_bitrate: hw.CanBitrate = 1_000_000,
-    can_board: hw.CanBoard = 14,
-    can_triangle: hw.CanTriangle = 0,
-    can_configure: hw.CanConfigure = False,
-    can_log: hw.CanLog = None,
+    rig: hw.RigArgs = hw.RigArgs(),  # the shared rig options, added by @hw.rig_options
 ) -> None:
     """Tap a grid of edge angles x positions and write it to a dataset file."""
     grid = GridConfig(
@@ -82,22 +73,7 @@ def collect(
         force=force,
         resume=resume,
         sim_tap_seconds=sim_tap_seconds,
-        hardware=hw.build(
-            robot,
-            out_path,
-            port,
-            z_port,
-            object_x,
-            object_y,
-            can_interface,
-            can_channel,
-            can_bitrate,
-            can_board,
-            can_triangle,
-            can_configure,
-            can_log,
-            press_depth,
-        ),
+        hardware=rig.hardware(robot, out_path, press_depth),
     )
     result = run_resumable(
         "collect", lambda bar: run(cfg, progress=bar), partial_path(out_path), "completed rows"

@@ -99,6 +99,7 @@ def _benchmark(
 
 
 @handle_errors
+@hw.rig_options
 def explore(
     model: Annotated[Path, typer.Option(help="Model file from `tactcli train`.")],
     out_path: Annotated[Path, typer.Option("--out", "-o", help="Exploration file to write.")],
@@ -171,17 +172,7 @@ def explore(
             "file; default: the simulator the model was trained on."
         ),
     ] = None,
-    port: hw.Port = "",
-    z_port: hw.ZPort = None,
-    object_x: hw.ObjectX = 300.0,
-    object_y: hw.ObjectY = 150.0,
-    can_interface: hw.CanInterface = "socketcan",
-    can_channel: hw.CanChannel = "can0",
-    can_bitrate: hw.CanBitrate = 1_000_000,
-    can_board: hw.CanBoard = 14,
-    can_triangle: hw.CanTriangle = 0,
-    can_configure: hw.CanConfigure = False,
-    can_log: hw.CanLog = None,
+    rig: hw.RigArgs = hw.RigArgs(),  # the shared rig options, added by @hw.rig_options
 ) -> None:
     """Follow an object's contour, 2 mm per decision, with a sensorimotor strategy."""
     if benchmark:
@@ -216,22 +207,7 @@ def explore(
         forward=forward,
         sim_profile=sim_profile,
         prediction=prediction,
-        hardware=hw.build(
-            live or "sim",
-            out_path,
-            port,
-            z_port,
-            object_x,
-            object_y,
-            can_interface,
-            can_channel,
-            can_bitrate,
-            can_board,
-            can_triangle,
-            can_configure,
-            can_log,
-            None,
-        ),
+        hardware=rig.hardware(live or "sim", out_path, None),
     )
     if sweep:
         r = run_resumable(

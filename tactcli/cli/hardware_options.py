@@ -1,64 +1,127 @@
-"""The options that name a real rig, shared by `collect` and `explore --live`."""
+"""The options that name a real rig, declared once and shared by `collect`, `explore
+--live` and `sensor monitor`.
+
+`rig_options` adds the robot and skin options to a command and hands it one `RigArgs`;
+`can_options` adds the skin's alone and hands it one `CanArgs`. Each option's name,
+help and default stand here only, so the commands cannot drift apart.
+"""
 
 from __future__ import annotations
 
+import functools
+import inspect
+from collections.abc import Callable
+from dataclasses import dataclass, fields
 from pathlib import Path
-from typing import Annotated
+from typing import Annotated, Any, TypeVar
 
 import typer
 
 from tactcli.robot.hardware import HardwareOptions
+from tactcli.sensor import skin_can
 from tactcli.sensor.can_sensor import CanConfig
 
-Port = Annotated[str, typer.Option("--port", help="Robot serial port (rcx, grbl).")]
-ZPort = Annotated[str | None, typer.Option("--z-port", help="Grbl z-axis port (with rcx).")]
-ObjectX = Annotated[float, typer.Option(help="Object centre in the robot frame, x mm.")]
-ObjectY = Annotated[float, typer.Option(help="Object centre in the robot frame, y mm.")]
-CanInterface = Annotated[str, typer.Option(help="python-can interface of the skin.")]
-CanChannel = Annotated[str, typer.Option(help="python-can channel of the skin.")]
-CanBitrate = Annotated[int, typer.Option(help="CAN bitrate, bit/s.")]
-CanBoard = Annotated[int, typer.Option(help="MTB board address (hand boards: 14).")]
-CanTriangle = Annotated[int, typer.Option(help="Fingertip: 0 index .. 4 thumb.")]
-CanConfigure = Annotated[bool, typer.Option(help="Send the board set-up commands first.")]
-CanLog = Annotated[
-    Path | None, typer.Option(help="CAN log of every frame (default: beside the output, .blf).")
-]
+F = TypeVar("F", bound=Callable[..., Any])
 
 
-def build(
-    robot: str,
-    out: Path,
-    port: str,
-    z_port: str | None,
-    object_x: float,
-    object_y: float,
-    can_interface: str,
-    can_channel: str,
-    can_bitrate: int,
-    can_board: int,
-    can_triangle: int,
-    can_configure: bool,
-    can_log: Path | None,
-    press_depth: float | None,
-) -> HardwareOptions | None:
-    """HardwareOptions for a real robot, or None for the simulator."""
-    if robot == "sim":
-        return None
-    log = can_log if can_log is not None else out.with_suffix(".blf")
-    can = CanConfig(
-        interface=can_interface,
-        channel=can_channel,
-        bitrate=can_bitrate,
-        board=can_board,
-        triangle=can_triangle,
-        configure=can_configure,
-        log=log,
+@dataclass(frozen=True)
+class CanArgs:
+    """The skin on its CAN bus (python-can's interface and channel, the MTB's address)."""
+
+    can_interface: Annotated[str, typer.Option(help="python-can interface of the skin.")] = (
+        "socketcan"
     )
-    return HardwareOptions(
-        robot=robot,
-        port=port,
-        z_port=z_port,
-        object_xy=(object_x, object_y),
-        press_depth_mm=2.0 if press_depth is None else press_depth,
-        can=can,
+    can_channel: Annotated[str, typer.Option(help="python-can channel of the skin.")] = "can0"
+    can_bitrate: Annotated[int, typer.Option(help="CAN bitrate, bit/s.")] = 1_000_000
+    can_board: Annotated[
+        int, typer.Option("--can-board", "--board", help="MTB board address (hand boards: 14).")
+    ] = skin_can.HAND_BOARD
+    can_triangle: Annotated[
+        int, typer.Option("--can-triangle", "--triangle", help="Fingertip: 0 index .. 4 thumb.")
+    ] = 0
+    can_configure: Annotated[bool, typer.Option(help="Send the board set-up commands first.")] = (
+        False
     )
+
+    def config(self, log: Path | None = None) -> CanConfig:
+        return CanConfig(
+            interface=self.can_interface,
+            channel=self.can_channel,
+            bitrate=self.can_bitrate,
+            board=self.can_board,
+            triangle=self.can_triangle,
+            configure=self.can_configure,
+            log=log,
+        )
+
+
+@dataclass(frozen=True)
+class RigArgs(CanArgs):
+    """A Cartesian robot on serial ports with the skin on CAN, and the CAN log's path."""
+
+    port: Annotated[str, typer.Option("--port", help="Robot serial port (rcx, grbl).")] = ""
+    z_port: Annotated[str | None, typer.Option("--z-port", help="Grbl z-axis port (with rcx).")] = (
+        None
+    )
+    object_x: Annotated[float, typer.Option(help="Object centre in the robot frame, x mm.")] = 300.0
+    object_y: Annotated[float, typer.Option(help="Object centre in the robot frame, y mm.")] = 150.0
+    can_log: Annotated[
+        Path | None,
+        typer.Option(help="CAN log of every frame (default: beside the output, .blf)."),
+    ] = None
+
+    def hardware(self, robot: str, out: Path, press_depth: float | None) -> HardwareOptions | None:
+        """HardwareOptions for a real robot, or None for the simulator."""
+        if robot == "sim":
+            return None
+        log = self.can_log if self.can_log is not None else out.with_suffix(".blf")
+        return HardwareOptions(
+            robot=robot,
+            port=self.port,
+            z_port=self.z_port,
+            object_xy=(self.object_x, self.object_y),
+            press_depth_mm=2.0 if press_depth is None else press_depth,
+            can=self.config(log),
+        )
+
+
+def _adding(cls: type[CanArgs], name: str) -> Callable[[F], F]:
+    """A decorator that adds `cls`'s fields as options and passes them as one `name`."""
+    hints = inspect.get_annotations(cls, eval_str=True)
+    own: list[inspect.Parameter] = []
+    for k in (f.name for f in fields(cls)):
+        default = next(f.default for f in fields(cls) if f.name == k)
+        own.append(
+            inspect.Parameter(
+                k,
+                inspect.Parameter.KEYWORD_ONLY,
+                default=default,
+                annotation=hints.get(k) or _base_hint(cls, k),
+            )
+        )
+
+    def decorate(fn: F) -> F:
+        sig = inspect.signature(fn, eval_str=True)
+        kept = [p for p in sig.parameters.values() if p.name != name]
+
+        @functools.wraps(fn)
+        def wrapper(*args: Any, **kwargs: Any) -> Any:
+            kwargs[name] = cls(**{p.name: kwargs.pop(p.name) for p in own})
+            return fn(*args, **kwargs)
+
+        wrapper.__signature__ = sig.replace(parameters=[*kept, *own])  # type: ignore[attr-defined]
+        return wrapper  # type: ignore[return-value]
+
+    return decorate
+
+
+def _base_hint(cls: type, name: str) -> Any:
+    for base in cls.__mro__[1:]:
+        hints = inspect.get_annotations(base, eval_str=True)
+        if name in hints:
+            return hints[name]
+    raise KeyError(name)
+
+
+rig_options = _adding(RigArgs, "rig")
+can_options = _adding(CanArgs, "can")

@@ -10,6 +10,7 @@ import typer
 from rich.live import Live
 from rich.table import Table
 
+from tactcli.cli import hardware_options as hw
 from tactcli.cli.common import console, handle_errors, out
 from tactcli.formats.common import check_output
 
@@ -42,34 +43,23 @@ def decode(
 
 @app.command("monitor")
 @handle_errors
+@hw.can_options
 def monitor(
-    can_interface: Annotated[str, typer.Option(help="python-can interface.")] = "socketcan",
-    can_channel: Annotated[str, typer.Option(help="python-can channel.")] = "can0",
-    can_bitrate: Annotated[int, typer.Option(help="Bitrate, bit/s.")] = 1_000_000,
-    board: Annotated[int, typer.Option(help="MTB board address (hand: 14).")] = 14,
-    triangle: Annotated[int, typer.Option(help="Fingertip: 0 index .. 4 thumb.")] = 0,
-    can_configure: Annotated[bool, typer.Option(help="Send the board set-up commands.")] = False,
+    can: hw.CanArgs = hw.CanArgs(),  # the shared skin options, added by @hw.can_options
     count: Annotated[int, typer.Option(help="Stop after this many readings (0: Ctrl-C).")] = 0,
 ) -> None:
     """Show live taxel pressures (baseline measured over the first 50 readings)."""
-    from tactcli.sensor.can_sensor import CanConfig, CanSensor
+    from tactcli.sensor.can_sensor import CanSensor
 
-    s = CanSensor(
-        CanConfig(
-            interface=can_interface,
-            channel=can_channel,
-            bitrate=can_bitrate,
-            board=board,
-            triangle=triangle,
-            configure=can_configure,
-        )
-    )
+    s = CanSensor(can.config())
     try:
         s.calibrate(min(50, count) if count else 50)
         last = np.zeros(12, dtype=np.uint8)
         with Live(console=console, refresh_per_second=10, transient=True) as live:
             for n, last in enumerate(s.pressures(count or None)):
-                t = Table(title=f"board {board} triangle {triangle}: reading {n + 1}")
+                t = Table(
+                    title=f"board {can.can_board} triangle {can.can_triangle}: reading {n + 1}"
+                )
                 for k in range(12):
                     t.add_column(str(k), justify="right")
                 t.add_row(*(str(int(v)) for v in last))

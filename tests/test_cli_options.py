@@ -1,0 +1,55 @@
+"""The rig options are declared once: collect, explore and sensor monitor take the same."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import typer
+
+from tactcli.cli import app
+from tactcli.cli import hardware_options as hw
+
+
+def _options(*path: str) -> dict[str, Any]:
+    """A command's options by parameter name, as the real CLI builds them."""
+    cmd: Any = typer.main.get_command(app)
+    for name in path:
+        cmd = cmd.commands[name]
+    return {p.name: p for p in cmd.params if p.param_type_name == "option"}
+
+
+def test_collect_and_explore_take_one_set_of_rig_options_and_monitor_its_can_part() -> None:
+    rig = {f for f in hw.RigArgs.__dataclass_fields__}
+    can = {f for f in hw.CanArgs.__dataclass_fields__}
+    assert can < rig and {"port", "z_port", "object_x", "object_y", "can_log"} == rig - can
+    collect, explore, monitor = (
+        _options("collect"),
+        _options("explore"),
+        _options("sensor", "monitor"),
+    )
+    for name in rig:
+        a, b = collect[name], explore[name]
+        assert (a.opts, a.default, a.help) == (b.opts, b.default, b.help), name
+    for name in can:
+        assert (
+            monitor[name].opts == collect[name].opts
+            and monitor[name].default == collect[name].default
+        )
+    assert "--board" in monitor["can_board"].opts and "--can-board" in monitor["can_board"].opts
+    assert not (rig - can) & set(monitor)
+
+
+def test_rig_args_build_the_hardware_options_a_robot_needs(tmp_path: Path) -> None:
+    args = hw.RigArgs(port="/dev/ttyUSB0", z_port="/dev/ttyACM0", object_x=10.0, can_board=13)
+    assert args.hardware("sim", tmp_path / "d.h5", None) is None
+    opts = args.hardware("rcx", tmp_path / "d.h5", 1.5)
+    assert opts is not None
+    assert (opts.robot, opts.port, opts.z_port, opts.object_xy) == (
+        "rcx",
+        "/dev/ttyUSB0",
+        "/dev/ttyACM0",
+        (10.0, 150.0),
+    )
+    assert opts.press_depth_mm == 1.5 and opts.can.board == 13
+    assert opts.can.log == tmp_path / "d.blf"  # the CAN log lands beside the output
