@@ -18,6 +18,7 @@ from tactcli.explore.control import PREDICTION_CODES, STRATEGY_CODES
 from tactcli.explore.fpu import FTZ_DAZ, get_csr, set_csr
 from tactcli.explore.sources import ReplaySource
 from tactcli.explore.trace import CLOSE_TOL_MM, FollowParams, Trace
+from tactcli.perception import kernel
 from tactcli.perception.active import sensing_reach
 from tactcli.perception.classes import is_uniform, nearest_class
 from tactcli.shapes.outline import VERTEX_TOL_MM, Circle, Outline, Polygon
@@ -60,45 +61,6 @@ def _geometry(
         angle = (np.degrees(np.arctan2(oy, ox)) + 90.0) % 360.0
     arc = shape[n + best_k] + best_t * shape[2 * n + best_k]
     return angle, -best if inside else best, arc
-
-
-@nb.njit(cache=True, fastmath=True)
-def _max(v: np.ndarray) -> float:
-    best: float = v[0]
-    for i in range(1, v.shape[0]):
-        best = max(best, v[i])
-    return best
-
-
-@nb.njit(cache=True)
-def _argmax(v: np.ndarray) -> int:
-    k, best = 0, v[0]
-    for i in range(1, v.shape[0]):
-        if v[i] > best:
-            k, best = i, v[i]
-    return k
-
-
-@nb.njit(cache=True, fastmath=True, inline="never")
-def _tap_update(
-    post: np.ndarray, r: np.ndarray, inv: np.float32, ab: np.ndarray, pb: np.ndarray, n_a: int
-) -> np.float32:
-    """Eq. 3 for one tap, renormalising the last tap's belief on the way, with the
-    unnormalised marginals (eqs. 5-6) in the same pass; returns the normaliser (eq. 4).
-    Beliefs are position-major: class (angle m, position q) sits at q * n_a + m."""
-    total = np.float32(0.0)
-    ab[:] = 0.0
-    for q in range(pb.shape[0]):
-        b = q * n_a
-        s_q = np.float32(0.0)
-        for m in range(n_a):
-            v = post[b + m] * inv * r[b + m]
-            post[b + m] = v
-            ab[m] += v
-            s_q += v
-        pb[q] = s_q
-        total += s_q
-    return total
 
 
 @nb.njit(cache=True, fastmath=True)
@@ -233,7 +195,7 @@ def follow_replay(
                     ab[m] = a_i * fwd_ab[m] + b_i / n_a
                 for q in range(n_p):
                     pb[q] = a_i * fwd_pb[q] + b_i / n_p
-                pending = not _max(ab) > th_i  # the prior crosses before any tap (alpha = 1)
+                pending = not kernel.vmax(ab) > th_i  # the prior crosses before any tap (alpha = 1)
             mix = strategy == 2 and has_fwd
             ang, sd, _ = _geometry(kind, shape, verts, x, y)
             c0 = nearest_class(ang, sd, class_angle, class_pos, uniform)
@@ -241,17 +203,17 @@ def follow_replay(
                 t += 1
                 j = draws.index_one(key, ids[i], k * (max_taps + 1) + t, 1, counts[c0])
                 r = ratios[order[starts[c0] + j]]
-                total = _tap_update(post, r, inv, ab, pb, n_a)
+                total = kernel.tap_update(post, r, inv, ab, pb, n_a)
                 if not total > f32(1e-30):  # every class flushed to 0: restart from this tap
                     post[:] = flat
-                    total = _tap_update(post, r, f32(1.0), ab, pb, n_a)
+                    total = kernel.tap_update(post, r, f32(1.0), ab, pb, n_a)
                 inv = f32(1.0) / total
                 if mix:  # eq. 13: the belief tested is the mixture
                     best = f32(0.0)
                     for m in range(n_a):
                         best = max(best, a_i * fwd_ab[m] + b_i * ab[m] * inv)
                 else:
-                    best = _max(ab) * inv
+                    best = kernel.vmax(ab) * inv
                 if best > th_i or t == max_taps:  # eq. 7
                     pending = False
                 elif active:
@@ -265,7 +227,7 @@ def follow_replay(
                                 q_best, v_best = q, v
                         x_loc = class_pos[q_best]
                     else:
-                        x_loc = class_pos[_argmax(pb)]
+                        x_loc = class_pos[kernel.argmax(pb)]
                     new = min(max(offset + (x_fix - x_loc), -reach), reach)
                     nrm = np.radians(ang - 90.0)
                     dist = new - offset
@@ -302,12 +264,12 @@ def follow_replay(
                 rank_ab[:] = rec_ab
                 rank_pb[:] = rec_pb
             # Record the decision and the truth where it was made.
-            angle_dec[i, k] = class_angle[_argmax(rank_ab)]
-            position_dec[i, k] = class_pos[_argmax(rank_pb)]
+            angle_dec[i, k] = class_angle[kernel.argmax(rank_ab)]
+            position_dec[i, k] = class_pos[kernel.argmax(rank_pb)]
             angle_true[i, k] = class_angle[c0 // n_p]
             position_true[i, k] = class_pos[c0 % n_p]
             taps[i, k] = t
-            belief_out[i, k] = _max(rec_ab)
+            belief_out[i, k] = kernel.vmax(rec_ab)
             position_out[i, k, 0] = x
             position_out[i, k, 1] = y
             # Control layer: eq. 12's forward shift, then eq. 10's move along the edge.

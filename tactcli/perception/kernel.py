@@ -1,0 +1,55 @@
+"""The perception kernel: one tap's update and the reads of its belief, compiled (numba).
+
+Eqs. 3-6 in one fused pass over the classes, on probabilities (likelihood ratios
+exp(L - max L) from the evidence bank) rather than logs, for any float type: the sweep
+runs it in float32 with flush-to-zero (explore/fpu.py), evaluate in float64. The
+numpy functions of bayes.py and decision.py are the documented reference it is tested
+against (tests/test_kernel.py).
+"""
+
+from __future__ import annotations
+
+import numba as nb
+import numpy as np
+
+
+@nb.njit(cache=True, fastmath=True)
+def vmax(v: np.ndarray) -> float:
+    """The largest entry (eq. 7's test reads the angle marginal's)."""
+    best: float = v[0]
+    for i in range(1, v.shape[0]):
+        best = max(best, v[i])
+    return best
+
+
+@nb.njit(cache=True)
+def argmax(v: np.ndarray) -> int:
+    """The first index of the largest entry: the MAP class (eqs. 7-8)."""
+    k, best = 0, v[0]
+    for i in range(1, v.shape[0]):
+        if v[i] > best:
+            k, best = i, v[i]
+    return k
+
+
+@nb.njit(cache=True, fastmath=True, inline="never")
+def tap_update(
+    post: np.ndarray, r: np.ndarray, inv: np.float32, ab: np.ndarray, pb: np.ndarray, n_a: int
+) -> np.float32:
+    """Eq. 3 for one tap, renormalising the last tap's belief on the way, with the
+    unnormalised marginals (eqs. 5-6) in the same pass; returns the normaliser (eq. 4).
+    Beliefs are position-major: class (angle m, position q) sits at q * n_a + m.
+    `inv` and the sums take the belief's float type."""
+    total = inv - inv  # a zero of the belief's float type
+    ab[:] = 0.0
+    for q in range(pb.shape[0]):
+        b = q * n_a
+        s_q = inv - inv
+        for m in range(n_a):
+            v = post[b + m] * inv * r[b + m]
+            post[b + m] = v
+            ab[m] += v
+            s_q += v
+        pb[q] = s_q
+        total += s_q
+    return total
