@@ -8,7 +8,7 @@ from pathlib import Path
 
 from _common import median_seconds, paper_study, report
 
-from tactcli.evaluate.montecarlo import run_plain
+from tactcli.evaluate.reference import run_plain
 from tactcli.evaluate.run import EvaluateConfig, run
 from tactcli.evidence import draws
 from tactcli.evidence.bank import build_bank

@@ -2,12 +2,16 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import numpy as np
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
-from tactcli.evaluate.montecarlo import run_batched, run_plain, run_trials
+from tactcli.evaluate.montecarlo import TrialResults, run_batched
+from tactcli.evaluate.reference import run_plain, run_trials
 from tactcli.evidence import draws
 from tactcli.evidence.bank import EvidenceBank
 from tactcli.formats import model as model_file
@@ -83,13 +87,17 @@ def toy_bank(
     )
 
 
-def test_threshold_zero_stops_after_one_tap() -> None:
+@pytest.mark.parametrize("run_trials", [run_batched, run_trials], ids=["compiled", "numpy"])
+def test_threshold_zero_stops_after_one_tap(run_trials: Callable[..., TrialResults]) -> None:
     bank = toy_bank(informative=False)
     r = run_trials(bank, np.arange(200), np.array([0.0]), "passive", 20, 2, draws.key(1))
     assert np.all(r.decision_taps == 1)
 
 
-def test_perfect_toy_model_is_exact_and_active_reaches_fixation() -> None:
+@pytest.mark.parametrize("run_trials", [run_batched, run_trials], ids=["compiled", "numpy"])
+def test_perfect_toy_model_is_exact_and_active_reaches_fixation(
+    run_trials: Callable[..., TrialResults],
+) -> None:
     bank = toy_bank()
     th = np.array([0.0, 0.5, 0.99])
     for mode in ("passive", "active"):
@@ -98,7 +106,8 @@ def test_perfect_toy_model_is_exact_and_active_reaches_fixation() -> None:
         assert np.all(r.decision_taps == 1)
 
 
-def test_active_moves_reach_fixation_in_one_step() -> None:
+@pytest.mark.parametrize("run_trials", [run_batched, run_trials], ids=["compiled", "numpy"])
+def test_active_moves_reach_fixation_in_one_step(run_trials: Callable[..., TrialResults]) -> None:
     """With decisive taps x_loc is the true position, so one move lands on the fixation."""
     bank = toy_bank()
     bank.log_lik[bank.log_lik < 0] = -3.0  # MAP right after one tap, belief below 0.999
@@ -128,6 +137,21 @@ def test_seeded_runs_reproduce_and_ignore_batch_size() -> None:
     for f in ("angle_error_deg", "position_error_mm", "decision_taps", "capped"):
         np.testing.assert_array_equal(getattr(a, f), getattr(b, f))
     assert not np.array_equal(a.decision_taps, c.decision_taps)
+
+
+@pytest.mark.parametrize("evidence_sd", [1.5, 6.0, 40.0])
+def test_compiled_trials_equal_the_numpy_reference_bit_for_bit(evidence_sd: float) -> None:
+    """The kernel on likelihood ratios and the reference on log beliefs take the same
+    decisions, down to the last bit of each error, weak evidence to overwhelming."""
+    rng = np.random.default_rng(7)
+    bank = toy_bank()
+    bank.log_lik[:] = rng.normal(-5, evidence_sd, bank.log_lik.shape)
+    th = np.array([0.0, 0.3, 0.6, 0.9, 0.99])
+    for mode in ("passive", "active"):
+        a = run_batched(bank, np.arange(400), th, mode, 20, 2, draws.key(12))
+        b = run_trials(bank, np.arange(400), th, mode, 20, 2, draws.key(12))
+        for f in ("true_class", "angle_error_deg", "position_error_mm", "decision_taps", "capped"):
+            np.testing.assert_array_equal(getattr(a, f), getattr(b, f), err_msg=f"{mode} {f}")
 
 
 def test_batched_equals_plain_per_trial_loop() -> None:

@@ -6,6 +6,7 @@ compatibility check says whether a model can score a dataset at all.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import numpy as np
@@ -38,6 +39,15 @@ class EvidenceBank:
     @property
     def present(self) -> np.ndarray:
         return np.flatnonzero(self.counts > 0)
+
+    @functools.cached_property
+    def ratios(self) -> np.ndarray:
+        """Each tap's likelihood ratios exp(L - max L) over the classes, position-major
+        (class (angle m, position q) at q * n_angles + m), as perception.kernel takes them."""
+        ll = self.log_lik
+        r = np.exp(ll - ll.max(axis=1, keepdims=True))
+        r = r.reshape(-1, self.n_angles, self.n_positions).transpose(0, 2, 1)
+        return np.ascontiguousarray(r.reshape(len(ll), -1))
 
 
 def check_compatible(model: HistogramModel, ds: dataset.Dataset) -> None:

@@ -9,6 +9,8 @@ against (tests/test_kernel.py).
 
 from __future__ import annotations
 
+from typing import Any
+
 import numba as nb
 import numpy as np
 
@@ -34,8 +36,8 @@ def argmax(v: np.ndarray) -> int:
 
 @nb.njit(cache=True, fastmath=True, inline="never")
 def tap_update(
-    post: np.ndarray, r: np.ndarray, inv: np.float32, ab: np.ndarray, pb: np.ndarray, n_a: int
-) -> np.float32:
+    post: np.ndarray, r: np.ndarray, inv: Any, ab: np.ndarray, pb: np.ndarray, n_a: int
+) -> Any:  # float64 or float32, as the belief
     """Eq. 3 for one tap, renormalising the last tap's belief on the way, with the
     unnormalised marginals (eqs. 5-6) in the same pass; returns the normaliser (eq. 4).
     Beliefs are position-major: class (angle m, position q) sits at q * n_a + m.
@@ -53,3 +55,9 @@ def tap_update(
         pb[q] = s_q
         total += s_q
     return total
+
+
+@nb.njit(cache=True)
+def angle_distance(a: float, b: float) -> float:
+    """|a - b| on the circle, degrees in [0, 180] (as decision.circular_error_deg)."""
+    return abs((a - b + 180.0) % 360.0 - 180.0)

@@ -1,0 +1,120 @@
+"""The Monte Carlo of Sec. 4.1, compiled (numba): one trial at a time, no temporaries.
+
+Each tap is `perception.kernel.tap_update` over the evidence bank's likelihood ratios
+(float64), so evaluate runs the same kernel as the contour sweep. A trial draws the
+same taps as the numpy reference (`montecarlo.run_trials`, counter-based draws) and
+records the first crossing of every threshold on the way (common random numbers).
+"""
+
+from __future__ import annotations
+
+import numba as nb
+import numpy as np
+
+from tactcli.evidence import draws
+from tactcli.evidence.bank import EvidenceBank
+from tactcli.perception import kernel
+
+
+@nb.njit(cache=True)
+def _trials(
+    ratios: np.ndarray,
+    order: np.ndarray,
+    starts: np.ndarray,
+    counts: np.ndarray,
+    present: np.ndarray,
+    class_angle: np.ndarray,
+    class_pos: np.ndarray,
+    key: np.uint64,
+    ids: np.ndarray,
+    th: np.ndarray,
+    active: bool,
+    max_taps: int,
+    fix: int,
+    out_a: np.ndarray,
+    out_p: np.ndarray,
+    out_t: np.ndarray,
+    capped: np.ndarray,
+    true0: np.ndarray,
+) -> None:
+    n_a, n_p = class_angle.shape[0], class_pos.shape[0]
+    n_cls = n_a * n_p
+    m = th.shape[0]
+    flat = 1.0 / n_cls
+    post = np.empty(n_cls)
+    ab = np.empty(n_a)
+    pb = np.empty(n_p)
+    pending = np.empty(m, np.bool_)
+    for i in range(ids.shape[0]):
+        c0 = present[draws.index_one(key, ids[i], 0, 0, present.shape[0])]
+        true0[i] = c0
+        angle, pos = c0 // n_p, c0 % n_p
+        post[:] = flat
+        inv = 1.0
+        pending[:] = True
+        left = m
+        for t in range(1, max_taps + 1):
+            c = angle * n_p + pos
+            j = draws.index_one(key, ids[i], t, 1, counts[c])
+            r = ratios[order[starts[c] + j]]
+            total = kernel.tap_update(post, r, inv, ab, pb, n_a)  # eqs. 3-6
+            if not total > 1e-300:  # every class underflowed: restart from this tap
+                post[:] = flat
+                total = kernel.tap_update(post, r, 1.0, ab, pb, n_a)
+            inv = 1.0 / total
+            top = kernel.vmax(ab) * inv
+            last = t == max_taps
+            for s in range(m):
+                if pending[s] and (top > th[s] or last):  # eq. 7 at each threshold
+                    out_a[i, s] = kernel.angle_distance(
+                        class_angle[kernel.argmax(ab)], class_angle[angle]
+                    )
+                    out_p[i, s] = abs(class_pos[kernel.argmax(pb)] - class_pos[pos])
+                    out_t[i, s] = t
+                    capped[i, s] = not top > th[s]
+                    pending[s] = False
+                    left -= 1
+            if left == 0:
+                break
+            if active:  # eqs. 8-9 on the class grid, clipped to it
+                pos = min(max(pos + fix - kernel.argmax(pb), 0), n_p - 1)
+
+
+def run_trials(
+    bank: EvidenceBank,
+    trial_ids: np.ndarray,
+    thresholds: np.ndarray,
+    mode: str,
+    max_taps: int,
+    fix_class: int,
+    k: int,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Trials to their decision at every threshold: (true class, angle error, position
+    error, decision taps, capped), as `montecarlo.run_trials` returns them."""
+    n, m = len(trial_ids), len(thresholds)
+    out_a = np.zeros((n, m))
+    out_p = np.zeros((n, m))
+    out_t = np.zeros((n, m), dtype=np.int64)
+    capped = np.zeros((n, m), dtype=bool)
+    true0 = np.zeros(n, dtype=np.int64)
+    _trials(
+        bank.ratios,
+        bank.order.astype(np.int64),
+        bank.starts.astype(np.int64),
+        bank.counts.astype(np.int64),
+        bank.present.astype(np.int64),
+        bank.class_angle_deg.astype(np.float64),
+        bank.class_position_mm.astype(np.float64),
+        np.uint64(k),
+        np.asarray(trial_ids, dtype=np.int64),
+        np.asarray(thresholds, dtype=np.float64),
+        mode == "active",
+        int(max_taps),
+        int(fix_class),
+        out_a,
+        out_p,
+        out_t,
+        capped,
+        true0,
+    )
+    return true0, out_a, out_p, out_t, capped
