@@ -235,3 +235,20 @@ def test_train_nan_taps(tmp_path: Path) -> None:
         f["taps"] = taps
     res = runner.invoke(app, ["train", str(tmp_path / "nan.h5"), "--out", str(tmp_path / "m.h5")])
     assert res.exit_code == 2 and "NaN" in res.stderr
+
+
+def test_binning_8_bit_taps_by_table_equals_the_search_and_counts_equal_bincount() -> None:
+    rng = np.random.default_rng(8)
+    taps = rng.integers(0, 256, (50, 100, 12), dtype=np.uint8)
+    for lo, hi, n_bins in ((0.0, 255.0, 100), (10.5, 200.25, 37), (300.0, 400.0, 5)):
+        edges = lk.uniform_bin_edges(lo, hi, n_bins)
+        want = np.clip(
+            np.searchsorted(edges, taps.astype(np.float64), side="right") - 1, 0, n_bins - 1
+        )
+        np.testing.assert_array_equal(lk.bin_index(taps, edges), want)
+        counts = lk.tap_bin_counts(taps, edges)
+        n, _, k = taps.shape
+        flat = (np.arange(n)[:, None, None] * k + np.arange(k)[None, None, :]) * n_bins + want
+        ref = np.bincount(flat.ravel(), minlength=n * k * n_bins).reshape(n, k, n_bins)
+        np.testing.assert_array_equal(counts, ref)
+        assert counts.sum() == taps.size

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 from enum import StrEnum
 
+import numba as nb
 import numpy as np
 from numpy.typing import NDArray
 
@@ -46,19 +47,34 @@ def uniform_bin_edges(lo: float, hi: float, n_bins: int) -> F64:
 
 
 def bin_index(samples: NDArray[np.generic], edges: F64) -> I64:
-    """Bin of each sample; values outside the edges go to the end bins."""
+    """Bin of each sample; values outside the edges go to the end bins.
+
+    8-bit samples (the skin's counts) take their bin from a 256-entry table of the same
+    search, so a bank of thousands of taps is binned by one lookup per sample."""
     n_bins = len(edges) - 1
+    samples = np.asarray(samples)
+    if samples.dtype == np.uint8:
+        table = bin_index(np.arange(256, dtype=np.int64), edges)
+        return np.asarray(table[samples])
     idx = np.searchsorted(edges, samples, side="right") - 1
     return np.clip(idx, 0, n_bins - 1).astype(np.int64)
 
 
 def tap_bin_counts(taps: NDArray[np.generic], edges: F64) -> I64:
     """Per-tap histogram counts (n_taps, n_taxels, n_bins) of each taxel's samples."""
-    n, _, k = taps.shape
-    n_bins = len(edges) - 1
-    b = bin_index(taps, edges)  # (n, S, K)
-    flat = (np.arange(n)[:, None, None] * k + np.arange(k)[None, None, :]) * n_bins + b
-    return np.bincount(flat.ravel(), minlength=n * k * n_bins).reshape(n, k, n_bins)
+    return np.asarray(_count_bins(bin_index(taps, edges), len(edges) - 1))
+
+
+@nb.njit(cache=True)
+def _count_bins(b: np.ndarray, n_bins: int) -> np.ndarray:
+    """Counts of each tap's bins (n, S, K) -> (n, K, n_bins); integers, so exact."""
+    n, n_s, k = b.shape
+    out = np.zeros((n, k, n_bins), np.int64)
+    for i in range(n):
+        for j in range(n_s):
+            for t in range(k):
+                out[i, t, b[i, j, t]] += 1
+    return out
 
 
 def class_histograms(
