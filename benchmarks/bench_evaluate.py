@@ -1,4 +1,4 @@
-"""The default evaluate run (bar: 60 s, and >= 20x a per-trial loop) and one online step (1 ms)."""
+"""The default evaluate run (bar: 10 s, and >= 100x a per-trial loop) and one online step (1 ms)."""
 
 from __future__ import annotations
 
@@ -35,7 +35,7 @@ def main() -> None:
             force=True,
         )
         t_ind = median_seconds(lambda: run(ind), repeats=1) * 10
-    report("evaluate: 21 thresholds x 10,000 trials x 2 modes (median of 3)", t_full, bar=60.0)
+    report("evaluate: 21 thresholds x 10,000 trials x 2 modes (median of 3)", t_full, bar=10.0)
     report("  same, separate draws per threshold (1,000 trials x 10)", t_ind)
     for k, v in r.timings.items():
         print(f"  {k:<56} {v:10.3f} s")
@@ -51,7 +51,7 @@ def main() -> None:
     plain_per_trial = (time.perf_counter() - t) / (2 * len(cfg.thresholds) * n)
     plain_full = plain_per_trial * 2 * len(cfg.thresholds) * cfg.trials
     report(f"plain per-trial loop, extrapolated from {n} trials per cell", plain_full)
-    print(f"{'ratio plain / tactcli':<58} {plain_full / t_full:10.1f} x  (bar: 20 x)")
+    print(f"{'ratio plain / tactcli':<58} {plain_full / t_full:10.1f} x  (bar: 100 x)")
     print(
         f"{'ratio plain / tactcli, separate draws per threshold':<58} {plain_full / t_ind:10.1f} x"
     )

@@ -114,6 +114,8 @@ def test_an_interrupted_search_resumes_to_the_same_profile(recorded: Path, tmp_p
         ("[search]\nspeed = [1, 2]\n", "[search] speed is not a real-valued"),
         ("[search]\nedge_gain = [2, 1]\n", "low < high"),
         ("[search]\npress_control = [0, 1]\n", "is not a real-valued"),
+        ('[search]\n"centre_mm[2]" = [-18, -8]\n', "centre_mm[2] is not a real-valued"),
+        ('[search]\n"edge_gain[0]" = [1, 2]\n', "edge_gain[0] is not a real-valued"),
         ("[objective]\nseeds = [1, 1]\n[search]\nedge_gain = [1, 2]\n", "must differ"),
         ("[simulator]\nwarp = 1.0\n[search]\nedge_gain = [1, 2]\n", "'warp' is not a simulator"),
         ("[objective]\nkind = 'dataset'\n[search]\nedge_gain = [1, 2]\n", "needs dataset"),
@@ -130,6 +132,29 @@ def test_bad_objective_files_one_line_exit_2(tmp_path: Path, text: str, words: s
     assert res.exit_code == 2, res.output
     assert words in res.stderr and len(res.stderr.strip().splitlines()) == 1, res.stderr
     assert not out.exists() and not (tmp_path / "p.log.jsonl").exists()
+
+
+def test_one_entry_of_a_tuple_field_can_be_searched(tmp_path: Path) -> None:
+    """`centre_mm[0]` (where the tapped line sits along the pad) is searched like a float
+    field; the other entry keeps the base's value, and the profile file reads back."""
+    from tactcli.calibrate import objective, search
+    from tactcli.sensor import profiles
+
+    obj_path = tmp_path / "o.toml"
+    obj_path.write_text('[search]\n"centre_mm[0]" = [-18, -8]\nedge_gain = [1, 2]\n')
+    obj = objective.load(obj_path)
+    assert obj.start["centre_mm[0]"] == obj.base.centre_mm[0]
+    sim = obj.candidate({"centre_mm[0]": -15.5, "edge_gain": 1.25})
+    assert sim.centre_mm == (-15.5, obj.base.centre_mm[1]) and sim.edge_gain == 1.25
+    text = search.profile_toml(
+        obj,
+        {"centre_mm[0]": -15.5, "edge_gain": 1.25},
+        {"loss": 1.0, "candidates": 1, "statistics": {}},
+    )
+    prof = tmp_path / "p.toml"
+    prof.write_text(text)
+    back = profiles.load(str(prof))
+    assert back.centre_mm == (-15.5, obj.base.centre_mm[1]) and back.edge_gain == 1.25
 
 
 def test_missing_objective_and_profile_errors(tmp_path: Path) -> None:

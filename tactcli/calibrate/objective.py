@@ -47,11 +47,47 @@ class Objective:
     @property
     def start(self) -> dict[str, float]:
         """The base's values of the searched parameters (Nelder-Mead starts there)."""
-        return {k: float(getattr(self.base, k)) for k in self.bounds}
+        out = {}
+        for k in self.bounds:
+            name, i = split_name(k)
+            v = getattr(self.base, name)
+            out[k] = float(v if i is None else v[i])
+        return out
 
     def candidate(self, values: dict[str, float]) -> SimConfig:
-        """The simulator a candidate's searched values give."""
-        return replace(self.base, **values)  # type: ignore[arg-type]
+        """The simulator a candidate's searched values give (`field[i]` sets one entry
+        of a tuple field, e.g. `centre_mm[0]`)."""
+        plain: dict[str, object] = {}
+        for k, v in values.items():
+            name, i = split_name(k)
+            if i is None:
+                plain[name] = v
+            else:
+                cur = list(plain.get(name, getattr(self.base, name)))  # type: ignore[call-overload]
+                cur[i] = v
+                plain[name] = tuple(cur)
+        return replace(self.base, **plain)  # type: ignore[arg-type]
+
+
+def split_name(key: str) -> tuple[str, int | None]:
+    """A searched parameter's field and, for `field[i]`, the tuple entry it sets."""
+    if key.endswith("]") and "[" in key:
+        name, _, rest = key.partition("[")
+        try:
+            return name, int(rest[:-1])
+        except ValueError:
+            return key, None
+    return key, None
+
+
+def _real_valued(base: SimConfig, key: str) -> bool:
+    name, i = split_name(key)
+    if name not in profiles.FIELDS:
+        return False
+    v = getattr(base, name)
+    if i is None:
+        return isinstance(v, float)
+    return isinstance(v, tuple) and 0 <= i < len(v) and isinstance(v[i], float)
 
 
 def _table(data: dict[str, Any], name: str, p: Path) -> dict[str, Any]:
@@ -84,8 +120,11 @@ def load(path: str | Path) -> Objective:
     base = profiles.with_values(profiles.PROFILES[base_name], sim, f"{p} [simulator]")
     bounds: dict[str, tuple[float, float]] = {}
     for name, b in _table(data, "search", p).items():
-        if name not in profiles.FIELDS or not isinstance(getattr(base, name), float):
-            raise FormatError(f"{p}: [search] {name} is not a real-valued simulator parameter")
+        if not _real_valued(base, name):
+            raise FormatError(
+                f"{p}: [search] {name} is not a real-valued simulator parameter "
+                "(name a float field, or one entry of a tuple field as centre_mm[0])"
+            )
         ok = isinstance(b, list) and len(b) == 2 and all(isinstance(v, int | float) for v in b)
         if not ok or not float(b[0]) < float(b[1]):
             raise FormatError(f"{p}: [search] {name} must be [low, high] with low < high")

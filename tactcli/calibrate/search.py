@@ -23,7 +23,7 @@ import numpy as np
 from tactcli import __version__
 from tactcli.calibrate import objective as objective_file
 from tactcli.calibrate.candidate import Measured, measure
-from tactcli.calibrate.objective import Objective
+from tactcli.calibrate.objective import Objective, split_name
 from tactcli.errors import FormatError, OutputExistsError, UsageError
 from tactcli.formats.common import check_output
 from tactcli.sensor import profiles
@@ -136,7 +136,8 @@ def profile_toml(obj: Objective, best: dict[str, float], res: dict[str, Any]) ->
     """The fitted profile as a file `--sim-profile` reads: the base profile, the
     objective's fixed values and the best candidate's, with how it was found."""
     chosen = obj.candidate(best)
-    shown = {*profiles.differences(chosen, profiles.PROFILES[obj.base_name]), *best}
+    searched = {split_name(k)[0] for k in best}
+    shown = {*profiles.differences(chosen, profiles.PROFILES[obj.base_name]), *searched}
     lines = [
         f"# Written by tactcli {__version__} sim calibrate {obj.path.name}: loss "
         f"{res['loss']:.4g} after {res['candidates']} candidates.",
