@@ -85,13 +85,15 @@ def test_dask_at_an_address_and_the_sweep(small_data: dict[str, Path], tmp_path:
 def test_a_killed_worker_does_not_change_the_result(
     small_data: dict[str, Path], tmp_path: Path
 ) -> None:
-    from tactcli.evaluate.run import _trial_chunk
+    from tactcli.evaluate.run import TrialTask, _trial_chunk
     from tactcli.evidence.bank import build_bank
     from tactcli.formats import dataset
 
     bank = build_bank(model_file.load(small_data["model"]), dataset.read(small_data["test"]))
     th = np.array([0.5, 0.9])
-    chunks = [(np.arange(s, s + 30), th, "active", 30, 9, 1234, 30) for s in range(0, 600, 30)]
+    chunks = [
+        TrialTask(np.arange(s, s + 30), th, "active", 30, 9, 1234, 30) for s in range(0, 600, 30)
+    ]
     want = ex.LocalExecutor().map(_trial_chunk, bank, chunks)
     with ex.DaskExecutor(workers=2) as d:
         pids = d.client.run(os.getpid)  # worker address -> process id

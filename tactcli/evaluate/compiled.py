@@ -2,7 +2,7 @@
 
 Each tap is `perception.kernel.tap_update` over the evidence bank's likelihood ratios
 (float64), so evaluate runs the same kernel as the contour sweep. A trial draws the
-same taps as the numpy reference (`montecarlo.run_trials`, counter-based draws) and
+same taps as the numpy reference (`reference.run_trials`, counter-based draws) and
 records the first crossing of every threshold on the way (common random numbers).
 """
 
@@ -16,7 +16,7 @@ from tactcli.evidence.bank import EvidenceBank
 from tactcli.perception import kernel
 
 
-@nb.njit(cache=True, parallel=True)
+@nb.njit(cache=True)
 def _trials(
     ratios: np.ndarray,
     order: np.ndarray,
@@ -41,11 +41,11 @@ def _trials(
     n_cls = n_a * n_p
     m = th.shape[0]
     flat = 1.0 / n_cls
-    for i in nb.prange(ids.shape[0]):  # trials are independent: one per thread at a time
-        post = np.empty(n_cls)
-        ab = np.empty(n_a)
-        pb = np.empty(n_p)
-        pending = np.empty(m, np.bool_)
+    post = np.empty(n_cls)
+    ab = np.empty(n_a)
+    pb = np.empty(n_p)
+    pending = np.empty(m, np.bool_)
+    for i in range(ids.shape[0]):
         c0 = present[draws.index_one(key, ids[i], 0, 0, present.shape[0])]
         true0[i] = c0
         angle, pos = c0 // n_p, c0 % n_p

@@ -9,7 +9,6 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 
@@ -80,10 +79,24 @@ def validate(cfg: EvaluateConfig) -> None:
         raise UsageError("--chunk must be at least 1")
 
 
-def _trial_chunk(bank: EvidenceBank, chunk: tuple[Any, ...]) -> TrialResults:
-    """One executor task: trials `ids` at `thresholds` (module level, so it pickles)."""
-    ids, thresholds, mode, max_taps, fix, key, batch = chunk
-    return run_batched(bank, ids, thresholds, mode, max_taps, fix, key, batch)
+@dataclass(frozen=True)
+class TrialTask:
+    """One executor task: trials `ids` of one mode at `thresholds`, drawn with `key`."""
+
+    ids: np.ndarray
+    thresholds: np.ndarray
+    mode: str
+    max_taps: int
+    fix: int
+    key: int
+    batch: int
+
+
+def _trial_chunk(bank: EvidenceBank, task: TrialTask) -> TrialResults:
+    """Run one task (module level, so it pickles)."""
+    return run_batched(
+        bank, task.ids, task.thresholds, task.mode, task.max_taps, task.fix, task.key, task.batch
+    )
 
 
 def run_mode(
@@ -103,7 +116,7 @@ def run_mode(
         else [(th[i : i + 1], draws.key(cfg.seed, MODE_LABEL[mode], i + 1)) for i in range(len(th))]
     )
     chunks = [
-        (ids[s : s + cfg.chunk], t, mode, cfg.max_taps, fix, k, cfg.batch)
+        TrialTask(ids[s : s + cfg.chunk], t, mode, cfg.max_taps, fix, k, cfg.batch)
         for t, k in groups
         for s in range(0, cfg.trials, cfg.chunk)
     ]
@@ -111,7 +124,7 @@ def run_mode(
 
     def done(i: int) -> None:
         if progress:
-            progress(len(chunks[i][0]) * len(chunks[i][1]))
+            progress(len(chunks[i].ids) * len(chunks[i].thresholds))
 
     parts = ex.map(_trial_chunk, bank, chunks, done)
     per_group = len(range(0, cfg.trials, cfg.chunk))

@@ -126,12 +126,21 @@ def turn_stats(outline: Outline, delta_deg: float) -> dict[str, float]:
     }
 
 
-def _cell(model: Path, chunk: tuple[str, Setting, BenchmarkConfig]) -> dict[str, Any]:
+@dataclass(frozen=True)
+class BenchmarkCell:
+    """One executor task: one shape under one setting."""
+
+    shape: str
+    setting: Setting
+    cfg: BenchmarkConfig
+
+
+def _cell(model: Path, cell: BenchmarkCell) -> dict[str, Any]:
     """Run one cell live on the simulator; its means, SEs and first trace (module level,
     so it pickles)."""
     from tactcli.explore.run import ExploreConfig, run
 
-    shape, s, cfg = chunk
+    shape, s, cfg = cell.shape, cell.setting, cell.cfg
     t = time.perf_counter()
     with tempfile.TemporaryDirectory() as tmp:
         out = Path(tmp) / "cell.h5"
@@ -205,7 +214,7 @@ def run(
     # a bad shape fails before any cell runs; each shape's turns are worked out once
     turns = {shape: turn_stats(load_shape(shape), cfg.delta_deg) for shape in cfg.shapes}
     t0 = time.perf_counter()
-    chunks = [(shape, s, cfg) for shape in cfg.shapes for s in cfg.settings]
+    chunks = [BenchmarkCell(shape, s, cfg) for shape in cfg.shapes for s in cfg.settings]
     done = [0]
 
     def step(_: int) -> None:
@@ -216,7 +225,8 @@ def run(
     with executor_from(cfg.executor) as ex:
         results = ex.map(_cell, cfg.model, chunks, step)
     rows = []
-    for (shape, s, _), r in zip(chunks, results, strict=True):
+    for cell, r in zip(chunks, results, strict=True):
+        shape, s = cell.shape, cell.setting
         name = Path(shape).stem if Path(shape).suffix else shape
         rows.append({"shape": name, "setting": s.label, "forward": s.forward, **r, **turns[shape]})
     write(out, cfg, rows)

@@ -396,11 +396,22 @@ def _steps(step: Callable[[int], None], batch: list[int]) -> Callable[[int], Non
     return lambda j: step(batch[j])
 
 
-def _sweep_chunk(src: TapSource, chunk: tuple[Any, ...]) -> dict[str, np.ndarray]:
-    """One executor task: follow every contour of a few cells; per-cell means (module level,
-    so it pickles). Draws depend only on the contour ids, never on the chunk."""
-    params, start, ids, cell_of, n_cells = chunk
-    m = contour_metrics(follow(src, start, params, ids=ids))
+@dataclass(frozen=True)
+class SweepTask:
+    """One executor task: the contours of a few sweep cells (`cell_of` says whose)."""
+
+    params: FollowParams
+    start: np.ndarray
+    ids: np.ndarray
+    cell_of: np.ndarray
+    n_cells: int
+
+
+def _sweep_chunk(src: TapSource, task: SweepTask) -> dict[str, np.ndarray]:
+    """Follow every contour of a task; per-cell means (module level, so it pickles).
+    Draws depend only on the contour ids, never on the chunk."""
+    cell_of, n_cells = task.cell_of, task.n_cells
+    m = contour_metrics(follow(src, task.start, task.params, ids=task.ids))
     out = {}
     for k in SWEEP_MEANS:
         v = getattr(m, k)
@@ -452,13 +463,15 @@ def _sweep(
                 np.arange(n), len(part)
             )
             params = _params(cfg, model, outline, strategy, a_arr, t_arr, active, record=False)
-            chunks.append((params, np.tile(start, (len(part), 1)), ids, cell_of, len(part)))
+            chunks.append(
+                SweepTask(params, np.tile(start, (len(part), 1)), ids, cell_of, len(part))
+            )
             where.append((name, part))
-    total = sum(len(c[2]) for c in chunks)
+    total = sum(len(c.ids) for c in chunks)
     done = [0]
 
     def step(i: int) -> None:
-        done[0] += len(chunks[i][2])
+        done[0] += len(chunks[i].ids)
         if progress:
             progress(done[0], total)
 

@@ -12,7 +12,8 @@ import numpy as np
 
 from tactcli.robot.emulators import FakeGrbl, FakeRCX
 from tactcli.sensor.can_sensor import VirtualMTB
-from tactcli.sensor.simulator import SimConfig, make_simulator
+from tactcli.sensor.profiles import make_simulator
+from tactcli.sensor.simulator import SimConfig
 from tactcli.shapes.outline import Outline
 
 

@@ -8,7 +8,8 @@ from collections.abc import Sequence
 import numpy as np
 
 from tactcli.robot.rig import Rig
-from tactcli.sensor.simulator import RunEffects, SimConfig, make_simulator
+from tactcli.sensor.profiles import make_simulator
+from tactcli.sensor.simulator import RunEffects, SimConfig
 from tactcli.shapes.outline import Outline
 
 

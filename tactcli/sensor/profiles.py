@@ -20,7 +20,7 @@ from pathlib import Path
 from typing import Any
 
 from tactcli.errors import FormatError, UsageError
-from tactcli.sensor.simulator import SimConfig
+from tactcli.sensor.simulator import IdealTapSimulator, SimConfig, TapSimulator
 
 GEOMETRIC = SimConfig(profile="geometric")
 IDEAL = SimConfig(
@@ -109,3 +109,14 @@ PROFILES: dict[str, SimConfig] = {
     "ideal": IDEAL,
 }
 DEFAULT_PROFILE = "calibrated"
+
+
+def make_simulator(cfg: SimConfig | None = None) -> TapSimulator:
+    """The simulator `cfg.model` names; None is the default profile ."""
+    if cfg is None:
+        cfg = PROFILES[DEFAULT_PROFILE]
+    if cfg.model == "ideal":
+        return IdealTapSimulator(cfg)
+    if cfg.model == "contact":
+        return TapSimulator(cfg)
+    raise ValueError(f"simulator model {cfg.model!r} is not 'contact' or 'ideal'")

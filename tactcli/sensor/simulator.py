@@ -390,16 +390,3 @@ class IdealTapSimulator(TapSimulator):
             * (r * depth[:, None])[:, None, :]
             * self.profile[None, :, None]
         )
-
-
-def make_simulator(cfg: SimConfig | None = None) -> TapSimulator:
-    """The simulator `cfg.model` names; None is the default profile (profiles.py)."""
-    if cfg is None:
-        from tactcli.sensor.profiles import DEFAULT_PROFILE, PROFILES
-
-        cfg = PROFILES[DEFAULT_PROFILE]
-    if cfg.model == "ideal":
-        return IdealTapSimulator(cfg)
-    if cfg.model == "contact":
-        return TapSimulator(cfg)
-    raise ValueError(f"simulator model {cfg.model!r} is not 'contact' or 'ideal'")
