@@ -13,16 +13,20 @@ from _common import median_seconds, report
 
 from tactcli.collect.run import CollectConfig, run
 from tactcli.formats import dataset
+from tactcli.perception.likelihood import evidence_divisor
 from tactcli.perception.model import HistogramModel
 
 
 def plain_log_likelihood(tap: np.ndarray, model: HistogramModel) -> np.ndarray:
-    """Eq. 2 as a loop over classes and taxels (vectorised over samples only)."""
+    """Eq. 2 as a loop over classes and taxels (vectorised over samples only), summed over
+    both and divided as the model's normalisation says (docs/evidence.md)."""
     lp = model.log_p.reshape(model.n_classes, model.n_taxels, model.n_bins)
     b = np.clip(np.searchsorted(model.edges, tap, side="right") - 1, 0, model.n_bins - 1)
+    n_samples = tap.shape[0]
+    divisor = evidence_divisor(model.evidence, n_samples, model.n_taxels)
     out = np.empty(model.n_classes)
     for c in range(model.n_classes):
-        out[c] = np.mean([lp[c, k, b[:, k]].mean() for k in range(model.n_taxels)])
+        out[c] = sum(lp[c, k, b[:, k]].sum() for k in range(model.n_taxels)) / divisor
     return out
 
 

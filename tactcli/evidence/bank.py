@@ -45,9 +45,14 @@ class EvidenceBank:
         """Each tap's likelihood ratios exp(L - max L) over the classes, position-major
         (class (angle m, position q) at q * n_angles + m), as perception.kernel takes them."""
         ll = self.log_lik
-        r = np.exp(ll - ll.max(axis=1, keepdims=True))
-        r = r.reshape(-1, self.n_angles, self.n_positions).transpose(0, 2, 1)
-        return np.ascontiguousarray(r.reshape(len(ll), -1))
+        top = ll.max(axis=1)
+        # one copy into the kernel's order, then subtract and exponentiate in place
+        r = np.ascontiguousarray(
+            ll.reshape(-1, self.n_angles, self.n_positions).transpose(0, 2, 1)
+        ).reshape(len(ll), -1)
+        r -= top[:, None]
+        np.exp(r, out=r)
+        return r
 
 
 def check_compatible(model: HistogramModel, ds: dataset.Dataset) -> None:
