@@ -47,6 +47,167 @@ def _decide(
     tr.position[g, k] = pos[g]
 
 
+class _Run:
+    """The state contour following carries across decisions, one row per contour."""
+
+    def __init__(self, source: TapSource, start: np.ndarray, params: FollowParams, ids: np.ndarray):
+        n = len(start)
+        self.source, self.params = source, params
+        self.a_n, self.p_n = source.n_angles, source.n_positions
+        self.n_cls = self.a_n * self.p_n
+        self.flat = 1.0 / self.n_cls
+        self.ids = np.asarray(ids)
+        self.alpha = np.broadcast_to(np.asarray(params.alpha, dtype=np.float64), (n,)).copy()
+        self.theta = np.broadcast_to(np.asarray(params.threshold, dtype=np.float64), (n,)).copy()
+        self.x_fix = float(source.class_position_mm[params.fixation_class])
+        self.reach = active.sensing_reach(source.class_position_mm)
+        self.perim = source.outline.perimeter_mm
+        self.tr = Trace.empty(start, params.max_decisions)
+        self.pos = start.astype(np.float64).copy()
+        self.arc_prev = source.outline.arc_position(self.pos)
+        self.p_fwd = np.zeros((n, self.n_cls))
+        self.has_fwd = np.zeros(n, dtype=bool)
+        self.last_angle = np.zeros(n)
+        r0 = params.adaptive.r0_deg
+        if r0 is None:
+            r0 = params.shift_classes * source.angle_step  # start as the fixed model
+        self.rate = np.full(n, float(r0))  # adaptive forward model: turn per step
+        self.rate_var = np.full(n, params.adaptive.p0_deg2)
+
+
+class _Decision:
+    """One round of decisions for the running contours `idx`: their beliefs as they tap."""
+
+    def __init__(self, run: _Run, idx: np.ndarray) -> None:
+        m = len(idx)
+        self.idx = idx
+        if run.params.strategy is Strategy.weighted_prior:  # eq. 11, once there is a P_fwd
+            self.post = np.where(
+                run.has_fwd[idx, None],
+                control.weighted_prior(run.p_fwd[idx], run.alpha[idx]),
+                run.flat,
+            )
+        else:
+            self.post = np.full((m, run.n_cls), run.flat)
+        self.belief = np.zeros((m, run.n_cls))  # the belief decided on
+        self.posterior = np.zeros((m, run.n_cls))  # the active posterior at the decision
+        self.ref_angle = np.zeros(m)
+        self.offset = np.zeros(m)
+        self.local = np.arange(m)
+        self.pending = np.ones(m, dtype=bool)
+
+
+def _prior_decisions(run: _Run, d: _Decision, k: int) -> None:
+    """Eq. 11's prior can cross the threshold before any tap (paper Sec. 4.2, alpha = 1)."""
+    idx = d.idx
+    ab, pb = bayes.marginals(d.post, run.a_n, run.p_n)
+    now = run.has_fwd[idx] & (run.alpha[idx] > 0) & decision.crossed(ab, run.theta[idx])
+    if now.any():
+        rn = d.local[now]
+        _decide(run.tr, run.source, k, idx[rn], run.pos, ab[now], pb[now], 0)
+        d.belief[rn] = d.post[now]
+        d.posterior[rn] = d.post[now]
+        d.pending[rn] = False
+
+
+def _tap(run: _Run, d: _Decision, k: int, t: int) -> bool:
+    """Tap t of decision k for the contours still deciding: update (eqs. 3-4), test
+    (eqs. 7, 13), and reposition the rest (eqs. 8-9). False once none is left."""
+    params, source, tr, pos = run.params, run.source, run.tr, run.pos
+    rows = d.local[d.pending]
+    if rows.size == 0:
+        return False
+    g = d.idx[rows]
+    if params.record_taps:
+        tr.tap_log.extend(
+            (int(i), k, t, float(x), float(y)) for i, (x, y) in zip(g, pos[g], strict=True)
+        )
+    e = source.evidence(pos[g], run.ids[g], k * (params.max_taps + 1) + t)
+    p = bayes.update_prob(d.post[rows], e, run.flat)  # eqs. 3-4
+    d.post[rows] = p
+    if params.strategy is Strategy.weighted_posterior:
+        belief = np.where(
+            run.has_fwd[g, None], control.weighted_posterior(run.p_fwd[g], p, run.alpha[g]), p
+        )
+    else:
+        belief = p
+    ab, pb = bayes.marginals(belief, run.a_n, run.p_n)
+    cross = decision.crossed(ab, run.theta[g]) | (t == params.max_taps)  # eq. 7
+    if cross.any():
+        rc = rows[cross]
+        _decide(tr, source, k, d.idx[rc], pos, ab[cross], pb[cross], t)
+        d.belief[rc] = belief[cross]
+        d.posterior[rc] = p[cross]
+        d.pending[rc] = False
+    stay = ~cross
+    if params.active and stay.any():
+        gs = g[stay]
+        rs = rows[stay]
+        if t == 1:  # the decision's repositioning direction, fixed for its taps
+            w_map = source.class_angle_deg[decision.map_class(ab[stay])]
+            d.ref_angle[rs] = np.where(run.has_fwd[gs], run.last_angle[gs], w_map)
+        w_ref = source.geometry(pos[gs])[0] if source.reposition == "true" else d.ref_angle[rs]
+        x_loc = source.class_position_mm[decision.map_class(pb[stay])]
+        new = active.reposition_mm(d.offset[rs], run.x_fix, x_loc, run.reach)  # eqs. 8-9
+        pos[gs] += control.normal_move(w_ref, new - d.offset[rs])
+        d.offset[rs] = new
+        tr.moves[gs] += 1
+    return True
+
+
+def _predict(run: _Run, d: _Decision, k: int, move: np.ndarray) -> None:
+    """The forward model (eq. 12, or beyond it: docs/forward.md) sets P_fwd for decision k+1."""
+    params, source, idx = run.params, run.source, d.idx
+    a_n, p_n = run.a_n, run.p_n
+    shifted = control.prediction_source(d.belief, d.posterior, a_n, p_n, params.prediction)
+    if params.forward == ForwardModel.adaptive:
+        seen = run.has_fwd[idx]  # contours with an earlier decision to measure a turn from
+        turn = wrap_deg(run.tr.angle_dec[idx, k] - run.last_angle[idx])
+        r_new, p_new, nu = forward.kalman_turn(
+            run.rate[idx], run.rate_var[idx], turn, params.adaptive
+        )
+        run.rate[idx] = np.where(seen, r_new, run.rate[idx])
+        run.rate_var[idx] = np.where(seen, p_new, run.rate_var[idx])
+        surprise = np.where(seen, nu, 0.0)
+        sigma = forward.prediction_spread(
+            run.rate_var[idx], surprise, params.adaptive, source.angle_step
+        )
+        run.p_fwd[idx] = forward.gaussian_shift(
+            shifted, a_n, p_n, run.rate[idx], sigma, source.angle_step
+        )
+    elif params.forward == ForwardModel.oracle:
+        # The edge's true turn between here and the next decision's position: the
+        # best any forward model could predict (a bound, not a model; docs/forward.md).
+        _, here = source.outline.nearest(run.pos[idx])
+        _, there = source.outline.nearest(run.pos[idx] + move)
+        turn = wrap_deg(there - here)
+        run.p_fwd[idx] = forward.gaussian_shift(
+            shifted, a_n, p_n, turn, np.zeros(len(idx)), source.angle_step
+        )
+    else:
+        run.p_fwd[idx] = control.forward_shift(shifted, a_n, p_n, params.shift_classes)
+    run.has_fwd[idx] = True
+
+
+def _advance(run: _Run, idx: np.ndarray, k: int, move: np.ndarray) -> np.ndarray:
+    """Eq. 10's move along the decided edge; progress round the outline, closed or lost.
+    Returns the contours still running."""
+    tr, outline, perim = run.tr, run.source.outline, run.perim
+    run.pos[idx] += move
+    run.last_angle[idx] = tr.angle_dec[idx, k]
+    tr.moves[idx] += 1
+    tr.n_decisions[idx] += 1
+    arc = outline.arc_position(run.pos[idx])
+    step = (arc - run.arc_prev[idx] + 0.5 * perim) % perim - 0.5 * perim
+    run.arc_prev[idx] = arc
+    tr.progress_mm[idx] += step
+    tr.closed[idx] = tr.progress_mm[idx] >= perim - CLOSE_TOL_MM
+    if run.params.lost_mm is not None:
+        far = np.abs(outline.signed_distance(run.pos[idx])) > run.params.lost_mm
+        tr.lost[idx[far & ~tr.closed[idx]]] = LOST_FAR
+    return np.asarray(idx[~tr.closed[idx] & (tr.lost[idx] == LOST_NONE)])
+
+
 def follow(
     source: TapSource,
     start: np.ndarray,
@@ -74,139 +235,22 @@ def follow(
         arrays = compiled.outline_arrays(source.outline)
         if arrays is not None:
             return compiled.follow(source, start, params, ids, arrays)
-    a_n, p_n = source.n_angles, source.n_positions
-    n_cls = a_n * p_n
-    big_d = params.max_decisions
-    alpha = np.broadcast_to(np.asarray(params.alpha, dtype=np.float64), (n,)).copy()
-    theta = np.broadcast_to(np.asarray(params.threshold, dtype=np.float64), (n,)).copy()
-    x_fix = float(source.class_position_mm[params.fixation_class])
-    reach = active.sensing_reach(source.class_position_mm)
-    perim = source.outline.perimeter_mm
-    tr = Trace.empty(start, big_d)
-    pos = start.astype(np.float64).copy()
-    arc_prev = source.outline.arc_position(pos)
-    p_fwd = np.zeros((n, n_cls))
-    has_fwd = np.zeros(n, dtype=bool)
-    last_angle = np.zeros(n)
-    r0 = params.adaptive.r0_deg
-    if r0 is None:
-        r0 = params.shift_classes * source.angle_step  # start as the fixed model
-    rate = np.full(n, float(r0))  # adaptive forward model: turn per step
-    rate_var = np.full(n, params.adaptive.p0_deg2)
+    run = _Run(source, start, params, ids)
     running = np.arange(n)
-    flat = 1.0 / n_cls
-    ids_all = np.asarray(ids)
-    for k in range(big_d):
+    for k in range(params.max_decisions):
         if running.size == 0:
             break
-        idx = running
+        d = _Decision(run, running)
         if params.strategy is Strategy.weighted_prior:
-            post = np.where(
-                has_fwd[idx, None], control.weighted_prior(p_fwd[idx], alpha[idx]), flat
-            )
-        else:
-            post = np.full((len(idx), n_cls), flat)
-        dec_belief = np.zeros((len(idx), n_cls))
-        dec_post = np.zeros((len(idx), n_cls))  # the active posterior at the decision
-        ref_angle = np.zeros(len(idx))
-        offset = np.zeros(len(idx))
-        local = np.arange(len(idx))
-        pending = np.ones(len(idx), dtype=bool)
-
-        if params.strategy is Strategy.weighted_prior:
-            # Eq. 11's prior can cross the threshold before any tap (paper Sec. 4.2, alpha = 1).
-            ab, pb = bayes.marginals(post, a_n, p_n)
-            now = has_fwd[idx] & (alpha[idx] > 0) & decision.crossed(ab, theta[idx])
-            if now.any():
-                rn = local[now]
-                _decide(tr, source, k, idx[rn], pos, ab[now], pb[now], 0)
-                dec_belief[rn] = post[now]
-                dec_post[rn] = post[now]
-                pending[rn] = False
+            _prior_decisions(run, d, k)
         for t in range(1, params.max_taps + 1):
-            rows = local[pending]
-            if rows.size == 0:
+            if not _tap(run, d, k, t):
                 break
-            g = idx[rows]
-            if params.record_taps:
-                tr.tap_log.extend(
-                    (int(i), k, t, float(x), float(y)) for i, (x, y) in zip(g, pos[g], strict=True)
-                )
-            e = source.evidence(pos[g], ids_all[g], k * (params.max_taps + 1) + t)
-            p = bayes.update_prob(post[rows], e, flat)  # eqs. 3-4
-            post[rows] = p
-            if params.strategy is Strategy.weighted_posterior:
-                belief = np.where(
-                    has_fwd[g, None], control.weighted_posterior(p_fwd[g], p, alpha[g]), p
-                )
-            else:
-                belief = p
-            ab, pb = bayes.marginals(belief, a_n, p_n)
-            cross = decision.crossed(ab, theta[g]) | (t == params.max_taps)  # eq. 7
-            if cross.any():
-                rc = rows[cross]
-                _decide(tr, source, k, idx[rc], pos, ab[cross], pb[cross], t)
-                dec_belief[rc] = belief[cross]
-                dec_post[rc] = p[cross]
-                pending[rc] = False
-            stay = ~cross
-            if params.active and stay.any():
-                gs = g[stay]
-                rs = rows[stay]
-                if t == 1:  # the decision's repositioning direction, fixed for its taps
-                    w_map = source.class_angle_deg[decision.map_class(ab[stay])]
-                    ref_angle[rs] = np.where(has_fwd[gs], last_angle[gs], w_map)
-                if source.reposition == "true":
-                    w_ref = source.geometry(pos[gs])[0]
-                else:
-                    w_ref = ref_angle[rs]
-                x_loc = source.class_position_mm[decision.map_class(pb[stay])]
-                new = active.reposition_mm(offset[rs], x_fix, x_loc, reach)  # eqs. 8-9
-                pos[gs] += control.normal_move(w_ref, new - offset[rs])
-                offset[rs] = new
-                tr.moves[gs] += 1
         # Control layer: move along the decided edge (eq. 10); forward model (eq. 12).
-        move = control.exploratory_move(tr.angle_dec[idx, k], params.d_mm)
-        dec_belief = control.prediction_source(dec_belief, dec_post, a_n, p_n, params.prediction)
-        if params.forward == ForwardModel.adaptive:
-            seen = has_fwd[idx]  # contours with an earlier decision to measure a turn from
-            turn = wrap_deg(tr.angle_dec[idx, k] - last_angle[idx])
-            r_new, p_new, nu = forward.kalman_turn(rate[idx], rate_var[idx], turn, params.adaptive)
-            rate[idx] = np.where(seen, r_new, rate[idx])
-            rate_var[idx] = np.where(seen, p_new, rate_var[idx])
-            surprise = np.where(seen, nu, 0.0)
-            sigma = forward.prediction_spread(
-                rate_var[idx], surprise, params.adaptive, source.angle_step
-            )
-            p_fwd[idx] = forward.gaussian_shift(
-                dec_belief, a_n, p_n, rate[idx], sigma, source.angle_step
-            )
-        elif params.forward == ForwardModel.oracle:
-            # The edge's true turn between here and the next decision's position: the
-            # best any forward model could predict (a bound, not a model; docs/forward.md).
-            _, here = source.outline.nearest(pos[idx])
-            _, there = source.outline.nearest(pos[idx] + move)
-            turn = wrap_deg(there - here)
-            p_fwd[idx] = forward.gaussian_shift(
-                dec_belief, a_n, p_n, turn, np.zeros(len(idx)), source.angle_step
-            )
-        else:
-            p_fwd[idx] = control.forward_shift(dec_belief, a_n, p_n, params.shift_classes)
-        has_fwd[idx] = True
-        pos[idx] += move
-        last_angle[idx] = tr.angle_dec[idx, k]
-        tr.moves[idx] += 1
-        tr.n_decisions[idx] += 1
-        arc = source.outline.arc_position(pos[idx])
-        step = (arc - arc_prev[idx] + 0.5 * perim) % perim - 0.5 * perim
-        arc_prev[idx] = arc
-        tr.progress_mm[idx] += step
-        tr.closed[idx] = tr.progress_mm[idx] >= perim - CLOSE_TOL_MM
-        if params.lost_mm is not None:
-            far = np.abs(source.outline.signed_distance(pos[idx])) > params.lost_mm
-            tr.lost[idx[far & ~tr.closed[idx]]] = LOST_FAR
-        running = idx[~tr.closed[idx] & (tr.lost[idx] == LOST_NONE)]
+        move = control.exploratory_move(run.tr.angle_dec[running, k], params.d_mm)
+        _predict(run, d, k, move)
+        running = _advance(run, running, k, move)
         if on_decision is not None:
-            on_decision(k, tr)
-    tr.lost[running] = LOST_STEPS
-    return tr
+            on_decision(k, run.tr)
+    run.tr.lost[running] = LOST_STEPS
+    return run.tr
