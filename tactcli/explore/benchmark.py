@@ -10,7 +10,6 @@ plot benchmark` and `tactcli plot forward` draw from it alone.
 
 from __future__ import annotations
 
-import tempfile
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -26,6 +25,7 @@ from tactcli.explore.control import Strategy
 from tactcli.explore.forward import ForwardModel
 from tactcli.explore.trace import LOST_FAR, LOST_STEPS
 from tactcli.formats import exploration
+from tactcli.formats import model as model_file
 from tactcli.formats.common import check_output, provenance_attrs
 from tactcli.shapes.library import BUILT_IN, load_shape
 from tactcli.shapes.outline import Outline, Polygon
@@ -138,29 +138,27 @@ class BenchmarkCell:
 def _cell(model: Path, cell: BenchmarkCell) -> dict[str, Any]:
     """Run one cell live on the simulator; its means, SEs and first trace (module level,
     so it pickles)."""
-    from tactcli.explore.run import ExploreConfig, run
+    from tactcli.explore.run import ExploreConfig, trace_runs, validate
 
     shape, s, cfg = cell.shape, cell.setting, cell.cfg
     t = time.perf_counter()
-    with tempfile.TemporaryDirectory() as tmp:
-        out = Path(tmp) / "cell.h5"
-        run(
-            ExploreConfig(
-                model=model,
-                out=out,
-                live="sim",
-                shape=shape,
-                strategy=s.strategy,
-                alpha=s.alpha,
-                threshold=cfg.threshold,
-                forward=s.forward,
-                contours=cfg.contours,
-                seed=cfg.seed,
-                max_taps=cfg.max_taps,
-                delta_deg=cfg.delta_deg,
-            )
-        )
-        _, groups = exploration.read(out)
+    run_cfg = ExploreConfig(
+        model=model,
+        out=Path(""),  # nothing is written: the cell's arrays stay in memory
+        live="sim",
+        shape=shape,
+        strategy=s.strategy,
+        alpha=s.alpha,
+        threshold=cfg.threshold,
+        forward=s.forward,
+        contours=cfg.contours,
+        seed=cfg.seed,
+        max_taps=cfg.max_taps,
+        delta_deg=cfg.delta_deg,
+    )
+    validate(run_cfg)
+    outline = load_shape(shape)
+    _, _, groups, _ = trace_runs(run_cfg, model_file.load(model), outline)
     m, runs = groups["metrics"], groups["runs"]
     n = len(m["closed"])
     res: dict[str, Any] = {"seconds": time.perf_counter() - t}
@@ -171,7 +169,6 @@ def _cell(model: Path, cell: BenchmarkCell) -> dict[str, Any]:
     lost = runs["lost"]
     res["left_edge"] = float(np.mean(lost == LOST_FAR))
     res["out_of_decisions"] = float(np.mean(lost == LOST_STEPS))
-    outline = load_shape(shape)
     cp = corner_points(outline)
     res["corners_true"] = float(len(cp))
     found = runs["corners"]

@@ -18,7 +18,7 @@ from tactcli.evidence.bank import build_bank, check_compatible, fixation_class
 from tactcli.explore.control import DEFAULT_PREDICTION, Prediction, Strategy
 from tactcli.explore.engine import follow
 from tactcli.explore.forward import AdaptiveParams, ForwardModel
-from tactcli.explore.metrics import contour_metrics, corners, edge_points
+from tactcli.explore.metrics import ContourMetrics, contour_metrics, corners, edge_points
 from tactcli.explore.sources import LiveSource, ReplaySource, TapSource
 from tactcli.explore.trace import LOST_REASONS, FollowParams, Trace
 from tactcli.formats import dataset, exploration
@@ -239,6 +239,52 @@ def trace_arrays(tr: Trace) -> dict[str, np.ndarray]:
     }
 
 
+def trace_runs(
+    cfg: ExploreConfig,
+    model: HistogramModel,
+    outline: Outline,
+    on_decision: Callable[[int, Trace], None] | None = None,
+) -> tuple[Trace, ContourMetrics, dict[str, dict[str, np.ndarray]], str | None]:
+    """Follow `cfg.contours` contours, replayed or live: the trace, its metrics, the
+    arrays a runs file holds (metrics, runs, taps) and, live, the rig's description."""
+    pos_range = (float(model.class_position_mm.min()), float(model.class_position_mm.max()))
+    src = _source(cfg, model, outline)
+    n = cfg.contours
+    # Replay starts anywhere across the recorded range, as the paper's off-line Monte
+    # Carlo; a live rig starts with the fingertip on the edge, as its real-time runs.
+    start = random_starts(outline, n, cfg.seed, pos_range if cfg.replay else (0.0, 0.0))
+    params = _params(
+        cfg,
+        model,
+        outline,
+        cfg.strategy,
+        np.full(n, cfg.alpha),
+        np.full(n, cfg.threshold),
+        not cfg.passive,
+        record=True,
+    )
+    try:
+        tr = follow(src, start, params, on_decision=on_decision)
+    finally:
+        src.close()  # a live rig lifts the finger and closes its ports
+    m = contour_metrics(tr, outline)
+    groups: dict[str, dict[str, np.ndarray]] = {
+        "metrics": {k: getattr(m, k) for k in exploration.METRICS},
+        "runs": trace_arrays(tr),
+        "taps": {"log": np.array(tr.tap_log, dtype=np.float64).reshape(-1, 5)},
+    }
+    corner_list = [(i, int(c), *edge_points(tr, i)[c]) for i in range(n) for c in corners(tr, i)]
+    groups["runs"]["corners"] = np.array(corner_list, dtype=np.float64).reshape(-1, 4)
+    groups["runs"]["edge_points"] = np.full_like(tr.position, np.nan)
+    for i in range(n):
+        e = edge_points(tr, i)
+        groups["runs"]["edge_points"][i, : len(e)] = e
+    rig_json = None
+    if isinstance(src, LiveSource):
+        rig_json = json.dumps(src.rig.describe(), default=str)
+    return tr, m, groups, rig_json
+
+
 def run(
     cfg: ExploreConfig,
     progress: Callable[[int, int], None] | None = None,
@@ -277,41 +323,11 @@ def run(
         )
         partial_path(out).unlink(missing_ok=True)
         return ExploreResult(out, time.perf_counter() - t0, summary)
-    src = _source(cfg, model, outline)
-    n = cfg.contours
-    # Replay starts anywhere across the recorded range, as the paper's off-line Monte
-    # Carlo; a live rig starts with the fingertip on the edge, as its real-time runs.
-    start = random_starts(outline, n, cfg.seed, pos_range if cfg.replay else (0.0, 0.0))
-    params = _params(
-        cfg,
-        model,
-        outline,
-        cfg.strategy,
-        np.full(n, cfg.alpha),
-        np.full(n, cfg.threshold),
-        not cfg.passive,
-        record=True,
-    )
-    try:
-        tr = follow(src, start, params, on_decision=on_decision)
-    finally:
-        src.close()  # a live rig lifts the finger and closes its ports
-    m = contour_metrics(tr, outline)
-    groups: dict[str, dict[str, np.ndarray]] = {
-        "metrics": {k: getattr(m, k) for k in exploration.METRICS},
-        "runs": trace_arrays(tr),
-        "taps": {"log": np.array(tr.tap_log, dtype=np.float64).reshape(-1, 5)},
-    }
-    corner_list = [(i, int(c), *edge_points(tr, i)[c]) for i in range(n) for c in corners(tr, i)]
-    groups["runs"]["corners"] = np.array(corner_list, dtype=np.float64).reshape(-1, 4)
-    groups["runs"]["edge_points"] = np.full_like(tr.position, np.nan)
-    for i in range(n):
-        e = edge_points(tr, i)
-        groups["runs"]["edge_points"][i, : len(e)] = e
+    tr, m, groups, rig_json = trace_runs(cfg, model, outline, on_decision)
     attrs["lost_reasons"] = [LOST_REASONS[int(c)] for c in tr.lost]
     attrs["kind"] = "runs"
-    if isinstance(src, LiveSource):  # the rig that tapped: for the simulator, its finger
-        attrs["rig_json"] = json.dumps(src.rig.describe(), default=str)
+    if rig_json is not None:  # the rig that tapped: for the simulator, its finger
+        attrs["rig_json"] = rig_json
     exploration.write(
         out,
         attrs,
