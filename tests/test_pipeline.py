@@ -7,6 +7,7 @@ import shutil
 import subprocess
 import sys
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -108,6 +109,87 @@ def test_each_plot_kind_writes_an_image(
         assert (
             head.startswith(b"\x89PNG") if suffix == ".png" else b"<?xml" in head or b"<svg" in head
         )
+
+
+def _drawn(monkeypatch: pytest.MonkeyPatch, kind: str, inputs: list[Path], out: Path) -> Any:
+    """The figure a plot kind draws, caught before it is written."""
+    from tactcli.plot import figures
+
+    caught: list[Any] = []
+    real = figures.save
+
+    def keep(fig: Any, path: Path) -> Path:
+        caught.append(fig)
+        fig.canvas.draw()  # lay it out while it is still open
+        return real(fig, path)
+
+    monkeypatch.setattr(figures, "save", keep)
+    getattr(figures, kind)(inputs, out)
+    assert len(caught) == 1
+    return caught[0]
+
+
+@pytest.mark.parametrize(
+    ("kind", "inputs"),
+    [
+        ("data_overview", ["train"]),
+        ("single_taps", ["train"]),
+        ("ring", ["ev"]),
+        ("acuity", ["ev"]),
+        ("strategies", ["sweep"]),
+        ("contours", ["run", "live"]),
+        ("benchmark", ["bench"]),
+    ],
+)
+def test_every_plotted_axis_is_labelled(
+    results: dict, tmp_path: Path, monkeypatch: pytest.MonkeyPatch, kind: str, inputs: list[str]
+) -> None:
+    fig = _drawn(monkeypatch, kind, [results[i] for i in inputs], tmp_path / "f.png")
+    plotted = [ax for ax in fig.axes if ax.lines or ax.collections or ax.images or ax.patches]
+    assert plotted
+    for ax in plotted:
+        if ax.get_label() == "<colorbar>":
+            continue
+        has_text = ax.get_xlabel() or ax.get_ylabel() or ax.get_title()
+        assert has_text, f"{kind}: an axis with data but no label or title"
+
+
+def test_acuity_plots_the_evaluation_files_numbers(
+    results: dict, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    from tactcli.formats import evaluation
+
+    fig = _drawn(monkeypatch, "acuity", [results["ev"]], tmp_path / "a.png")
+    ev = evaluation.read(results["ev"])
+    for ax, key, unit in zip(fig.axes[:2], ("angle", "position"), ("deg", "mm"), strict=True):
+        assert ax.get_xlabel() == "mean decision time (taps)"
+        assert ax.get_ylabel() == f"{key} error ({unit})"
+        for mode, r in ev.modes.items():
+            (line,) = [ln for ln in ax.lines if ln.get_label() == mode]
+            field = "angle_error_deg" if key == "angle" else "position_error_mm"
+            np.testing.assert_array_equal(line.get_xdata(), r.summary["decision_taps"])
+            np.testing.assert_array_equal(line.get_ydata(), r.summary[field])
+
+
+def test_strategies_plots_one_line_per_alpha_from_the_sweep(
+    results: dict, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    from tactcli.formats import exploration
+
+    fig = _drawn(monkeypatch, "strategies", [results["sweep"]], tmp_path / "s.png")
+    groups = exploration.read(results["sweep"])[1]
+    names = [n for n in ("weighted-prior", "weighted-posterior") if f"sweep/{n}" in groups]
+    panels = [ax for ax in fig.axes if ax.get_label() != "<colorbar>"]
+    assert len(panels) == 2 * len(names)
+    for r, name in enumerate(names):
+        g = groups[f"sweep/{name}"]
+        for c, key in enumerate(("angle_error_deg", "position_error_mm")):
+            ax = panels[2 * r + c]
+            assert ax.get_title().startswith(name)
+            assert len(ax.lines) == len(g["alphas"])
+            for i, line in enumerate(ax.lines):
+                np.testing.assert_array_equal(line.get_xdata(), g["taps_per_decision"][i])
+                np.testing.assert_array_equal(line.get_ydata(), g[key][i])
 
 
 def test_plot_bad_input(results: dict, tmp_path: Path) -> None:
