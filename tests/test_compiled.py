@@ -163,3 +163,44 @@ def test_compiled_geometry_equals_the_outlines_own(name: str) -> None:
     arc = outline.arc_position(pts)
     gap = (got[:, 2] - arc + 0.5 * outline.perimeter_mm) % outline.perimeter_mm
     np.testing.assert_allclose(gap - 0.5 * outline.perimeter_mm, 0.0, atol=1e-7)
+
+
+def test_compiled_equals_vectorised_on_a_non_uniform_grid() -> None:
+    """Class centres unevenly spaced, in angle and in position: the compiled loop searches
+    for the nearest class instead of indexing, and still takes the engine's decisions."""
+    from dataclasses import replace
+
+    from tactcli.perception.classes import is_uniform
+
+    rng = np.random.default_rng(11)
+    base = noisy_bank(4)
+    angles = np.sort((base.class_angle_deg + rng.uniform(-1.5, 1.5, 72)) % 360.0)
+    steps = rng.uniform(0.6, 1.4, 17)
+    positions = np.concatenate([[0.0], np.cumsum(steps)])
+    positions -= positions.mean()
+    bank = replace(base, class_angle_deg=angles, class_position_mm=positions)
+    assert not is_uniform(angles, 360.0) and not is_uniform(positions, None)
+    outline = load_shape("circle")
+    src = ReplaySource(outline, bank, draws.key(8))
+    n = 6
+    start = random_starts(outline, n, 2, (-8.0, 8.0))
+    runs = [
+        follow(
+            src,
+            start,
+            FollowParams(
+                strategy=Strategy.weighted_posterior,
+                alpha=np.full(n, 0.6),
+                threshold=np.linspace(0.4, 0.9, n),
+                max_taps=15,
+                max_decisions=60,
+                compiled=use_compiled,
+            ),
+            ids=np.arange(n),
+        )
+        for use_compiled in (False, True)
+    ]
+    plain, fast = runs
+    assert plain.n_decisions.sum() > 0
+    for name in ("angle_dec", "position_dec", "angle_true", "position_true", "taps"):
+        np.testing.assert_array_equal(getattr(fast, name), getattr(plain, name), err_msg=name)
