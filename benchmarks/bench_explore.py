@@ -19,6 +19,8 @@ from _common import median_seconds, paper_study, report
 from tactcli.explore.control import Strategy
 from tactcli.explore.engine import follow
 from tactcli.explore.run import ExploreConfig, _params, _source, random_starts, run
+from tactcli.explore.sweep import SweepConfig
+from tactcli.explore.sweep import run as run_sweep
 from tactcli.formats import model as model_file
 from tactcli.shapes.library import load_shape
 
@@ -45,17 +47,16 @@ def main() -> None:
         # The paper's whole grid (21 alpha x 21 theta x 2 strategies, plus passive and
         # active over theta) at a few contours a cell, on both cores, as `make reproduce`.
         n = 200
-        sweep = ExploreConfig(
+        sweep = SweepConfig(
             model=d / "model.h5",
             out=d / "sweep.h5",
             replay=d / "test.h5",
-            sweep=True,
             contours=n,
             executor="processes:2",
             force=True,
         )
         t = time.perf_counter()
-        run(sweep)
+        run_sweep(sweep)
         took = time.perf_counter() - t
         with h5py.File(d / "sweep.h5") as f:
             per_decision = np.concatenate(

@@ -15,7 +15,8 @@ from _common import paper_study, report
 
 from tactcli.evaluate.run import EvaluateConfig
 from tactcli.evaluate.run import run as evaluate
-from tactcli.explore.run import ExploreConfig, run
+from tactcli.explore.sweep import SweepConfig
+from tactcli.explore.sweep import run as run_sweep
 
 
 def main() -> None:
@@ -24,11 +25,10 @@ def main() -> None:
         paper_study(d)
         times = {}
         for ex in ("local", "processes:1", "processes:2", "dask"):
-            cfg = ExploreConfig(
+            cfg = SweepConfig(
                 model=d / "model.h5",
                 out=d / "s.h5",
                 replay=d / "test.h5",
-                sweep=True,
                 contours=300,
                 alphas=(0.0, 0.5, 0.9),
                 thresholds=(0.2, 0.5, 0.9),
@@ -37,7 +37,7 @@ def main() -> None:
                 force=True,
             )
             t = time.perf_counter()
-            run(cfg)
+            run_sweep(cfg)
             times[ex] = time.perf_counter() - t
             report(f"sweep 24 cells x 300 contours, --executor {ex}", times[ex])
         print(

@@ -260,15 +260,14 @@ def test_interrupted_sweep_resumes_to_the_same_tables(
     small_data: dict[str, Path], tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
     from tactcli.errors import OutputExistsError, UsageError
-    from tactcli.explore import run as explore_run
-    from tactcli.explore.run import ExploreConfig, partial_path
+    from tactcli.explore import sweep as explore_sweep
+    from tactcli.explore.sweep import SweepConfig, partial_path
     from tactcli.formats import exploration
 
-    monkeypatch.setattr(explore_run, "CHECKPOINT_CHUNKS", 2)
+    monkeypatch.setattr(explore_sweep, "CHECKPOINT_CHUNKS", 2)
     base = dict(
         model=small_data["model"],
         replay=small_data["test"],
-        sweep=True,
         contours=3,
         alphas=(0.0, 0.5),
         thresholds=(0.2, 0.9),
@@ -276,7 +275,7 @@ def test_interrupted_sweep_resumes_to_the_same_tables(
         chunk_cells=1,
     )
     whole = tmp_path / "whole.h5"
-    explore_run.run(ExploreConfig(out=whole, **base))  # type: ignore[arg-type]
+    explore_sweep.run(SweepConfig(out=whole, **base))  # type: ignore[arg-type]
     out = tmp_path / "cut.h5"
     calls = [0]
 
@@ -286,13 +285,13 @@ def test_interrupted_sweep_resumes_to_the_same_tables(
             raise KeyboardInterrupt
 
     with pytest.raises(KeyboardInterrupt):
-        explore_run.run(ExploreConfig(out=out, **base), progress=stop)  # type: ignore[arg-type]
+        explore_sweep.run(SweepConfig(out=out, **base), progress=stop)  # type: ignore[arg-type]
     assert partial_path(out).exists() and not out.exists()
     with pytest.raises(OutputExistsError, match="--resume"):
-        explore_run.run(ExploreConfig(out=out, **base))  # type: ignore[arg-type]
+        explore_sweep.run(SweepConfig(out=out, **base))  # type: ignore[arg-type]
     with pytest.raises(UsageError, match="contours differs"):
-        explore_run.run(ExploreConfig(out=out, resume=True, **{**base, "contours": 4}))  # type: ignore[arg-type]
-    r = explore_run.run(ExploreConfig(out=out, resume=True, **base))  # type: ignore[arg-type]
+        explore_sweep.run(SweepConfig(out=out, resume=True, **{**base, "contours": 4}))  # type: ignore[arg-type]
+    r = explore_sweep.run(SweepConfig(out=out, resume=True, **base))  # type: ignore[arg-type]
     assert r.summary["chunks_resumed"] == 4 and not partial_path(out).exists()
     _, a = exploration.read(whole)
     _, b = exploration.read(out)
@@ -300,7 +299,7 @@ def test_interrupted_sweep_resumes_to_the_same_tables(
         for k in a[g]:
             np.testing.assert_array_equal(a[g][k], b[g][k], err_msg=f"{g}/{k}")
     with pytest.raises(UsageError, match="already complete"):
-        explore_run.run(ExploreConfig(out=out, resume=True, **base))  # type: ignore[arg-type]
+        explore_sweep.run(SweepConfig(out=out, resume=True, **base))  # type: ignore[arg-type]
 
 
 def test_ctrl_c_during_a_sweep_says_how_to_resume(
@@ -311,7 +310,7 @@ def test_ctrl_c_during_a_sweep_says_how_to_resume(
     def interrupted(*_: object, **__: object) -> None:
         raise KeyboardInterrupt
 
-    monkeypatch.setattr(cli_explore, "run", interrupted)
+    monkeypatch.setattr(cli_explore, "sweep_run", interrupted)
     out = tmp_path / "s.h5"
     m, t = str(small_data["model"]), str(small_data["test"])
     res = runner.invoke(app, ["explore", "--model", m, "--replay", t, "--sweep", "--out", str(out)])

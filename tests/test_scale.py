@@ -14,8 +14,8 @@ from typer.testing import CliRunner
 from tactcli.cli import app
 from tactcli.errors import UsageError
 from tactcli.evaluate.run import EvaluateConfig, run
-from tactcli.explore.run import ExploreConfig
-from tactcli.explore.run import run as explore
+from tactcli.explore.sweep import SweepConfig
+from tactcli.explore.sweep import run as explore
 from tactcli.formats import exploration
 from tactcli.formats import model as model_file
 from tactcli.scale import executor as ex
@@ -60,11 +60,10 @@ def test_dask_at_an_address_and_the_sweep(small_data: dict[str, Path], tmp_path:
 
         def sweep(name: str, executor: str) -> dict:
             explore(
-                ExploreConfig(
+                SweepConfig(
                     model=small_data["model"],
                     out=tmp_path / name,
                     replay=small_data["test"],
-                    sweep=True,
                     contours=3,
                     alphas=(0.0, 0.5),
                     thresholds=(0.2, 0.9),
@@ -150,11 +149,10 @@ def test_sweep_and_benchmark_on_two_processes_equal_local(
 
     def sweep(name: str, executor: str) -> dict:
         explore(
-            ExploreConfig(
+            SweepConfig(
                 model=small_data["model"],
                 out=tmp_path / name,
                 replay=small_data["test"],
-                sweep=True,
                 contours=3,
                 alphas=(0.0, 0.5),
                 thresholds=(0.2, 0.9),

@@ -16,7 +16,9 @@ from tactcli.cli.common import LazyBar, console, handle_errors, out, parse_float
 from tactcli.errors import UsageError
 from tactcli.explore.control import DEFAULT_PREDICTION, Prediction, Strategy
 from tactcli.explore.forward import ForwardModel
-from tactcli.explore.run import ExploreConfig, partial_path, run
+from tactcli.explore.run import ExploreConfig, check_unit_range, run, validate
+from tactcli.explore.sweep import SweepConfig, partial_path
+from tactcli.explore.sweep import run as sweep_run
 from tactcli.explore.trace import Trace
 from tactcli.shapes.library import BUILT_IN
 
@@ -180,7 +182,7 @@ def explore(
             model, out_path, shapes, contours, threshold, seed, max_taps, delta, executor, force
         )
         return
-    cfg = ExploreConfig(
+    common = dict(
         model=model,
         out=out_path,
         replay=replay,
@@ -197,22 +199,30 @@ def explore(
         max_decisions=max_decisions,
         contours=contours,
         seed=seed,
-        sweep=sweep,
-        alphas=parse_floats(alphas, "--alphas"),
-        thresholds=parse_floats(thresholds, "--thresholds"),
         force=force,
-        executor=executor,
-        chunk_cells=chunk_cells,
-        resume=resume,
         forward=forward,
         sim_profile=sim_profile,
         prediction=prediction,
         hardware=rig.hardware(live or "sim", out_path, None),
     )
+    alpha_grid = parse_floats(alphas, "--alphas")
+    threshold_grid = parse_floats(thresholds, "--thresholds")
+    check_unit_range("--alphas", alpha_grid, closed=True)
+    check_unit_range("--thresholds", threshold_grid, closed=False)
+    if resume and not sweep:
+        raise UsageError("--resume continues an interrupted --sweep; add --sweep or drop it")
     if sweep:
+        sweep_cfg = SweepConfig(
+            **common,  # type: ignore[arg-type]
+            alphas=alpha_grid,
+            thresholds=threshold_grid,
+            executor=executor,
+            chunk_cells=chunk_cells,
+            resume=resume,
+        )
         r = run_resumable(
             "sweep (contours)",
-            lambda bar: run(cfg, progress=bar),
+            lambda bar: sweep_run(sweep_cfg, progress=bar),
             partial_path(out_path),
             "finished cells",
         )
@@ -222,6 +232,8 @@ def explore(
             f"wrote {r.path}: sweep of {contours} contours per cell in {r.seconds:.1f} s{resumed}"
         )
         return
+    cfg = ExploreConfig(**common)  # type: ignore[arg-type]
+    validate(cfg)  # before the live display opens
     with Live(console=console, refresh_per_second=8, transient=True) as display:
         r = run(cfg, on_decision=lambda k, tr: display.update(_status(k, tr)))
     s = r.summary

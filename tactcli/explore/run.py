@@ -12,7 +12,7 @@ from typing import Any
 import numpy as np
 
 from tactcli import paper
-from tactcli.errors import FormatError, OutputExistsError, UsageError
+from tactcli.errors import FormatError, UsageError
 from tactcli.evidence import draws
 from tactcli.evidence.bank import build_bank, check_compatible, fixation_class
 from tactcli.explore.control import DEFAULT_PREDICTION, Prediction, Strategy
@@ -23,7 +23,7 @@ from tactcli.explore.sources import LiveSource, ReplaySource, TapSource
 from tactcli.explore.trace import LOST_REASONS, FollowParams, Trace
 from tactcli.formats import dataset, exploration
 from tactcli.formats import model as model_file
-from tactcli.formats.common import atomic_h5, check_output, provenance_attrs
+from tactcli.formats.common import check_output, provenance_attrs
 from tactcli.perception.model import HistogramModel
 from tactcli.robot.hardware import HardwareOptions
 from tactcli.sensor import profiles
@@ -50,15 +50,8 @@ class ExploreConfig:
     max_decisions: int | None = None  # default: 3 perimeters' worth of steps
     contours: int = 1
     seed: int = 0
-    # sweep
-    sweep: bool = False
-    alphas: tuple[float, ...] = paper.ALPHAS
-    thresholds: tuple[float, ...] = paper.THRESHOLDS
     forward: ForwardModel = ForwardModel.fixed  # eq. 12 or beyond it (docs/forward.md)
     adaptive: AdaptiveParams = field(default_factory=AdaptiveParams)
-    chunk_cells: int = 4  # sweep cells per executor task (recorded in the results)
-    resume: bool = False  # sweep: continue from OUT.partial
-    executor: str = "local"  # local | processes[:N] | dask[:ADDRESS]
     force: bool = False
     hardware: HardwareOptions | None = None  # for --live rcx | grbl
     #: --live sim: a profile name or file; None = the simulator the model was trained on
@@ -81,8 +74,6 @@ class ExploreConfig:
             }
         d["strategy"] = self.strategy.value
         d["prediction"] = self.prediction.value
-        d["alphas"] = list(self.alphas)
-        d["thresholds"] = list(self.thresholds)
         return d
 
 
@@ -95,28 +86,19 @@ class ExploreResult:
 
 
 def validate(cfg: ExploreConfig) -> None:
+    """What every mode's options must satisfy, checked before any work."""
     if (cfg.replay is None) == (cfg.live is None):
         raise UsageError("give either --replay TEST.h5 or --live sim")
-    if cfg.sweep and cfg.live is not None:
-        raise UsageError("--sweep replays a test set; give --replay TEST.h5 instead of --live")
     if cfg.sim_profile is not None:
         if cfg.live != "sim":
             raise UsageError("--sim-profile chooses the simulated finger of --live sim; drop it")
         profiles.load(cfg.sim_profile)  # a name or a readable profile file, before any work
-    for name, values in (("--alpha", (cfg.alpha,)), ("--alphas", cfg.alphas)):
-        if any(not 0.0 <= a <= 1.0 for a in values):
-            raise UsageError(f"{name} must be in [0, 1]")
-    for name, values in (("--threshold", (cfg.threshold,)), ("--thresholds", cfg.thresholds)):
-        if any(not 0.0 <= t < 1.0 for t in values):
-            raise UsageError(f"{name} must be in [0, 1)")
-    if cfg.sweep and (not cfg.alphas or not cfg.thresholds):
-        raise UsageError("--sweep needs at least one alpha and one threshold")
+    check_unit_range("--alpha", (cfg.alpha,), closed=True)
+    check_unit_range("--threshold", (cfg.threshold,), closed=False)
     if cfg.d_mm <= 0:
         raise UsageError("--step must be positive (mm); the paper uses 2 mm")
     if cfg.contours < 1:
         raise UsageError("--contours must be at least 1")
-    if cfg.chunk_cells < 1:
-        raise UsageError("--chunk-cells must be at least 1")
     if cfg.forward not in set(ForwardModel):
         choices = ", ".join(ForwardModel)
         raise UsageError(f"--forward {cfg.forward!r}: choose one of {choices}")
@@ -126,8 +108,12 @@ def validate(cfg: ExploreConfig) -> None:
         )
     if cfg.max_taps < 1:
         raise UsageError("--max-taps must be at least 1")
-    if cfg.resume and not cfg.sweep:
-        raise UsageError("--resume continues an interrupted --sweep; add --sweep or drop it")
+
+
+def check_unit_range(name: str, values: tuple[float, ...], closed: bool) -> None:
+    """Weights in [0, 1] (`closed`) or thresholds in [0, 1): one line naming the option."""
+    if any(not (0.0 <= v <= 1.0 if closed else 0.0 <= v < 1.0) for v in values):
+        raise UsageError(f"{name} must be in [0, 1{']' if closed else ')'}")
 
 
 def random_starts(
@@ -285,17 +271,8 @@ def trace_runs(
     return tr, m, groups, rig_json
 
 
-def run(
-    cfg: ExploreConfig,
-    progress: Callable[[int, int], None] | None = None,
-    on_decision: Callable[[int, Trace], None] | None = None,
-) -> ExploreResult:
-    validate(cfg)
-    out = _check_sweep_output(cfg) if cfg.sweep else check_output(cfg.out, cfg.force)
-    t0 = time.perf_counter()
-    outline = load_shape(cfg.shape)
-    model = model_file.load(cfg.model)
-    pos_range = (float(model.class_position_mm.min()), float(model.class_position_mm.max()))
+def run_attrs(cfg: ExploreConfig, outline: Outline) -> dict[str, Any]:
+    """The provenance and outline every exploration file records."""
     inputs: dict[str, str | Path] = {"model": cfg.model}
     if cfg.replay:
         inputs["test"] = cfg.replay
@@ -308,21 +285,19 @@ def run(
             "outline_json": outline.boundary(360).round(4).tolist(),
         }
     )
-    if cfg.sweep:
-        summary, tables = _sweep(cfg, model, outline, pos_range, progress)
-        exploration.write(
-            out,
-            {
-                **attrs,
-                "kind": "sweep",
-                "chunk_cells": cfg.chunk_cells,
-                "executor": cfg.executor,
-                "sweep_seconds": summary["seconds"],
-            },
-            tables,
-        )
-        partial_path(out).unlink(missing_ok=True)
-        return ExploreResult(out, time.perf_counter() - t0, summary)
+    return attrs
+
+
+def run(
+    cfg: ExploreConfig, on_decision: Callable[[int, Trace], None] | None = None
+) -> ExploreResult:
+    """Follow `cfg.contours` contours, replayed or live, into a runs file."""
+    validate(cfg)
+    out = check_output(cfg.out, cfg.force)
+    t0 = time.perf_counter()
+    outline = load_shape(cfg.shape)
+    model = model_file.load(cfg.model)
+    attrs = run_attrs(cfg, outline)
     tr, m, groups, rig_json = trace_runs(cfg, model, outline, on_decision)
     attrs["lost_reasons"] = [LOST_REASONS[int(c)] for c in tr.lost]
     attrs["kind"] = "runs"
@@ -341,193 +316,6 @@ def run(
             "runs/edge_points": "mm",
         },
     )
-    summary = {k: float(np.nanmean(getattr(m, k))) for k in exploration.METRICS}
+    summary: dict[str, Any] = {k: float(np.nanmean(getattr(m, k))) for k in exploration.METRICS}
     summary["lost"] = [LOST_REASONS[int(c)] for c in tr.lost]
     return ExploreResult(out, time.perf_counter() - t0, summary, tr)
-
-
-SWEEP_MEANS = ("angle_error_deg", "position_error_mm", "taps_per_decision")
-CHECKPOINT_CHUNKS = 32  # sweep chunks between checkpoints
-
-
-def partial_path(out: Path) -> Path:
-    return out.with_name(out.name + ".partial")
-
-
-def _check_sweep_output(cfg: ExploreConfig) -> Path:
-    """The sweep's output and its checkpoint: refuse to lose either before any work."""
-    part = partial_path(Path(cfg.out))
-    if cfg.resume:
-        if not part.exists():
-            if Path(cfg.out).exists():
-                raise UsageError(f"{cfg.out} is already complete; nothing to resume")
-            raise UsageError(f"no interrupted sweep to resume ({part} not found); drop --resume")
-        return check_output(cfg.out, True)
-    out = check_output(cfg.out, cfg.force)
-    if part.exists() and not cfg.force:
-        raise OutputExistsError(
-            f"{part} holds an interrupted sweep; pass --resume to continue it or --force to restart"
-        )
-    return out
-
-
-def _sweep_identity(cfg: ExploreConfig) -> str:
-    """What must match for --resume: everything that changes a cell's numbers."""
-    opts = cfg.options()
-    for k in ("out", "force", "executor"):
-        opts.pop(k, None)
-    return json.dumps(opts, sort_keys=True, default=str)
-
-
-def _load_checkpoint(part: Path, identity: str) -> dict[int, dict[str, np.ndarray]]:
-    import h5py
-
-    with h5py.File(part, "r") as f:
-        stored = str(f.attrs.get("identity", ""))
-        if stored != identity:
-            a, b = json.loads(stored or "{}"), json.loads(identity)
-            diff = sorted(k for k in set(a) | set(b) if a.get(k) != b.get(k))
-            raise UsageError(
-                f"cannot resume {part}: option {', '.join(diff) or '?'} differs; rerun with "
-                "the original options or use --force to restart"
-            )
-        return {
-            int(name.split("_")[1]): {k: np.asarray(v[()]) for k, v in g.items()}
-            for name, g in f.items()
-        }
-
-
-def _save_checkpoint(part: Path, identity: str, done: dict[int, dict[str, np.ndarray]]) -> None:
-    """Every finished chunk's tables, rewritten atomically (they are small)."""
-    with atomic_h5(part) as f:
-        f.attrs["identity"] = identity
-        for i, res in done.items():
-            g = f.create_group(f"chunk_{i}")
-            for k, v in res.items():
-                g.create_dataset(k, data=v)
-
-
-def _steps(step: Callable[[int], None], batch: list[int]) -> Callable[[int], None]:
-    """Progress for a batch: its j-th chunk is chunk batch[j] of the sweep."""
-    return lambda j: step(batch[j])
-
-
-@dataclass(frozen=True)
-class SweepTask:
-    """One executor task: the contours of a few sweep cells (`cell_of` says whose)."""
-
-    params: FollowParams
-    start: np.ndarray
-    ids: np.ndarray
-    cell_of: np.ndarray
-    n_cells: int
-
-
-def _sweep_chunk(src: TapSource, task: SweepTask) -> dict[str, np.ndarray]:
-    """Follow every contour of a task; per-cell means (module level, so it pickles).
-    Draws depend only on the contour ids, never on the chunk."""
-    cell_of, n_cells = task.cell_of, task.n_cells
-    m = contour_metrics(follow(src, task.start, task.params, ids=task.ids))
-    out = {}
-    for k in SWEEP_MEANS:
-        v = getattr(m, k)
-        out[k] = np.array([np.nanmean(v[cell_of == c]) for c in range(n_cells)])
-        n = np.array([(cell_of == c).sum() for c in range(n_cells)])
-        sd = np.array(
-            [np.nanstd(v[cell_of == c], ddof=1) if n[c] > 1 else 0.0 for c in range(n_cells)]
-        )
-        out[f"{k}_se"] = sd / np.sqrt(np.maximum(n, 1))
-    out["closed_fraction"] = np.array([m.closed[cell_of == c].mean() for c in range(n_cells)])
-    return out
-
-
-def _sweep(
-    cfg: ExploreConfig,
-    model: HistogramModel,
-    outline: Outline,
-    pos_range: tuple[float, float],
-    progress: Callable[[int, int], None] | None,
-) -> tuple[dict[str, Any], dict[str, dict[str, np.ndarray]]]:
-    """The tables behind Figs. 12-14: passive and active (alpha = 0) over thresholds, and
-    both strategies over alphas x thresholds, each cell over the same random starts.
-
-    Cells run in chunks of `cfg.chunk_cells` on the executor; the replay source (the test
-    set's evidence) is sent to each worker once.
-    """
-    from tactcli.scale.executor import parse as executor_from
-
-    th = np.asarray(cfg.thresholds, dtype=np.float64)
-    al = np.asarray(cfg.alphas, dtype=np.float64)
-    plan = [
-        ("passive", Strategy.none, False, np.zeros(1)),
-        ("active", Strategy.none, True, np.zeros(1)),
-        ("weighted-prior", Strategy.weighted_prior, True, al),
-        ("weighted-posterior", Strategy.weighted_posterior, True, al),
-    ]
-    n = cfg.contours
-    start = random_starts(outline, n, cfg.seed, pos_range)
-    src = _source(cfg, model, outline)
-    chunks, where = [], []
-    for name, strategy, active, alphas in plan:
-        cells = [(i, j) for i in range(len(alphas)) for j in range(len(th))]
-        for b in range(0, len(cells), cfg.chunk_cells):
-            part = cells[b : b + cfg.chunk_cells]
-            cell_of = np.repeat(np.arange(len(part)), n)
-            a_arr = np.array([alphas[i] for i, _ in part])[cell_of]
-            t_arr = np.array([th[j] for _, j in part])[cell_of]
-            ids = np.array([(i * len(th) + j) * n for i, j in part])[cell_of] + np.tile(
-                np.arange(n), len(part)
-            )
-            params = _params(cfg, model, outline, strategy, a_arr, t_arr, active, record=False)
-            chunks.append(
-                SweepTask(params, np.tile(start, (len(part), 1)), ids, cell_of, len(part))
-            )
-            where.append((name, part))
-    total = sum(len(c.ids) for c in chunks)
-    done = [0]
-
-    def step(i: int) -> None:
-        done[0] += len(chunks[i].ids)
-        if progress:
-            progress(done[0], total)
-
-    t0 = time.perf_counter()
-    checkpoint = partial_path(Path(cfg.out))
-    identity = _sweep_identity(cfg)
-    done_chunks = _load_checkpoint(checkpoint, identity) if cfg.resume else {}
-    resumed = len(done_chunks)
-    for i in done_chunks:
-        step(i)
-    todo = [i for i in range(len(chunks)) if i not in done_chunks]
-    with executor_from(cfg.executor) as ex:
-        # Batches of chunks, each checkpointed to OUT.partial: an interrupted sweep
-        # continues with --resume from the last finished batch.
-        for b in range(0, len(todo), CHECKPOINT_CHUNKS):
-            batch = todo[b : b + CHECKPOINT_CHUNKS]
-            got = ex.map(_sweep_chunk, src, [chunks[i] for i in batch], _steps(step, batch))
-            done_chunks.update(zip(batch, got, strict=True))
-            if b + CHECKPOINT_CHUNKS < len(todo):
-                _save_checkpoint(checkpoint, identity, done_chunks)
-    results = [done_chunks[i] for i in range(len(chunks))]
-    groups: dict[str, dict[str, np.ndarray]] = {}
-    for name, _, _, alphas in plan:
-        shape = (len(alphas), len(th))
-        keys = [*SWEEP_MEANS, *(f"{k}_se" for k in SWEEP_MEANS), "closed_fraction"]
-        groups[f"sweep/{name}"] = {
-            "alphas": alphas,
-            "thresholds": th,
-            **{k: np.zeros(shape) for k in keys},
-        }
-    for (name, part), res in zip(where, results, strict=True):
-        g = groups[f"sweep/{name}"]
-        for c, (i, j) in enumerate(part):
-            for k, v in res.items():
-                g[k][i, j] = v[c]
-    summary = {
-        "seconds": time.perf_counter() - t0,
-        "chunks": len(chunks),
-        "chunk_cells": cfg.chunk_cells,
-        "executor": cfg.executor,
-        "chunks_resumed": resumed,
-    }
-    return summary, groups
