@@ -49,6 +49,32 @@ def test_processes_and_dask_equal_local(small_data: dict[str, Path], tmp_path: P
     _same(local, _evaluate(small_data, tmp_path, "dask", "dask"))
 
 
+def _sweep_tables(data: dict[str, Path], out: Path, executor: str) -> dict:
+    """A small sweep's tables on the executor given."""
+    explore(
+        SweepConfig(
+            model=data["model"],
+            out=out,
+            replay=data["test"],
+            contours=3,
+            alphas=(0.0, 0.5),
+            thresholds=(0.2, 0.9),
+            delta_deg=30,
+            max_decisions=15,
+            chunk_cells=1,
+            executor=executor,
+        )
+    )
+    return exploration.read(out)[1]
+
+
+def _same_tables(a: dict, b: dict) -> None:
+    assert set(a) == set(b) and a
+    for group in a:
+        for k in a[group]:
+            np.testing.assert_array_equal(a[group][k], b[group][k], err_msg=f"{group}/{k}")
+
+
 def test_dask_at_an_address_and_the_sweep(small_data: dict[str, Path], tmp_path: Path) -> None:
     from distributed import LocalCluster
 
@@ -58,27 +84,9 @@ def test_dask_at_an_address_and_the_sweep(small_data: dict[str, Path], tmp_path:
         address = cluster.scheduler_address
         assert address.startswith("tcp://127.0.0.1:")
 
-        def sweep(name: str, executor: str) -> dict:
-            explore(
-                SweepConfig(
-                    model=small_data["model"],
-                    out=tmp_path / name,
-                    replay=small_data["test"],
-                    contours=3,
-                    alphas=(0.0, 0.5),
-                    thresholds=(0.2, 0.9),
-                    delta_deg=30,
-                    max_decisions=15,
-                    chunk_cells=1,
-                    executor=executor,
-                )
-            )
-            return exploration.read(tmp_path / name)[1]
-
-        a, b = sweep("local.h5", "local"), sweep("dask.h5", f"dask:{address}")
-        for group in a:
-            for k, v in a[group].items():
-                np.testing.assert_array_equal(v, b[group][k])
+        a = _sweep_tables(small_data, tmp_path / "local.h5", "local")
+        b = _sweep_tables(small_data, tmp_path / "dask.h5", f"dask:{address}")
+        _same_tables(a, b)
 
 
 def test_a_killed_worker_does_not_change_the_result(
@@ -147,28 +155,8 @@ def test_sweep_and_benchmark_on_two_processes_equal_local(
     """The paper pipeline runs both on processes:2; each table must equal a local run's."""
     from tactcli.explore import benchmark
 
-    def sweep(name: str, executor: str) -> dict:
-        explore(
-            SweepConfig(
-                model=small_data["model"],
-                out=tmp_path / name,
-                replay=small_data["test"],
-                contours=3,
-                alphas=(0.0, 0.5),
-                thresholds=(0.2, 0.9),
-                delta_deg=30,
-                max_decisions=15,
-                chunk_cells=1,
-                executor=executor,
-            )
-        )
-        return exploration.read(tmp_path / name)[1]
-
-    a, b = sweep("local.h5", "local"), sweep("proc.h5", "processes:2")
-    assert set(a) == set(b) and a
-    for group in a:
-        for k in a[group]:
-            np.testing.assert_array_equal(a[group][k], b[group][k], err_msg=f"{group}/{k}")
+    a = _sweep_tables(small_data, tmp_path / "local.h5", "local")
+    _same_tables(a, _sweep_tables(small_data, tmp_path / "proc.h5", "processes:2"))
 
     def bench(name: str, executor: str) -> list[dict]:
         cfg = benchmark.BenchmarkConfig(
