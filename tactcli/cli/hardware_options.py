@@ -13,7 +13,7 @@ import inspect
 from collections.abc import Callable
 from dataclasses import dataclass, fields
 from pathlib import Path
-from typing import Annotated, Any, TypeVar
+from typing import Annotated, Any, TypeVar, get_type_hints
 
 import typer
 
@@ -87,18 +87,13 @@ class RigArgs(CanArgs):
 
 def _adding(cls: type[CanArgs], name: str) -> Callable[[F], F]:
     """A decorator that adds `cls`'s fields as options and passes them as one `name`."""
-    hints = inspect.get_annotations(cls, eval_str=True)
-    own: list[inspect.Parameter] = []
-    for k in (f.name for f in fields(cls)):
-        default = next(f.default for f in fields(cls) if f.name == k)
-        own.append(
-            inspect.Parameter(
-                k,
-                inspect.Parameter.KEYWORD_ONLY,
-                default=default,
-                annotation=hints.get(k) or _base_hint(cls, k),
-            )
+    hints = get_type_hints(cls, include_extras=True)  # the Annotated options, bases included
+    own = [
+        inspect.Parameter(
+            f.name, inspect.Parameter.KEYWORD_ONLY, default=f.default, annotation=hints[f.name]
         )
+        for f in fields(cls)
+    ]
 
     def decorate(fn: F) -> F:
         sig = inspect.signature(fn, eval_str=True)
@@ -113,14 +108,6 @@ def _adding(cls: type[CanArgs], name: str) -> Callable[[F], F]:
         return wrapper  # type: ignore[return-value]
 
     return decorate
-
-
-def _base_hint(cls: type, name: str) -> Any:
-    for base in cls.__mro__[1:]:
-        hints = inspect.get_annotations(base, eval_str=True)
-        if name in hints:
-            return hints[name]
-    raise KeyError(name)
 
 
 rig_options = _adding(RigArgs, "rig")

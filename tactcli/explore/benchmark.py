@@ -32,7 +32,6 @@ from tactcli.shapes.outline import Outline, Polygon
 
 CORNER_TURN_DEG = 45.0  # a polygon vertex turning at least this much is a corner
 ON_EDGE_MM = 3.0  # a decision this close to the outline is still on the edge
-STEP_MM = paper.STEP_MM  # the benchmark's exploratory step (eq. 10's d)
 
 
 @dataclass(frozen=True)
@@ -118,7 +117,7 @@ def step_turns(outline: Outline, d_mm: float, spacing_mm: float = 0.05) -> np.nd
 
 def turn_stats(outline: Outline, delta_deg: float) -> dict[str, float]:
     """The shape's turn per benchmark step, and how far the fixed shift Delta is from it."""
-    turn = step_turns(outline, STEP_MM)
+    turn = step_turns(outline, paper.STEP_MM)  # the benchmark steps as the paper does
     return {
         "turn_mean_deg": float(np.mean(turn)),
         "turn_sd_deg": float(np.std(turn)),

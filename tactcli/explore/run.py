@@ -63,7 +63,7 @@ class ExploreConfig:
         d = {
             k: (str(v) if isinstance(v, Path) else v)
             for k, v in self.__dict__.items()
-            if k not in ("hardware", "adaptive", "resume")
+            if k not in ("hardware", "adaptive")
         }
         if self.forward == ForwardModel.adaptive:
             d["adaptive"] = asdict(self.adaptive)
@@ -114,6 +114,11 @@ def check_unit_range(name: str, values: tuple[float, ...], closed: bool) -> None
     """Weights in [0, 1] (`closed`) or thresholds in [0, 1): one line naming the option."""
     if any(not (0.0 <= v <= 1.0 if closed else 0.0 <= v < 1.0) for v in values):
         raise UsageError(f"{name} must be in [0, 1{']' if closed else ')'}")
+
+
+def recorded_range(model: HistogramModel) -> tuple[float, float]:
+    """The recorded position range (mm): replayed contours start anywhere across it."""
+    return float(model.class_position_mm.min()), float(model.class_position_mm.max())
 
 
 def random_starts(
@@ -233,12 +238,11 @@ def trace_runs(
 ) -> tuple[Trace, ContourMetrics, dict[str, dict[str, np.ndarray]], str | None]:
     """Follow `cfg.contours` contours, replayed or live: the trace, its metrics, the
     arrays a runs file holds (metrics, runs, taps) and, live, the rig's description."""
-    pos_range = (float(model.class_position_mm.min()), float(model.class_position_mm.max()))
     src = _source(cfg, model, outline)
     n = cfg.contours
     # Replay starts anywhere across the recorded range, as the paper's off-line Monte
     # Carlo; a live rig starts with the fingertip on the edge, as its real-time runs.
-    start = random_starts(outline, n, cfg.seed, pos_range if cfg.replay else (0.0, 0.0))
+    start = random_starts(outline, n, cfg.seed, recorded_range(model) if cfg.replay else (0.0, 0.0))
     params = _params(
         cfg,
         model,

@@ -69,15 +69,12 @@ class ReplaySource(TapSource):
 
     def __init__(self, outline: Outline, bank: EvidenceBank, key: int) -> None:
         super().__init__(outline, bank.class_angle_deg, bank.class_position_mm)
-        ll = bank.log_lik
         # Only the ratios and the tap index are kept: the source travels to sweep workers.
         # float32 halves what each tap reads (and ships); 1e-7 relative is far below the
-        # histogram model's own uncertainty. Rows are position-major (class (a, p) at
-        # p * n_angles + a), the layout the compiled loop runs along; `evidence` turns
-        # its few rows back to the model's order.
-        rows = np.exp(ll - ll.max(axis=1, keepdims=True)).astype(np.float32)
-        rows = rows.reshape(-1, self.n_angles, self.n_positions).transpose(0, 2, 1)
-        self.ratios = np.ascontiguousarray(rows).reshape(len(ll), -1)
+        # histogram model's own uncertainty. Rows are the bank's, position-major (class
+        # (a, p) at p * n_angles + a), the layout the compiled loop runs along; `evidence`
+        # turns its few rows back to the model's order.
+        self.ratios = bank.ratios.astype(np.float32)
         self.order, self.starts, self.counts = bank.order, bank.starts, bank.counts
         self.key = key
 

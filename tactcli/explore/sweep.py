@@ -29,6 +29,7 @@ from tactcli.explore.run import (
     _source,
     check_unit_range,
     random_starts,
+    recorded_range,
     run_attrs,
     validate,
 )
@@ -80,9 +81,8 @@ def run(cfg: SweepConfig, progress: Callable[[int, int], None] | None = None) ->
     t0 = time.perf_counter()
     outline = load_shape(cfg.shape)
     model = model_file.load(cfg.model)
-    pos_range = (float(model.class_position_mm.min()), float(model.class_position_mm.max()))
     attrs = run_attrs(cfg, outline)
-    summary, tables = _sweep(cfg, model, outline, pos_range, progress)
+    summary, tables = _sweep(cfg, model, outline, progress)
     exploration.write(
         out,
         {
@@ -196,7 +196,6 @@ def _sweep(
     cfg: SweepConfig,
     model: HistogramModel,
     outline: Outline,
-    pos_range: tuple[float, float],
     progress: Callable[[int, int], None] | None,
 ) -> tuple[dict[str, Any], dict[str, dict[str, np.ndarray]]]:
     """The tables behind Figs. 12-14: passive and active (alpha = 0) over thresholds, and
@@ -216,7 +215,7 @@ def _sweep(
         ("weighted-posterior", Strategy.weighted_posterior, True, al),
     ]
     n = cfg.contours
-    start = random_starts(outline, n, cfg.seed, pos_range)
+    start = random_starts(outline, n, cfg.seed, recorded_range(model))
     src = _source(cfg, model, outline)
     chunks, where = [], []
     for name, strategy, active, alphas in plan:

@@ -10,6 +10,8 @@ from __future__ import annotations
 import numba as nb
 import numpy as np
 
+from tactcli.perception.kernel import angle_distance
+
 
 @nb.njit(cache=True)
 def nearest_class(
@@ -27,7 +29,7 @@ def nearest_class(
         return int(a * n_p + p)
     a, best = 0, np.inf
     for i in range(n_a):
-        d = abs((angle - class_angle[i] + 180.0) % 360.0 - 180.0)
+        d = angle_distance(angle, class_angle[i])
         if d < best:
             a, best = i, d
     p, best = 0, np.inf

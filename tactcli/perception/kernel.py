@@ -4,7 +4,8 @@ Eqs. 3-6 in one fused pass over the classes, on probabilities (likelihood ratios
 exp(L - max L) from the evidence bank) rather than logs, for any float type: the sweep
 runs it in float32 with flush-to-zero (explore/fpu.py), evaluate in float64. The
 numpy functions of bayes.py and decision.py are the documented reference it is tested
-against (tests/test_kernel.py).
+against (tests/test_perception.py through evaluate, tests/test_compiled.py through the
+sweep's loop).
 """
 
 from __future__ import annotations

@@ -112,7 +112,7 @@ DEFAULT_PROFILE = "calibrated"
 
 
 def make_simulator(cfg: SimConfig | None = None) -> TapSimulator:
-    """The simulator `cfg.model` names; None is the default profile ."""
+    """The simulator `cfg.model` names; None is the default profile."""
     if cfg is None:
         cfg = PROFILES[DEFAULT_PROFILE]
     if cfg.model == "ideal":

@@ -186,6 +186,7 @@ class TapSimulator:
         self.footprint = world[keep, :2] - centre[:2]
         self.height = h[keep]
         self.area = area[keep]
+        self._height_order = np.argsort(self.height)  # force_depth's breakpoints, per tap
         self.weights = self._taxel_weights(world[keep], rot)  # (G, K)
         # The force of a flat full-contact press to the nominal depth: the force target.
         flat_load = np.maximum(c.press_depth_mm - self.height, 0.0) * self.area
@@ -287,7 +288,7 @@ class TapSimulator:
         the crossing is found exactly on the sorted heights."""
         c = self.cfg
         out = np.full(len(load), c.max_depth_mm)
-        order = np.argsort(self.height)
+        order = self._height_order
         h = self.height[order]
         w = np.where(inside[:, order], load[:, order] * self.area[order], 0.0)  # (n, G)
         cw = np.cumsum(w, axis=1)

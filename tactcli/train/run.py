@@ -8,12 +8,12 @@ from pathlib import Path
 
 import numpy as np
 
-from tactcli.angles import wrap_deg
 from tactcli.errors import FormatError, UsageError
 from tactcli.evidence.bank import check_compatible
 from tactcli.formats import dataset
 from tactcli.formats import model as model_file
 from tactcli.formats.common import check_output, provenance_attrs
+from tactcli.perception.decision import circular_error_deg
 from tactcli.perception.likelihood import Evidence
 from tactcli.perception.model import (
     DEFAULT_BINS,
@@ -68,11 +68,14 @@ def single_tap_scores(model: HistogramModel, ds: dataset.Dataset) -> tuple[float
         pred = ll.argmax(axis=1)
         truth = ds.class_index[s : s + 2048]
         correct += int(np.sum(pred == truth))
-        da = (
-            model.class_angle_deg[pred // model.n_positions]
-            - ds.class_angle_deg[truth // ds.n_positions]
+        err += float(
+            np.sum(
+                circular_error_deg(
+                    model.class_angle_deg[pred // model.n_positions],
+                    ds.class_angle_deg[truth // ds.n_positions],
+                )
+            )
         )
-        err += float(np.sum(np.abs(wrap_deg(da))))
     return correct / len(ds.taps), err / len(ds.taps)
 
 
