@@ -9,7 +9,10 @@ and paths, so they are left out). Run it on the commit before a refactor and aft
     .venv/bin/python benchmarks/results_digest.py --tree /tmp/before --out before.json
     .venv/bin/python benchmarks/results_digest.py --out after.json --compare before.json
 
-It prints one line per output and exits 1 when any differs from --compare.
+It prints one line per output and exits 1 when any differs from --compare. Where a
+change is meant to move results (a fidelity change, or an operation order), keep both
+runs' files (--keep DIR) and give the earlier one as --against: each differing dataset
+then prints how many of its entries moved and by how much.
 """
 
 from __future__ import annotations
@@ -178,8 +181,7 @@ COMMANDS: list[tuple[str, list[str]]] = [
     (
         "benchmark",
         [
-            "explore",
-            "--benchmark",
+            "benchmark",
             *M,
             "--shapes",
             "circle-2cm,square",
@@ -215,11 +217,26 @@ def digest_h5(path: Path) -> dict[str, str]:
     return out
 
 
+def moved(path_a: Path, path_b: Path, name: str) -> str:
+    """How far dataset `name` moved between two runs' files: entries changed, largest |change|."""
+    with h5py.File(path_a, "r") as fa, h5py.File(path_b, "r") as fb:
+        if name not in fa or name not in fb:
+            return f"{name}: in one run only"
+        a, b = np.asarray(fa[name][()]), np.asarray(fb[name][()])
+    if a.shape != b.shape:
+        return f"{name}: shape {a.shape} -> {b.shape}"
+    ne = ~((a == b) | (np.isnan(a) & np.isnan(b))) if a.dtype.kind == "f" else a != b
+    big = float(np.nanmax(np.abs(a.astype(float) - b.astype(float)))) if ne.any() else 0.0
+    return f"{name}: {int(ne.sum())} of {a.size} entries moved, largest by {big:.3g}"
+
+
 def run(tree: Path, work: Path) -> dict[str, dict[str, str]]:
     env = dict(os.environ, PYTHONPATH=str(tree))
     result: dict[str, dict[str, str]] = {}
     for name, argv in COMMANDS:
         t0 = time.perf_counter()
+        if argv[0] == "benchmark" and not (tree / "tactcli/cli/benchmark.py").exists():
+            argv = ["explore", "--benchmark", *argv[1:]]  # before it was its own command
         proc = subprocess.run(
             [sys.executable, "-m", "tactcli", *argv],
             cwd=work,
@@ -240,9 +257,15 @@ def main() -> None:
     ap.add_argument("--tree", type=Path, default=ROOT, help="source tree to run (default: this)")
     ap.add_argument("--out", type=Path, required=True, help="digest to write (JSON)")
     ap.add_argument("--compare", type=Path, help="an earlier digest to compare with")
+    ap.add_argument("--keep", type=Path, help="keep the runs' files in this folder")
+    ap.add_argument("--against", type=Path, help="an earlier run's --keep folder, to size changes")
     args = ap.parse_args()
-    with tempfile.TemporaryDirectory() as tmp:
-        result = run(args.tree.resolve(), Path(tmp))
+    if args.keep is not None:
+        args.keep.mkdir(parents=True, exist_ok=True)
+        result = run(args.tree.resolve(), args.keep.resolve())
+    else:
+        with tempfile.TemporaryDirectory() as tmp:
+            result = run(args.tree.resolve(), Path(tmp))
     args.out.write_text(json.dumps(result, indent=1, sort_keys=True) + "\n")
     if args.compare is None:
         return
@@ -253,6 +276,11 @@ def main() -> None:
         diff = sorted(k for k in set(a) | set(b) if a.get(k) != b.get(k))
         print(f"{name:16s} {'identical' if not diff else 'DIFFERS: ' + ', '.join(diff)}")
         bad += bool(diff)
+        if diff and args.against is not None and args.keep is not None:
+            argv = dict(COMMANDS)[name]
+            out = argv[argv.index("--out") + 1]
+            for k in diff:
+                print("    " + moved(args.against / out, args.keep / out, k))
     sys.exit(1 if bad else 0)
 
 

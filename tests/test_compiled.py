@@ -104,8 +104,10 @@ def test_draws_equal_the_counter_hash_written_out_one_by_one_and_batched() -> No
 
 def test_outline_arrays_know_circles_and_polygons_only() -> None:
     assert compiled.outline_arrays(load_shape("circle"))[0] == compiled.CIRCLE  # type: ignore[index]
-    kind, shape, verts = compiled.outline_arrays(load_shape("square"))  # type: ignore[misc]
-    assert kind == compiled.POLYGON and len(shape) == 3 * len(verts)
+    sq = compiled.outline_arrays(load_shape("square"))
+    assert sq is not None and sq.kind == compiled.POLYGON and len(sq.shape) == 3 * len(sq.verts)
+    assert sq.perimeter == load_shape("square").perimeter_mm
+    assert compiled.outline_arrays(load_shape("circle")).verts.shape == (0, 2)  # type: ignore[union-attr]
 
 
 def test_decisions_from_the_prior_alone_keep_turning_by_the_shift() -> None:
@@ -151,7 +153,7 @@ def test_compiled_geometry_equals_the_outlines_own(name: str) -> None:
     outline = load_shape(name)
     arrays = compiled.outline_arrays(outline)
     assert arrays is not None
-    kind, shape, verts = arrays
+    kind, shape, verts, _ = arrays
     rng = np.random.default_rng(3)
     edge = outline.boundary(400)
     pts = edge + rng.normal(0.0, 3.0, edge.shape)

@@ -8,35 +8,39 @@ records the first crossing of every threshold on the way (common random numbers)
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numba as nb
 import numpy as np
 
 from tactcli.evidence import draws
-from tactcli.evidence.bank import EvidenceBank
+from tactcli.evidence.bank import BankArrays, EvidenceBank, bank_arrays
 from tactcli.perception import kernel
+
+
+class TrialsOut(NamedTuple):
+    """Each trial's outcome at every threshold (rows: trials; columns: thresholds)."""
+
+    angle_error: np.ndarray  # deg
+    position_error: np.ndarray  # mm
+    taps: np.ndarray  # int64, taps to the decision
+    capped: np.ndarray  # bool, decided by the tap cap, not the threshold
+    true_class: np.ndarray  # int64, (n,) the trial's first class
 
 
 @nb.njit(cache=True)
 def _trials(
-    ratios: np.ndarray,
-    order: np.ndarray,
-    starts: np.ndarray,
-    counts: np.ndarray,
+    bank: BankArrays,
     present: np.ndarray,
-    class_angle: np.ndarray,
-    class_pos: np.ndarray,
-    key: np.uint64,
     ids: np.ndarray,
     th: np.ndarray,
     active: bool,
     max_taps: int,
     fix: int,
-    out_a: np.ndarray,
-    out_p: np.ndarray,
-    out_t: np.ndarray,
-    capped: np.ndarray,
-    true0: np.ndarray,
+    out: TrialsOut,
 ) -> None:
+    ratios, order, starts, counts, class_angle, class_pos, key = bank
+    out_a, out_p, out_t, capped, true0 = out
     n_a, n_p = class_angle.shape[0], class_pos.shape[0]
     n_cls = n_a * n_p
     m = th.shape[0]
@@ -57,10 +61,8 @@ def _trials(
             c = angle * n_p + pos
             j = draws.index_one(key, ids[i], t, 1, counts[c])
             r = ratios[order[starts[c] + j]]
-            total = kernel.tap_update(post, r, inv, ab, pb, n_a)  # eqs. 3-6
-            if not total > 1e-300:  # every class underflowed: restart from this tap
-                post[:] = flat
-                total = kernel.tap_update(post, r, 1.0, ab, pb, n_a)
+            # eqs. 3-6; every class underflowed restarts from this tap
+            total = kernel.tap_update_or_restart(post, r, inv, ab, pb, n_a, flat, 1e-300)
             inv = 1.0 / total
             top = kernel.vmax(ab) * inv
             last = t == max_taps
@@ -97,24 +99,22 @@ def run_trials(
     out_t = np.zeros((n, m), dtype=np.int64)
     capped = np.zeros((n, m), dtype=bool)
     true0 = np.zeros(n, dtype=np.int64)
-    _trials(
+    arrays = bank_arrays(
         bank.ratios,
-        bank.order.astype(np.int64),
-        bank.starts.astype(np.int64),
-        bank.counts.astype(np.int64),
+        bank.order,
+        bank.starts,
+        bank.class_angle_deg,
+        bank.class_position_mm,
+        k,
+    )
+    _trials(
+        arrays,
         bank.present.astype(np.int64),
-        bank.class_angle_deg.astype(np.float64),
-        bank.class_position_mm.astype(np.float64),
-        np.uint64(k),
         np.asarray(trial_ids, dtype=np.int64),
         np.asarray(thresholds, dtype=np.float64),
         mode == "active",
         int(max_taps),
         int(fix_class),
-        out_a,
-        out_p,
-        out_t,
-        capped,
-        true0,
+        TrialsOut(out_a, out_p, out_t, capped, true0),
     )
     return true0, out_a, out_p, out_t, capped

@@ -8,12 +8,46 @@ from __future__ import annotations
 
 import functools
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
 from tactcli.errors import IncompatibleError, UsageError
 from tactcli.formats import dataset
 from tactcli.perception.model import HistogramModel
+
+
+class BankArrays(NamedTuple):
+    """A bank's tap table and class grid as the compiled loops take them (numba reads
+    named tuples as typed records)."""
+
+    ratios: np.ndarray  # (n_taps, n_classes) likelihood ratios, position-major
+    order: np.ndarray  # int64, tap indices sorted by true class
+    starts: np.ndarray  # int64, class c's taps are order[starts[c]:starts[c + 1]]
+    counts: np.ndarray  # int64, taps per class
+    class_angle: np.ndarray  # float64, deg
+    class_pos: np.ndarray  # float64, mm
+    key: np.uint64  # the draws' key (evidence.draws)
+
+
+def bank_arrays(
+    ratios: np.ndarray,
+    order: np.ndarray,
+    starts: np.ndarray,
+    class_angle_deg: np.ndarray,
+    class_position_mm: np.ndarray,
+    key: int,
+) -> BankArrays:
+    """The record of a tap table (float32 or float64 ratios, kept as given)."""
+    return BankArrays(
+        ratios,
+        order.astype(np.int64),
+        starts.astype(np.int64),
+        np.diff(starts).astype(np.int64),
+        class_angle_deg.astype(np.float64),
+        class_position_mm.astype(np.float64),
+        np.uint64(key),
+    )
 
 
 @dataclass(frozen=True)

@@ -10,10 +10,13 @@ two to the same decisions. Speeds are in docs/exploration.md.
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numba as nb
 import numpy as np
 
 from tactcli.evidence import draws
+from tactcli.evidence.bank import BankArrays, bank_arrays
 from tactcli.explore.control import PREDICTION_CODES, STRATEGY_CODES
 from tactcli.explore.fpu import FTZ_DAZ, get_csr, set_csr
 from tactcli.explore.sources import ReplaySource
@@ -103,52 +106,72 @@ def _roll(src: np.ndarray, shift: int, dst: np.ndarray) -> None:
         dst[(m + shift) % n] = src[m]
 
 
+class OutlineArrays(NamedTuple):
+    """An outline as `_geometry` reads it: a circle's (x, y, r), or a polygon's edge
+    angles, arc starts and lengths with its vertices."""
+
+    kind: int  # CIRCLE or POLYGON
+    shape: np.ndarray
+    verts: np.ndarray  # (n, 2); empty for a circle
+    perimeter: float  # mm
+
+
+class Policy(NamedTuple):
+    """The loop's settings: strategy and decision (eqs. 7, 11-14), active
+    repositioning (eqs. 8-9), the exploratory move (eq. 10) and when a contour ends."""
+
+    strategy: int  # STRATEGY_CODES
+    alpha: np.ndarray  # (n,) per contour
+    theta: np.ndarray  # (n,) per contour
+    active: bool
+    x_fix: float  # mm, the fixation position
+    reach: float  # mm, how far repositioning may move off the first tap
+    d_mm: float
+    shift: int  # eq. 12's shift, angle classes
+    prediction: int  # PREDICTION_CODES
+    max_taps: int
+    lost_mm: float  # negative: never lost
+    close_tol: float  # mm short of the perimeter that counts as closed
+    uniform: bool  # the class grid is uniform (classes.nearest_class)
+
+
+class TraceArrays(NamedTuple):
+    """The `Trace` arrays the loop fills in place."""
+
+    angle_dec: np.ndarray
+    position_dec: np.ndarray
+    angle_true: np.ndarray
+    position_true: np.ndarray
+    taps: np.ndarray
+    belief: np.ndarray
+    position: np.ndarray
+    n_decisions: np.ndarray
+    moves: np.ndarray
+    progress: np.ndarray
+    closed: np.ndarray
+    lost: np.ndarray
+
+
 @nb.njit(cache=True, fastmath=True)
 def follow_replay(
-    kind: int,
-    shape: np.ndarray,
-    verts: np.ndarray,
-    perimeter: float,
-    close_tol: float,
-    ratios: np.ndarray,
-    order: np.ndarray,
-    starts: np.ndarray,
-    counts: np.ndarray,
-    key: np.uint64,
-    class_angle: np.ndarray,
-    class_pos: np.ndarray,
-    uniform: bool,
-    strategy: int,
-    alpha: np.ndarray,
-    theta: np.ndarray,
-    active: bool,
-    x_fix: float,
-    reach: float,
-    d_mm: float,
-    shift: int,
-    prediction: int,
-    max_taps: int,
-    lost_mm: float,
+    outline: OutlineArrays,
+    bank: BankArrays,
+    policy: Policy,
     start: np.ndarray,
     ids: np.ndarray,
-    angle_dec: np.ndarray,
-    position_dec: np.ndarray,
-    angle_true: np.ndarray,
-    position_true: np.ndarray,
-    taps: np.ndarray,
-    belief_out: np.ndarray,
-    position_out: np.ndarray,
-    n_decisions: np.ndarray,
-    moves: np.ndarray,
-    progress: np.ndarray,
-    closed: np.ndarray,
-    lost: np.ndarray,
+    out: TraceArrays,
 ) -> None:
     """Follow each contour (row of `start`) and fill the Trace arrays in place.
 
-    `ratios` rows are position-major (`ReplaySource.ratios`, `_tap_update`). Beliefs
-    are float32 with flush-to-zero set (fpu.py) for the run.
+    `bank.ratios` rows are position-major (`ReplaySource.ratios`, `kernel.tap_update`).
+    Beliefs are float32 with flush-to-zero set (fpu.py) for the run.
     """
+    kind, shape, verts, perimeter = outline
+    ratios, order, starts, counts, class_angle, class_pos, key = bank
+    strategy, alpha, theta, active, x_fix, reach, d_mm, shift = policy[:8]
+    prediction, max_taps, lost_mm, close_tol, uniform = policy[8:]
+    angle_dec, position_dec, angle_true, position_true, taps, belief_out = out[:6]
+    position_out, n_decisions, moves, progress, closed, lost = out[6:]
     f32 = np.float32
     n_a, n_p = class_angle.shape[0], class_pos.shape[0]
     n_cls = n_a * n_p
@@ -203,10 +226,8 @@ def follow_replay(
                 t += 1
                 j = draws.index_one(key, ids[i], k * (max_taps + 1) + t, 1, counts[c0])
                 r = ratios[order[starts[c0] + j]]
-                total = kernel.tap_update(post, r, inv, ab, pb, n_a)
-                if not total > f32(1e-30):  # every class flushed to 0: restart from this tap
-                    post[:] = flat
-                    total = kernel.tap_update(post, r, f32(1.0), ab, pb, n_a)
+                # eqs. 3-6; every class flushed to 0 restarts from this tap
+                total = kernel.tap_update_or_restart(post, r, inv, ab, pb, n_a, flat, f32(1e-30))
                 inv = f32(1.0) / total
                 if mix:  # eq. 13: the belief tested is the mixture
                     best = f32(0.0)
@@ -303,17 +324,22 @@ def follow_replay(
     set_csr(csr)
 
 
-def outline_arrays(outline: Outline) -> tuple[int, np.ndarray, np.ndarray] | None:
+def outline_arrays(outline: Outline) -> OutlineArrays | None:
     """The outline as the kernel takes it, or None for an outline it does not know."""
+    perim = float(outline.perimeter_mm)
     if isinstance(outline, Circle):
-        return CIRCLE, np.array([*outline.centre, outline.radius_mm]), np.zeros((0, 2))
+        return OutlineArrays(
+            CIRCLE, np.array([*outline.centre, outline.radius_mm]), np.zeros((0, 2)), perim
+        )
     if isinstance(outline, Polygon):
         v = outline.vertices
         seg = np.roll(v, -1, axis=0) - v
         lengths = np.sqrt(np.maximum(np.sum(seg * seg, axis=1), 1e-300))
         cum = np.concatenate([[0.0], np.cumsum(lengths)[:-1]])
         angle = np.degrees(np.arctan2(seg[:, 1], seg[:, 0])) % 360.0
-        return POLYGON, np.concatenate([angle, cum, lengths]), np.ascontiguousarray(v)
+        return OutlineArrays(
+            POLYGON, np.concatenate([angle, cum, lengths]), np.ascontiguousarray(v), perim
+        )
     return None
 
 
@@ -322,42 +348,32 @@ def follow(
     start: np.ndarray,
     params: FollowParams,
     ids: np.ndarray,
-    arrays: tuple[int, np.ndarray, np.ndarray],
+    outline: OutlineArrays,
 ) -> Trace:
     """`engine.follow` for a replay source and the fixed forward model, compiled;
-    `arrays` is the outline as `outline_arrays` gives it."""
-    kind, shape, verts = arrays
+    `outline` is the source's outline as `outline_arrays` gives it."""
     n = len(start)
     tr = Trace.empty(start, params.max_decisions)
     cp = source.class_position_mm
-    reach = sensing_reach(cp)
-    follow_replay(
-        kind,
-        shape,
-        verts,
-        float(source.outline.perimeter_mm),
-        CLOSE_TOL_MM,
-        source.ratios,
-        source.order.astype(np.int64),
-        source.starts.astype(np.int64),
-        source.counts.astype(np.int64),
-        np.uint64(source.key),
-        source.class_angle_deg.astype(np.float64),
-        cp.astype(np.float64),
-        is_uniform(source.class_angle_deg, 360.0) and is_uniform(cp, None),
+    policy = Policy(
         STRATEGY_CODES[params.strategy.value],
         np.broadcast_to(np.asarray(params.alpha, dtype=np.float64), (n,)).copy(),
         np.broadcast_to(np.asarray(params.threshold, dtype=np.float64), (n,)).copy(),
         bool(params.active),
         float(cp[params.fixation_class]),
-        reach,
+        sensing_reach(cp),
         float(params.d_mm),
         int(params.shift_classes),
         PREDICTION_CODES[params.prediction.value],
         int(params.max_taps),
         -1.0 if params.lost_mm is None else float(params.lost_mm),
-        np.ascontiguousarray(start, dtype=np.float64),
-        np.asarray(ids, dtype=np.int64),
+        CLOSE_TOL_MM,
+        is_uniform(source.class_angle_deg, 360.0) and is_uniform(cp, None),
+    )
+    bank = bank_arrays(
+        source.ratios, source.order, source.starts, source.class_angle_deg, cp, source.key
+    )
+    out = TraceArrays(
         tr.angle_dec,
         tr.position_dec,
         tr.angle_true,
@@ -370,5 +386,13 @@ def follow(
         tr.progress_mm,
         tr.closed,
         tr.lost,
+    )
+    follow_replay(
+        outline,
+        bank,
+        policy,
+        np.ascontiguousarray(start, dtype=np.float64),
+        np.asarray(ids, dtype=np.int64),
+        out,
     )
     return tr

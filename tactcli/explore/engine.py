@@ -23,7 +23,7 @@ from tactcli.explore.control import Strategy
 from tactcli.explore.forward import ForwardModel
 from tactcli.explore.sources import ReplaySource, TapSource
 from tactcli.explore.trace import CLOSE_TOL_MM, LOST_FAR, LOST_NONE, LOST_STEPS, FollowParams, Trace
-from tactcli.perception import active, bayes, decision
+from tactcli.perception import active, bayes, decision, kernel
 
 
 def _decide(
@@ -75,6 +75,19 @@ class _Run:
         self.rate_var = np.full(n, params.adaptive.p0_deg2)
 
 
+def _update(run: _Run, prior: np.ndarray, lik: np.ndarray) -> np.ndarray:
+    """Eqs. 3-4 for each row through the perception kernel, which runs position-major
+    (class (a, p) at p * n_angles + a); the engine's beliefs are angle-major."""
+    m, a_n, p_n = len(prior), run.a_n, run.p_n
+
+    def position_major(x: np.ndarray) -> np.ndarray:
+        return np.ascontiguousarray(x.reshape(m, a_n, p_n).transpose(0, 2, 1)).reshape(m, -1)
+
+    post, r = position_major(prior), position_major(lik)
+    kernel.update_rows(post, r, run.flat, np.empty((m, a_n)), np.empty((m, p_n)), a_n)
+    return np.ascontiguousarray(post.reshape(m, p_n, a_n).transpose(0, 2, 1)).reshape(m, -1)
+
+
 class _Decision:
     """One round of decisions for the running contours `idx`: their beliefs as they tap."""
 
@@ -123,7 +136,7 @@ def _tap(run: _Run, d: _Decision, k: int, t: int) -> bool:
             (int(i), k, t, float(x), float(y)) for i, (x, y) in zip(g, pos[g], strict=True)
         )
     e = source.evidence(pos[g], run.ids[g], k * (params.max_taps + 1) + t)
-    p = bayes.update_prob(d.post[rows], e, run.flat)  # eqs. 3-4
+    p = _update(run, d.post[rows], e)  # eqs. 3-4
     d.post[rows] = p
     if params.strategy is Strategy.weighted_posterior:
         belief = np.where(

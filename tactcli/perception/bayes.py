@@ -1,4 +1,5 @@
-"""Recursive Bayesian evidence accumulation over position-angle classes (paper eqs. 3-6).
+"""Recursive Bayesian evidence accumulation over position-angle classes (paper eqs. 3-6),
+in numpy: the documented reference the compiled kernel (kernel.py) is tested against.
 
 Beliefs are kept as log probabilities over flat classes
 c = angle_class * n_positions + position_class, the last axis of every array.
@@ -36,19 +37,3 @@ def marginals(post: F64, n_angles: int, n_positions: int) -> tuple[F64, F64]:
     """Angle belief P(w_i|z) (eq. 6) and position belief P(x_l|z) (eq. 5) from probabilities."""
     joint = post.reshape(*post.shape[:-1], n_angles, n_positions)
     return np.asarray(joint.sum(axis=-1)), np.asarray(joint.sum(axis=-2))
-
-
-def update_prob(prior: F64, lik: F64, restart: float) -> F64:
-    """Eq. 3 on probabilities rather than logs, normalised by eq. 4 (the live engine).
-
-    A row whose every class underflows to 0 (evidence summed over samples) restarts from
-    this tap alone, the prior taken as `restart` everywhere (the flat prior).
-    """
-    p = prior * lik
-    total = p.sum(axis=-1, keepdims=True)
-    dead = ~(total[..., 0] > 0.0)
-    if dead.any():
-        p[dead] = lik[dead] * restart
-        total[dead] = p[dead].sum(axis=-1, keepdims=True)
-    p /= total
-    return p

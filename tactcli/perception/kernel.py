@@ -1,11 +1,13 @@
 """The perception kernel: one tap's update and the reads of its belief, compiled (numba).
 
 Eqs. 3-6 in one fused pass over the classes, on probabilities (likelihood ratios
-exp(L - max L) from the evidence bank) rather than logs, for any float type: the sweep
-runs it in float32 with flush-to-zero (explore/fpu.py), evaluate in float64. The
-numpy functions of bayes.py and decision.py are the documented reference it is tested
+exp(L - max L) from the evidence bank or a live tap) rather than logs, for any float
+type. Every loop takes its taps here: the contour sweep in float32 with flush-to-zero
+(explore/fpu.py), evaluate in float64, and the vectorised engine (live runs, the
+adaptive and oracle forward models) row by row through `update_rows`. The numpy
+functions of bayes.py and decision.py are the documented reference it is tested
 against (tests/test_perception.py through evaluate, tests/test_compiled.py through the
-sweep's loop).
+sweep's loop and the engine).
 """
 
 from __future__ import annotations
@@ -56,6 +58,40 @@ def tap_update(
         pb[q] = s_q
         total += s_q
     return total
+
+
+@nb.njit(cache=True, fastmath=True)
+def tap_update_or_restart(
+    post: np.ndarray,
+    r: np.ndarray,
+    inv: Any,
+    ab: np.ndarray,
+    pb: np.ndarray,
+    n_a: int,
+    flat: Any,
+    floor: Any,
+) -> Any:
+    """`tap_update`, restarting from this tap alone (the prior taken as `flat`, eq. 3
+    from the flat prior) when every class's belief underflowed: the normaliser (eq. 4)
+    at or below `floor` (0 in float64, 1e-30 under float32's flush-to-zero)."""
+    total = tap_update(post, r, inv, ab, pb, n_a)
+    if not total > floor:
+        post[:] = flat
+        total = tap_update(post, r, flat / flat, ab, pb, n_a)  # 1 of the belief's float type
+    return total
+
+
+@nb.njit(cache=True, fastmath=True)
+def update_rows(
+    post: np.ndarray, r: np.ndarray, flat: float, ab: np.ndarray, pb: np.ndarray, n_a: int
+) -> None:
+    """Eqs. 3-6 for a batch of normalised beliefs (rows, position-major), left
+    normalised with their marginals: the vectorised engine's tap."""
+    for i in range(post.shape[0]):
+        inv = 1.0 / tap_update_or_restart(post[i], r[i], 1.0, ab[i], pb[i], n_a, flat, 0.0)
+        post[i] *= inv
+        ab[i] *= inv
+        pb[i] *= inv
 
 
 @nb.njit(cache=True)
