@@ -5,10 +5,13 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
+import pytest
 import typer
 
 from tactcli.cli import app
 from tactcli.cli import hardware_options as hw
+from tactcli.robot.hardware import GrblConfig, RcxConfig
+from tactcli.robot.rig import Robot, config_type
 
 
 def _options(*path: str) -> dict[str, Any]:
@@ -53,3 +56,25 @@ def test_rig_args_build_the_hardware_options_a_robot_needs(tmp_path: Path) -> No
     )
     assert opts.press_depth_mm == 1.5 and opts.can.board == 13
     assert opts.can.log == tmp_path / "d.blf"  # the CAN log lands beside the output
+    assert type(opts) is RcxConfig and type(args.hardware("grbl", tmp_path / "d.h5", 1.0)) is (
+        GrblConfig
+    )
+
+
+def test_every_hardware_backend_registers_its_own_config() -> None:
+    """Each robot's config names that robot, and checks its own ports before a device opens."""
+    from tactcli.errors import UsageError
+
+    for robot in Robot:
+        cls = config_type(robot)
+        if robot is Robot.sim:
+            assert cls is None
+            continue
+        assert cls is not None and cls.robot is robot
+        with pytest.raises(UsageError, match="--port"):
+            cls().check()
+    with pytest.raises(UsageError, match="--z-port"):
+        RcxConfig(port="/dev/ttyUSB0").check()
+    GrblConfig(port="/dev/ttyUSB0").check()  # a gantry drives its own z axis
+    with pytest.raises(UsageError, match="choose one of: sim, rcx, grbl"):
+        config_type("kuka")

@@ -143,7 +143,7 @@ def test_cli_bad_options_one_line_exit_2(tmp_path: Path) -> None:
         (["--out", str(tmp_path / "a.h5"), "--position-step", "20"], "larger than"),
         (["--out", str(tmp_path / "a.h5"), "--taps-per-class", "7"], "split"),
         (["--out", "/proc/nope/a.h5"], "choose another --out"),
-        (["--out", str(tmp_path / "a.h5"), "--robot", "nope"], "unknown robot"),
+        (["--out", str(tmp_path / "a.h5"), "--robot", "nope"], "not one of 'sim', 'rcx', 'grbl'"),
         (["--out", str(tmp_path / "b.h5"), "--resume"], "no interrupted run"),
     ]
     for args, words in cases:

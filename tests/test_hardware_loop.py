@@ -170,13 +170,11 @@ def test_explore_live_through_the_drivers_matches_live_sim(tmp_path: Path) -> No
 
 
 def _rig(world: EmulatedRig, channel: str, **kw: object):  # type: ignore[no-untyped-def]
-    from tactcli.robot.hardware import HardwareOptions, hardware_rig
+    from tactcli.robot.hardware import RcxConfig, hardware_rig
     from tactcli.sensor.can_sensor import CanConfig
 
     rig = hardware_rig(
-        HardwareOptions(
-            robot="rcx", port=world.port, z_port=world.z_port, can=CanConfig(channel=channel)
-        )
+        RcxConfig(port=world.port, z_port=world.z_port, can=CanConfig(channel=channel))
     )
     for k, v in kw.items():
         setattr(rig, k, v)

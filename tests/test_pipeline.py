@@ -57,8 +57,7 @@ def results(small_data: dict[str, Path], tmp_path_factory: pytest.TempPathFactor
             "15",
         ],
         "bench": [
-            "explore",
-            "--benchmark",
+            "benchmark",
             "--model",
             m,
             "--shapes",
@@ -383,15 +382,14 @@ def test_step_turns_of_the_papers_circle_are_one_class() -> None:
 
 def test_benchmark_bad_input_one_line_exit_2(small_data: dict[str, Path], tmp_path: Path) -> None:
     m = [
-        "explore",
-        "--benchmark",
+        "benchmark",
         "--model",
         str(small_data["model"]),
         "--out",
         str(tmp_path / "b.h5"),
     ]
     cases = [
-        ([*m, "--contours", "1"], "--contours 2 or more"),
+        ([*m, "--contours", "1"], "2 or more"),
         ([*m, "--contours", "2", "--shapes", "circle,hexagon"], "unknown shape"),
         ([*m, "--contours", "2", "--shapes", " , "], "--shapes is empty"),
     ]

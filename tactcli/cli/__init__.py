@@ -5,8 +5,19 @@ from __future__ import annotations
 import typer
 
 from tactcli import __version__
-from tactcli.cli import collect, evaluate, explore, info, pipeline, plot, sensor, sim, train
-from tactcli.cli.common import state
+from tactcli.cli import (
+    benchmark,
+    collect,
+    evaluate,
+    explore,
+    info,
+    pipeline,
+    plot,
+    sensor,
+    sim,
+    train,
+)
+from tactcli.cli.common import OneLineGroup, state
 
 app = typer.Typer(
     name="tactcli",
@@ -14,6 +25,7 @@ app = typer.Typer(
     no_args_is_help=True,
     add_completion=False,
     pretty_exceptions_enable=False,
+    cls=OneLineGroup,
 )
 
 
@@ -37,6 +49,7 @@ app.command("collect")(collect.collect)
 app.command("train")(train.train)
 app.command("evaluate")(evaluate.evaluate)
 app.command("explore")(explore.explore)
+app.command("benchmark")(benchmark.benchmark)
 app.command("plot")(plot.plot)
 app.command("pipeline")(pipeline.pipeline)
 app.command("info")(info.info)

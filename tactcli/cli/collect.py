@@ -13,6 +13,7 @@ from tactcli.cli import hardware_options as hw
 from tactcli.cli.common import handle_errors, out, run_resumable
 from tactcli.collect.grid import GridConfig
 from tactcli.collect.run import CollectConfig, partial_path, run
+from tactcli.robot.rig import Robot
 from tactcli.sensor import profiles
 from tactcli.sensor.profiles import DEFAULT_PROFILE
 
@@ -22,7 +23,7 @@ from tactcli.sensor.profiles import DEFAULT_PROFILE
 def collect(
     out_path: Annotated[Path, typer.Option("--out", "-o", help="Dataset file to write (.h5).")],
     seed: Annotated[int, typer.Option(help="Run seed: another seed gives an independent run.")] = 1,
-    robot: Annotated[str, typer.Option(help="Rig backend.")] = "sim",
+    robot: Annotated[Robot, typer.Option(help="Rig backend.")] = Robot.sim,
     angle_start: Annotated[float, typer.Option(help="First edge angle, deg.")] = 0.0,
     angle_step: Annotated[float, typer.Option(help="Edge angle step, deg.")] = paper.ANGLE_STEP_DEG,
     n_angles: Annotated[int, typer.Option(help="Number of edge angles.")] = paper.N_ANGLES,

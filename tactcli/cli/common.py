@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import functools
 import sys
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any, TypeVar
 
@@ -18,6 +18,7 @@ from rich.progress import (
     TimeElapsedColumn,
     TimeRemainingColumn,
 )
+from typer.core import TyperGroup
 
 from tactcli.errors import TactcliError, UsageError
 
@@ -48,6 +49,48 @@ def handle_errors(fn: F) -> F:
             raise typer.Exit(e.exit_code) from None
 
     return wrapper  # type: ignore[return-value]
+
+
+def _click_class(name: str) -> type[Exception]:
+    """click's exception class `name`, from whichever click typer runs on (its own copy
+    in newer typer, the click package in older)."""
+    return next(c for c in typer.BadParameter.__mro__ if c.__name__ == name)
+
+
+_ClickException = _click_class("ClickException")
+_UsageError = _click_class("UsageError")
+
+
+class OneLineGroup(TyperGroup):
+    """The `tactcli` command group: click's and typer's own usage errors (an unknown
+    option, a value of the wrong type or outside its choices) print as one line with
+    exit code 2, like tactcli's errors, instead of a usage box."""
+
+    def main(  # type: ignore[override]  # the same call on every typer version
+        self,
+        args: Sequence[str] | None = None,
+        prog_name: str | None = None,
+        complete_var: str | None = None,
+        standalone_mode: bool = True,
+        **extra: Any,
+    ) -> Any:
+        if not standalone_mode:
+            return super().main(args, prog_name, complete_var, False, **extra)
+        try:
+            rv = super().main(args, prog_name, complete_var, False, **extra)
+        except _ClickException as e:
+            if type(e).__name__ == "NoArgsIsHelpError":  # a bare command: its help
+                e.show()  # type: ignore[attr-defined]
+                sys.exit(2)
+            msg = " ".join(e.format_message().replace("Value error, ", "").split())  # type: ignore[attr-defined]
+            ctx = getattr(e, "ctx", None)
+            hint = f"; see '{ctx.command_path} --help'" if ctx is not None else ""
+            print(f"error: {msg.rstrip('.')}{hint}", file=sys.stderr)
+            sys.exit(2 if isinstance(e, _UsageError) else e.exit_code)  # type: ignore[attr-defined]
+        except typer.Abort:
+            print("error: aborted", file=sys.stderr)
+            sys.exit(1)
+        sys.exit(rv if isinstance(rv, int) else 0)
 
 
 class LazyBar:

@@ -12,7 +12,7 @@ from rich.table import Table
 
 from tactcli import paper
 from tactcli.cli import hardware_options as hw
-from tactcli.cli.common import LazyBar, console, handle_errors, out, parse_floats, run_resumable
+from tactcli.cli.common import console, handle_errors, out, parse_floats, run_resumable
 from tactcli.errors import UsageError
 from tactcli.explore.control import DEFAULT_PREDICTION, Prediction, Strategy
 from tactcli.explore.forward import ForwardModel
@@ -20,7 +20,7 @@ from tactcli.explore.run import ExploreConfig, check_unit_range, run, validate
 from tactcli.explore.sweep import SweepConfig, partial_path
 from tactcli.explore.sweep import run as sweep_run
 from tactcli.explore.trace import Trace
-from tactcli.shapes.library import BUILT_IN
+from tactcli.robot.rig import Robot
 
 
 def _status(k: int, tr: Trace) -> Table:
@@ -42,64 +42,6 @@ def _status(k: int, tr: Trace) -> Table:
     return t
 
 
-def _benchmark(
-    model: Path,
-    out_path: Path,
-    shapes: str,
-    contours: int,
-    threshold: float,
-    seed: int,
-    max_taps: int,
-    delta: float,
-    executor: str,
-    force: bool,
-) -> None:
-    from tactcli.explore import benchmark as bm
-
-    if contours < 2:
-        raise UsageError("--benchmark needs --contours 2 or more for standard errors (try 8)")
-    names = tuple(x.strip() for x in shapes.split(",") if x.strip())
-    if not names:
-        raise UsageError("--shapes is empty: give built-in names or outline files, comma separated")
-    cfg = bm.BenchmarkConfig(
-        model=model,
-        out=out_path,
-        shapes=names,
-        contours=contours,
-        threshold=threshold,
-        seed=seed,
-        max_taps=max_taps,
-        delta_deg=delta,
-        executor=executor,
-        force=force,
-    )
-    with LazyBar("benchmark (cells)") as bar:
-        r = bm.run(cfg, progress=bar.update)
-    t = Table(title=f"{out_path}: {contours} live-sim contours per cell, threshold {threshold:g}")
-    for c in (
-        "shape",
-        "setting",
-        "angle (deg)",
-        "position (mm)",
-        "taps/dec",
-        "closed",
-        "Hausdorff (mm)",
-    ):
-        t.add_column(c, justify="right" if c not in ("shape", "setting") else "left")
-    for row in r.rows:
-        t.add_row(
-            row["shape"],
-            row["setting"],
-            f"{row['angle_error_deg']:.1f} ± {row['angle_error_deg_se']:.1f}",
-            f"{row['position_error_mm']:.2f} ± {row['position_error_mm_se']:.2f}",
-            f"{row['taps_per_decision']:.1f}",
-            f"{row['closed']:.2f}",
-            f"{row['hausdorff_mm']:.1f}",
-        )
-    out.print(t)
-    out.print(f"wrote {r.path} in {r.seconds:.0f} s")
-
-
 @handle_errors
 @hw.rig_options
 def explore(
@@ -108,7 +50,9 @@ def explore(
     replay: Annotated[
         Path | None, typer.Option(help="Replay the taps of this test dataset.")
     ] = None,
-    live: Annotated[str | None, typer.Option(help="Tap live on this rig (sim).")] = None,
+    live: Annotated[
+        Robot | None, typer.Option(help="Tap live on this rig: the simulator or hardware.")
+    ] = None,
     shape: Annotated[
         str, typer.Option(help="Built-in shape or a .json/.csv/.svg outline.")
     ] = "circle",
@@ -135,16 +79,6 @@ def explore(
     contours: Annotated[int, typer.Option(help="Contours from random starts.")] = 1,
     seed: Annotated[int, typer.Option(help="Seed of starts and draws.")] = 0,
     sweep: Annotated[bool, typer.Option(help="Sweep thresholds x alphas (Figs. 12-14).")] = False,
-    benchmark: Annotated[
-        bool,
-        typer.Option(
-            help="Shape benchmark: live-sim on --shapes, none and both strategies (alpha 0.7) "
-            "with the fixed, adaptive and oracle forward models, --contours starts per cell."
-        ),
-    ] = False,
-    shapes: Annotated[
-        str, typer.Option(help="Benchmark: shapes, comma separated (built-ins or files).")
-    ] = ",".join(BUILT_IN),
     alphas: Annotated[str, typer.Option(help="Sweep: alphas, comma separated.")] = ",".join(
         f"{a:g}" for a in paper.ALPHAS
     ),
@@ -177,11 +111,6 @@ def explore(
     rig: hw.RigArgs = hw.RigArgs(),  # the shared rig options, added by @hw.rig_options
 ) -> None:
     """Follow an object's contour, 2 mm per decision, with a sensorimotor strategy."""
-    if benchmark:
-        _benchmark(
-            model, out_path, shapes, contours, threshold, seed, max_taps, delta, executor, force
-        )
-        return
     common = dict(
         model=model,
         out=out_path,
@@ -203,7 +132,7 @@ def explore(
         forward=forward,
         sim_profile=sim_profile,
         prediction=prediction,
-        hardware=rig.hardware(live or "sim", out_path, None),
+        hardware=rig.hardware(live or Robot.sim, out_path, None),
     )
     alpha_grid = parse_floats(alphas, "--alphas")
     threshold_grid = parse_floats(thresholds, "--thresholds")

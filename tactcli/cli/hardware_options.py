@@ -17,7 +17,8 @@ from typing import Annotated, Any, TypeVar, get_type_hints
 
 import typer
 
-from tactcli.robot.hardware import HardwareOptions
+from tactcli.robot.hardware import HardwareConfig
+from tactcli.robot.rig import Robot, config_type
 from tactcli.sensor import skin_can
 from tactcli.sensor.can_sensor import CanConfig
 
@@ -70,19 +71,22 @@ class RigArgs(CanArgs):
         typer.Option(help="CAN log of every frame (default: beside the output, .blf)."),
     ] = None
 
-    def hardware(self, robot: str, out: Path, press_depth: float | None) -> HardwareOptions | None:
-        """HardwareOptions for a real robot, or None for the simulator."""
-        if robot == "sim":
+    def hardware(
+        self, robot: Robot | str, out: Path, press_depth: float | None
+    ) -> HardwareConfig | None:
+        """The config registered with a real robot's backend, or None for the simulator."""
+        cls = config_type(robot)
+        if cls is None:
             return None
         log = self.can_log if self.can_log is not None else out.with_suffix(".blf")
-        return HardwareOptions(
-            robot=robot,
+        cfg: HardwareConfig = cls(
             port=self.port,
             z_port=self.z_port,
             object_xy=(self.object_x, self.object_y),
             press_depth_mm=2.0 if press_depth is None else press_depth,
             can=self.config(log),
         )
+        return cfg
 
 
 def _adding(cls: type[CanArgs], name: str) -> Callable[[F], F]:

@@ -15,8 +15,8 @@ from tactcli.collect.grid import GridConfig
 from tactcli.errors import OutputExistsError, UsageError
 from tactcli.formats import dataset
 from tactcli.formats.common import check_output, provenance_attrs, utc_now
-from tactcli.robot.hardware import HardwareOptions
-from tactcli.robot.rig import Rig, make_rig
+from tactcli.robot.hardware import HardwareConfig
+from tactcli.robot.rig import Rig, Robot, make_rig
 from tactcli.sensor import fingertip, profiles
 from tactcli.sensor.simulator import SimConfig
 from tactcli.shapes.outline import Circle
@@ -29,13 +29,13 @@ class CollectConfig:
     out: Path
     grid: GridConfig = field(default_factory=GridConfig)
     seed: int = 1
-    robot: str = "sim"
+    robot: Robot = Robot.sim
     object_radius_mm: float = paper.CIRCLE_RADIUS_MM
     sim: SimConfig = field(default_factory=lambda: profiles.PROFILES[profiles.DEFAULT_PROFILE])
     force: bool = False
     resume: bool = False
     sim_tap_seconds: float = 0.0
-    hardware: HardwareOptions | None = None  # for --robot rcx | grbl
+    hardware: HardwareConfig | None = None  # for --robot rcx | grbl
 
     def options(self) -> dict[str, Any]:
         """What must match for `--resume` to continue a file (ports may change)."""
@@ -51,7 +51,7 @@ class CollectConfig:
         return {
             "grid": self.grid.to_dict(),
             "seed": self.seed,
-            "robot": self.robot,
+            "robot": str(self.robot),
             "object_radius_mm": self.object_radius_mm,
             "sim": self.sim.to_dict() if self.robot == "sim" else None,
             "hardware": hw,

@@ -27,6 +27,7 @@ from tactcli.explore.trace import LOST_FAR, LOST_STEPS
 from tactcli.formats import exploration
 from tactcli.formats import model as model_file
 from tactcli.formats.common import check_output, provenance_attrs
+from tactcli.robot.rig import Robot
 from tactcli.shapes.library import BUILT_IN, load_shape
 from tactcli.shapes.outline import Outline, Polygon
 
@@ -75,9 +76,9 @@ class BenchmarkConfig:
     settings: tuple[Setting, ...] = DEFAULT_SETTINGS
     contours: int = 8
     threshold: float = paper.LIVE_THRESHOLD
-    seed: int = 11
+    seed: int = 0
     max_taps: int = paper.MAX_TAPS
-    delta_deg: float = 5.0
+    delta_deg: float = paper.DELTA_DEG
     executor: str = "local"
     force: bool = False
 
@@ -144,7 +145,7 @@ def _cell(model: Path, cell: BenchmarkCell) -> dict[str, Any]:
     run_cfg = ExploreConfig(
         model=model,
         out=Path(""),  # nothing is written: the cell's arrays stay in memory
-        live="sim",
+        live=Robot.sim,
         shape=shape,
         strategy=s.strategy,
         alpha=s.alpha,

@@ -25,7 +25,8 @@ from tactcli.formats import dataset, exploration
 from tactcli.formats import model as model_file
 from tactcli.formats.common import check_output, provenance_attrs
 from tactcli.perception.model import HistogramModel
-from tactcli.robot.hardware import HardwareOptions
+from tactcli.robot.hardware import HardwareConfig
+from tactcli.robot.rig import Robot
 from tactcli.sensor import profiles
 from tactcli.sensor.simulator import SimConfig
 from tactcli.shapes.library import load_shape
@@ -37,7 +38,7 @@ class ExploreConfig:
     model: Path
     out: Path
     replay: Path | None = None  # test dataset to replay; None with live
-    live: str | None = None  # rig name ("sim") for live runs
+    live: Robot | None = None  # the rig of a live run
     shape: str = "circle"
     strategy: Strategy = Strategy.none
     alpha: float = 0.0
@@ -53,7 +54,7 @@ class ExploreConfig:
     forward: ForwardModel = ForwardModel.fixed  # eq. 12 or beyond it (docs/forward.md)
     adaptive: AdaptiveParams = field(default_factory=AdaptiveParams)
     force: bool = False
-    hardware: HardwareOptions | None = None  # for --live rcx | grbl
+    hardware: HardwareConfig | None = None  # for --live rcx | grbl
     #: --live sim: a profile name or file; None = the simulator the model was trained on
     sim_profile: str | None = None
     #: what eq. 12 shifts into P_fwd: the decided belief, or the posterior (docs/exploration.md)
@@ -69,7 +70,7 @@ class ExploreConfig:
             d["adaptive"] = asdict(self.adaptive)
         if self.hardware is not None:
             d["hardware"] = {
-                "robot": self.hardware.robot,
+                "robot": self.hardware.robot.value,
                 "object_xy": list(self.hardware.object_xy),
             }
         d["strategy"] = self.strategy.value

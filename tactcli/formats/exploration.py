@@ -76,9 +76,7 @@ def read_benchmark(path: Path) -> tuple[dict[str, Any], list[dict[str, Any]]]:
     for plots and the report."""
     attrs, groups = read(path)
     if attrs.get("kind") != "benchmark" or "benchmark" not in groups:
-        raise UsageError(
-            f"{path} is not a shape benchmark; write one with `tactcli explore --benchmark`"
-        )
+        raise UsageError(f"{path} is not a shape benchmark; write one with `tactcli benchmark`")
     g = groups["benchmark"]
     rows = []
     for i in range(len(g["shape"])):

@@ -351,7 +351,7 @@ def _benchmark(inputs: list[Path]) -> tuple[dict[str, Any], list[dict[str, Any]]
     from tactcli.formats.exploration import read_benchmark
 
     if len(inputs) != 1:
-        raise UsageError("give one shape benchmark file (from `tactcli explore --benchmark`)")
+        raise UsageError("give one shape benchmark file (from `tactcli benchmark`)")
     return read_benchmark(inputs[0])
 
 

@@ -10,11 +10,12 @@ from __future__ import annotations
 import contextlib
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from typing import ClassVar
 
 import numpy as np
 
-from tactcli.errors import RunError
-from tactcli.robot.rig import Rig
+from tactcli.errors import RunError, UsageError
+from tactcli.robot.rig import Rig, Robot
 from tactcli.robot.serial_line import CartesianRobot, GrblDialect, LineDevice
 from tactcli.sensor.can_sensor import CanConfig, CanSensor
 
@@ -45,16 +46,41 @@ class GrblZ:
 
 
 @dataclass(frozen=True)
-class HardwareOptions:
-    """What `--robot rcx|grbl` needs: ports, the object's place, the CAN bus."""
+class HardwareConfig:
+    """What a real rig needs: the robot's ports, the object's place, the skin's CAN bus.
+    Each backend registers its own subclass (`robot.rig.BACKENDS`)."""
 
-    robot: str = "rcx"
+    robot: ClassVar[Robot]
     port: str = ""
-    z_port: str | None = None  # the Grbl z axis; None: the robot's own (a Grbl gantry)
+    z_port: str | None = None  # the Grbl z axis's port
     object_xy: tuple[float, float] = (300.0, 150.0)
     press_depth_mm: float = 2.0
     can: CanConfig = field(default_factory=CanConfig)
     timeout_s: float = 5.0
+
+    def check(self) -> None:
+        """One line naming a missing port, before any device opens."""
+        if not self.port:
+            raise UsageError(f"--robot {self.robot} needs --port (the robot's serial port)")
+
+
+@dataclass(frozen=True)
+class RcxConfig(HardwareConfig):
+    """A Yamaha RCX x-y robot on `port` with a Grbl z axis on `z_port` (the paper's rig)."""
+
+    robot: ClassVar[Robot] = Robot.rcx
+
+    def check(self) -> None:
+        super().check()
+        if not self.z_port:
+            raise UsageError("an RCX robot moves only x-y: give --z-port, the Grbl z axis")
+
+
+@dataclass(frozen=True)
+class GrblConfig(HardwareConfig):
+    """A Grbl gantry on `port`, its own z axis unless `z_port` names another Grbl board."""
+
+    robot: ClassVar[Robot] = Robot.grbl
 
 
 class HardwareRig(Rig):
@@ -127,16 +153,12 @@ class HardwareRig(Rig):
         self.sensor.close()
 
 
-def hardware_rig(opts: HardwareOptions) -> HardwareRig:
+def hardware_rig(opts: HardwareConfig) -> HardwareRig:
     """Open the robot, z axis and CAN sensor named by the options."""
-    from tactcli.errors import UsageError
     from tactcli.robot.serial_line import DIALECTS
 
-    if not opts.port:
-        raise UsageError(f"--robot {opts.robot} needs --port (the robot's serial port)")
-    if opts.robot == "rcx" and not opts.z_port:
-        raise UsageError("an RCX robot moves only x-y: give --z-port, the Grbl z axis")
-    dev = LineDevice(opts.port, DIALECTS[opts.robot](), timeout_s=opts.timeout_s)
+    opts.check()
+    dev = LineDevice(opts.port, DIALECTS[opts.robot.value](), timeout_s=opts.timeout_s)
     xy = CartesianRobot(dev)
     if not opts.z_port:
         zdev = dev
@@ -145,5 +167,9 @@ def hardware_rig(opts: HardwareOptions) -> HardwareRig:
         for cmd in zdev.dialect.init_commands():
             zdev.request(cmd)
     return HardwareRig(
-        xy, GrblZ(zdev, opts.press_depth_mm), CanSensor(opts.can), opts.object_xy, name=opts.robot
+        xy,
+        GrblZ(zdev, opts.press_depth_mm),
+        CanSensor(opts.can),
+        opts.object_xy,
+        name=opts.robot.value,
     )

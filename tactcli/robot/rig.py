@@ -3,7 +3,8 @@
 The public `taps_at` owns argument checks and workspace limits; a backend
 implements only `_taps_at`. The simulator taps whole rows at once; hardware
 backends (a later stage) move and tap one pose at a time behind the same call.
-Backends are found by name in `BACKENDS` and imported lazily.
+Backends are registered in `BACKENDS`, each with the config its hardware takes,
+and imported lazily.
 """
 
 from __future__ import annotations
@@ -11,17 +12,63 @@ from __future__ import annotations
 import importlib
 from abc import ABC, abstractmethod
 from collections.abc import Sequence
+from dataclasses import dataclass
+from enum import StrEnum
+from typing import Any
 
 import numpy as np
 
 from tactcli.errors import UsageError
 
-#: Robot name -> "module:factory". The factory takes keyword options and returns a Rig.
-BACKENDS: dict[str, str] = {
-    "sim": "tactcli.robot.sim:SimRig",
-    "rcx": "tactcli.robot.hardware:hardware_rig",  # Yamaha RCX XY robot + Grbl z axis
-    "grbl": "tactcli.robot.hardware:hardware_rig",  # a Grbl gantry (XY and z)
+
+class Robot(StrEnum):
+    """The rig backends: `collect --robot`, `explore --live`."""
+
+    sim = "sim"  # the built-in contact simulator
+    rcx = "rcx"  # a Yamaha RCX x-y robot with a Grbl z axis (the paper's rig)
+    grbl = "grbl"  # a Grbl gantry, x-y and z
+
+
+@dataclass(frozen=True)
+class Backend:
+    """Where a backend lives: its factory (keyword options -> Rig) and the dataclass of
+    the hardware options it takes (None: the simulator, configured by its profile)."""
+
+    factory: str  # "module:callable"
+    config: str | None = None  # "module:dataclass"
+
+
+BACKENDS: dict[Robot, Backend] = {
+    Robot.sim: Backend("tactcli.robot.sim:SimRig"),
+    Robot.rcx: Backend("tactcli.robot.hardware:hardware_rig", "tactcli.robot.hardware:RcxConfig"),
+    Robot.grbl: Backend("tactcli.robot.hardware:hardware_rig", "tactcli.robot.hardware:GrblConfig"),
 }
+
+
+def _load(path: str, robot: Robot) -> Any:
+    module, name = path.split(":")
+    try:
+        mod = importlib.import_module(module)
+    except ImportError as e:
+        raise UsageError(f"robot '{robot}' needs a package that is not installed ({e.name})") from e
+    return getattr(mod, name)
+
+
+def robot_named(name: str) -> Robot:
+    """The backend called `name`, or one line naming the choices."""
+    try:
+        return Robot(name)
+    except ValueError:
+        raise UsageError(
+            f"unknown robot '{name}'; choose one of: {', '.join(r.value for r in Robot)}"
+        ) from None
+
+
+def config_type(robot: Robot | str) -> type | None:
+    """The hardware config dataclass registered with a backend (None for the simulator)."""
+    r = robot_named(str(robot))
+    path = BACKENDS[r].config
+    return None if path is None else _load(path, r)
 
 
 class Rig(ABC):
@@ -67,14 +114,8 @@ class Rig(ABC):
         return None
 
 
-def make_rig(name: str, **options: object) -> Rig:
+def make_rig(name: Robot | str, **options: object) -> Rig:
     """Build the rig backend called `name`, importing it only now."""
-    if name not in BACKENDS:
-        raise UsageError(f"unknown robot '{name}'; choose one of: {', '.join(sorted(BACKENDS))}")
-    module, factory = BACKENDS[name].split(":")
-    try:
-        mod = importlib.import_module(module)
-    except ImportError as e:
-        raise UsageError(f"robot '{name}' needs a package that is not installed ({e.name})") from e
-    rig: Rig = getattr(mod, factory)(**options)
+    r = robot_named(str(name))
+    rig: Rig = _load(BACKENDS[r].factory, r)(**options)
     return rig
