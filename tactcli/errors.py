@@ -35,3 +35,9 @@ class RunError(TactcliError):
     """A run failed part-way (device, interrupted run that cannot resume, ...)."""
 
     exit_code = 1
+
+
+class StageError(RunError):
+    """A pipeline stage failed: its own last error line, exit code 2 like the stage's."""
+
+    exit_code = 2

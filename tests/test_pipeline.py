@@ -292,7 +292,7 @@ def test_quick_study_end_to_end_and_skips_unchanged_stages(tmp_path: Path) -> No
     assert len(targets) == 1 and targets[0].endswith(("| met |", "| **not met** |"))
     again = subprocess.run(cmd, cwd=work, capture_output=True, text=True, timeout=300)
     assert again.returncode == 0
-    assert "[train] up to date" in again.stderr and "runs:" not in again.stderr
+    assert "[train] up to date" in again.stdout and "runs:" not in again.stdout
     # A lock written by other code (another source hash, or another version) is stale:
     # the stages it covers run again, whatever their commands and inputs say.
     lock_file = work / "reports" / "quick" / "pipeline.lock.json"
@@ -314,8 +314,8 @@ def test_quick_study_end_to_end_and_skips_unchanged_stages(tmp_path: Path) -> No
     lock_file.write_text(json.dumps(lock))
     (work / "data" / "quick" / "evaluation.h5").unlink()
     third = subprocess.run(cmd, cwd=work, capture_output=True, text=True, timeout=300)
-    assert "[evaluate] runs: output data/quick/evaluation.h5 is missing" in third.stderr
-    assert "[plot-fig09_ring] runs: input data/quick/evaluation.h5 changed" in third.stderr
+    assert "[evaluate] runs: output data/quick/evaluation.h5 is missing" in third.stdout
+    assert "[plot-fig09_ring] runs: input data/quick/evaluation.h5 changed" in third.stdout
     # --dry-run says what a parameter change would re-run, and runs nothing.
     sweep = work / "data" / "quick" / "sweep.h5"
     before = sweep.stat().st_mtime_ns
@@ -340,8 +340,8 @@ def test_quick_study_end_to_end_and_skips_unchanged_stages(tmp_path: Path) -> No
         [*cmd, "--set", "contours=4"], cwd=work, capture_output=True, text=True, timeout=300
     )
     assert fourth.returncode == 0, fourth.stderr[-2000:]
-    assert "[explore-sweep] runs: its command changed" in fourth.stderr
-    assert "[train] up to date" in fourth.stderr and "[evaluate] up to date" in fourth.stderr
+    assert "[explore-sweep] runs: its command changed" in fourth.stdout
+    assert "[train] up to date" in fourth.stdout and "[evaluate] up to date" in fourth.stdout
     report = (work / "reports" / "quick" / "REPORT.md").read_text()
     assert "x 4 contours per cell" in report and "contours = 4" in report
 

@@ -8,7 +8,7 @@ from typing import Annotated
 
 import typer
 
-from tactcli.cli.common import console, handle_errors, out
+from tactcli.cli.common import handle_errors, out
 
 
 @handle_errors
@@ -26,11 +26,18 @@ def pipeline(
             help="Override one of the file's [params], e.g. --set contours=5000 (repeatable).",
         ),
     ] = None,
+    root: Annotated[
+        Path | None,
+        typer.Option(
+            help="The project folder everything the pipeline writes must stay in "
+            "(default: the working folder)."
+        ),
+    ] = None,
 ) -> None:
     """Run the study stage by stage and write <reports>/REPORT.md."""
     from tactcli.pipeline import report, runner, spec
 
-    study = spec.load(path, spec.parse_settings(settings or []))
+    study = spec.load(path, spec.parse_settings(settings or []), root)
     if dry_run:
         steps = runner.plan(study, force=force)
         for name, reason in steps:
@@ -40,7 +47,7 @@ def pipeline(
         out.print(f"{n} of {len(steps)} stages would run")
         return
     t0 = time.perf_counter()
-    results = runner.run(study, log=lambda m: console.print(m, markup=False), force=force)
+    results = runner.run(study, log=lambda m: out.print(m, markup=False), force=force)
     rep = report.write(study, results, time.perf_counter() - t0)
     out.print(
         f"wrote {rep} ({sum(r.ran for r in results)} of {len(results)} stages ran, "

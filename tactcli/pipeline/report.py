@@ -9,7 +9,6 @@ from __future__ import annotations
 import json
 import os
 import platform
-import tempfile
 import time
 from pathlib import Path
 from typing import Any
@@ -19,6 +18,7 @@ import numpy as np
 from tactcli import __version__, paper
 from tactcli.calibrate import sec41
 from tactcli.formats import evaluation, exploration
+from tactcli.formats.common import atomic_text
 from tactcli.pipeline import conclusions
 from tactcli.pipeline.conclusions import run_summary
 from tactcli.pipeline.runner import StageResult, read_lock
@@ -414,8 +414,5 @@ def write(study: Study, results: list[StageResult], seconds: float) -> Path:
         "",
     ]
     out = study.reports / "REPORT.md"
-    fd, tmp = tempfile.mkstemp(prefix=".REPORT.", dir=study.reports)
-    with os.fdopen(fd, "w") as f:
-        f.write("\n".join(lines))
-    os.replace(tmp, out)
+    atomic_text(out, "\n".join(lines))
     return out

@@ -8,18 +8,16 @@ file), so a re-run says why a stage ran again.
 from __future__ import annotations
 
 import json
-import os
 import subprocess
 import sys
-import tempfile
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from tactcli.errors import RunError
-from tactcli.formats.common import sha256_file
+from tactcli.errors import RunError, StageError
+from tactcli.formats.common import atomic_text, sha256_file
 from tactcli.pipeline.fingerprint import code_fingerprint
 from tactcli.pipeline.spec import Stage, Study
 
@@ -49,10 +47,7 @@ def read_lock(study: Study) -> dict[str, Any]:
 def _write_lock(study: Study, lock: dict[str, Any]) -> None:
     p = lock_path(study)
     p.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=".lock.", dir=p.parent)
-    with os.fdopen(fd, "w") as f:
-        json.dump(lock, f, indent=1, sort_keys=True)
-    os.replace(tmp, p)
+    atomic_text(p, json.dumps(lock, indent=1, sort_keys=True))
 
 
 def _why(stage: Stage, entry: dict[str, Any] | None, deps: dict[str, str]) -> str | None:
@@ -131,7 +126,8 @@ def run(study: Study, log: Callable[[str], None] = print, force: bool = False) -
         took = time.perf_counter() - t0
         if proc.returncode != 0:
             tail = (proc.stderr or proc.stdout).strip().splitlines()[-1:] or ["(no output)"]
-            raise RunError(f"stage {stage.name} failed ({' '.join(stage.run[:2])} ...): {tail[0]}")
+            why = tail[0].removeprefix("error: ")
+            raise StageError(f"stage {stage.name} ({' '.join(stage.run[:2])} ...) failed: {why}")
         lock[stage.name] = {
             "run": stage.run,
             "deps": deps,

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -29,9 +30,19 @@ class Study:
     params: dict[str, str] = field(default_factory=dict)
 
 
+_BRACED = re.compile(r"\{([^{}]*)\}")
+
+
 def _fill(value: Any, subs: dict[str, str]) -> Any:
+    """Plain {name} substitution: no attribute, index or format spec reaches Python."""
     if isinstance(value, str):
-        return value.format(**subs)
+
+        def sub(m: re.Match[str]) -> str:
+            if m.group(1) not in subs:
+                raise KeyError(m.group(0))
+            return subs[m.group(1)]
+
+        return _BRACED.sub(sub, value)
     if isinstance(value, list):
         return [_fill(v, subs) for v in value]
     if isinstance(value, dict):
@@ -81,14 +92,53 @@ def parse_settings(items: list[str]) -> dict[str, str]:
     return out
 
 
-def load(path: str | Path, overrides: dict[str, str] | None = None) -> Study:
+#: The run options that name a file a stage writes: each must be a declared output.
+OUTPUT_FLAGS = ("--out", "-o", "--csv", "--log", "--can-log")
+
+
+def _inside(path: str | Path, root: Path) -> bool:
+    return Path(path).resolve().is_relative_to(root.resolve())
+
+
+def _confine(p: Path, root: Path, subs: dict[str, str], stages: list[Stage]) -> None:
+    """Every folder and file a pipeline writes lies under `root`, and every file a stage
+    writes is one of its declared outputs (the only files its --force may replace)."""
+    for name in ("data", "reports"):
+        if not _inside(subs[name], root):
+            raise UsageError(
+                f"{p}: {name} = {subs[name]!r} is outside the project folder {root}; "
+                "keep it inside (run from the project folder or pass --root)"
+            )
+    for st in stages:
+        for o in st.outs:
+            if not _inside(o, root):
+                raise UsageError(
+                    f"{p}: stage {st.name!r} writes {o}, outside the project folder {root}; "
+                    "keep its outputs inside"
+                )
+        for flag, value in zip(st.run, st.run[1:], strict=False):
+            if flag in OUTPUT_FLAGS and value not in st.outs:
+                raise UsageError(
+                    f"{p}: stage {st.name!r} writes {value} ({flag}) but does not declare it; "
+                    "add it to the stage's outs"
+                )
+
+
+def load(
+    path: str | Path, overrides: dict[str, str] | None = None, root: str | Path | None = None
+) -> Study:
     """Read a pipeline file; {data}, {reports} and each [params] name in any string are
-    filled in, with `overrides` replacing the file's parameter values."""
+    filled in, with `overrides` replacing the file's parameter values. Everything it
+    writes must lie under `root` (default: the working folder, where stages run)."""
     p = Path(path)
     if not p.exists():
         raise UsageError(f"{p} does not exist; give a pipeline file such as pipelines/paper.toml")
+    if p.is_dir():
+        raise UsageError(f"{p} is a folder; give a pipeline file such as pipelines/paper.toml")
     try:
         raw = tomllib.loads(p.read_text())
+    except UnicodeDecodeError as e:
+        raise UsageError(f"{p} is not a text file; give a pipeline file (TOML)") from e
     except tomllib.TOMLDecodeError as e:
         raise UsageError(f"{p} is not valid TOML ({e}); fix the file") from e
     study = raw.get("study", {})
@@ -100,6 +150,13 @@ def load(path: str | Path, overrides: dict[str, str] | None = None) -> Study:
     for i, s in enumerate(raw.get("stage", [])):
         if "name" not in s or "run" not in s:
             raise UsageError(f"{p}: stage {i + 1} needs a name and a run list; add them")
+        if not isinstance(s["run"], list) or not all(isinstance(a, str) for a in s["run"]):
+            raise UsageError(
+                f"{p}: stage {s['name']!r}: run must be a list of strings, "
+                'e.g. run = ["train", "{data}/train.h5", "--out", "{data}/model.h5"]'
+            )
+        if s["run"][:1] == ["pipeline"]:
+            raise UsageError(f"{p}: stage {s['name']!r} runs a pipeline; a stage runs one command")
         if s["name"] in names:
             raise UsageError(f"{p}: two stages are called {s['name']!r}; rename one")
         names.add(s["name"])
@@ -109,6 +166,7 @@ def load(path: str | Path, overrides: dict[str, str] | None = None) -> Study:
         )
     if not stages:
         raise UsageError(f"{p} defines no [[stage]]; add at least one")
+    _confine(p, Path.cwd() if root is None else Path(root), subs, stages)
     return Study(
         study.get("name", p.stem),
         p,
