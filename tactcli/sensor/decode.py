@@ -8,8 +8,10 @@ frames that could not be assembled.
 
 from __future__ import annotations
 
+from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -32,24 +34,63 @@ class Decoded:
     faults: dict[str, int]
 
 
-def decode_log(path: str | Path) -> Decoded:
+def _readers() -> dict[str, tuple[Any, str]]:
+    """python-can's reader per log suffix, and the mode its file is opened in."""
     import can
 
+    return {
+        ".asc": (can.ASCReader, "r"),
+        ".blf": (can.BLFReader, "rb"),
+        ".csv": (can.CSVReader, "r"),
+        ".log": (can.CanutilsLogReader, "r"),
+        ".trc": (can.TRCReader, "r"),
+    }
+
+
+def _messages(p: Path) -> Iterator[Any]:
+    """The log's messages; any failure of python-can's parsers (a damaged or truncated
+    .blf, a garbled .asc) becomes one FormatError naming the file. The file is opened
+    here, so it is closed whatever the parser does."""
+    readers = _readers()
+    suffix = p.suffix.lower()
+    if suffix not in readers:
+        raise UsageError(
+            f"{p}: unknown CAN log format {suffix or '(no suffix)'}; give a python-can log "
+            f"({', '.join(readers)})"
+        )
+    reader_type, mode = readers[suffix]
+    try:
+        with open(p, mode) as fh:
+            yield from reader_type(file=fh)
+    except Exception as e:  # python-can's readers raise their own, zlib's and struct's errors
+        why = " ".join(str(e).split())[:120] or type(e).__name__
+        raise FormatError(
+            f"cannot read the CAN log {p} ({type(e).__name__}: {why}); give an undamaged "
+            f"python-can log ({', '.join(readers)})"
+        ) from e
+
+
+def decode_log(path: str | Path) -> Decoded:
     p = Path(path)
     if not p.exists():
-        raise UsageError(f"{p} does not exist; give a CAN log (.blf, .asc, .log, .csv, .trc)")
+        raise UsageError(f"{p} does not exist; give a CAN log ({', '.join(_readers())})")
+    if p.is_dir():
+        raise UsageError(f"{p} is a folder; give a CAN log ({', '.join(_readers())})")
     rs = skin_can.Reassembler()
     out: list[skin_can.Reading] = []
-    try:
-        with can.LogReader(str(p)) as reader:
-            for msg in reader:
-                if msg.is_error_frame or msg.is_remote_frame:
-                    continue
-                r = rs.feed(msg.arbitration_id, msg.data, msg.timestamp, msg.is_extended_id)
-                if r is not None:
-                    out.append(r)
-    except (ValueError, OSError) as e:
-        raise FormatError(f"cannot read the CAN log {p} ({e}); give a python-can log file") from e
+    frames = 0
+    for msg in _messages(p):
+        frames += 1
+        if msg.is_error_frame or msg.is_remote_frame:
+            continue
+        r = rs.feed(msg.arbitration_id, msg.data, msg.timestamp, msg.is_extended_id)
+        if r is not None:
+            out.append(r)
+    if not out:
+        raise FormatError(
+            f"{p} holds no skin readings ({frames} CAN frames, none a complete skin "
+            "reading); give a log recorded on the skin's bus"
+        )
     n = len(out)
     return Decoded(
         readings=np.array([r.raw for r in out], dtype=np.uint8).reshape(n, skin_can.N_TAXELS),

@@ -83,14 +83,15 @@ class Reading:
 
 @dataclass
 class Reassembler:
-    """Pairs frames A and B per (board, triangle); never emits half a reading.
+    """Pairs frames A and B per (class, board, triangle): a legacy frame on the same
+    board and triangle never completes a periodic one. Never emits half a reading.
 
     Faults are counted, not raised: a B without its A, an A replaced by another A
     before its B (the B was lost), frames of the wrong length or header.
     """
 
     classes: tuple[int, ...] = (PERIODIC_SKIN, LEGACY_SKIN)
-    pending: dict[tuple[int, int], tuple[float, bytes]] = field(default_factory=dict)
+    pending: dict[tuple[int, int, int], tuple[float, bytes]] = field(default_factory=dict)
     faults: dict[str, int] = field(
         default_factory=lambda: {"garbled": 0, "missing_frame_a": 0, "missing_frame_b": 0}
     )
@@ -107,7 +108,7 @@ class Reassembler:
         klass, board, tri = split_id(arbitration_id)
         if klass not in self.classes:
             return None  # not skin data (polling replies, other boards' traffic)
-        key = (board, tri)
+        key = (klass, board, tri)
         data = bytes(data)
         if not data or data[0] not in (FRAME_A, FRAME_B):
             self.faults["garbled"] += 1
