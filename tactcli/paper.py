@@ -14,6 +14,7 @@ N_ANGLES = 72
 POSITION_STEP_MM = 0.2  # taps every 0.2 mm ...
 POSITION_RANGE_MM = 18.0  # ... over 18 mm across the edge, grouped into 18 position classes
 TAPS_PER_CLASS = 5
+SECONDS_PER_TAP = 2.0  # a tap's 100 readings at 50 Hz (Sec. 3.2), moves aside
 # Sec. 3.3: the circular object, sized so one 2 mm step turns the edge by 5 deg (eq. 12's shift).
 CIRCLE_RADIUS_MM = 2.0 / np.radians(5.0)
 

@@ -139,7 +139,7 @@ def test_cli_bad_options_one_line_exit_2(tmp_path: Path) -> None:
     existing.write_bytes(b"keep me")
     cases = [
         (["--out", str(existing)], "--force"),
-        (["--out", str(tmp_path / "a.h5"), "--n-angles", "0"], "no angles"),
+        (["--out", str(tmp_path / "a.h5"), "--n-angles", "0"], "--n-angles"),
         (["--out", str(tmp_path / "a.h5"), "--position-step", "20"], "larger than"),
         (["--out", str(tmp_path / "a.h5"), "--taps-per-class", "7"], "split"),
         (["--out", "/proc/nope/a.h5"], "choose another --out"),

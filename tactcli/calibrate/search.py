@@ -25,7 +25,7 @@ from tactcli.calibrate import objective as objective_file
 from tactcli.calibrate.candidate import Measured, measure
 from tactcli.calibrate.objective import Objective, split_name
 from tactcli.errors import FormatError, OutputExistsError, UsageError
-from tactcli.formats.common import check_output
+from tactcli.formats.common import atomic_text, check_output
 from tactcli.sensor import profiles
 from tactcli.sensor.simulator import SimConfig
 
@@ -97,9 +97,7 @@ class CandidateLog:
             except (ValueError, KeyError, TypeError):
                 if n == len(lines):  # a line cut short by a kill: drop it, measure again
                     keep = "\n".join(lines[: n - 1]) + "\n"
-                    tmp = path.with_name(f".{path.name}.tmp")
-                    tmp.write_text(keep)
-                    os.replace(tmp, path)
+                    atomic_text(path, keep)
                     break
                 raise FormatError(f"{path}:{n}: not a candidate record") from None
 
@@ -239,9 +237,7 @@ def run(
     best = min(seen, key=lambda r: float(r["loss"]))
     res = {"loss": float(best["loss"]), "candidates": len(seen), "statistics": best["statistics"]}
     text = profile_toml(obj, best["values"], res)
-    tmp = out.with_name(f".{out.name}.tmp")
-    tmp.write_text(text)
-    os.replace(tmp, out)
+    atomic_text(out, text)
     return CalibrateResult(
         best=dict(best["values"]),
         loss=res["loss"],

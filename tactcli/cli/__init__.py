@@ -17,6 +17,7 @@ from tactcli.cli import (
     sim,
     train,
 )
+from tactcli.cli.checks import CheckedCommand
 from tactcli.cli.common import OneLineGroup, state
 
 app = typer.Typer(
@@ -45,14 +46,14 @@ def _root(
     state.debug = debug
 
 
-app.command("collect")(collect.collect)
-app.command("train")(train.train)
-app.command("evaluate")(evaluate.evaluate)
-app.command("explore")(explore.explore)
-app.command("benchmark")(benchmark.benchmark)
-app.command("plot")(plot.plot)
-app.command("pipeline")(pipeline.pipeline)
-app.command("info")(info.info)
+app.command("collect", cls=CheckedCommand)(collect.collect)
+app.command("train", cls=CheckedCommand)(train.train)
+app.command("evaluate", cls=CheckedCommand)(evaluate.evaluate)
+app.command("explore", cls=CheckedCommand)(explore.explore)
+app.command("benchmark", cls=CheckedCommand)(benchmark.benchmark)
+app.command("plot", cls=CheckedCommand)(plot.plot)
+app.command("pipeline", cls=CheckedCommand)(pipeline.pipeline)
+app.command("info", cls=CheckedCommand)(info.info)
 app.add_typer(sensor.app, name="sensor")
 app.add_typer(sim.app, name="sim")
 

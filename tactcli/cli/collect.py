@@ -55,6 +55,9 @@ def collect(
     ] = 0.0,
     force: Annotated[bool, typer.Option(help="Overwrite an existing output.")] = False,
     resume: Annotated[bool, typer.Option(help="Continue an interrupted run.")] = False,
+    yes: Annotated[
+        bool, typer.Option("--yes", help="Collect a grid of more than 10 million taps.")
+    ] = False,
     rig: hw.RigArgs = hw.RigArgs(),  # the shared rig options, added by @hw.rig_options
 ) -> None:
     """Tap a grid of edge angles x positions and write it to a dataset file."""
@@ -74,6 +77,7 @@ def collect(
         force=force,
         resume=resume,
         sim_tap_seconds=sim_tap_seconds,
+        yes=yes,
         hardware=rig.hardware(robot, out_path, press_depth),
     )
     result = run_resumable(

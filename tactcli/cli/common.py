@@ -31,8 +31,36 @@ class _State:
 
 
 state = _State()
-console = Console(stderr=True, highlight=False)
-out = Console(highlight=False, soft_wrap=True)
+# No markup: file names and attributes print as they are, brackets and all.
+console = Console(stderr=True, highlight=False, markup=False)
+out = Console(highlight=False, soft_wrap=True, markup=False)
+
+
+def _os_line(e: OSError) -> str:
+    """One line for an operating-system error, naming the file where there is one."""
+    where = e.filename if e.filename is not None else ""
+    if isinstance(e, IsADirectoryError):
+        return f"{where} is a folder; give a file"
+    if isinstance(e, NotADirectoryError):
+        return f"{where}: part of the path is a file, not a folder; fix the path"
+    if isinstance(e, FileNotFoundError):
+        return f"{where} does not exist; check the path"
+    if isinstance(e, PermissionError):
+        return f"{where}: permission denied; choose a path you may read and write"
+    why = e.strerror or " ".join(str(e).split())[:200]
+    return f"{where + ': ' if where else ''}{why}; check the file (it may be damaged)"
+
+
+def one_line(e: BaseException) -> str | None:
+    """The one line a failure from outside tactcli's own checks prints as, or None for a
+    bug (which keeps its traceback)."""
+    if isinstance(e, OSError):
+        return _os_line(e)
+    if isinstance(e, MemoryError):
+        return "out of memory; make the grid or the run smaller"
+    if isinstance(e, UnicodeDecodeError):
+        return f"a file is not text ({e.reason}); give the right file"
+    return None
 
 
 def handle_errors(fn: F) -> F:
@@ -47,6 +75,12 @@ def handle_errors(fn: F) -> F:
                 raise
             print(f"error: {e}", file=sys.stderr)
             raise typer.Exit(e.exit_code) from None
+        except (OSError, MemoryError, UnicodeDecodeError) as e:
+            line = one_line(e)
+            if state.debug or line is None:
+                raise
+            print(f"error: {line}", file=sys.stderr)
+            raise typer.Exit(2) from None
 
     return wrapper  # type: ignore[return-value]
 
@@ -87,6 +121,9 @@ class OneLineGroup(TyperGroup):
             hint = f"; see '{ctx.command_path} --help'" if ctx is not None else ""
             print(f"error: {msg.rstrip('.')}{hint}", file=sys.stderr)
             sys.exit(2 if isinstance(e, _UsageError) else e.exit_code)  # type: ignore[attr-defined]
+        except TactcliError as e:  # raised before a command's own handler (cli/checks.py)
+            print(f"error: {e}", file=sys.stderr)
+            sys.exit(e.exit_code)
         except typer.Abort:
             print("error: aborted", file=sys.stderr)
             sys.exit(1)

@@ -22,6 +22,9 @@ from tactcli.explore.sweep import run as sweep_run
 from tactcli.explore.trace import Trace
 from tactcli.robot.rig import Robot
 
+DEFAULT_ALPHAS = ",".join(f"{a:g}" for a in paper.ALPHAS)
+DEFAULT_THRESHOLDS = ",".join(f"{t:g}" for t in paper.THRESHOLDS)
+
 
 def _status(k: int, tr: Trace) -> Table:
     t = Table(title="contour following", show_header=True)
@@ -79,12 +82,10 @@ def explore(
     contours: Annotated[int, typer.Option(help="Contours from random starts.")] = 1,
     seed: Annotated[int, typer.Option(help="Seed of starts and draws.")] = 0,
     sweep: Annotated[bool, typer.Option(help="Sweep thresholds x alphas (Figs. 12-14).")] = False,
-    alphas: Annotated[str, typer.Option(help="Sweep: alphas, comma separated.")] = ",".join(
-        f"{a:g}" for a in paper.ALPHAS
-    ),
-    thresholds: Annotated[str, typer.Option(help="Sweep: thresholds, comma separated.")] = ",".join(
-        f"{t:g}" for t in paper.THRESHOLDS
-    ),
+    alphas: Annotated[str, typer.Option(help="Sweep: alphas, comma separated.")] = DEFAULT_ALPHAS,
+    thresholds: Annotated[
+        str, typer.Option(help="Sweep: thresholds, comma separated.")
+    ] = DEFAULT_THRESHOLDS,
     force: Annotated[bool, typer.Option(help="Overwrite an existing output.")] = False,
     executor: Annotated[
         str, typer.Option(help="Sweep: where cells run: local, processes[:N], dask[:ADDRESS].")
@@ -140,6 +141,19 @@ def explore(
     check_unit_range("--thresholds", threshold_grid, closed=False)
     if resume and not sweep:
         raise UsageError("--resume continues an interrupted --sweep; add --sweep or drop it")
+    if not sweep:
+        given = [
+            name
+            for name, value, default in (
+                ("--alphas", alphas, DEFAULT_ALPHAS),
+                ("--thresholds", thresholds, DEFAULT_THRESHOLDS),
+                ("--executor", executor, "local"),
+                ("--chunk-cells", chunk_cells, 4),
+            )
+            if value != default
+        ]
+        if given:
+            raise UsageError(f"{given[0]} is a --sweep option; add --sweep or drop it")
     if sweep:
         sweep_cfg = SweepConfig(
             **common,  # type: ignore[arg-type]

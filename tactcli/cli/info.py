@@ -11,6 +11,7 @@ import h5py
 import numpy as np
 import typer
 from rich.table import Table
+from rich.text import Text
 
 from tactcli.cli.common import handle_errors, out
 from tactcli.errors import FormatError, UsageError
@@ -33,15 +34,16 @@ def info(
     """Show what a tactcli file holds and where it came from."""
     if not path.exists():
         raise UsageError(f"{path} does not exist; check the path")
+    if path.is_dir():
+        raise UsageError(f"{path} is a folder; give a tactcli file")
     try:
         f = h5py.File(path, "r")
     except OSError as e:
         raise FormatError(f"{path} is not a readable HDF5 file; give a tactcli file") from e
     with f:
         fmt = _fmt(f.attrs.get("tactcli_format", "(none: not a tactcli file)"))
-        out.print(
-            f"[bold]{path}[/bold]: format {fmt}, version {_fmt(f.attrs.get('format_version', '?'))}"
-        )
+        version = _fmt(f.attrs.get("format_version", "?"))
+        out.print(Text.assemble((str(path), "bold"), f": format {fmt}, version {version}"))
         t = Table("dataset", "shape", "dtype", "units")
         f.visititems(
             lambda name, obj: (

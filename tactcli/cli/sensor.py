@@ -11,6 +11,7 @@ from rich.live import Live
 from rich.table import Table
 
 from tactcli.cli import hardware_options as hw
+from tactcli.cli.checks import CheckedCommand
 from tactcli.cli.common import console, handle_errors, out
 from tactcli.formats.common import check_output
 
@@ -19,7 +20,7 @@ app = typer.Typer(
 )
 
 
-@app.command("decode")
+@app.command("decode", cls=CheckedCommand)
 @handle_errors
 def decode(
     log: Annotated[Path, typer.Argument(help="CAN log written by python-can (.blf, .asc, ...).")],
@@ -41,7 +42,7 @@ def decode(
     )
 
 
-@app.command("monitor")
+@app.command("monitor", cls=CheckedCommand)
 @handle_errors
 @hw.can_options
 def monitor(

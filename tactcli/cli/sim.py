@@ -8,12 +8,13 @@ from typing import Annotated
 import typer
 from rich.table import Table
 
+from tactcli.cli.checks import CheckedCommand
 from tactcli.cli.common import handle_errors, out, run_resumable
 
 app = typer.Typer(help="The fingertip simulator: profiles and calibration.", no_args_is_help=True)
 
 
-@app.command("calibrate")
+@app.command("calibrate", cls=CheckedCommand)
 @handle_errors
 def calibrate(
     objective: Annotated[
@@ -51,7 +52,7 @@ def calibrate(
     out.print(t)
 
 
-@app.command("profiles")
+@app.command("profiles", cls=CheckedCommand)
 @handle_errors
 def list_profiles() -> None:
     """The named simulator profiles and how each differs from the geometric one."""

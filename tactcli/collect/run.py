@@ -16,7 +16,7 @@ from tactcli.errors import OutputExistsError, UsageError
 from tactcli.formats import dataset
 from tactcli.formats.common import check_output, provenance_attrs, utc_now
 from tactcli.robot.hardware import HardwareConfig
-from tactcli.robot.rig import Rig, Robot, make_rig
+from tactcli.robot.rig import Rig, Robot, make_rig, robot_named
 from tactcli.sensor import fingertip, profiles
 from tactcli.sensor.simulator import SimConfig
 from tactcli.shapes.outline import Circle
@@ -35,6 +35,7 @@ class CollectConfig:
     force: bool = False
     resume: bool = False
     sim_tap_seconds: float = 0.0
+    yes: bool = False  # collect a grid larger than LARGE_GRID_TAPS
     hardware: HardwareConfig | None = None  # for --robot rcx | grbl
 
     def options(self) -> dict[str, Any]:
@@ -56,6 +57,10 @@ class CollectConfig:
             "sim": self.sim.to_dict() if self.robot == "sim" else None,
             "hardware": hw,
         }
+
+
+#: A grid with more taps than this (the paper's has 6,480) needs --yes.
+LARGE_GRID_TAPS = 10_000_000
 
 
 @dataclass
@@ -104,11 +109,13 @@ def _diff(stored: dict[str, Any], wanted: dict[str, Any], prefix: str = "") -> s
 def check(cfg: CollectConfig) -> None:
     """Everything that can be said about the options before any tap is made."""
     cfg.grid.validate()
-    from tactcli.robot.rig import BACKENDS
-
-    if cfg.robot not in BACKENDS:
+    robot_named(str(cfg.robot))
+    n = cfg.grid.n_taps
+    if n > LARGE_GRID_TAPS and not cfg.yes:
+        days = n * paper.SECONDS_PER_TAP / 86_400
         raise UsageError(
-            f"unknown robot '{cfg.robot}'; choose one of: {', '.join(sorted(BACKENDS))}"
+            f"the grid is {n:,} taps (about {days:,.0f} days on a rig at "
+            f"{paper.SECONDS_PER_TAP:g} s a tap); coarsen it or pass --yes to collect it"
         )
     if cfg.object_radius_mm <= 0:
         raise UsageError("--object-radius must be positive (mm)")

@@ -3,8 +3,6 @@
 from __future__ import annotations
 
 import csv
-import os
-import tempfile
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -19,7 +17,7 @@ from tactcli.evidence import draws
 from tactcli.evidence.bank import EvidenceBank, build_bank, check_compatible, fixation_class
 from tactcli.formats import dataset, evaluation
 from tactcli.formats import model as model_file
-from tactcli.formats.common import check_output, provenance_attrs
+from tactcli.formats.common import atomic_path, check_output, provenance_attrs
 from tactcli.scale.executor import Executor, LocalExecutor
 from tactcli.scale.executor import parse as executor_from
 
@@ -68,7 +66,7 @@ def validate(cfg: EvaluateConfig) -> None:
         raise UsageError("no thresholds given; pass --thresholds like 0,0.5,0.99")
     bad = [t for t in cfg.thresholds if not 0.0 <= t < 1.0]
     if bad:
-        raise UsageError(f"threshold {bad[0]} is outside [0, 1); thresholds must be in [0, 1)")
+        raise UsageError(f"--thresholds: {bad[0]} is outside [0, 1); thresholds must be in [0, 1)")
     if cfg.trials < 1:
         raise UsageError("--trials must be at least 1")
     if cfg.max_taps < 1:
@@ -191,8 +189,7 @@ def best_position_class(res: evaluation.ModeResults) -> int:
 
 def write_csv(path: Path, ev: evaluation.EvaluationFile) -> None:
     fields = ["mode", "threshold", *evaluation.SUMMARY_FIELDS]
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent or ".")
-    with os.fdopen(fd, "w", newline="") as fh:
+    with atomic_path(path) as tmp, open(tmp, "w", newline="") as fh:
         w = csv.writer(fh)
         w.writerow(fields)
         for mode, res in ev.modes.items():
@@ -204,13 +201,15 @@ def write_csv(path: Path, ev: evaluation.EvaluationFile) -> None:
                         *(f"{res.summary[k][i]:.6g}" for k in evaluation.SUMMARY_FIELDS),
                     ]
                 )
-    os.replace(tmp, path)
 
 
 def run(cfg: EvaluateConfig, progress: Callable[[int, int], None] | None = None) -> EvaluateResult:
     """Run passive then active Monte Carlo; `progress(done, total)` counts trial-thresholds."""
     validate(cfg)
     out = check_output(cfg.out, cfg.force)
+    csv_out = None if cfg.csv is None else check_output(cfg.csv, cfg.force)
+    if csv_out is not None and csv_out.resolve() == out.resolve():
+        raise UsageError("--csv names the same file as --out; give it its own path")
     t0 = time.perf_counter()
     model = model_file.load(cfg.model)
     test = dataset.read(cfg.test)
@@ -263,6 +262,6 @@ def run(cfg: EvaluateConfig, progress: Callable[[int, int], None] | None = None)
         attrs,
     )
     evaluation.write(out, ev)
-    if cfg.csv:
-        write_csv(cfg.csv, ev)
+    if csv_out is not None:
+        write_csv(csv_out, ev)
     return EvaluateResult(ev, time.perf_counter() - t0, timings)

@@ -51,9 +51,14 @@ def provenance_attrs(
 def check_output(path: str | Path, force: bool) -> Path:
     """Refuse to overwrite without --force and check the folder is writable, before any work."""
     p = Path(path)
+    if p.is_dir():
+        raise UsageError(f"{p} is a folder; give a file name inside it")
     if p.exists() and not force:
-        raise OutputExistsError(f"{p} exists; pass --force to overwrite it or choose another --out")
+        raise OutputExistsError(f"{p} exists; pass --force to overwrite it or choose another path")
     parent = p.parent if str(p.parent) else Path(".")
+    for up in (parent, *parent.parents):
+        if up.exists() and not up.is_dir():
+            raise UsageError(f"{up} is a file, not a folder; choose another path for {p.name}")
     if not parent.exists():
         try:
             parent.mkdir(parents=True, exist_ok=True)
@@ -66,15 +71,23 @@ def check_output(path: str | Path, force: bool) -> Path:
     return p
 
 
+def user_mode() -> int:
+    """The permission bits a new file gets under the user's umask (0o666 & ~umask)."""
+    mask = os.umask(0)
+    os.umask(mask)
+    return 0o666 & ~mask
+
+
 @contextlib.contextmanager
-def atomic_h5(path: str | Path) -> Iterator[h5py.File]:
-    """Write an HDF5 file beside `path` and rename it into place only when complete."""
+def atomic_path(path: str | Path, suffix: str = ".tmp") -> Iterator[Path]:
+    """A temporary path beside `path` to write to, renamed into place with the user's
+    umask only when the block completes: a reader never sees half a file."""
     p = Path(path)
-    fd, tmp = tempfile.mkstemp(prefix=f".{p.name}.", suffix=".tmp", dir=p.parent or ".")
+    fd, tmp = tempfile.mkstemp(prefix=f".{p.name}.", suffix=suffix, dir=p.parent or ".")
     os.close(fd)
     try:
-        with h5py.File(tmp, "w") as f:
-            yield f
+        yield Path(tmp)
+        os.chmod(tmp, user_mode())  # mkstemp made it private (0600)
         os.replace(tmp, p)
     except BaseException:
         with contextlib.suppress(FileNotFoundError):
@@ -82,18 +95,35 @@ def atomic_h5(path: str | Path) -> Iterator[h5py.File]:
         raise
 
 
+def atomic_text(path: str | Path, text: str) -> None:
+    """Write a text file atomically (`atomic_path`)."""
+    with atomic_path(path) as tmp:
+        tmp.write_text(text)
+
+
+@contextlib.contextmanager
+def atomic_h5(path: str | Path) -> Iterator[h5py.File]:
+    """Write an HDF5 file beside `path` and rename it into place only when complete."""
+    with atomic_path(path) as tmp, h5py.File(tmp, "w") as f:
+        yield f
+
+
 def open_h5(path: str | Path, fmt: str, max_version: int) -> h5py.File:
     """Open a tactcli file for reading and check its format name and version."""
     p = Path(path)
     if not p.exists():
         raise UsageError(f"{p} does not exist; check the path")
+    if p.is_dir():
+        raise UsageError(f"{p} is a folder; give a tactcli '{fmt}' file")
     try:
         f = h5py.File(p, "r")
     except OSError as e:
-        raise FormatError(
-            f"{p} is not a readable HDF5 file ({e}); give a tactcli '{fmt}' file"
-        ) from e
-    got = f.attrs.get("tactcli_format")
+        raise FormatError(f"{p} is not a readable HDF5 file; give a tactcli '{fmt}' file") from e
+    try:
+        got = f.attrs.get("tactcli_format")
+    except (OSError, KeyError, RuntimeError) as e:
+        f.close()
+        raise FormatError(f"{p}: the file's attributes cannot be read; it is damaged") from e
     if isinstance(got, bytes):
         got = got.decode()
     if got != fmt:
@@ -124,6 +154,22 @@ def read_array(
 ) -> np.ndarray:
     """Read dataset `name`, checking its rank, dtype kind ('u', 'i', 'f', 'iu', ...) and shape."""
     src = Path(f.filename).name
+    try:
+        return _read_array(f, src, name, ndim=ndim, kind=kind, shape=shape, finite=finite)
+    except (OSError, KeyError, RuntimeError, TypeError) as e:  # h5py on damaged internals
+        raise FormatError(f"{src}: '{name}' cannot be read; the file is damaged") from e
+
+
+def _read_array(
+    f: h5py.File,
+    src: str,
+    name: str,
+    *,
+    ndim: int,
+    kind: str,
+    shape: tuple[int | None, ...] | None,
+    finite: bool,
+) -> np.ndarray:
     if name not in f:
         raise FormatError(f"{src}: dataset '{name}' is missing")
     obj = f[name]

@@ -36,18 +36,13 @@ plt.rcParams.update(
 
 def save(fig: Figure, out: Path) -> Path:
     """Write atomically: PNG by default, SVG or PDF by extension."""
-    import os
-    import tempfile
+    from tactcli.formats.common import atomic_path
 
     out = Path(out)
     suffix = out.suffix.lower() or ".png"
-    fd, tmp = tempfile.mkstemp(prefix=f".{out.name}.", suffix=suffix, dir=out.parent or ".")
-    os.close(fd)
     try:
-        fig.savefig(tmp, bbox_inches="tight", format=suffix.lstrip("."))
-        os.replace(tmp, out)
+        with atomic_path(out, suffix) as tmp:
+            fig.savefig(tmp, bbox_inches="tight", format=suffix.lstrip("."))
     finally:
         plt.close(fig)
-        if os.path.exists(tmp):
-            os.unlink(tmp)
     return out

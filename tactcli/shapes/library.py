@@ -79,6 +79,8 @@ def load_shape(name: str) -> Outline:
             f"unknown shape '{name}': give one of {', '.join(BUILT_IN)} or a .json, .csv or "
             ".svg file"
         )
+    if not path.is_file():
+        raise UsageError(f"the shape {path} is a folder; give a .json, .csv or .svg file")
     try:
         text = path.read_text()
         suffix = path.suffix.lower()
@@ -91,7 +93,10 @@ def load_shape(name: str) -> Outline:
         else:
             raise ValueError("the file must end in .json, .csv or .svg")
         poly = Polygon(v)
-    except (ValueError, TypeError, KeyError, IndexError, json.JSONDecodeError) as e:
+    except (OSError, UnicodeDecodeError) as e:
+        raise UsageError(f"cannot read the shape {path} ({e}); give a readable text file") from e
+    except (ValueError, TypeError, KeyError, IndexError, SyntaxError) as e:
+        # SyntaxError: XML that does not parse; defusedxml's refusals are ValueErrors
         raise UsageError(
             f"cannot read the shape {path}: {e}; give vertices in mm as JSON "
             '{"vertices": [[x, y], ...]}, CSV lines x,y, or an SVG path'

@@ -95,6 +95,10 @@ class Circle(Outline):
 VERTEX_TOL_MM = 1e-9  # nearer a vertex than this, a point takes its segment's angle
 
 
+#: The largest coordinate an outline may have, mm (10 m: beyond any tabletop object).
+MAX_COORD_MM = 10_000.0
+
+
 class Polygon(Outline):
     """A simple polygon given by its vertices (any winding; stored counter-clockwise)."""
 
@@ -102,6 +106,8 @@ class Polygon(Outline):
         v = np.asarray(vertices, dtype=np.float64)
         if v.ndim != 2 or v.shape[1] != 2 or len(v) < 3:
             raise ValueError("a polygon needs at least 3 vertices given as (x, y) pairs")
+        if not np.all(np.isfinite(v)) or np.abs(v).max() > MAX_COORD_MM:
+            raise ValueError(f"vertices must be finite numbers within +-{MAX_COORD_MM:g} mm")
         if np.allclose(v[0], v[-1]):
             v = v[:-1]
         x, y = v[:, 0], v[:, 1]

@@ -8,15 +8,16 @@ them to curves in the drawing program.
 from __future__ import annotations
 
 import re
-import xml.etree.ElementTree as ET
 
 import numpy as np
+from defusedxml import ElementTree as ET
 
 _TOKEN = re.compile(r"[MmLlHhVvCcSsQqTtZzAa]|[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?")
 
 
 def path_from_svg(text: str) -> str:
-    """The `d` attribute of the first <path> element of an SVG document."""
+    """The `d` attribute of the first <path> element of an SVG document (parsed with
+    defusedxml: entity expansion and external references are refused)."""
     root = ET.fromstring(text)
     for el in root.iter():
         if el.tag.rsplit("}", 1)[-1] == "path" and el.get("d"):

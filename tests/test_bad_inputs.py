@@ -1,0 +1,418 @@
+"""The bad-input table: every subcommand, every kind of bad option and file.
+
+Each case must end with exit code 2, exactly one line on stderr, no traceback and
+every file in the sandbox unchanged (nothing written, nothing truncated). Most run
+in-process through typer's CliRunner; `SUBPROCESS` run the installed entry point.
+New options join the table.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import shutil
+import struct
+import subprocess
+import sys
+from pathlib import Path
+
+import h5py
+import numpy as np
+import pytest
+from typer.testing import CliRunner
+
+from tactcli.cli import app
+
+runner = CliRunner()
+
+
+def _write_sandbox(d: Path, small: dict[str, Path]) -> None:
+    """Real inputs (a dataset, a model, results) and broken ones, in one folder."""
+    for k in ("train", "test", "model"):
+        shutil.copy(small[k], d / f"{k}.h5")
+    r = runner.invoke(
+        app,
+        ["evaluate", str(d / "test.h5"), "--model", str(d / "model.h5"), "--out",
+         str(d / "ev.h5"), "--trials", "50", "--thresholds", "0.5,0.9"],
+    )  # fmt: skip
+    assert r.exit_code == 0, r.output
+    (d / "existing.h5").write_bytes(b"keep me")
+    (d / "existing.csv").write_text("keep,me\n")
+    (d / "existing.png").write_bytes(b"keep me")
+    (d / "folder").mkdir()
+    (d / "afile").write_text("a file, not a folder\n")
+    (d / "text.h5").write_text("not hdf5\n")
+    (d / "empty.h5").write_bytes(b"")
+    good = (d / "test.h5").read_bytes()
+    (d / "truncated.h5").write_bytes(good[: len(good) // 3])
+    bad = bytearray(good)  # a valid superblock over corrupted internals
+    rng = np.random.default_rng(0)
+    for i in rng.integers(2048, len(bad), 400):
+        bad[i] ^= 0xFF
+    (d / "corrupt.h5").write_bytes(bytes(bad))
+    with h5py.File(d / "foreign.h5", "w") as f:  # HDF5, but not a tactcli file
+        f["x"] = np.arange(3)
+    (d / "broken.svg").write_text("<svg><path d='M 0 0 L 10")
+    (d / "laughs.svg").write_text(
+        '<?xml version="1.0"?><!DOCTYPE lolz [<!ENTITY lol "lol">'
+        '<!ENTITY lol2 "&lol;&lol;&lol;&lol;&lol;&lol;&lol;&lol;&lol;&lol;">'
+        '<!ENTITY lol3 "&lol2;&lol2;&lol2;&lol2;&lol2;&lol2;&lol2;&lol2;&lol2;&lol2;">]>'
+        "<svg><text>&lol3;</text></svg>"
+    )
+    (d / "nopath.svg").write_text("<svg xmlns='http://www.w3.org/2000/svg'></svg>")
+    (d / "huge.json").write_text('{"vertices": [[0, 0], [1e300, 0], [0, 1e300]]}')
+    (d / "nan.csv").write_text("x,y\n0,0\nnan,1\n1,1\n")
+    (d / "two.csv").write_text("x,y\n0,0\n1,1\n")
+    (d / "binary.toml").write_bytes(bytes(range(256)))
+    (d / "bad.toml").write_text("[[stage]\nname = 'x'\n")
+    (d / "empty.asc").write_text("")
+    (d / "garbage.blf").write_bytes(b"LOGG" + bytes(rng.integers(0, 256, 300, dtype=np.uint8)))
+    (d / "garbage.asc").write_text("date Mon Dec 15\nbase hex\n  0.1 1 zz# Rx d 8 01\n")
+    (d / "trace.xyz").write_text("what is this")
+    with open(d / "trunc.blf", "wb") as f:
+        f.write(b"LOGG" + struct.pack("<I", 144) + b"\x00" * 20)
+    (d / "escape.toml").write_text(
+        '[study]\ndata = "../victim"\n[[stage]]\nname = "a"\n'
+        'run = ["collect", "--out", "{data}/x.h5"]\nouts = ["{data}/x.h5"]\n'
+    )
+    (d / "undeclared.toml").write_text(
+        '[[stage]]\nname = "a"\nrun = ["collect", "--out", "elsewhere.h5"]\nouts = []\n'
+    )
+    (d / "attr.toml").write_text('[[stage]]\nname = "a"\nrun = ["info", "{data.real}"]\n')
+    (d / "string_run.toml").write_text('[[stage]]\nname = "a"\nrun = "info x.h5"\n')
+    (d / "unknown_cmd.toml").write_text('[[stage]]\nname = "a"\nrun = ["frobnicate"]\n')
+    (d / "recurse.toml").write_text(
+        '[[stage]]\nname = "a"\nrun = ["pipeline", "recurse.toml", "--force"]\n'
+    )
+    (d / "no_stages.toml").write_text('name = "x"\n')
+    (d / "bad_objective.toml").write_text("[target]\nnope = 1\n")
+    (d / "m[").mkdir()  # so that a path reads m[/]x.h5: rich markup's closing tag
+    (d / "m[" / "]x.h5").write_text("not hdf5\n")
+    partial = d / "stub.h5.partial"
+    with h5py.File(partial, "w") as f:
+        f.attrs["tactcli_format"] = "dataset"
+
+
+M = ["--model", "{d}/model.h5"]
+R = ["--replay", "{d}/test.h5"]
+EXP = ["explore", *M, *R, "--out", "{d}/out.h5"]
+LIVE = ["explore", *M, "--live", "sim", "--out", "{d}/out.h5"]
+SWEEP = [*EXP, "--sweep", "--contours", "2"]
+BENCH = ["benchmark", *M, "--out", "{d}/out.h5", "--contours", "2", "--shapes", "circle-2cm"]
+COL = ["collect", "--out", "{d}/out.h5", "--n-angles", "2"]
+TRAIN = ["train", "{d}/train.h5", "--out", "{d}/out.h5"]
+EVAL = ["evaluate", "{d}/test.h5", *M, "--out", "{d}/out.h5", "--trials", "20"]
+PLOT = ["plot", "ring", "{d}/ev.h5"]
+PLOT_OUT = [*PLOT, "--out", "{d}/out.png"]
+DEC = ["sensor", "decode"]
+MON = ["sensor", "monitor", "--can-interface", "virtual", "--can-channel", "bad-inputs"]
+
+#: (argv, words the one line must contain, or "" to check only its shape)
+CASES: list[tuple[list[str], str]] = [
+    # -- the command line itself
+    (["frobnicate"], "No such command"),
+    (["collect", "--bogus"], "No such option"),
+    (["train"], "Missing argument"),
+    (["evaluate", "{d}/test.h5"], "Missing option"),
+    # -- collect: numbers
+    ([*COL, "--seed", "-1"], "--seed"),
+    ([*COL, "--seed", "x"], "--seed"),
+    ([*COL, "--angle-start", "nan"], "--angle-start"),
+    ([*COL, "--angle-start", "inf"], "--angle-start"),
+    ([*COL, "--angle-step", "nan"], "--angle-step"),
+    ([*COL, "--angle-step", "0"], "--angle-step"),
+    ([*COL, "--angle-step", "-5"], "--angle-step"),
+    ([*COL, "--angle-step", "inf"], "--angle-step"),
+    ([*COL, "--n-angles", "-1"], "--n-angles"),
+    ([*COL, "--n-angles", "0"], ""),
+    ([*COL, "--n-angles", "100000000"], "360"),
+    ([*COL, "--position-step", "nan"], "--position-step"),
+    ([*COL, "--position-step", "0"], "--position-step"),
+    ([*COL, "--position-step", "-1"], "--position-step"),
+    ([*COL, "--position-step", "1e-6"], "--yes"),
+    ([*COL, "--position-range", "inf"], "--position-range"),
+    ([*COL, "--position-range", "-1"], "--position-range"),
+    ([*COL, "--position-range", "nan"], "--position-range"),
+    ([*COL, "--taps-per-class", "0"], "--taps-per-class"),
+    ([*COL, "--taps-per-class", "-3"], "--taps-per-class"),
+    ([*COL, "--taps-per-class", "7"], "split"),
+    ([*COL, "--taps-per-class", "1e12"], "--taps-per-class"),
+    ([*COL, "--object-radius", "0"], "--object-radius"),
+    ([*COL, "--object-radius", "nan"], "--object-radius"),
+    ([*COL, "--object-radius", "-1"], "--object-radius"),
+    ([*COL, "--press-depth", "-5"], "--press-depth"),
+    ([*COL, "--press-depth", "nan"], "--press-depth"),
+    ([*COL, "--press-depth", "0"], "--press-depth"),
+    ([*COL, "--sensor-seed", "-1"], "--sensor-seed"),
+    ([*COL, "--sim-tap-seconds", "-1"], "--sim-tap-seconds"),
+    ([*COL, "--sim-tap-seconds", "nan"], "--sim-tap-seconds"),
+    ([*COL, "--object-x", "nan"], "--object-x"),
+    ([*COL, "--can-bitrate", "-1"], "--can-bitrate"),
+    ([*COL, "--can-board", "99"], "--can-board"),
+    ([*COL, "--can-triangle", "-1"], "--can-triangle"),
+    # -- collect: files and rigs
+    ([*COL, "--sim-profile", "nope"], "profile"),
+    ([*COL, "--sim-profile", "{d}/folder"], ""),
+    ([*COL, "--sim-profile", "{d}/binary.toml"], ""),
+    ([*COL, "--sim-profile", "{d}/bad.toml"], ""),
+    (["collect", "--out", "{d}/folder"], "folder"),
+    (["collect", "--out", "{d}/folder", "--force"], "folder"),
+    (["collect", "--out", "{d}/afile/x.h5"], ""),
+    (["collect", "--out", "{d}/existing.h5"], "--force"),
+    ([*COL, "--resume"], "no interrupted run"),
+    (["collect", "--out", "{d}/stub.h5", "--resume"], ""),
+    ([*COL, "--robot", "nope"], "not one of"),
+    ([*COL, "--robot", "rcx"], "--port"),
+    ([*COL, "--robot", "rcx", "--port", "{d}/none"], "--z-port"),
+    ([*COL, "--robot", "grbl", "--port", "{d}/none"], ""),
+    ([*COL, "--robot", "grbl", "--port", "{d}/folder"], ""),
+    ([*COL, "--robot", "grbl", "--port", "{d}/afile"], ""),
+    # -- train
+    (["train", "{d}/missing.h5", "--out", "{d}/out.h5"], "does not exist"),
+    (["train", "{d}/text.h5", "--out", "{d}/out.h5"], ""),
+    (["train", "{d}/empty.h5", "--out", "{d}/out.h5"], ""),
+    (["train", "{d}/truncated.h5", "--out", "{d}/out.h5"], ""),
+    (["train", "{d}/corrupt.h5", "--out", "{d}/out.h5"], ""),
+    (["train", "{d}/foreign.h5", "--out", "{d}/out.h5"], ""),
+    (["train", "{d}/folder", "--out", "{d}/out.h5"], ""),
+    (["train", "{d}/model.h5", "--out", "{d}/out.h5"], ""),
+    (["train", "{d}/ev.h5", "--out", "{d}/out.h5"], ""),
+    (["train", "{d}/stub.h5.partial", "--out", "{d}/out.h5"], ""),
+    (["train", "{d}/m[/]x.h5", "--out", "{d}/out.h5"], ""),
+    ([*TRAIN, "--bins", "0"], "--bins"),
+    ([*TRAIN, "--bins", "-1"], "--bins"),
+    ([*TRAIN, "--bins", "1e12"], "--bins"),
+    ([*TRAIN, "--bins", "1000000000"], "--bins"),
+    ([*TRAIN, "--epsilon", "nan"], "--epsilon"),
+    ([*TRAIN, "--epsilon", "-1"], "--epsilon"),
+    ([*TRAIN, "--min", "nan"], "--min"),
+    ([*TRAIN, "--max", "inf"], "--max"),
+    ([*TRAIN, "--min", "10", "--max", "5"], ""),
+    ([*TRAIN, "--test", "{d}/missing.h5"], "does not exist"),
+    ([*TRAIN, "--test", "{d}/corrupt.h5"], ""),
+    ([*TRAIN, "--test", "{d}/model.h5"], ""),
+    ([*TRAIN, "--evidence", "bogus"], ""),
+    (["train", "{d}/train.h5", "--out", "{d}/folder"], "folder"),
+    (["train", "{d}/train.h5", "--out", "{d}/folder", "--force"], "folder"),
+    (["train", "{d}/train.h5", "--out", "{d}/existing.h5"], "--force"),
+    (["train", "{d}/train.h5", "--out", "{d}/afile/x.h5"], ""),
+    # -- evaluate
+    (["evaluate", "{d}/missing.h5", *M, "--out", "{d}/out.h5"], "does not exist"),
+    (["evaluate", "{d}/corrupt.h5", *M, "--out", "{d}/out.h5"], ""),
+    (["evaluate", "{d}/text.h5", *M, "--out", "{d}/out.h5"], ""),
+    (["evaluate", "{d}/model.h5", *M, "--out", "{d}/out.h5"], ""),
+    (["evaluate", "{d}/test.h5", "--model", "{d}/missing.h5", "--out", "{d}/out.h5"], ""),
+    (["evaluate", "{d}/test.h5", "--model", "{d}/test.h5", "--out", "{d}/out.h5"], ""),
+    (["evaluate", "{d}/test.h5", "--model", "{d}/corrupt.h5", "--out", "{d}/out.h5"], ""),
+    (["evaluate", "{d}/test.h5", "--model", "{d}/folder", "--out", "{d}/out.h5"], ""),
+    ([*EVAL, "--thresholds", ""], "--thresholds"),
+    ([*EVAL, "--thresholds", "a,b"], "--thresholds"),
+    ([*EVAL, "--thresholds", "1.5"], "--thresholds"),
+    ([*EVAL, "--thresholds", "nan"], "--thresholds"),
+    ([*EVAL, "--thresholds", "-0.1"], "--thresholds"),
+    ([*EVAL, "--trials", "0"], "--trials"),
+    ([*EVAL, "--trials", "-1"], "--trials"),
+    ([*EVAL, "--trials", "1e12"], "--trials"),
+    ([*EVAL, "--trials", "10000000000"], "--trials"),
+    ([*EVAL, "--max-taps", "0"], "--max-taps"),
+    ([*EVAL, "--max-taps", "100000000"], "--max-taps"),
+    ([*EVAL, "--fixation", "nan"], "--fixation"),
+    ([*EVAL, "--fixation", "100"], "--fixation"),
+    ([*EVAL, "--seed", "-1"], "--seed"),
+    ([*EVAL, "--csv", "{d}/folder"], ""),
+    ([*EVAL, "--csv", "{d}/out.h5"], "same file"),
+    ([*EVAL, "--csv", "{d}/existing.csv"], "--force"),
+    ([*EVAL, "--csv", "{d}/afile/x.csv"], ""),
+    ([*EVAL, "--executor", "bogus"], "--executor"),
+    ([*EVAL, "--executor", "processes:0"], "--executor"),
+    ([*EVAL, "--executor", "processes:x"], "--executor"),
+    ([*EVAL, "--chunk", "0"], "--chunk"),
+    (["evaluate", "{d}/test.h5", *M, "--out", "{d}/folder"], "folder"),
+    (["evaluate", "{d}/test.h5", *M, "--out", "{d}/existing.h5"], "--force"),
+    # -- explore: modes and files
+    (["explore", *M, "--out", "{d}/out.h5"], "--replay"),
+    ([*EXP, "--live", "sim"], "--replay"),
+    (["explore", *M, "--live", "nope", "--out", "{d}/out.h5"], "not one of"),
+    (["explore", *M, "--live", "rcx", "--out", "{d}/out.h5"], "--port"),
+    (["explore", *M, "--replay", "{d}/missing.h5", "--out", "{d}/out.h5"], "does not exist"),
+    (["explore", *M, "--replay", "{d}/corrupt.h5", "--out", "{d}/out.h5"], ""),
+    (["explore", *M, "--replay", "{d}/model.h5", "--out", "{d}/out.h5"], ""),
+    (["explore", "--model", "{d}/test.h5", *R, "--out", "{d}/out.h5"], ""),
+    (["explore", "--model", "{d}/missing.h5", *R, "--out", "{d}/out.h5"], ""),
+    ([*EXP, "--shape", "nope"], "shape"),
+    ([*EXP, "--shape", "{d}/folder"], ""),
+    ([*EXP, "--shape", "{d}/broken.svg"], ""),
+    ([*EXP, "--shape", "{d}/laughs.svg"], ""),
+    ([*EXP, "--shape", "{d}/nopath.svg"], ""),
+    ([*EXP, "--shape", "{d}/huge.json"], ""),
+    ([*EXP, "--shape", "{d}/nan.csv"], ""),
+    ([*EXP, "--shape", "{d}/two.csv"], ""),
+    ([*EXP, "--shape", "{d}/trace.xyz"], ""),
+    ([*EXP, "--shape", "{d}/missing.svg"], ""),
+    # -- explore: numbers
+    ([*EXP, "--strategy", "nope"], "not one of"),
+    ([*EXP, "--alpha", "nan"], "--alpha"),
+    ([*EXP, "--alpha", "1.5"], "--alpha"),
+    ([*EXP, "--alpha", "-0.1"], "--alpha"),
+    ([*EXP, "--threshold", "1"], "--threshold"),
+    ([*EXP, "--threshold", "nan"], "--threshold"),
+    ([*EXP, "--fixation", "nan"], "--fixation"),
+    ([*EXP, "--fixation", "100"], "--fixation"),
+    ([*EXP, "--step", "nan"], "--step"),
+    ([*EXP, "--step", "inf"], "--step"),
+    ([*EXP, "--step", "0"], "--step"),
+    ([*EXP, "--step", "-2"], "--step"),
+    ([*EXP, "--delta", "nan"], "--delta"),
+    ([*EXP, "--delta", "inf"], "--delta"),
+    ([*EXP, "--forward", "nope"], "not one of"),
+    ([*EXP, "--max-taps", "0"], "--max-taps"),
+    ([*EXP, "--max-taps", "-1"], "--max-taps"),
+    ([*EXP, "--max-decisions", "-1"], "--max-decisions"),
+    ([*EXP, "--max-decisions", "0"], "--max-decisions"),
+    ([*EXP, "--max-decisions", "100000000"], "--max-decisions"),
+    ([*EXP, "--contours", "0"], "--contours"),
+    ([*EXP, "--contours", "-1"], "--contours"),
+    ([*EXP, "--contours", "100000000"], "--contours"),
+    ([*EXP, "--seed", "-1"], "--seed"),
+    ([*EXP, "--prediction", "nope"], "not one of"),
+    ([*EXP, "--sim-profile", "calibrated"], "--sim-profile"),
+    ([*LIVE, "--sim-profile", "nope"], "profile"),
+    ([*LIVE, "--forward", "oracle", "--shape", "{d}/broken.svg"], ""),
+    ([*EXP, "--resume"], "--sweep"),
+    ([*EXP, "--alphas", "0.5"], ""),
+    (["explore", *M, *R, "--out", "{d}/folder"], "folder"),
+    (["explore", *M, *R, "--out", "{d}/existing.h5"], "--force"),
+    (["explore", *M, *R, "--out", "{d}/afile/x.h5"], ""),
+    # -- explore --sweep
+    ([*SWEEP, "--alphas", ""], "alpha"),
+    ([*SWEEP, "--alphas", "nan"], "--alphas"),
+    ([*SWEEP, "--alphas", "2"], "--alphas"),
+    ([*SWEEP, "--alphas", "a"], "--alphas"),
+    ([*SWEEP, "--thresholds", "1"], "--thresholds"),
+    ([*SWEEP, "--thresholds", ""], "threshold"),
+    ([*SWEEP, "--executor", "bogus"], "--executor"),
+    ([*SWEEP, "--chunk-cells", "0"], "--chunk-cells"),
+    ([*SWEEP, "--resume"], "no interrupted"),
+    # -- benchmark
+    ([*BENCH[:-4], "--contours", "1"], "2 or more"),
+    ([*BENCH[:-2], "--shapes", ""], "--shapes"),
+    ([*BENCH[:-2], "--shapes", "hexagon"], "unknown shape"),
+    ([*BENCH[:-2], "--shapes", "{d}/broken.svg"], ""),
+    ([*BENCH, "--threshold", "1.5"], "--threshold"),
+    ([*BENCH, "--threshold", "nan"], "--threshold"),
+    ([*BENCH, "--max-taps", "0"], "--max-taps"),
+    ([*BENCH, "--executor", "bogus"], "--executor"),
+    ([*BENCH, "--delta", "nan"], "--delta"),
+    ([*BENCH, "--seed", "-1"], "--seed"),
+    (["benchmark", "--model", "{d}/missing.h5", "--out", "{d}/out.h5"], ""),
+    (["benchmark", *M, "--out", "{d}/existing.h5"], "--force"),
+    (["benchmark", *M, "--out", "{d}/folder", "--force"], "folder"),
+    # -- plot
+    (["plot", "nope", "{d}/ev.h5", "--out", "{d}/out.png"], ""),
+    (["plot", "ring", "{d}/missing.h5", "--out", "{d}/out.png"], ""),
+    (["plot", "ring", "{d}/model.h5", "--out", "{d}/out.png"], ""),
+    (["plot", "ring", "{d}/corrupt.h5", "--out", "{d}/out.png"], ""),
+    (["plot", "ring", "{d}/text.h5", "--out", "{d}/out.png"], ""),
+    (["plot", "ring", "{d}/folder", "--out", "{d}/out.png"], ""),
+    (["plot", "strategies", "{d}/ev.h5", "--out", "{d}/out.png"], ""),
+    (["plot", "benchmark", "{d}/ev.h5", "--out", "{d}/out.png"], ""),
+    ([*PLOT, "--out", "{d}/folder"], "folder"),
+    ([*PLOT, "--out", "{d}/folder", "--force"], "folder"),
+    ([*PLOT, "--out", "{d}/existing.png"], "--force"),
+    ([*PLOT, "--out", "{d}/afile/x.png"], ""),
+    ([*PLOT, "--out", "{d}/out.xyz"], ""),
+    # -- pipeline
+    (["pipeline", "{d}/missing.toml"], ""),
+    (["pipeline", "{d}/binary.toml"], ""),
+    (["pipeline", "{d}/bad.toml"], ""),
+    (["pipeline", "{d}/folder"], ""),
+    (["pipeline", "{d}/escape.toml"], ".."),
+    (["pipeline", "{d}/attr.toml"], "{data.real}"),
+    (["pipeline", "{d}/undeclared.toml"], "does not declare"),
+    (["pipeline", "{d}/string_run.toml"], "list"),
+    (["pipeline", "{d}/unknown_cmd.toml"], "frobnicate"),
+    (["pipeline", "{d}/recurse.toml"], ""),
+    (["pipeline", "{d}/no_stages.toml"], ""),
+    (["pipeline", "{d}/escape.toml", "--set", "nonsense"], "--set"),
+    # -- info
+    (["info", "{d}/missing.h5"], "does not exist"),
+    (["info", "{d}/folder"], ""),
+    (["info", "{d}/text.h5"], ""),
+    (["info", "{d}/empty.h5"], ""),
+    (["info", "{d}/truncated.h5"], ""),
+    (["info", "{d}/m[/]x.h5"], ""),
+    # -- sensor decode / monitor
+    ([*DEC, "{d}/missing.blf", "--out", "{d}/out.h5"], ""),
+    ([*DEC, "{d}/empty.asc", "--out", "{d}/out.h5"], ""),
+    ([*DEC, "{d}/garbage.blf", "--out", "{d}/out.h5"], ""),
+    ([*DEC, "{d}/trunc.blf", "--out", "{d}/out.h5"], ""),
+    ([*DEC, "{d}/garbage.asc", "--out", "{d}/out.h5"], ""),
+    ([*DEC, "{d}/trace.xyz", "--out", "{d}/out.h5"], ""),
+    ([*DEC, "{d}/folder", "--out", "{d}/out.h5"], ""),
+    ([*DEC, "{d}/empty.asc", "--out", "{d}/existing.h5"], "--force"),
+    ([*MON, "--count", "0"], "--count"),
+    ([*MON, "--count", "-1"], "--count"),
+    ([*MON, "--can-bitrate", "0"], "--can-bitrate"),
+    (["sensor", "monitor", "--can-interface", "nope"], ""),
+    # -- sim
+    (["sim", "calibrate", "{d}/missing.toml", "--out", "{d}/out.toml"], ""),
+    (["sim", "calibrate", "{d}/binary.toml", "--out", "{d}/out.toml"], ""),
+    (["sim", "calibrate", "{d}/bad_objective.toml", "--out", "{d}/out.toml"], ""),
+    (["sim", "calibrate", "{d}/folder", "--out", "{d}/out.toml"], ""),
+    (["sim", "profiles", "extra"], ""),
+]
+#: Run as real processes through the installed entry point, not in-process.
+SUBPROCESS = {0, 5, 60, 120, 200}
+
+
+@pytest.fixture(scope="module")
+def sandbox(small_data: dict[str, Path], tmp_path_factory: pytest.TempPathFactory) -> Path:
+    d = tmp_path_factory.mktemp("bad")
+    _write_sandbox(d, small_data)
+    return d
+
+
+def _snapshot(d: Path) -> dict[str, str]:
+    return {
+        str(p.relative_to(d)): hashlib.sha256(p.read_bytes()).hexdigest()
+        for p in sorted(d.rglob("*"))
+        if p.is_file()
+    }
+
+
+@pytest.mark.parametrize(("i", "argv", "words"), [(i, a, w) for i, (a, w) in enumerate(CASES)])
+def test_bad_input_gives_one_line_and_exit_2(
+    sandbox: Path, i: int, argv: list[str], words: str
+) -> None:
+    args = [a.replace("{d}", str(sandbox)) for a in argv]
+    before = _snapshot(sandbox)
+    try:
+        if i in SUBPROCESS:
+            p = subprocess.run(
+                [sys.executable, "-m", "tactcli", *args],
+                capture_output=True,
+                text=True,
+                timeout=120,
+            )
+            code, err = p.returncode, p.stderr
+        else:
+            res = runner.invoke(app, args)
+            code, err = res.exit_code, res.stderr
+            assert res.exception is None or isinstance(res.exception, SystemExit), res.exception
+        after = _snapshot(sandbox)
+    finally:  # leave the sandbox as it was for the next case
+        for name in set(_snapshot(sandbox)) - set(before):
+            (sandbox / name).unlink()
+    lines = err.strip().splitlines()
+    assert code == 2, (args, code, err)
+    assert len(lines) == 1, (args, err)
+    assert "Traceback" not in err
+    assert lines[0].startswith("error: "), lines
+    assert words in lines[0], (words, lines[0])
+    assert after == before, "a bad input changed the files"
+
+
+def test_the_table_is_large_and_covers_every_subcommand() -> None:
+    assert len(CASES) >= 150
+    top = {a[0] for a, _ in CASES}
+    assert {"collect", "train", "evaluate", "explore", "benchmark", "plot", "pipeline"} <= top
+    assert {"info", "sensor", "sim"} <= top
