@@ -264,7 +264,6 @@ def test_interrupted_sweep_resumes_to_the_same_tables(
     from tactcli.explore.sweep import SweepConfig, partial_path
     from tactcli.formats import exploration
 
-    monkeypatch.setattr(explore_sweep, "CHECKPOINT_CHUNKS", 2)
     base = dict(
         model=small_data["model"],
         replay=small_data["test"],
@@ -292,7 +291,8 @@ def test_interrupted_sweep_resumes_to_the_same_tables(
     with pytest.raises(UsageError, match="contours differs"):
         explore_sweep.run(SweepConfig(out=out, resume=True, **{**base, "contours": 4}))  # type: ignore[arg-type]
     r = explore_sweep.run(SweepConfig(out=out, resume=True, **base))  # type: ignore[arg-type]
-    assert r.summary["chunks_resumed"] == 4 and not partial_path(out).exists()
+    # every chunk that finished before the stop was kept, not only whole batches
+    assert r.summary["chunks_resumed"] == 5 and not partial_path(out).exists()
     _, a = exploration.read(whole)
     _, b = exploration.read(out)
     for g in a:
@@ -368,3 +368,62 @@ def test_alpha_zero_reproduces_none_under_every_normalisation(
     for name in ("prior", "posterior", "mixture"):
         for k, v in runs["none"].items():
             np.testing.assert_array_equal(runs[name][k], v, err_msg=f"{name} {k}")
+
+
+def test_a_sweep_stopped_by_sigterm_keeps_its_chunks_and_resumes_bit_exact(
+    small_data: dict[str, Path], tmp_path: Path
+) -> None:
+    """kill (SIGTERM) mid-sweep, as a batch system does: the finished chunks are in
+    OUT.partial at once (no 30 s wait), and --resume ends with the uninterrupted tables."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    import h5py
+
+    from tactcli.formats import exploration
+
+    args = [
+        "explore", "--model", str(small_data["model"]), "--replay", str(small_data["test"]),
+        "--sweep", "--contours", "1500", "--alphas", "0,0.3,0.6,0.9", "--thresholds",
+        "0.2,0.5,0.9", "--chunk-cells", "1",
+    ]  # fmt: skip
+    whole = tmp_path / "whole.h5"
+    assert runner.invoke(app, [*args, "--out", str(whole)]).exit_code == 0
+    out = tmp_path / "cut.h5"
+    part = out.with_name(out.name + ".partial")
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "tactcli", *args, "--out", str(out)],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+
+    def chunks_saved() -> int:
+        try:
+            with h5py.File(part, "r") as f:
+                return len(f)
+        except OSError:
+            return 0
+
+    deadline = time.time() + 120
+    while (
+        proc.poll() is None and time.time() < deadline and not (tmp_path / "cut.h5.lock").exists()
+    ):
+        time.sleep(0.05)
+    time.sleep(1.0)  # let a few chunks finish
+    os.kill(proc.pid, signal.SIGTERM)
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 130, err
+    assert "--resume" in err and "Traceback" not in err
+    kept = chunks_saved()
+    assert kept >= 1 and not out.exists()
+    res = runner.invoke(app, [*args, "--out", str(out), "--resume"])
+    assert res.exit_code == 0, res.output
+    _, a = exploration.read(whole)
+    _, b = exploration.read(out)
+    for g in a:
+        for k in a[g]:
+            np.testing.assert_array_equal(a[g][k], b[g][k], err_msg=f"{g}/{k}")

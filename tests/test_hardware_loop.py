@@ -78,10 +78,12 @@ def test_robot_fault_mid_grid_keeps_the_taps_and_resumes(tmp_path: Path) -> None
     assert res.exit_code == 1
     assert "disconnected" in res.stderr or "no reply" in res.stderr
     kept = dataset.read(out.with_name(out.name + ".partial"))
-    assert kept.taps.shape[0] == 90  # row 1 complete, nothing half-written
+    # Every tap before the fault is kept (the link dropped at move 100: tap 100 was in
+    # flight), not only whole rows.
+    assert kept.taps.shape[0] == 99
     ch2 = f"hil-{next(_channels)}"
     with EmulatedRig(Circle(PAPER_CIRCLE_RADIUS_MM), run_seed=4, channel=ch2, sim=FINGER) as world:
-        world.taps = 90  # the emulated world resumes its tap count with the grid
+        world.taps = 99  # the emulated world resumes its tap count with the grid
         res = _collect_hil(world, out, ch2, "--resume")
         assert res.exit_code == 0, res.output
     runner.invoke(app, ["collect", "--out", str(tmp_path / "sim.h5"), "--seed", "4", *GRID, *SIM])

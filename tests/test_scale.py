@@ -106,7 +106,7 @@ def test_a_killed_worker_does_not_change_the_result(
         pids = d.client.run(os.getpid)  # worker address -> process id
         killed = []
 
-        def kill_one(i: int) -> None:
+        def kill_one(i: int, _: object) -> None:
             if not killed:  # after the first chunk: SIGKILL one worker process
                 killed.append(next(iter(pids.values())))
                 os.kill(killed[0], signal.SIGKILL)

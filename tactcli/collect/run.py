@@ -15,8 +15,10 @@ from tactcli.collect.grid import GridConfig
 from tactcli.errors import OutputExistsError, UsageError
 from tactcli.formats import dataset
 from tactcli.formats.common import check_output, provenance_attrs, utc_now
+from tactcli.formats.lock import writing
 from tactcli.robot.hardware import HardwareConfig
 from tactcli.robot.rig import Rig, Robot, make_rig, robot_named
+from tactcli.scale.stop import interrupt_on_sigterm
 from tactcli.sensor import fingertip, profiles
 from tactcli.sensor.simulator import SimConfig
 from tactcli.shapes.outline import Circle
@@ -106,6 +108,15 @@ def _diff(stored: dict[str, Any], wanted: dict[str, Any], prefix: str = "") -> s
     return None
 
 
+def _write_taxels(writer: dataset.DatasetWriter) -> None:
+    """The fingertip's taxel geometry, a group every dataset carries."""
+    g = writer.f.create_group("taxels")
+    g.create_dataset("position_mm", data=fingertip.TAXEL_POSITIONS_MM)
+    g.create_dataset("normal", data=fingertip.TAXEL_NORMALS)
+    g.attrs["frame"] = "fingertip frame (FTX2): x along the fingertip, pad faces +y"
+    writer.f.flush()
+
+
 def check(cfg: CollectConfig) -> None:
     """Everything that can be said about the options before any tap is made."""
     cfg.grid.validate()
@@ -144,10 +155,21 @@ def run(
 
     `stop_after_rows` ends the run early, leaving a resumable partial file (tests).
     """
+    check(cfg)
+    # One writer: a second run is refused before it truncates anything. SIGTERM stops it
+    # as Ctrl-C does: the committed taps stay, the finger lifts, the devices close.
+    with writing(cfg.out), interrupt_on_sigterm():
+        return _collect(cfg, progress, stop_after_rows)
+
+
+def _collect(
+    cfg: CollectConfig,
+    progress: Callable[[int, int], None] | None,
+    stop_after_rows: int | None,
+) -> CollectResult:
     import json
     import time
 
-    check(cfg)
     grid = cfg.grid
     out = Path(cfg.out)
     part = partial_path(out)
@@ -160,7 +182,7 @@ def run(
     outline = Circle(cfg.object_radius_mm)
     try:
         if cfg.resume:
-            writer = dataset.DatasetWriter.reopen(part)
+            writer = dataset.DatasetWriter.reopen(part, grid.taps_per_row)
             stored = json.loads(str(writer.f.attrs.get("options_json", "{}")))
             mismatch = _diff(stored, json.loads(json.dumps(options, default=str)))
             if mismatch:
@@ -169,8 +191,10 @@ def run(
                     f"cannot resume {part}: option {mismatch} differs; rerun with the original "
                     "options or use --force to restart"
                 )
-            start = writer.rows_complete
-            writer.truncate(start * grid.taps_per_row)
+            done = writer.taps_complete
+            writer.truncate(done)  # taps past the last commit were cut short by the stop
+            if "taxels" not in writer.f:  # stopped before the geometry was written
+                _write_taxels(writer)
         else:
             attrs = {
                 "sample_rate_hz": rig.sample_rate_hz,
@@ -199,11 +223,11 @@ def run(
                 attrs=attrs,
                 taps_per_row=grid.taps_per_row,
             )
-            g = writer.f.create_group("taxels")
-            g.create_dataset("position_mm", data=fingertip.TAXEL_POSITIONS_MM)
-            g.create_dataset("normal", data=fingertip.TAXEL_NORMALS)
-            g.attrs["frame"] = "fingertip frame (FTX2): x along the fingertip, pad faces +y"
-            start = 0
+            _write_taxels(writer)
+            done = 0
+        tpr = grid.taps_per_row
+        start = done // tpr  # rows already complete
+        block = tpr if rig.taps_per_call is None else rig.taps_per_call
         try:
             for row in range(start, grid.n_angles):
                 if stop_after_rows is not None and row - start >= stop_after_rows:
@@ -212,15 +236,19 @@ def run(
                 edge = outline.edge_point(float(ang))
                 nrm = np.radians(ang - 90.0)
                 xy = edge + positions[:, None] * np.array([np.cos(nrm), np.sin(nrm)])
-                first = row * grid.taps_per_row
-                taps = rig.taps_at(xy, tap_generators(cfg.seed, first, grid.taps_per_row))
-                writer.append_row(
-                    taps,
-                    np.full(grid.taps_per_row, ang),
-                    positions.copy(),
-                    np.full(grid.taps_per_row, row, dtype=np.int64),
-                    pclass,
-                )
+                first = row * tpr
+                # Commit in blocks: a fault on a rig loses at most the tap in flight.
+                for j in range(max(done - first, 0), tpr, block):
+                    k = slice(j, min(j + block, tpr))
+                    n = k.stop - k.start
+                    taps = rig.taps_at(xy[k], tap_generators(cfg.seed, first + j, n))
+                    writer.append(
+                        taps,
+                        np.full(n, ang),
+                        positions[k].copy(),
+                        np.full(n, row, dtype=np.int64),
+                        pclass[k],
+                    )
                 if progress:
                     progress(row + 1, grid.n_angles)
             writer.finish({"finished_utc": utc_now()})

@@ -120,7 +120,7 @@ def run_mode(
     ]
     ex = executor or LocalExecutor()
 
-    def done(i: int) -> None:
+    def done(i: int, _: object) -> None:
         if progress:
             progress(len(chunks[i].ids) * len(chunks[i].thresholds))
 

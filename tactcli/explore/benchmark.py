@@ -214,7 +214,7 @@ def run(
     chunks = [BenchmarkCell(shape, s, cfg) for shape in cfg.shapes for s in cfg.settings]
     done = [0]
 
-    def step(_: int) -> None:
+    def step(_: int, __: object) -> None:
         done[0] += 1
         if progress:
             progress(done[0], len(chunks))

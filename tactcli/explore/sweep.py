@@ -38,7 +38,9 @@ from tactcli.explore.trace import FollowParams
 from tactcli.formats import exploration
 from tactcli.formats import model as model_file
 from tactcli.formats.common import atomic_h5, check_output
+from tactcli.formats.lock import writing
 from tactcli.perception.model import HistogramModel
+from tactcli.scale.stop import interrupt_on_sigterm
 from tactcli.shapes.library import load_shape
 from tactcli.shapes.outline import Outline
 
@@ -78,6 +80,11 @@ def run(cfg: SweepConfig, progress: Callable[[int, int], None] | None = None) ->
     """The whole sweep into one file; `progress(done, total)` counts contours."""
     validate_sweep(cfg)
     out = _check_sweep_output(cfg)
+    with writing(out):  # one writer: a second sweep is refused before it touches OUT.partial
+        return _run(cfg, out, progress)
+
+
+def _run(cfg: SweepConfig, out: Path, progress: Callable[[int, int], None] | None) -> ExploreResult:
     t0 = time.perf_counter()
     outline = load_shape(cfg.shape)
     model = model_file.load(cfg.model)
@@ -99,7 +106,7 @@ def run(cfg: SweepConfig, progress: Callable[[int, int], None] | None = None) ->
 
 
 SWEEP_MEANS = ("angle_error_deg", "position_error_mm", "taps_per_decision")
-CHECKPOINT_CHUNKS = 32  # sweep chunks between checkpoints
+CHECKPOINT_SECONDS = 30.0  # the longest a stopped sweep can lose
 
 
 def partial_path(out: Path) -> Path:
@@ -156,11 +163,6 @@ def _save_checkpoint(part: Path, identity: str, done: dict[int, dict[str, np.nda
             g = f.create_group(f"chunk_{i}")
             for k, v in res.items():
                 g.create_dataset(k, data=v)
-
-
-def _steps(step: Callable[[int], None], batch: list[int]) -> Callable[[int], None]:
-    """Progress for a batch: its j-th chunk is chunk batch[j] of the sweep."""
-    return lambda j: step(batch[j])
 
 
 @dataclass(frozen=True)
@@ -249,15 +251,24 @@ def _sweep(
     for i in done_chunks:
         step(i)
     todo = [i for i in range(len(chunks)) if i not in done_chunks]
-    with executor_from(cfg.executor) as ex:
-        # Batches of chunks, each checkpointed to OUT.partial: an interrupted sweep
-        # continues with --resume from the last finished batch.
-        for b in range(0, len(todo), CHECKPOINT_CHUNKS):
-            batch = todo[b : b + CHECKPOINT_CHUNKS]
-            got = ex.map(_sweep_chunk, src, [chunks[i] for i in batch], _steps(step, batch))
-            done_chunks.update(zip(batch, got, strict=True))
-            if b + CHECKPOINT_CHUNKS < len(todo):
-                _save_checkpoint(checkpoint, identity, done_chunks)
+    saved = [time.monotonic()]
+
+    def finished(j: int, res: dict[str, np.ndarray]) -> None:
+        done_chunks[todo[j]] = res
+        step(todo[j])
+        if time.monotonic() - saved[0] >= CHECKPOINT_SECONDS:
+            _save_checkpoint(checkpoint, identity, done_chunks)
+            saved[0] = time.monotonic()
+
+    # Finished chunks are checkpointed to OUT.partial every CHECKPOINT_SECONDS and when
+    # the sweep is stopped (Ctrl-C, SIGTERM, a failure): --resume goes on from there.
+    with interrupt_on_sigterm(), executor_from(cfg.executor) as ex:
+        _save_checkpoint(checkpoint, identity, done_chunks)
+        try:
+            ex.map(_sweep_chunk, src, [chunks[i] for i in todo], finished)
+        except BaseException:
+            _save_checkpoint(checkpoint, identity, done_chunks)
+            raise
     results = [done_chunks[i] for i in range(len(chunks))]
     groups: dict[str, dict[str, np.ndarray]] = {}
     for name, _, _, alphas in plan:

@@ -220,10 +220,12 @@ def _append(
 
 
 class DatasetWriter:
-    """Appends angle rows to a dataset file, flushing after each so nothing is lost."""
+    """Appends taps to a dataset file in blocks (a whole row on the simulator, one tap on
+    hardware), flushing after each so a fault loses at most the block in flight."""
 
-    def __init__(self, f: h5py.File) -> None:
+    def __init__(self, f: h5py.File, taps_per_row: int) -> None:
         self.f = f
+        self.taps_per_row = taps_per_row
 
     @classmethod
     def create(
@@ -240,16 +242,25 @@ class DatasetWriter:
         f = h5py.File(path, "w")
         _create(f, n_samples, n_taxels, class_angle_deg, class_position_mm, attrs, taps_per_row)
         f.attrs["rows_complete"] = 0
+        f.attrs["taps_complete"] = 0
         f.flush()
-        return cls(f)
+        return cls(f, taps_per_row)
 
     @classmethod
-    def reopen(cls, path: str | Path) -> DatasetWriter:
-        return cls(h5py.File(path, "a"))
+    def reopen(cls, path: str | Path, taps_per_row: int) -> DatasetWriter:
+        return cls(h5py.File(path, "a"), taps_per_row)
 
     @property
     def rows_complete(self) -> int:
         return int(self.f.attrs.get("rows_complete", 0))
+
+    @property
+    def taps_complete(self) -> int:
+        """Taps committed (flushed with their flag); a file written before tap-level
+        commits counts whole rows."""
+        if "taps_complete" in self.f.attrs:
+            return int(self.f.attrs["taps_complete"])
+        return self.rows_complete * self.taps_per_row
 
     @property
     def n_taps(self) -> int:
@@ -260,7 +271,7 @@ class DatasetWriter:
         for name in ("taps", "angle_deg", "position_mm", "angle_class", "position_class"):
             self.f[name].resize(n_taps, axis=0)
 
-    def append_row(
+    def append(
         self,
         taps: np.ndarray,
         angle_deg: np.ndarray,
@@ -268,8 +279,11 @@ class DatasetWriter:
         angle_class: np.ndarray,
         position_class: np.ndarray,
     ) -> None:
+        """Commit a block of taps: data first, then the flags that count it."""
         _append(self.f, taps, angle_deg, position_mm, angle_class, position_class)
-        self.f.attrs["rows_complete"] = self.rows_complete + 1
+        done = self.taps_complete + len(taps)
+        self.f.attrs["taps_complete"] = done
+        self.f.attrs["rows_complete"] = done // self.taps_per_row
         self.f.flush()
 
     def finish(self, attrs: dict[str, Any]) -> None:

@@ -86,6 +86,8 @@ class GrblConfig(HardwareConfig):
 class HardwareRig(Rig):
     """Move, press, read 100 readings at 50 Hz, retract: one tap per pose."""
 
+    taps_per_call = 1
+
     def __init__(
         self,
         xy: CartesianRobot,

@@ -80,6 +80,9 @@ class Rig(ABC):
     n_samples: int = 100
     n_taxels: int = 12
     sample_rate_hz: float = 50.0
+    #: Taps per `taps_at` call when collecting: None taps a whole row at once (the
+    #: simulator); a rig that moves tap by tap says 1, so a fault loses one tap at most.
+    taps_per_call: int | None = None
 
     def taps_at(self, xy: np.ndarray, rngs: Sequence[np.random.Generator]) -> np.ndarray:
         """Taps (n, n_samples, n_taxels) uint8 at positions xy (n, 2), in order.

@@ -37,9 +37,10 @@ class Executor(ABC):
         fn: Callable[[Any, Any], Any],
         shared: Any,
         chunks: Sequence[Any],
-        on_result: Callable[[int], None] | None = None,
+        on_result: Callable[[int, Any], None] | None = None,
     ) -> list[Any]:
-        """fn(shared, chunk) for every chunk, results in chunk order; on_result(i) as each ends."""
+        """fn(shared, chunk) for every chunk, results in chunk order; on_result(i, result)
+        as each ends (progress, checkpoints)."""
 
     def close(self) -> None:
         return None
@@ -59,7 +60,7 @@ class LocalExecutor(Executor):
         for i, c in enumerate(chunks):
             out.append(fn(shared, c))
             if on_result:
-                on_result(i)
+                on_result(i, out[-1])
         return out
 
 
@@ -79,7 +80,7 @@ class ProcessExecutor(Executor):
                 for f in cf.as_completed(futures):
                     out[futures[f]] = f.result()
                     if on_result:
-                        on_result(futures[f])
+                        on_result(futures[f], out[futures[f]])
             except BaseException:
                 for f in futures:
                     f.cancel()
@@ -133,7 +134,7 @@ class DaskExecutor(Executor):
             for f in as_completed(futures):
                 out[index[f.key]] = f.result()
                 if on_result:
-                    on_result(index[f.key])
+                    on_result(index[f.key], out[index[f.key]])
         except BaseException:
             self.client.cancel(futures)
             raise
