@@ -81,11 +81,19 @@ def test_robot_fault_mid_grid_keeps_the_taps_and_resumes(tmp_path: Path) -> None
     # Every tap before the fault is kept (the link dropped at move 100: tap 100 was in
     # flight), not only whole rows.
     assert kept.taps.shape[0] == 99
+    first_log = (tmp_path / "hw.blf").read_bytes()
     ch2 = f"hil-{next(_channels)}"
     with EmulatedRig(Circle(PAPER_CIRCLE_RADIUS_MM), run_seed=4, channel=ch2, sim=FINGER) as world:
         world.taps = 99  # the emulated world resumes its tap count with the grid
         res = _collect_hil(world, out, ch2, "--resume")
         assert res.exit_code == 0, res.output
+    # The interrupted run's raw CAN log is kept as it was; the resumed part logs beside it.
+    assert (tmp_path / "hw.blf").read_bytes() == first_log and (tmp_path / "hw.2.blf").exists()
+    # A new run beside an earlier run's log does not clobber it without --force.
+    ch3 = f"hil-{next(_channels)}"
+    with EmulatedRig(Circle(PAPER_CIRCLE_RADIUS_MM), run_seed=4, channel=ch3, sim=FINGER) as world:
+        res = _collect_hil(world, tmp_path / "new.h5", ch3, "--can-log", str(tmp_path / "hw.blf"))
+    assert res.exit_code == 2 and "hw.blf exists" in res.stderr  # type: ignore[attr-defined]
     runner.invoke(app, ["collect", "--out", str(tmp_path / "sim.h5"), "--seed", "4", *GRID, *SIM])
     np.testing.assert_array_equal(dataset.read(out).taps, dataset.read(tmp_path / "sim.h5").taps)
 

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import os
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -15,7 +15,7 @@ from tactcli.collect.grid import GridConfig
 from tactcli.errors import OutputExistsError, UsageError
 from tactcli.formats import dataset
 from tactcli.formats.common import check_output, provenance_attrs, utc_now
-from tactcli.formats.lock import writing
+from tactcli.formats.lock import refuse_if_written, writing
 from tactcli.robot.hardware import HardwareConfig
 from tactcli.robot.rig import Rig, Robot, make_rig, robot_named
 from tactcli.scale.stop import interrupt_on_sigterm
@@ -117,6 +117,16 @@ def _write_taxels(writer: dataset.DatasetWriter) -> None:
     writer.f.flush()
 
 
+def next_free(path: Path) -> Path:
+    """`path`, or the first of NAME.2.SUFFIX, NAME.3.SUFFIX, ... that does not exist."""
+    k = 1
+    candidate = path
+    while candidate.exists():
+        k += 1
+        candidate = path.with_name(f"{path.stem}.{k}{path.suffix}")
+    return candidate
+
+
 def check(cfg: CollectConfig) -> None:
     """Everything that can be said about the options before any tap is made."""
     cfg.grid.validate()
@@ -132,6 +142,7 @@ def check(cfg: CollectConfig) -> None:
         raise UsageError("--object-radius must be positive (mm)")
     out = Path(cfg.out)
     part = partial_path(out)
+    refuse_if_written(out)
     if cfg.resume:
         if not part.exists():
             if out.exists():
@@ -144,6 +155,12 @@ def check(cfg: CollectConfig) -> None:
                 f"{part} holds an interrupted run; pass --resume to continue it "
                 "or --force to restart"
             )
+    hw = cfg.hardware
+    if hw is not None and hw.can.log is not None:
+        if cfg.resume:  # the interrupted run's log is kept: this run logs beside it
+            cfg.hardware = replace(hw, can=replace(hw.can, log=next_free(Path(hw.can.log))))
+        else:
+            check_output(hw.can.log, cfg.force)
 
 
 def run(
@@ -193,6 +210,9 @@ def _collect(
                 )
             done = writer.taps_complete
             writer.truncate(done)  # taps past the last commit were cut short by the stop
+            if cfg.hardware is not None and cfg.hardware.can.log is not None:
+                logs = json.loads(str(writer.f.attrs.get("can_logs_json", "[]")))
+                writer.f.attrs["can_logs_json"] = json.dumps([*logs, str(cfg.hardware.can.log)])
             if "taxels" not in writer.f:  # stopped before the geometry was written
                 _write_taxels(writer)
         else:

@@ -90,6 +90,8 @@ def validate(cfg: ExploreConfig) -> None:
     """What every mode's options must satisfy, checked before any work."""
     if (cfg.replay is None) == (cfg.live is None):
         raise UsageError("give either --replay TEST.h5 or --live sim")
+    if cfg.hardware is not None and cfg.hardware.can.log is not None:
+        check_output(cfg.hardware.can.log, cfg.force)  # never clobber an earlier run's log
     if cfg.sim_profile is not None:
         if cfg.live != "sim":
             raise UsageError("--sim-profile chooses the simulated finger of --live sim; drop it")

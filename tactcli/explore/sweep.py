@@ -38,7 +38,7 @@ from tactcli.explore.trace import FollowParams
 from tactcli.formats import exploration
 from tactcli.formats import model as model_file
 from tactcli.formats.common import atomic_h5, check_output
-from tactcli.formats.lock import writing
+from tactcli.formats.lock import refuse_if_written, writing
 from tactcli.perception.model import HistogramModel
 from tactcli.scale.stop import interrupt_on_sigterm
 from tactcli.shapes.library import load_shape
@@ -116,6 +116,7 @@ def partial_path(out: Path) -> Path:
 def _check_sweep_output(cfg: SweepConfig) -> Path:
     """The sweep's output and its checkpoint: refuse to lose either before any work."""
     part = partial_path(Path(cfg.out))
+    refuse_if_written(cfg.out)
     if cfg.resume:
         if not part.exists():
             if Path(cfg.out).exists():

@@ -29,6 +29,17 @@ def _pid(path: Path) -> str:
     return "unknown"
 
 
+def refuse_if_written(out: str | Path) -> None:
+    """One line if another process is writing `out`: checked before any other verdict on
+    its files (an interrupted run's .partial is a running one's too)."""
+    pid = writer_of(out)
+    if pid is not None:
+        raise UsageError(
+            f"{out} is being written by process {pid}; wait for it to finish "
+            "or stop it, then run again"
+        )
+
+
 @contextlib.contextmanager
 def writing(out: str | Path) -> Iterator[None]:
     """Hold `out`'s lock for the block, or refuse at once if another process holds it."""
