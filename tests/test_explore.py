@@ -370,11 +370,13 @@ def test_alpha_zero_reproduces_none_under_every_normalisation(
             np.testing.assert_array_equal(runs[name][k], v, err_msg=f"{name} {k}")
 
 
-def test_a_sweep_stopped_by_sigterm_keeps_its_chunks_and_resumes_bit_exact(
-    small_data: dict[str, Path], tmp_path: Path
+@pytest.mark.parametrize("sig", ["SIGTERM", "SIGKILL"])
+def test_a_stopped_sweep_resumes_bit_exact(
+    small_data: dict[str, Path], tmp_path: Path, sig: str
 ) -> None:
-    """kill (SIGTERM) mid-sweep, as a batch system does: the finished chunks are in
-    OUT.partial at once (no 30 s wait), and --resume ends with the uninterrupted tables."""
+    """kill mid-sweep. SIGTERM (a batch system's stop): the finished chunks are in
+    OUT.partial at once, no 30 s wait. SIGKILL: the last checkpoint survives whole. Either
+    way --resume ends with the uninterrupted tables."""
     import os
     import signal
     import subprocess
@@ -414,12 +416,12 @@ def test_a_sweep_stopped_by_sigterm_keeps_its_chunks_and_resumes_bit_exact(
     ):
         time.sleep(0.05)
     time.sleep(1.0)  # let a few chunks finish
-    os.kill(proc.pid, signal.SIGTERM)
+    os.kill(proc.pid, getattr(signal, sig))
     _, err = proc.communicate(timeout=120)
-    assert proc.returncode == 130, err
-    assert "--resume" in err and "Traceback" not in err
-    kept = chunks_saved()
-    assert kept >= 1 and not out.exists()
+    assert not out.exists() and "Traceback" not in err
+    if sig == "SIGTERM":
+        assert proc.returncode == 130, err
+        assert "--resume" in err and chunks_saved() >= 1
     res = runner.invoke(app, [*args, "--out", str(out), "--resume"])
     assert res.exit_code == 0, res.output
     _, a = exploration.read(whole)
