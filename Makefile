@@ -1,11 +1,16 @@
 # tactcli: `make reproduce` runs the study on the built-in simulator, `make test` the tests.
 # Both create .venv and install tactcli into it first, so a fresh clone needs nothing else.
 
+# PYTHON=python3.12 make ...: the Python .venv is built with (3.11 or newer). A .venv
+# built by another Python is rebuilt, and so is one whose dependencies (pyproject.toml)
+# changed.
 PYTHON ?= python3
 VENV   := .venv
 PY     := $(VENV)/bin/python
 TACT   := $(VENV)/bin/tactcli
-STAMP  := $(VENV)/.installed
+PYVER  := $(shell $(PYTHON) -c 'import sys; print("%d.%d.%d" % sys.version_info[:3])' 2>/dev/null)
+STAMP  := $(VENV)/.installed-py$(PYVER)
+VERSION_OF = $(shell $(1) -c 'import sys; print("%d.%d.%d" % sys.version_info[:3])' 2>/dev/null)
 
 # QUICK=1: a small grid and few trials, for smoke tests (under a minute).
 ifeq ($(QUICK),1)
@@ -16,13 +21,18 @@ endif
 # CONTOURS=N: contours per sweep cell (the paper's count is 5000; default 1500, see README).
 SETTINGS := $(if $(CONTOURS),--set contours=$(CONTOURS))
 
-.PHONY: install test lint reproduce benchmark clean
+.PHONY: install test lint reproduce benchmark clean distclean
 .DELETE_ON_ERROR:
 
 $(STAMP): pyproject.toml
+	@test -n "$(PYVER)" || { echo "$(PYTHON) does not run; give PYTHON=/path/to/python3.11"; exit 2; }
+	@if [ -x $(PY) ] && [ "$(call VERSION_OF,$(PY))" != "$(PYVER)" ]; then \
+		echo "$(VENV) was built by another Python; rebuilding it with $(PYTHON) $(PYVER)"; \
+		rm -rf $(VENV); fi
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip
 	$(PY) -m pip install --quiet -e '.[dev]'
+	rm -f $(VENV)/.installed*
 	touch $@
 
 install: $(STAMP)
@@ -48,5 +58,10 @@ benchmark: $(STAMP)
 	$(PY) benchmarks/bench_explore.py
 	$(PY) benchmarks/bench_scaling.py
 
+# clean: what the study wrote (data files, reports); distclean: also .venv and caches.
 clean:
-	rm -rf data/*.h5 data/*.csv data/quick reports
+	rm -rf data/*.h5 data/*.csv data/*.partial data/*.lock data/*.blf data/quick reports
+
+distclean: clean
+	rm -rf $(VENV) tactcli.egg-info .pytest_cache .mypy_cache .ruff_cache
+	find tactcli tests benchmarks -name __pycache__ -type d -prune -exec rm -rf {} +

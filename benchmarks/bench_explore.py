@@ -39,10 +39,17 @@ def main() -> None:
             threshold=0.85,
             force=True,
         )
+        loop = median_seconds(lambda: run(live), repeats=3)
+        report("live-sim loop round the 4 cm circle (median of 3)", loop, bar=5.0)
+        # The loop's time follows its path (how many decisions, how many taps each); the
+        # cost of one tap (simulate, eq. 2, update, decide) is what the code sets.
+        trace = run(live).trace
+        assert trace is not None
+        taps = int(trace.taps.sum())
         report(
-            "live-sim loop round the 4 cm circle (median of 3)",
-            median_seconds(lambda: run(live), repeats=3),
-            bar=5.0,
+            f"  per tap ({taps} taps, {int(trace.n_decisions.sum())} decisions)",
+            loop / taps,
+            unit="ms",
         )
         # The paper's whole grid (21 alpha x 21 theta x 2 strategies, plus passive and
         # active over theta) at a few contours a cell, on both cores, as `make reproduce`.

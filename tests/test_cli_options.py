@@ -78,3 +78,25 @@ def test_every_hardware_backend_registers_its_own_config() -> None:
     GrblConfig(port="/dev/ttyUSB0").check()  # a gantry drives its own z axis
     with pytest.raises(UsageError, match="choose one of: sim, rcx, grbl"):
         config_type("kuka")
+
+
+def test_failures_from_outside_tactcli_map_to_one_line() -> None:
+    """The classes a stage can meet from the OS and python-can become one line naming
+    what failed; anything else stays a bug with its traceback (None)."""
+    import can
+
+    from tactcli.cli.common import one_line
+
+    cases = [
+        (IsADirectoryError(21, "Is a directory", "data"), "data is a folder"),
+        (NotADirectoryError(20, "Not a directory", "f/x.h5"), "part of the path is a file"),
+        (FileNotFoundError(2, "No such file", "m.h5"), "m.h5 does not exist"),
+        (PermissionError(13, "Permission denied", "/root/x"), "permission denied"),
+        (can.CanOperationError("Cannot operate on a closed bus"), "the CAN bus failed"),
+        (MemoryError(), "out of memory"),
+        (UnicodeDecodeError("utf-8", b"\xff", 0, 1, "invalid start byte"), "not text"),
+    ]  # fmt: skip
+    for e, words in cases:
+        line = one_line(e)
+        assert line is not None and words in line and "\n" not in line, (e, line)
+    assert one_line(ZeroDivisionError()) is None

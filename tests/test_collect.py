@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import os
 import signal
 import subprocess
@@ -132,6 +133,13 @@ def test_cli_writes_and_info_reads(tmp_path: Path) -> None:
     res = runner.invoke(app, ["info", str(out)])
     assert res.exit_code == 0
     assert "format dataset" in res.stdout and "3 angles" in res.stdout
+    res = runner.invoke(app, ["info", str(out), "--json"])
+    assert res.exit_code == 0
+    doc = json.loads(res.stdout)
+    assert doc["format"] == "dataset" and doc["attributes"]["seed"] == 1
+    assert doc["attributes"]["options_json"]["grid"]["n_angles"] == 3  # parsed, not a string
+    taps = next(d for d in doc["datasets"] if d["name"] == "taps")
+    assert taps["shape"] == [270, 100, 12] and taps["dtype"] == "uint8"
 
 
 def test_cli_bad_options_one_line_exit_2(tmp_path: Path) -> None:
@@ -154,3 +162,42 @@ def test_cli_bad_options_one_line_exit_2(tmp_path: Path) -> None:
         assert "Traceback" not in res.output
     assert existing.read_bytes() == b"keep me"
     assert not (tmp_path / "a.h5").exists()
+
+
+def test_a_chunk_torn_by_a_kill_is_re_tapped_on_resume(tmp_path: Path) -> None:
+    """HDF5 is not crash-safe: a kill -9 mid-write can leave a chunk that no longer
+    decompresses. Resume keeps the taps before it, re-taps the rest, and ends bit-exact."""
+    out = tmp_path / "t.h5"
+    part = partial_path(out)
+    run(CollectConfig(out=out, grid=SMALL_GRID, seed=6), stop_after_rows=5)
+    with h5py.File(part, "r") as f:
+        d = f["taps"]
+        n_chunks = d.id.get_num_chunks()
+        last = d.id.get_chunk_info(n_chunks - 1)
+        chunk_taps = d.chunks[0]
+    raw = bytearray(part.read_bytes())
+    raw[last.byte_offset : last.byte_offset + last.size] = b"\x00" * last.size
+    part.write_bytes(bytes(raw))
+    kept = dataset.recover(part, SMALL_GRID.taps_per_row)
+    assert kept == (n_chunks - 1) * chunk_taps < 5 * SMALL_GRID.taps_per_row
+    res = runner.invoke(
+        app,
+        [
+            "collect",
+            "--out",
+            str(out),
+            "--seed",
+            "6",
+            "--angle-step",
+            "30",
+            "--n-angles",
+            "12",
+            "--resume",
+        ],
+    )
+    assert res.exit_code == 0, res.output
+    whole = tmp_path / "w.h5"
+    run(CollectConfig(out=whole, grid=SMALL_GRID, seed=6))
+    np.testing.assert_array_equal(dataset.read(out).taps, dataset.read(whole).taps)
+    with h5py.File(out) as f:
+        assert "taxels" in f

@@ -76,3 +76,28 @@ def test_not_hdf5(tmp_path: Path) -> None:
     p.write_text("hello")
     with pytest.raises(FormatError, match="not a readable HDF5"):
         dataset.read(p)
+
+
+def test_files_record_a_rerunnable_command_and_the_source_commit(tmp_path: Path) -> None:
+    import shlex
+    import subprocess
+    import sys
+
+    import h5py
+
+    out = tmp_path / "a b.h5"  # a space: the recorded command must quote it
+    cmd = [sys.executable, "-m", "tactcli", "collect", "--out", str(out), "--n-angles", "1"]
+    assert subprocess.run(cmd, capture_output=True).returncode == 0
+    with h5py.File(out) as f:
+        command = str(f.attrs["command"])
+        commit = str(f.attrs["git_commit"])
+    assert shlex.split(command) == ["tactcli", *cmd[3:]]
+    head = subprocess.run(
+        ["git", "-C", str(Path(__file__).parent), "rev-parse", "HEAD"],
+        capture_output=True,
+        text=True,
+    )
+    if head.returncode == 0:  # run from a checkout: the commit, +dirty for local edits
+        assert commit.removesuffix("+dirty") == head.stdout.strip()
+    else:
+        assert commit == ""

@@ -220,3 +220,51 @@ def test_safe_stop_lifts_then_stops_the_axes() -> None:
         time.sleep(0.1)
         assert world.z.position[2] > 0
         assert world.xy.log[-1] == "@SERVO OFF"
+
+
+def test_hardware_collect_killed_at_random_points_resumes_bit_exact(tmp_path: Path) -> None:
+    """kill -9 a hardware collect (robots on pseudo-terminals, the skin on CAN) at random
+    points, resume each time: the grid ends as the plain simulator's, tap for tap."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    out = tmp_path / "hw.h5"
+    part = out.with_name(out.name + ".partial")
+    script = Path(__file__).with_name("hil_collect.py")
+
+    def committed() -> int:
+        """Where the grid resumes: the committed taps that still read back (a kill -9 in
+        the middle of a write can tear the chunk being written; collect re-taps it)."""
+        return dataset.recover(part, 90) if part.exists() else 0
+
+    def start() -> subprocess.Popen[bytes]:
+        # resume what was committed; a kill before the first commit starts afresh over
+        # the run's own CAN log (--force)
+        extra = ["--resume"] if part.exists() else ["--force"]
+        return subprocess.Popen(
+            [sys.executable, str(script), str(out), str(committed()), *extra],
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.DEVNULL,
+        )
+
+    rng = np.random.default_rng(11)
+    kills = 0
+    for _ in range(3):
+        proc = start()
+        time.sleep(float(rng.uniform(2.0, 3.5)))
+        if proc.poll() is not None:
+            break
+        os.kill(proc.pid, signal.SIGKILL)
+        proc.wait()
+        kills += 1
+    while not out.exists():
+        assert start().wait(timeout=300) == 0
+    assert kills >= 2, kills
+    from tests.hil_collect import GRID as HIL_GRID
+
+    sim = tmp_path / "sim.h5"
+    runner.invoke(app, ["collect", "--out", str(sim), "--seed", "4", *HIL_GRID, *SIM])
+    np.testing.assert_array_equal(dataset.read(out).taps, dataset.read(sim).taps)

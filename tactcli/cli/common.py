@@ -60,6 +60,11 @@ def one_line(e: BaseException) -> str | None:
         return "out of memory; make the grid or the run smaller"
     if isinstance(e, UnicodeDecodeError):
         return f"a file is not text ({e.reason}); give the right file"
+    import can
+
+    if isinstance(e, can.CanError):  # a bus adapter that fails mid-run
+        why = " ".join(str(e).split())[:200]
+        return f"the CAN bus failed ({why}); check the adapter, cable and bitrate"
     return None
 
 
@@ -75,7 +80,7 @@ def handle_errors(fn: F) -> F:
                 raise
             print(f"error: {e}", file=sys.stderr)
             raise typer.Exit(e.exit_code) from None
-        except (OSError, MemoryError, UnicodeDecodeError) as e:
+        except Exception as e:  # one line for what `one_line` knows; a bug keeps its traceback
             line = one_line(e)
             if state.debug or line is None:
                 raise

@@ -28,11 +28,59 @@ def _fmt(v: object) -> str:
     return s if len(s) <= 160 else s[:157] + "..."
 
 
+def _plain(v: object) -> object:
+    """An attribute as JSON takes it, whole: text decoded, JSON text parsed, arrays listed."""
+    if isinstance(v, bytes):
+        v = v.decode(errors="replace")
+    if isinstance(v, str):
+        if v[:1] in "{[":
+            with contextlib.suppress(ValueError):
+                return json.loads(v)
+        return v
+    if isinstance(v, np.ndarray):
+        return [_plain(x) for x in v.tolist()]
+    if isinstance(v, np.generic):
+        return v.item()
+    return v
+
+
+def _as_json(path: Path, f: h5py.File) -> str:
+    datasets: list[dict[str, object]] = []
+    f.visititems(
+        lambda name, obj: (
+            datasets.append(
+                {
+                    "name": name,
+                    "shape": list(obj.shape),
+                    "dtype": str(obj.dtype),
+                    "units": _plain(obj.attrs.get("units", "")),
+                }
+            )
+            if isinstance(obj, h5py.Dataset)
+            else None
+        )
+    )
+    doc = {
+        "path": str(path),
+        "format": _plain(f.attrs.get("tactcli_format")),
+        "format_version": _plain(f.attrs.get("format_version")),
+        "datasets": datasets,
+        "attributes": {k: _plain(f.attrs[k]) for k in sorted(f.attrs)},
+    }
+    return json.dumps(doc, indent=1, default=str)
+
+
 @handle_errors
 def info(
     path: Annotated[Path, typer.Argument(help="A tactcli file (.h5 or .h5.partial).")],
+    as_json: Annotated[
+        bool, typer.Option("--json", help="Print everything as JSON, values whole.")
+    ] = False,
 ) -> None:
-    """Show what a tactcli file holds and where it came from."""
+    """Show what a tactcli file holds and where it came from.
+
+    Example: tactcli info data/evaluation.h5 --json
+    """
     if not path.exists():
         raise UsageError(f"{path} does not exist; check the path")
     if path.is_dir():
@@ -45,6 +93,9 @@ def info(
     except OSError as e:
         raise FormatError(f"{path} is not a readable HDF5 file; give a tactcli file") from e
     with f:
+        if as_json:
+            print(_as_json(path, f))
+            return
         fmt = _fmt(f.attrs.get("tactcli_format", "(none: not a tactcli file)"))
         version = _fmt(f.attrs.get("format_version", "?"))
         out.print(Text.assemble((str(path), "bold"), f": format {fmt}, version {version}"))

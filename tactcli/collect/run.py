@@ -199,6 +199,7 @@ def _collect(
     outline = Circle(cfg.object_radius_mm)
     try:
         if cfg.resume:
+            dataset.recover(part, grid.taps_per_row)  # a chunk torn by a kill -9 is re-tapped
             writer = dataset.DatasetWriter.reopen(part, grid.taps_per_row)
             stored = json.loads(str(writer.f.attrs.get("options_json", "{}")))
             mismatch = _diff(stored, json.loads(json.dumps(options, default=str)))

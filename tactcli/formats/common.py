@@ -4,9 +4,12 @@ from __future__ import annotations
 
 import contextlib
 import datetime as _dt
+import functools
 import hashlib
 import json
 import os
+import shlex
+import subprocess
 import sys
 import tempfile
 from collections.abc import Iterator
@@ -32,14 +35,46 @@ def sha256_file(path: str | Path) -> str:
     return h.hexdigest()
 
 
+def command_line() -> str:
+    """The command as it can be run again (`tactcli ...`, quoted for a POSIX shell), or
+    "(python API)" when tactcli was called from Python."""
+    argv0 = Path(sys.argv[0]) if sys.argv else Path()
+    if argv0.name == "tactcli" or (argv0.name == "__main__.py" and argv0.parent.name == "tactcli"):
+        return "tactcli " + shlex.join(sys.argv[1:])
+    return "(python API)"
+
+
+@functools.cache
+def source_commit() -> str:
+    """The git commit tactcli's source is at, with "+dirty" for uncommitted changes to
+    tracked files; "" when it is not run from a git checkout."""
+    src = Path(__file__).resolve().parents[1]
+
+    def git(*args: str) -> str:
+        r = subprocess.run(
+            ["git", "-C", str(src), *args], capture_output=True, text=True, timeout=5
+        )
+        return r.stdout.strip() if r.returncode == 0 else ""
+
+    try:
+        head = git("rev-parse", "HEAD")
+        if not head:
+            return ""
+        dirty = git("status", "--porcelain", "--untracked-files=no", "--", ".")
+    except (OSError, subprocess.SubprocessError):
+        return ""
+    return head + ("+dirty" if dirty else "")
+
+
 def provenance_attrs(
     options: dict[str, Any], inputs: dict[str, str | Path] | None = None
 ) -> dict[str, Any]:
     """Root attributes saying where a file came from: options, input hashes, versions, time."""
     attrs: dict[str, Any] = {
         "tactcli_version": __version__,
+        "git_commit": source_commit(),
         "created_utc": utc_now(),
-        "command": " ".join(Path(a).name if i == 0 else a for i, a in enumerate(sys.argv)),
+        "command": command_line(),
         "options_json": json.dumps(options, sort_keys=True, default=str),
     }
     for name, path in (inputs or {}).items():

@@ -7,6 +7,7 @@ collection leaves a readable file of completed rows that `--resume` continues.
 
 from __future__ import annotations
 
+import os
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -217,6 +218,83 @@ def _append(
         ds = f[name]
         ds.resize(n1, axis=0)
         ds[n0:n1] = data
+
+
+#: The datasets a collection run appends to, tap by tap.
+APPENDED = ("taps", "angle_deg", "position_mm", "angle_class", "position_class")
+#: Root attributes that count a run's progress (set afresh by a writer).
+_PROGRESS = ("rows_complete", "taps_complete", "complete")
+
+
+def _readable_prefix(f: h5py.File, n: int) -> int:
+    """How many of the first `n` taps every appended dataset can still be read for."""
+    good = n
+    for name in APPENDED:
+        d = f[name]
+        step = d.chunks[0] if d.chunks else max(n, 1)
+        k = 0
+        while k < min(good, d.shape[0]):
+            stop = min(k + step, good)
+            try:
+                d[k:stop]
+            except (OSError, RuntimeError, ValueError):  # a chunk torn by a kill
+                break
+            k = stop
+        good = min(good, k)
+    return good
+
+
+def recover(path: str | Path, taps_per_row: int) -> int:
+    """Make an interrupted run's file appendable again and return the taps it keeps.
+
+    HDF5 is not crash-safe: a kill -9 in the middle of a write can leave the chunk being
+    written unreadable, and the next append (which reads that chunk back) would fail.
+    Then the committed taps that still read back are copied into a fresh file, so a
+    resume re-taps from there (taps are keyed by their index: the result is the same).
+    """
+    p = Path(path)
+    try:
+        with h5py.File(p, "r") as f:
+            if "taps_complete" in f.attrs:
+                n = int(f.attrs["taps_complete"])
+            else:
+                n = int(f.attrs.get("rows_complete", 0)) * taps_per_row
+            n = min(n, *(f[name].shape[0] for name in APPENDED))
+            k = _readable_prefix(f, n)
+            if k == n:
+                return int(n)
+            attrs = {a: f.attrs[a] for a in f.attrs if a not in _PROGRESS}
+            shape = f["taps"].shape
+            classes = (f["classes/angle_deg"][()], f["classes/position_mm"][()])
+            kept = {name: f[name][:k] for name in APPENDED}
+            taxels = {name: f["taxels"][name][()] for name in f["taxels"]} if "taxels" in f else {}
+            taxel_attrs = dict(f["taxels"].attrs) if "taxels" in f else {}
+    except (OSError, KeyError) as e:
+        raise FormatError(
+            f"{p} was damaged beyond reading when its run stopped; start again with --force"
+        ) from e
+    tmp = p.with_name(p.name + ".recovering")
+    w = DatasetWriter.create(
+        tmp,
+        n_samples=shape[1],
+        n_taxels=shape[2],
+        class_angle_deg=classes[0],
+        class_position_mm=classes[1],
+        attrs=attrs,
+        taps_per_row=taps_per_row,
+    )
+    try:
+        if k:
+            w.append(*(kept[name] for name in APPENDED))
+        if taxels:
+            g = w.f.create_group("taxels")
+            for name, v in taxels.items():
+                g.create_dataset(name, data=v)
+            g.attrs.update(taxel_attrs)
+    finally:
+        w.close()
+    os.replace(tmp, p)
+    return k
 
 
 class DatasetWriter:

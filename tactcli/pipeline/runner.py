@@ -16,7 +16,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from tactcli.errors import RunError, StageError
+from tactcli.errors import StageError
 from tactcli.formats.common import atomic_text, sha256_file
 from tactcli.pipeline.fingerprint import code_fingerprint
 from tactcli.pipeline.spec import Stage, Study
@@ -103,7 +103,7 @@ def run(study: Study, log: Callable[[str], None] = print, force: bool = False) -
     for stage in study.stages:
         for d in stage.deps:
             if not Path(d).exists():
-                raise RunError(
+                raise StageError(
                     f"stage {stage.name}: input {d} does not exist; an earlier stage "
                     "should make it: check the pipeline file"
                 )
