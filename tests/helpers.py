@@ -2,6 +2,13 @@
 
 from __future__ import annotations
 
+import os
+import signal
+import subprocess
+import time
+from collections.abc import Callable
+from pathlib import Path
+
 import numpy as np
 
 from tactcli.evidence import draws
@@ -79,3 +86,35 @@ def follow_circle(
         prediction=prediction,
     )
     return follow(src, start, p)
+
+
+def kill_at_random(
+    start: Callable[[], subprocess.Popen[bytes]],
+    times: int,
+    rng: np.random.Generator,
+    delay_s: tuple[float, float],
+) -> int:
+    """Start a run and kill -9 it after a random delay, up to `times` times (fewer if a
+    run finishes first); returns how many runs were killed."""
+    kills = 0
+    for _ in range(times):
+        proc = start()
+        time.sleep(float(rng.uniform(*delay_s)))
+        if proc.poll() is not None:
+            break
+        os.kill(proc.pid, signal.SIGKILL)
+        proc.wait()
+        kills += 1
+    return kills
+
+
+def partial_count(part: Path, attr: str) -> int:
+    """A running collect's progress counter (`rows_complete`, `taps_complete`) in its
+    partial file, or 0 while the file cannot be read."""
+    import h5py
+
+    try:
+        with h5py.File(part, "r", locking=False) as f:
+            return int(f.attrs.get(attr, 0))
+    except (OSError, KeyError):
+        return 0

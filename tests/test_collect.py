@@ -20,6 +20,7 @@ from tactcli.collect.run import CollectConfig, partial_path, run
 from tactcli.formats import dataset
 
 from .conftest import SMALL_GRID
+from .helpers import partial_count
 
 runner = CliRunner()
 
@@ -58,15 +59,6 @@ def test_interrupted_then_resumed_equals_uninterrupted(tmp_path: Path) -> None:
     assert not partial_path(part_out).exists()
 
 
-def _rows_complete(part: Path) -> int:
-    """Rows a running collect has flushed to its partial file (0 while it cannot be read)."""
-    try:
-        with h5py.File(part, "r", locking=False) as f:
-            return int(f.attrs.get("rows_complete", 0))
-    except (OSError, KeyError):
-        return 0
-
-
 def test_killed_process_leaves_a_resumable_file(tmp_path: Path) -> None:
     out = tmp_path / "k.h5"
     args = [
@@ -88,7 +80,9 @@ def test_killed_process_leaves_a_resumable_file(tmp_path: Path) -> None:
     )
     part = partial_path(out)
     deadline = time.time() + 120
-    while _rows_complete(part) < 3 and proc.poll() is None and time.time() < deadline:
+    while (
+        partial_count(part, "rows_complete") < 3 and proc.poll() is None and time.time() < deadline
+    ):
         time.sleep(0.02)  # kill once three rows are flushed, however fast the machine
     assert proc.poll() is None, "collect finished before it could be killed"
     os.kill(proc.pid, signal.SIGKILL)

@@ -7,8 +7,6 @@ exactly the taps of an uninterrupted run.
 
 from __future__ import annotations
 
-import os
-import signal
 import subprocess
 import sys
 import time
@@ -22,17 +20,10 @@ from tactcli.cli import app
 from tactcli.collect.run import CollectConfig, partial_path, run
 from tactcli.formats import dataset
 from tests.conftest import SMALL_GRID
+from tests.helpers import kill_at_random, partial_count
 
 runner = CliRunner()
 GRID = ["--angle-step", "30", "--n-angles", "12"]
-
-
-def _taps_complete(part: Path) -> int:
-    try:
-        with h5py.File(part, "r", locking=False) as f:
-            return int(f.attrs.get("taps_complete", 0))
-    except (OSError, KeyError):
-        return 0
 
 
 def _collect(out: Path, *extra: str, pace: str = "0.004") -> subprocess.Popen[bytes]:
@@ -49,7 +40,9 @@ def test_a_second_writer_is_refused_and_the_job_survives(tmp_path: Path) -> None
     part = partial_path(out)
     job = _collect(out)
     deadline = time.time() + 60
-    while _taps_complete(part) < 90 and job.poll() is None and time.time() < deadline:
+    while (
+        partial_count(part, "taps_complete") < 90 and job.poll() is None and time.time() < deadline
+    ):
         time.sleep(0.02)
     assert job.poll() is None, "the job finished before the second writer came"
     for extra in (["--force"], ["--resume"], []):
@@ -69,15 +62,12 @@ def test_collect_killed_at_random_points_resumes_bit_exact(tmp_path: Path) -> No
     out = tmp_path / "k.h5"
     part = partial_path(out)
     rng = np.random.default_rng(7)
-    kills = 0
-    for _ in range(5):
-        job = _collect(out, *(["--resume"] if part.exists() else []), pace="0.002")
-        time.sleep(float(rng.uniform(0.2, 1.2)))
-        if job.poll() is not None:
-            break
-        os.kill(job.pid, signal.SIGKILL)
-        job.wait()
-        kills += 1
+    kills = kill_at_random(
+        lambda: _collect(out, *(["--resume"] if part.exists() else []), pace="0.002"),
+        5,
+        rng,
+        (0.2, 1.2),
+    )
     if not out.exists():
         res = runner.invoke(app, ["collect", "--out", str(out), "--seed", "5", *GRID, "--resume"])
         assert res.exit_code == 0, res.output

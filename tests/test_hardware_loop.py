@@ -16,6 +16,7 @@ from tactcli.robot.emulated import EmulatedRig
 from tactcli.robot.emulators import Faults
 from tactcli.sensor import profiles
 from tactcli.shapes import Circle
+from tests.helpers import kill_at_random
 
 runner = CliRunner()
 _channels = itertools.count()
@@ -225,11 +226,8 @@ def test_safe_stop_lifts_then_stops_the_axes() -> None:
 def test_hardware_collect_killed_at_random_points_resumes_bit_exact(tmp_path: Path) -> None:
     """kill -9 a hardware collect (robots on pseudo-terminals, the skin on CAN) at random
     points, resume each time: the grid ends as the plain simulator's, tap for tap."""
-    import os
-    import signal
     import subprocess
     import sys
-    import time
 
     out = tmp_path / "hw.h5"
     part = out.with_name(out.name + ".partial")
@@ -251,15 +249,7 @@ def test_hardware_collect_killed_at_random_points_resumes_bit_exact(tmp_path: Pa
         )
 
     rng = np.random.default_rng(11)
-    kills = 0
-    for _ in range(3):
-        proc = start()
-        time.sleep(float(rng.uniform(2.0, 3.5)))
-        if proc.poll() is not None:
-            break
-        os.kill(proc.pid, signal.SIGKILL)
-        proc.wait()
-        kills += 1
+    kills = kill_at_random(start, 3, rng, (2.0, 3.5))
     while not out.exists():
         assert start().wait(timeout=300) == 0
     assert kills >= 2, kills
