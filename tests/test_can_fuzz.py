@@ -108,7 +108,7 @@ def test_damaged_logs_through_the_cli_give_one_line(
     rng = np.random.default_rng(2)
     runner = CliRunner()
     refused = 0
-    for i in range(24):
+    for i in range(80):
         suffix = FORMATS[i % len(FORMATS)]
         p = tmp_path / f"cli{i}{suffix}"
         p.write_bytes(_damage(clean_logs[suffix], rng))
@@ -119,6 +119,8 @@ def test_damaged_logs_through_the_cli_give_one_line(
         if res.exit_code == 2:
             refused += 1
             assert len(res.stderr.strip().splitlines()) == 1 and not out.exists()
+        else:  # what the reader skipped is counted in the file, not printed
+            assert res.stderr == "", res.stderr
     assert refused > 0
 
 
@@ -131,3 +133,21 @@ def test_a_legacy_frame_never_completes_a_periodic_reading() -> None:
     assert rs.faults["missing_frame_a"] == 1  # the legacy B had no legacy A
     r = rs.feed(skin_can.skin_id(14, 2, skin_can.PERIODIC_SKIN), b, 0.002)
     assert r is not None and r.raw == tuple(range(7)) + tuple(range(107, 112))
+
+
+def test_a_blf_container_the_reader_skips_is_counted_not_printed(
+    clean_logs: dict[str, bytes], tmp_path: Path
+) -> None:
+    """python-can skips a BLF container of an unknown compression method with a logged
+    warning; decode counts it as a fault and prints nothing but its own line."""
+    import struct
+
+    raw = bytearray(clean_logs[".blf"])
+    at = raw.index(b"LOBJ", 144)
+    assert struct.unpack_from("<I", raw, at + 12)[0] == 10  # a LOG_CONTAINER object
+    struct.pack_into("<H", raw, at + 16, 130)  # its compression method: unknown
+    p = tmp_path / "skipped.blf"
+    p.write_bytes(bytes(raw))
+    res = CliRunner().invoke(app, ["sensor", "decode", str(p), "--out", str(tmp_path / "s.h5")])
+    assert "Unknown compression" not in res.output
+    assert res.exit_code in (0, 2) and len(res.stderr.strip().splitlines()) <= 1, res.output

@@ -100,3 +100,24 @@ def test_failures_from_outside_tactcli_map_to_one_line() -> None:
         line = one_line(e)
         assert line is not None and words in line and "\n" not in line, (e, line)
     assert one_line(ZeroDivisionError()) is None
+
+
+@pytest.mark.parametrize(
+    "command",
+    [
+        ["collect"], ["train"], ["evaluate"], ["explore"], ["benchmark"], ["plot"], ["pipeline"],
+        ["info"], ["sensor", "decode"], ["sensor", "monitor"], ["sim", "calibrate"],
+        ["sim", "profiles"],
+    ],
+)  # fmt: skip
+def test_every_command_shows_an_example_and_its_choices(command: list[str]) -> None:
+    from typer.testing import CliRunner
+
+    from tactcli.cli import app
+
+    res = CliRunner().invoke(app, [*command, "--help"], env={"COLUMNS": "200"})
+    assert res.exit_code == 0
+    assert f"Example: tactcli {' '.join(command)}" in res.stdout
+    if command == ["collect"]:
+        assert "sim|rcx|grbl" in res.stdout and "22.92" in res.stdout
+        assert "22.9183" not in res.stdout  # defaults print rounded

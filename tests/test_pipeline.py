@@ -168,6 +168,15 @@ def test_acuity_plots_the_evaluation_files_numbers(
             field = "angle_error_deg" if key == "angle" else "position_error_mm"
             np.testing.assert_array_equal(line.get_xdata(), r.summary["decision_taps"])
             np.testing.assert_array_equal(line.get_ydata(), r.summary[field])
+        # one standard-error band per mode, spanning mean - se .. mean + se
+        assert len(ax.collections) == len(ev.modes)
+        for band, r in zip(ax.collections, ev.modes.values(), strict=True):
+            field = "angle_error" if key == "angle" else "position_error"
+            y = band.get_paths()[0].vertices[:, 1]
+            mean, se = r.summary[f"{field}_{unit}"], r.summary[f"{field}_se"]
+            assert y.min() == pytest.approx((mean - se).min()) and y.max() == pytest.approx(
+                (mean + se).max()
+            )
 
 
 def test_strategies_plots_one_line_per_alpha_from_the_sweep(
@@ -266,6 +275,44 @@ def test_source_hash_changes_with_any_module(tmp_path: Path) -> None:
     )
 
 
+def _dataset_names(f: Any) -> list[str]:
+    import h5py
+
+    names: list[str] = []
+    f.visititems(lambda n, o: names.append(n) if isinstance(o, h5py.Dataset) else None)
+    return names
+
+
+def undocumented(files: list[Path]) -> list[str]:
+    """Datasets of `files` whose names docs/formats.md does not give under their format's
+    section (a leaf may be documented within a list, and `_se` goes with its mean)."""
+    import re
+
+    import h5py
+
+    doc = (ROOT / "docs" / "formats.md").read_text()
+    sections = {
+        m.group(1): doc[m.end() : (doc.find("\n## ", m.end()) + 1 or len(doc))]
+        for m in re.finditer(r"^## `([\w-]+)`", doc, flags=re.M)
+    }
+    missing = []
+    for path in files:
+        with h5py.File(path) as f:
+            fmt = f.attrs["tactcli_format"]
+            fmt = fmt.decode() if isinstance(fmt, bytes) else str(fmt)
+            names = _dataset_names(f)
+        text = sections.get(fmt, "")
+        for name in names:
+            leaf = name.rsplit("/", 1)[-1]
+            found = f"`{name}`" in text or any(
+                re.search(rf"`[^`]*\b{re.escape(word)}\b[^`]*`", text)
+                for word in {leaf, leaf.removesuffix("_se")}
+            )
+            if not found:
+                missing.append(f"{path.name}:{name}")
+    return missing
+
+
 def test_quick_study_end_to_end_and_skips_unchanged_stages(tmp_path: Path) -> None:
     """`make reproduce QUICK=1`'s pipeline, run as a subprocess in a scratch copy."""
     work = tmp_path / "w"
@@ -275,6 +322,25 @@ def test_quick_study_end_to_end_and_skips_unchanged_stages(tmp_path: Path) -> No
     first = subprocess.run(cmd, cwd=work, capture_output=True, text=True, timeout=300)
     assert first.returncode == 0, first.stderr[-2000:]
     report = (work / "reports" / "quick" / "REPORT.md").read_text()
+    # Every numeric dataset of every file the study wrote says its units.
+    import h5py
+
+    def bare_datasets(h5: Path) -> list[str]:
+        found: list[str] = []
+
+        def visit(name: str, obj: object) -> None:
+            numeric = isinstance(obj, h5py.Dataset) and obj.dtype.kind in "biuf"
+            if numeric and "units" not in obj.attrs:  # type: ignore[union-attr]
+                found.append(name)
+
+        with h5py.File(h5) as f:
+            f.visititems(visit)
+        return found
+
+    for h5 in sorted((work / "data" / "quick").glob("*.h5")):
+        assert not bare_datasets(h5), (h5.name, bare_datasets(h5))
+    # ... and every dataset is documented in docs/formats.md, under its own format.
+    assert not undocumented(sorted((work / "data" / "quick").glob("*.h5")))
     for key in [f"| P{i} |" for i in range(1, 12)]:
         assert key in report
     assert "![Fig. 9" in report and (work / "reports" / "quick" / "fig09_ring.png").exists()
@@ -293,6 +359,19 @@ def test_quick_study_end_to_end_and_skips_unchanged_stages(tmp_path: Path) -> No
     again = subprocess.run(cmd, cwd=work, capture_output=True, text=True, timeout=300)
     assert again.returncode == 0
     assert "[train] up to date" in again.stdout and "runs:" not in again.stdout
+    # A run with nothing to do leaves the report as it was.
+    assert "is unchanged" in again.stdout
+    assert (work / "reports" / "quick" / "REPORT.md").read_text() == report
+    # An output edited after its stage wrote it sends the stage round again.
+    csv = work / "data" / "quick" / "evaluation.csv"
+    kept_csv = csv.read_bytes()
+    csv.write_bytes(kept_csv + b"# edited by hand\n")
+    dry = subprocess.run([*cmd, "--dry-run"], cwd=work, capture_output=True, text=True, timeout=300)
+    assert (
+        "[evaluate] would run: output data/quick/evaluation.csv changed since the stage wrote it"
+        in dry.stdout
+    ), dry.stdout
+    csv.write_bytes(kept_csv)
     # A lock written by other code (another source hash, or another version) is stale:
     # the stages it covers run again, whatever their commands and inputs say.
     lock_file = work / "reports" / "quick" / "pipeline.lock.json"
@@ -398,3 +477,29 @@ def test_benchmark_bad_input_one_line_exit_2(small_data: dict[str, Path], tmp_pa
         assert res.exit_code == 2, (args, res.output)
         assert len(res.stderr.strip().splitlines()) == 1 and words in res.stderr, res.stderr
     assert not (tmp_path / "b.h5").exists()
+
+
+def test_the_data_figure_tells_the_twelve_taxels_apart(
+    small_data: dict[str, Path], tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Fig. 5: one categorical colour per taxel, named in a legend (not a colour scale),
+    and no panel title over another panel's tick labels."""
+    fig = _drawn(monkeypatch, "data_overview", [small_data["train"]], tmp_path / "d.png")
+    (legend,) = fig.legends
+    assert [t.get_text() for t in legend.get_texts()] == [str(k) for k in range(12)]
+    colours = {tuple(h.get_color()) for h in legend.legend_handles}
+    assert len(colours) == 12
+    assert not [ax for ax in fig.axes if ax.get_label() == "<colorbar>"]
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    canvas = FigureCanvasAgg(fig)  # the figure was closed when saved: lay it out again
+    canvas.draw()
+    renderer = canvas.get_renderer()
+    panels = [ax for ax in fig.axes if ax.get_visible() and ax.axison]
+    for ax in panels:
+        title = ax.title.get_window_extent(renderer)
+        for other in panels:
+            if other is not ax:
+                for label in other.get_xticklabels():
+                    if label.get_text():
+                        assert not title.overlaps(label.get_window_extent(renderer))

@@ -24,7 +24,7 @@ app = typer.Typer(
     name="tactcli",
     help="Active tactile perception and contour following with robot fingertips.",
     no_args_is_help=True,
-    add_completion=False,
+    add_completion=True,  # --install-completion for bash, zsh, fish
     pretty_exceptions_enable=False,
     cls=OneLineGroup,
 )

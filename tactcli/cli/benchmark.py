@@ -50,7 +50,10 @@ def benchmark(
     force: Annotated[bool, typer.Option(help="Overwrite an existing output.")] = False,
 ) -> None:
     """Follow every shape under none and both strategies (alpha 0.7) with the fixed,
-    adaptive and oracle forward models, live on the simulator."""
+    adaptive and oracle forward models, live on the simulator.
+
+    Example: tactcli benchmark --model data/model.h5 --contours 8 --out data/benchmark.h5
+    """
     if contours < 2:
         raise UsageError("--contours must be 2 or more for standard errors (try 8)")
     names = tuple(x.strip() for x in shapes.split(",") if x.strip())

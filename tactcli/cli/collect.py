@@ -37,7 +37,11 @@ def collect(
         int, typer.Option(help="Consecutive taps per position class.")
     ] = paper.TAPS_PER_CLASS,
     object_radius: Annotated[
-        float, typer.Option(help="Radius of the circular object, mm (default: the paper's).")
+        float,
+        typer.Option(
+            help="Radius of the circular object, mm.",
+            show_default=f"{paper.CIRCLE_RADIUS_MM:.2f}, the paper's: a 2 mm step turns 5 deg",
+        ),
     ] = paper.CIRCLE_RADIUS_MM,
     press_depth: Annotated[
         float | None, typer.Option(help="Simulator: indentation of the pad, mm.")
@@ -60,7 +64,10 @@ def collect(
     ] = False,
     rig: hw.RigArgs = hw.RigArgs(),  # the shared rig options, added by @hw.rig_options
 ) -> None:
-    """Tap a grid of edge angles x positions and write it to a dataset file."""
+    """Tap a grid of edge angles x positions and write it to a dataset file.
+
+    Example: tactcli collect --seed 2 --out data/test.h5
+    """
     grid = GridConfig(
         angle_start, angle_step, n_angles, position_step, position_range, taps_per_class
     )

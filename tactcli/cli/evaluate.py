@@ -39,7 +39,10 @@ def evaluate(
     chunk: Annotated[int, typer.Option(help="Trials per task on the executor.")] = 1024,
     force: Annotated[bool, typer.Option(help="Overwrite an existing output.")] = False,
 ) -> None:
-    """Measure angle and position errors against decision time, passive and active."""
+    """Measure angle and position errors against decision time, passive and active.
+
+    Example: tactcli evaluate data/test.h5 --model data/model.h5 --out data/evaluation.h5
+    """
     cfg = EvaluateConfig(
         test,
         model,

@@ -111,7 +111,10 @@ def explore(
     ] = None,
     rig: hw.RigArgs = hw.RigArgs(),  # the shared rig options, added by @hw.rig_options
 ) -> None:
-    """Follow an object's contour, 2 mm per decision, with a sensorimotor strategy."""
+    """Follow an object's contour, 2 mm per decision, with a sensorimotor strategy.
+
+    Example: tactcli explore --model m.h5 --live sim --strategy weighted-posterior --out x.h5
+    """
     common = dict(
         model=model,
         out=out_path,

@@ -23,7 +23,7 @@ def pipeline(
         typer.Option(
             "--set",
             metavar="NAME=VALUE",
-            help="Override one of the file's [params], e.g. --set contours=5000 (repeatable).",
+            help="Override one of the file's \\[params], e.g. --set contours=5000 (repeatable).",
         ),
     ] = None,
     root: Annotated[
@@ -34,7 +34,10 @@ def pipeline(
         ),
     ] = None,
 ) -> None:
-    """Run the study stage by stage and write <reports>/REPORT.md."""
+    """Run the study stage by stage and write <reports>/REPORT.md.
+
+    Example: tactcli pipeline pipelines/paper.toml --set contours=5000
+    """
     from tactcli.pipeline import report, runner, spec
 
     study = spec.load(path, spec.parse_settings(settings or []), root)
@@ -48,6 +51,10 @@ def pipeline(
         return
     t0 = time.perf_counter()
     results = runner.run(study, log=lambda m: out.print(m, markup=False), force=force)
+    existing = study.reports / "REPORT.md"
+    if not any(r.ran for r in results) and existing.exists():
+        out.print(f"every stage is up to date; {existing} is unchanged")
+        return
     rep = report.write(study, results, time.perf_counter() - t0)
     out.print(
         f"wrote {rep} ({sum(r.ran for r in results)} of {len(results)} stages ran, "

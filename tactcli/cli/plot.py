@@ -33,7 +33,10 @@ def plot(
     force: Annotated[bool, typer.Option(help="Overwrite an existing output.")] = False,
 ) -> None:
     """Draw one of the paper's figures: data (Fig. 5), taps (4), ring (9), acuity (10, 12),
-    strategies (13-14), contours (11, 15), shapes (16)."""
+    strategies (13-14), contours (11, 15), shapes (16).
+
+    Example: tactcli plot ring data/evaluation.h5 --out reports/fig09.png
+    """
     from tactcli.plot.figures import KINDS
 
     if out_path.suffix.lower() not in ("", ".png", ".svg", ".pdf"):

@@ -27,7 +27,10 @@ def decode(
     out_path: Annotated[Path, typer.Option("--out", "-o", help="HDF5 file of readings.")],
     force: Annotated[bool, typer.Option(help="Overwrite an existing output.")] = False,
 ) -> None:
-    """Reassemble the skin frames of a CAN log into readings."""
+    """Reassemble the skin frames of a CAN log into readings.
+
+    Example: tactcli sensor decode data/train.blf --out data/train_raw.h5
+    """
     from tactcli.sensor.decode import decode_log, write
 
     check_output(out_path, force)
@@ -49,7 +52,10 @@ def monitor(
     can: hw.CanArgs = hw.CanArgs(),  # the shared skin options, added by @hw.can_options
     count: Annotated[int, typer.Option(help="Stop after this many readings (0: Ctrl-C).")] = 0,
 ) -> None:
-    """Show live taxel pressures (baseline measured over the first 50 readings)."""
+    """Show live taxel pressures (baseline measured over the first 50 readings).
+
+    Example: tactcli sensor monitor --can-interface socketcan --can-channel can0
+    """
     from tactcli.sensor.can_sensor import CanSensor
 
     s = CanSensor(can.config())

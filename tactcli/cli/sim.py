@@ -35,7 +35,10 @@ def calibrate(
     force: Annotated[bool, typer.Option(help="Overwrite the profile and start a new log.")] = False,
 ) -> None:
     """Search the simulator's parameters against an objective; write the best as a profile
-    that `collect --sim-profile FILE` reads."""
+    that `collect --sim-profile FILE` reads.
+
+    Example: tactcli sim calibrate tactcli/calibrate/objectives/paper-sec41.toml --out my.toml
+    """
     from tactcli.calibrate.search import CalibrateConfig, run
 
     cfg = CalibrateConfig(objective, out_path, log, resume, force)
@@ -55,7 +58,10 @@ def calibrate(
 @app.command("profiles", cls=CheckedCommand)
 @handle_errors
 def list_profiles() -> None:
-    """The named simulator profiles and how each differs from the geometric one."""
+    """The named simulator profiles and how each differs from the geometric one.
+
+    Example: tactcli sim profiles
+    """
     from tactcli.sensor import profiles
 
     t = Table(title="simulator profiles (collect --sim-profile NAME)")

@@ -40,7 +40,10 @@ def train(
     ] = DEFAULT_EVIDENCE,
     force: Annotated[bool, typer.Option(help="Overwrite an existing output.")] = False,
 ) -> None:
-    """Fit per-class, per-taxel histograms and write a model file."""
+    """Fit per-class, per-taxel histograms and write a model file.
+
+    Example: tactcli train data/train.h5 --test data/test.h5 --out data/model.h5
+    """
     cfg = TrainConfig(dataset, out_path, bins, epsilon, vmin, vmax, test, force, evidence)
     with console.status("fitting histograms"):
         r = run(cfg)

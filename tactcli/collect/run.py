@@ -111,8 +111,8 @@ def _diff(stored: dict[str, Any], wanted: dict[str, Any], prefix: str = "") -> s
 def _write_taxels(writer: dataset.DatasetWriter) -> None:
     """The fingertip's taxel geometry, a group every dataset carries."""
     g = writer.f.create_group("taxels")
-    g.create_dataset("position_mm", data=fingertip.TAXEL_POSITIONS_MM)
-    g.create_dataset("normal", data=fingertip.TAXEL_NORMALS)
+    g.create_dataset("position_mm", data=fingertip.TAXEL_POSITIONS_MM).attrs["units"] = "mm"
+    g.create_dataset("normal", data=fingertip.TAXEL_NORMALS).attrs["units"] = "1"
     g.attrs["frame"] = "fingertip frame (FTX2): x along the fingertip, pad faces +y"
     writer.f.flush()
 

@@ -136,11 +136,51 @@ def atomic_text(path: str | Path, text: str) -> None:
         tmp.write_text(text)
 
 
+#: Units of datasets whose names do not say them, by leaf name.
+_UNIT_NAMES = {
+    "position": "mm",
+    "start": "mm",
+    "corners": "columns: contour, decision, x mm, y mm",
+    "log": "columns: contour, decision, tap, x mm, y mm",
+    "n_decisions": "decisions",
+    "moves": "moves",
+    "counts": "taps",
+    "normal": "1",
+}
+
+
+def unit_for(name: str) -> str:
+    """The unit a dataset called `name` holds, from tactcli's naming: *_deg deg, *_mm mm,
+    *_s s, *_hz Hz, taps counted in taps, *_se as its mean; "1" for the dimensionless
+    (probabilities, weights, fractions, flags, codes, indices)."""
+    leaf = name.rsplit("/", 1)[-1].removesuffix("_se")
+    for suffix, unit in (("_deg", "deg"), ("_mm", "mm"), ("_s", "s"), ("_hz", "Hz")):
+        if leaf.endswith(suffix):
+            return unit
+    if leaf in _UNIT_NAMES:
+        return _UNIT_NAMES[leaf]
+    if leaf == "taps" or leaf.startswith("taps_"):
+        return "taps"
+    return "1"
+
+
+def fill_units(f: h5py.File | h5py.Group) -> None:
+    """Give every numeric dataset without a `units` attribute the one its name says."""
+
+    def visit(name: str, obj: object) -> None:
+        if isinstance(obj, h5py.Dataset) and obj.dtype.kind in "biuf" and "units" not in obj.attrs:
+            obj.attrs["units"] = unit_for(name)
+
+    f.visititems(visit)
+
+
 @contextlib.contextmanager
 def atomic_h5(path: str | Path) -> Iterator[h5py.File]:
-    """Write an HDF5 file beside `path` and rename it into place only when complete."""
+    """Write an HDF5 file beside `path` and rename it into place only when complete;
+    every numeric dataset leaves with its units (`fill_units`)."""
     with atomic_path(path) as tmp, h5py.File(tmp, "w") as f:
         yield f
+        fill_units(f)
 
 
 def _refuse_if_being_written(p: Path) -> None:

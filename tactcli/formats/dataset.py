@@ -16,7 +16,14 @@ import h5py
 import numpy as np
 
 from tactcli.errors import FormatError
-from tactcli.formats.common import attr_float, attr_str, open_h5, read_array, write_attrs
+from tactcli.formats.common import (
+    attr_float,
+    attr_str,
+    fill_units,
+    open_h5,
+    read_array,
+    write_attrs,
+)
 
 FORMAT = "dataset"
 VERSION = 1
@@ -291,6 +298,7 @@ def recover(path: str | Path, taps_per_row: int) -> int:
             for name, v in taxels.items():
                 g.create_dataset(name, data=v)
             g.attrs.update(taxel_attrs)
+            fill_units(g)
     finally:
         w.close()
     os.replace(tmp, p)

@@ -68,6 +68,10 @@ def _why(stage: Stage, entry: dict[str, Any] | None, deps: dict[str, str]) -> st
     for d, h in deps.items():
         if entry.get("deps", {}).get(d) != h:
             return f"input {d} changed"
+    recorded = entry.get("outs_sha256", {})
+    for o in stage.outs:
+        if o in recorded and sha256_file(o) != recorded[o]:
+            return f"output {o} changed since the stage wrote it"
     return None
 
 
@@ -132,6 +136,7 @@ def run(study: Study, log: Callable[[str], None] = print, force: bool = False) -
             "run": stage.run,
             "deps": deps,
             "outs": stage.outs,
+            "outs_sha256": {o: sha256_file(o) for o in stage.outs if Path(o).is_file()},
             "code": code_fingerprint(),
             "seconds": took,
             "finished_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),

@@ -13,7 +13,16 @@ from matplotlib.colors import Normalize
 from tactcli.angles import wrap_deg
 from tactcli.errors import UsageError
 from tactcli.formats import dataset, evaluation, exploration
-from tactcli.plot.style import ACTIVE, ERROR_CMAP, INK, PASSIVE, TAXEL_CMAP, save
+from tactcli.plot.style import (
+    ACTIVE,
+    ERROR_CMAP,
+    INK,
+    NO_DATA,
+    OUTLINE,
+    PASSIVE,
+    save,
+    taxel_colours,
+)
 from tactcli.sensor import fingertip
 
 
@@ -36,28 +45,33 @@ def data_overview(inputs: list[Path], out: Path, every_deg: float = 20.0) -> Pat
     cols = min(6, len(angles))
     rows = int(np.ceil(len(angles) / cols))
     fig, axes = plt.subplots(
-        rows, cols, figsize=(2.3 * cols, 1.9 * rows), sharex=True, sharey=True, squeeze=False
+        rows,
+        cols,
+        figsize=(2.3 * cols + 1.2, 2.0 * rows),
+        sharex=True,
+        sharey=True,
+        squeeze=False,
+        layout="constrained",
     )
-    colours = plt.get_cmap(TAXEL_CMAP)(np.linspace(0, 0.95, ds.taps.shape[2]))
+    colours = taxel_colours(ds.taps.shape[2])
     for ax, a in zip(axes.ravel(), angles, strict=False):
         sel = np.flatnonzero(np.isclose(ds.angle_deg, a))
         order = sel[np.argsort(ds.position_mm[sel])]
         m = _hold_mean(ds.taps[order])
         for k in range(m.shape[1]):
-            ax.plot(ds.position_mm[order], m[:, k], color=colours[k], lw=1)
-        ax.set_title(f"{a:g} deg")
+            ax.plot(ds.position_mm[order], m[:, k], color=colours[k], lw=1, label=str(k))
+        ax.set_title(f"{a:g} deg", fontsize=9)
     for ax in axes.ravel()[len(angles) :]:
         ax.axis("off")
     for ax in axes[-1]:
         ax.set_xlabel("position (mm)")
     for ax in axes[:, 0]:
         ax.set_ylabel("pressure (counts)")
-    sm = plt.cm.ScalarMappable(cmap=TAXEL_CMAP, norm=Normalize(0, ds.taps.shape[2] - 1))
-    fig.colorbar(sm, ax=axes, label="taxel", shrink=0.6)
+    handles, labels = axes[0, 0].get_legend_handles_labels()
+    fig.legend(handles, labels, title="taxel", loc="outside right center", frameon=False)
     fig.suptitle(
         f"Tactile data across the edge ({Path(inputs[0]).name}): hold-phase mean "
-        "of each taxel; negative = over the object",
-        y=1.02,
+        "of each taxel; negative = over the object"
     )
     return save(fig, out)
 
@@ -74,7 +88,7 @@ def single_taps(inputs: list[Path], out: Path, angle_deg: float = 0.0) -> Path:
         "air": sel[np.argmax(pos)],
     }
     t = np.arange(ds.taps.shape[1]) / ds.sample_rate_hz
-    colours = plt.get_cmap(TAXEL_CMAP)(np.linspace(0, 0.95, ds.taps.shape[2]))
+    colours = taxel_colours(ds.taps.shape[2])
     fig, axes = plt.subplots(
         2, 3, figsize=(11, 6.4), gridspec_kw={"height_ratios": [1.2, 1]}, layout="constrained"
     )
@@ -138,15 +152,26 @@ def ring(inputs: list[Path], out: Path, min_threshold: float = 0.5) -> Path:
     th_edges = np.concatenate([ang - da / 2, [ang[-1] + da / 2]])
     r0 = 10.0  # inner radius of the ring, in position units
     r_edges = r0 + np.arange(len(pos) + 1) * dpos
+    cmap = plt.get_cmap(ERROR_CMAP).with_extremes(bad=NO_DATA)  # a class no trial drew
     mesh = ax.pcolormesh(
         th_edges,
         r_edges,
         np.ma.masked_invalid(err.T),
-        cmap=ERROR_CMAP,
+        cmap=cmap,
         vmin=0,
         vmax=90,
         shading="flat",
     )
+    if np.isnan(err).any():
+        from matplotlib.patches import Patch
+
+        ax.legend(
+            handles=[Patch(color=NO_DATA, label="no trials")],
+            loc="lower left",
+            bbox_to_anchor=(-0.12, -0.08),
+            fontsize=7,
+            frameon=False,
+        )
     ax.set_ylim(0, r_edges[-1])
     ax.set_yticks([])
     ax.grid(False)
@@ -203,6 +228,8 @@ def _acuity_from(inputs: list[Path]) -> tuple[dict[str, dict[str, np.ndarray]], 
                 "angle": g["angle_error_deg"][0],
                 "position": g["position_error_mm"][0],
                 "taps": g["taps_per_decision"][0],
+                "angle_se": g["angle_error_deg_se"][0],
+                "position_se": g["position_error_mm_se"][0],
             }
         return out, "contour-averaged, replayed circle"
     ev = evaluation.read(p)
@@ -212,6 +239,8 @@ def _acuity_from(inputs: list[Path]) -> tuple[dict[str, dict[str, np.ndarray]], 
             "angle": r.summary["angle_error_deg"],
             "position": r.summary["position_error_mm"],
             "taps": r.summary["decision_taps"],
+            "angle_se": r.summary["angle_error_se"],
+            "position_se": r.summary["position_error_se"],
         }
         for m, r in ev.modes.items()
     }, "single decisions, off-line Monte Carlo"
@@ -236,6 +265,8 @@ def acuity(inputs: list[Path], out: Path) -> Path:
         d = data[mode]
         for ax, key in ((axes[0], "angle"), (axes[1], "position")):
             ax.plot(d["taps"], d[key], "-", color=colour, label=mode, lw=1.5)
+            se = d[f"{key}_se"]  # a band of one standard error of the mean
+            ax.fill_between(d["taps"], d[key] - se, d[key] + se, color=colour, alpha=0.25, lw=0)
             for th, marker in ((0.2, "o"), (0.9, "+")):
                 j = np.flatnonzero(np.isclose(d["thresholds"], th))
                 if j.size:
@@ -255,7 +286,7 @@ def acuity(inputs: list[Path], out: Path) -> Path:
         ax.set_xlim(left=0)
         ax.set_title(f"({tag}) {key}")
     axes[1].legend()
-    fig.suptitle(f"Acuity against decision time: {what}")
+    fig.suptitle(f"Acuity against decision time: {what} (bands: ±1 standard error)")
     return save(fig, out)
 
 
@@ -274,9 +305,9 @@ def strategies(inputs: list[Path], out: Path) -> Path:
         g = groups[f"sweep/{name}"]
         for i, a in enumerate(g["alphas"]):
             for ax, key in ((axes[r, 0], "angle_error_deg"), (axes[r, 1], "position_error_mm")):
-                ax.plot(
-                    g["taps_per_decision"][i], g[key][i], "-o", color=cmap(norm(a)), ms=3, lw=1.2
-                )
+                x, y, se = g["taps_per_decision"][i], g[key][i], g[f"{key}_se"][i]
+                ax.plot(x, y, "-o", color=cmap(norm(a)), ms=3, lw=1.2)
+                ax.fill_between(x, y - se, y + se, color=cmap(norm(a)), alpha=0.15, lw=0)
         for ax, what, unit in ((axes[r, 0], "angle", "deg"), (axes[r, 1], "position", "mm")):
             ax.set_xlabel("mean decision time (taps)")
             ax.set_ylabel(f"{what} error ({unit})")
@@ -286,7 +317,10 @@ def strategies(inputs: list[Path], out: Path) -> Path:
         fig.colorbar(
             plt.cm.ScalarMappable(cmap=cmap, norm=norm), ax=axes[r, :], label="α", shrink=0.9
         )
-    fig.suptitle("Contour-averaged acuity with the sensorimotor strategies (replayed circle)")
+    fig.suptitle(
+        "Contour-averaged acuity with the sensorimotor strategies (replayed circle; "
+        "bands: ±1 standard error)"
+    )
     return save(fig, out)
 
 
@@ -302,7 +336,7 @@ def _trace_panels(inputs: list[Path], out: Path, taps: bool, title: str) -> Path
             raise UsageError(f"{p} holds a sweep, not runs; give files from explore runs")
         outline = np.asarray(json.loads(attrs["outline_json"]))
         ring_ = np.vstack([outline, outline[:1]])
-        ax.plot(ring_[:, 0], ring_[:, 1], ":", color=INK, lw=1.2)
+        ax.plot(ring_[:, 0], ring_[:, 1], "-", color=OUTLINE, lw=2.4, label="true outline")
         opts = json.loads(attrs["options_json"])
         active = not opts.get("passive", False)
         colour = ACTIVE if active else PASSIVE
@@ -312,11 +346,27 @@ def _trace_panels(inputs: list[Path], out: Path, taps: bool, title: str) -> Path
             log = groups["taps"]["log"]
             log = log[log[:, 0] == i]
             ax.plot(
-                log[:, 3], log[:, 4], "o", ms=2.5, mfc="none", color=colour, alpha=0.35, mew=0.6
+                log[:, 3],
+                log[:, 4],
+                "o",
+                ms=2.5,
+                mfc="none",
+                color=colour,
+                alpha=0.35,
+                mew=0.6,
+                label="taps",
             )
         e = runs["edge_points"][i]
         e = e[~np.isnan(e[:, 0])]
-        ax.plot(e[:, 0], e[:, 1], "-", color=INK if taps else colour, lw=1.3, zorder=3)
+        ax.plot(
+            e[:, 0],
+            e[:, 1],
+            "-",
+            color=INK if taps else colour,
+            lw=1.3,
+            zorder=3,
+            label="perceived edge",
+        )
         closed = bool(groups["metrics"]["closed"][i])
         mode = attrs.get("mode", "")
         ax.set_title(
@@ -331,6 +381,8 @@ def _trace_panels(inputs: list[Path], out: Path, taps: bool, title: str) -> Path
         ax.set_ylabel("y (mm)")
     for ax in axes.ravel()[len(inputs) :]:
         ax.axis("off")
+    handles, labels = axes[0, 0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="outside lower center", ncols=len(labels), frameon=False)
     fig.suptitle(title)
     return save(fig, out)
 

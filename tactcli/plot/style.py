@@ -15,8 +15,18 @@ from matplotlib.figure import Figure
 PASSIVE = "#D55E00"  # vermillion (the paper's red)
 ACTIVE = "#009E73"  # bluish green (the paper's green)
 INK = "#222222"
-TAXEL_CMAP = "viridis"
+TAXEL_CMAP = "Paired"  # 12 categorical colours, one per taxel, told apart in pairs
+
+
+def taxel_colours(n: int) -> list[tuple[float, float, float, float]]:
+    """A categorical colour per taxel (the 12 of "Paired"; they repeat past 12)."""
+    cmap = plt.get_cmap(TAXEL_CMAP)
+    return [cmap(k % cmap.N) for k in range(n)]
+
+
 ERROR_CMAP = "magma_r"
+OUTLINE = "#bbbbbb"  # the true outline, drawn wide and light under the traces
+NO_DATA = "#9ecae1"  # cells with no trials: a light blue the error map never uses
 
 plt.rcParams.update(
     {

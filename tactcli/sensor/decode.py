@@ -8,6 +8,8 @@ frames that could not be assembled.
 
 from __future__ import annotations
 
+import contextlib
+import logging
 from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
@@ -70,6 +72,31 @@ def _messages(p: Path) -> Iterator[Any]:
         ) from e
 
 
+class _Count(logging.Handler):
+    """Counts what python-can's log readers warn about (a damaged BLF container they
+    skip, say), so a decode reports it as a fault instead of printing lines."""
+
+    def __init__(self) -> None:
+        super().__init__(logging.WARNING)
+        self.n = 0
+
+    def emit(self, record: logging.LogRecord) -> None:
+        self.n += 1
+
+
+@contextlib.contextmanager
+def _counting_reader_warnings() -> Iterator[_Count]:
+    log = logging.getLogger("can")
+    handler, propagate = _Count(), log.propagate
+    log.addHandler(handler)
+    log.propagate = False
+    try:
+        yield handler
+    finally:
+        log.removeHandler(handler)
+        log.propagate = propagate
+
+
 def decode_log(path: str | Path) -> Decoded:
     p = Path(path)
     if not p.exists():
@@ -79,13 +106,16 @@ def decode_log(path: str | Path) -> Decoded:
     rs = skin_can.Reassembler()
     out: list[skin_can.Reading] = []
     frames = 0
-    for msg in _messages(p):
-        frames += 1
-        if msg.is_error_frame or msg.is_remote_frame:
-            continue
-        r = rs.feed(msg.arbitration_id, msg.data, msg.timestamp, msg.is_extended_id)
-        if r is not None:
-            out.append(r)
+    with _counting_reader_warnings() as warned:
+        for msg in _messages(p):
+            frames += 1
+            if msg.is_error_frame or msg.is_remote_frame:
+                continue
+            r = rs.feed(msg.arbitration_id, msg.data, msg.timestamp, msg.is_extended_id)
+            if r is not None:
+                out.append(r)
+    if warned.n:
+        rs.faults["reader_warnings"] = warned.n  # parts of the log the reader skipped
     if not out:
         raise FormatError(
             f"{p} holds no skin readings ({frames} CAN frames, none a complete skin "
@@ -117,3 +147,4 @@ def write(path: str | Path, d: Decoded, source: Path) -> None:
         for name in ("readings", "timestamps", "board", "triangle", "out_of_range", "error_bits"):
             f.create_dataset(name, data=getattr(d, name))
         f["timestamps"].attrs["units"] = "s"
+        f["readings"].attrs["units"] = "counts (raw: fall from the no-load level)"
