@@ -258,3 +258,48 @@ def test_hardware_collect_killed_at_random_points_resumes_bit_exact(tmp_path: Pa
     sim = tmp_path / "sim.h5"
     runner.invoke(app, ["collect", "--out", str(sim), "--seed", "4", *HIL_GRID, *SIM])
     np.testing.assert_array_equal(dataset.read(out).taps, dataset.read(sim).taps)
+
+
+@pytest.mark.parametrize("robot", ["rcx", "grbl"])
+def test_taps_wait_for_moves_that_take_time(tmp_path: Path, robot: str) -> None:
+    """Grbl answers `ok` to a move when it is planned, not when it ends. With axes that
+    take time, the tap window must still open on a finger that is down (and XY must move
+    only once z is up): the taps equal the simulator's."""
+    ch = f"hil-{next(_channels)}"
+    grid = ["--angle-step", "90", "--n-angles", "1"]
+    out = tmp_path / "slow.h5"
+    with EmulatedRig(
+        Circle(PAPER_CIRCLE_RADIUS_MM),
+        run_seed=4,
+        channel=ch,
+        robot=robot,
+        sim=FINGER,
+        seconds_per_mm=0.003,
+    ) as world:
+        rig = ["--robot", robot, "--port", world.port]
+        if world.z_port:
+            rig += ["--z-port", str(world.z_port)]
+        args = ["collect", "--out", str(out), "--seed", "4", *grid, *rig]
+        can = ["--can-interface", "virtual", "--can-channel", ch, *SIM]
+        res = runner.invoke(app, [*args, *can])
+        assert res.exit_code == 0, res.output
+    sim = tmp_path / "sim.h5"
+    runner.invoke(app, ["collect", "--out", str(sim), "--seed", "4", *grid, *SIM])
+    np.testing.assert_array_equal(dataset.read(out).taps, dataset.read(sim).taps)
+
+
+def test_a_rig_that_fails_to_open_lifts_and_stops_what_it_opened(tmp_path: Path) -> None:
+    """The robot's ports open, then the skin's bus does not: the finger is lifted, the
+    RCX's servo is switched off and the error is one line."""
+    ch = f"hil-{next(_channels)}"
+    with EmulatedRig(Circle(PAPER_CIRCLE_RADIUS_MM), run_seed=4, channel=ch, sim=FINGER) as world:
+        args = ["collect", "--out", str(tmp_path / "x.h5"), "--seed", "4", *GRID]
+        rig = ["--robot", "rcx", "--port", world.port, "--z-port", str(world.z_port)]
+        res = runner.invoke(app, [*args, *rig, "--can-interface", "no-such-adapter", *SIM])
+        import time
+
+        time.sleep(0.1)
+        assert res.exit_code == 2 and len(res.stderr.strip().splitlines()) == 1, res.output
+        assert world.z.position[2] > 0  # lifted
+        assert world.xy.log[-1] == "@SERVO OFF"
+    assert not (tmp_path / "x.h5").exists()

@@ -29,6 +29,7 @@ class EmulatedRig:
         object_xy: tuple[float, float] = (300.0, 150.0),
         sim: SimConfig | None = None,
         idle_readings: int = 50,
+        seconds_per_mm: float = 0.0,
     ) -> None:
         self.outline = outline
         self.seed = run_seed
@@ -38,7 +39,8 @@ class EmulatedRig:
         self.idle_readings = idle_readings
         self.taps = 0
         self.mtb = VirtualMTB(channel)
-        self.z = FakeGrbl(on_move=self._z_moved)
+        # the Grbl axes take this long per mm (0: at once), answering G4 P0 only when done
+        self.z = FakeGrbl(on_move=self._z_moved, seconds_per_mm=seconds_per_mm)
         self.xy = self.z if robot == "grbl" else FakeRCX()
         self.port = self.xy.port
         self.z_port = None if robot == "grbl" else self.z.port

@@ -12,6 +12,7 @@ import os
 import re
 import select
 import threading
+import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
@@ -110,9 +111,20 @@ class FakeGrbl(FakeController):
         self,
         faults: Faults | None = None,
         on_move: Callable[[list[float], list[float]], None] | None = None,
+        seconds_per_mm: float = 0.0,
     ) -> None:
-        self.on_move = on_move  # called with (old, new) position before the reply
+        self.on_move = on_move  # called with (old, new) position as a move ends
+        # As Grbl: `ok` to a G1 once it is planned; the axes reach the target this long per
+        # mm later, and `G4 P0` is answered only then (0: moves end at once).
+        self.seconds_per_mm = seconds_per_mm
+        self._done_at = 0.0
+        self._goal = [0.0, 0.0, 0.0]
         super().__init__(faults)
+
+    def _finish(self, old: list[float], new: list[float]) -> None:
+        self.position = list(new)
+        if self.on_move is not None:
+            self.on_move(old, list(new))
 
     def handle(self, line: str) -> None:
         if line == "?":
@@ -125,15 +137,26 @@ class FakeGrbl(FakeController):
         if any(line.startswith(p) for p in self.faults.refuse):
             self.reply("error:22")
             return
+        if line.startswith("G4"):  # a dwell: answered once every planned move has ended
+            time.sleep(max(self._done_at - time.monotonic(), 0.0))
+            self.reply("ok")
+            return
         if line.startswith(("G0", "G1")):
-            old = list(self.position)
+            old = list(self._goal)
             for axis, i in (("X", 0), ("Y", 1), ("Z", 2)):
                 m = re.search(axis + r"([-\d.]+)", line)
                 if m:
-                    self.position[i] = float(m.group(1))
+                    self._goal[i] = float(m.group(1))
+            new = list(self._goal)
             self.moves += 1
-            if self.on_move is not None:
-                self.on_move(old, list(self.position))
+            dist = sum((a - b) ** 2 for a, b in zip(old, new, strict=True)) ** 0.5
+            delay = dist * self.seconds_per_mm
+            if delay <= 0.0:
+                self._finish(old, new)
+            else:
+                start = max(self._done_at, time.monotonic())
+                self._done_at = start + delay
+                threading.Timer(self._done_at - time.monotonic(), self._finish, (old, new)).start()
             if (
                 self.faults.alarm_after_moves is not None
                 and self.moves >= self.faults.alarm_after_moves

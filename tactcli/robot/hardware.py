@@ -39,10 +39,20 @@ class GrblZ:
         self.speed = speed
 
     def press(self) -> None:
+        """Press to the depth and return once z has stopped there (the tap window opens on
+        a finger that is down, not on its way)."""
         self.device.request(self.dialect.move_z(-self.depth_mm, self.speed))
+        self._wait()
 
     def retract(self) -> None:
+        """Lift to the clearance and return once z is up (no XY move drags the finger)."""
         self.device.request(self.dialect.move_z(self.clearance_mm, self.speed))
+        self._wait()
+
+    def _wait(self) -> None:
+        cmd = self.dialect.wait_command()
+        if cmd is not None:
+            self.device.request(cmd)
 
 
 @dataclass(frozen=True)
@@ -156,22 +166,35 @@ class HardwareRig(Rig):
 
 
 def hardware_rig(opts: HardwareConfig) -> HardwareRig:
-    """Open the robot, z axis and CAN sensor named by the options."""
+    """Open the robot, z axis and CAN sensor named by the options. If any step fails
+    (a port that does not answer, a bus that will not open, a calibration that times
+    out), what was opened is closed again: the finger lifted, the axes stopped (servo off,
+    feed hold), ports and bus released."""
     from tactcli.robot.serial_line import DIALECTS
 
     opts.check()
-    dev = LineDevice(opts.port, DIALECTS[opts.robot.value](), timeout_s=opts.timeout_s)
-    xy = CartesianRobot(dev)
-    if not opts.z_port:
-        zdev = dev
-    else:
-        zdev = LineDevice(opts.z_port, GrblDialect(), timeout_s=opts.timeout_s)
-        for cmd in zdev.dialect.init_commands():
-            zdev.request(cmd)
-    return HardwareRig(
-        xy,
-        GrblZ(zdev, opts.press_depth_mm),
-        CanSensor(opts.can),
-        opts.object_xy,
-        name=opts.robot.value,
-    )
+    with contextlib.ExitStack() as undo:
+        dev = LineDevice(opts.port, DIALECTS[opts.robot.value](), timeout_s=opts.timeout_s)
+        undo.callback(dev.close)
+        xy = CartesianRobot(dev)
+        undo.callback(xy.stop)  # runs before the port closes (last in, first out)
+        if not opts.z_port:
+            zdev = dev
+        else:
+            zdev = LineDevice(opts.z_port, GrblDialect(), timeout_s=opts.timeout_s)
+            undo.callback(zdev.close)
+            for cmd in zdev.dialect.init_commands():
+                zdev.request(cmd)
+        z = GrblZ(zdev, opts.press_depth_mm)
+        undo.callback(_lift, z)
+        sensor = CanSensor(opts.can)
+        undo.callback(sensor.close)
+        rig = HardwareRig(xy, z, sensor, opts.object_xy, name=opts.robot.value)
+        undo.pop_all()  # opened whole: the rig's own close() takes over
+    return rig
+
+
+def _lift(z: GrblZ) -> None:
+    """Retract, whatever state the axis is in (clean-up must not raise)."""
+    with contextlib.suppress(Exception):
+        z.retract()

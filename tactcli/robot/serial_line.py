@@ -49,6 +49,11 @@ class Dialect(ABC):
     def stop_commands(self) -> list[str]:
         """Commands that stop the axes safely (servo off, feed hold)."""
 
+    def wait_command(self) -> str | None:
+        """A command answered only once every move sent before it has ended (None: the
+        controller answers a move itself only when it ends)."""
+        return None
+
     def is_ok(self, line: str) -> bool:
         return line.strip().upper() == "OK"
 
@@ -122,6 +127,11 @@ class GrblDialect(Dialect):
 
     def stop_commands(self) -> list[str]:
         return ["!"]  # feed hold
+
+    def wait_command(self) -> str | None:
+        # Grbl answers `ok` to a move once it is planned; a zero dwell is answered only
+        # when the planner has run empty, i.e. when the axes have stopped.
+        return "G4 P0"
 
     def is_ok(self, line: str) -> bool:
         return line.strip() == "ok"
@@ -247,6 +257,13 @@ class CartesianRobot:
                 f"x {xmin:g}..{xmax:g}, y {ymin:g}..{ymax:g}; move the object"
             )
         self.device.request(self.device.dialect.move(x_mm, y_mm, self.speed))
+        self.wait()
+
+    def wait(self) -> None:
+        """Return only once the axes have stopped (a move is done before the next step)."""
+        cmd = self.device.dialect.wait_command()
+        if cmd is not None:
+            self.device.request(cmd)
 
     def position(self) -> tuple[float, float, float]:
         d = self.device.dialect
