@@ -107,6 +107,19 @@ def test_stalled_bus_is_a_clear_error(rig) -> None:
         sensor.read_tap(100)
 
 
+@pytest.mark.parametrize(
+    ("bits", "words"), [(0x2, "is not connected"), (0x1, "does not acknowledge")]
+)
+def test_a_triangle_the_board_reports_faulty_refuses_the_tap(rig, bits: int, words: str) -> None:
+    board, sensor = rig
+    board.publish(np.full((3, 12), 40))
+    board.publish(np.zeros((3, 12)), error_bits=bits)
+    got = [sensor.read_reading() for _ in range(3)]  # the good ones pass
+    assert all(r.error_bits == 0 for r in got)
+    with pytest.raises(RunError, match=f"board 14 triangle 0 {words}"):
+        sensor.read_reading()
+
+
 def test_other_boards_and_fingertips_are_ignored(rig) -> None:
     board, sensor = rig
     thumb = VirtualMTB(sensor.cfg.channel, triangle=4)

@@ -76,6 +76,8 @@ def test_every_hardware_backend_registers_its_own_config() -> None:
     with pytest.raises(UsageError, match="--z-port"):
         RcxConfig(port="/dev/ttyUSB0").check()
     GrblConfig(port="/dev/ttyUSB0").check()  # a gantry drives its own z axis
+    with pytest.raises(UsageError, match="past the z limit of 4 mm"):
+        GrblConfig(port="/dev/ttyUSB0", press_depth_mm=40.0).check()
     with pytest.raises(UsageError, match="choose one of: sim, rcx, grbl"):
         config_type("kuka")
 

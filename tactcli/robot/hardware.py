@@ -67,11 +67,21 @@ class HardwareConfig:
     press_depth_mm: float = 2.0
     can: CanConfig = field(default_factory=CanConfig)
     timeout_s: float = 5.0
+    #: The deepest press z may make below the contact height, mm: twice the fingertip's
+    #: ~2 mm foam dielectric (docs/hardware.md); deeper would crush the pad.
+    max_press_mm: float = 4.0
 
     def check(self) -> None:
-        """One line naming a missing port, before any device opens."""
+        """One line naming a missing port or a press past the z limit, before any device
+        opens or any command is sent."""
         if not self.port:
             raise UsageError(f"--robot {self.robot} needs --port (the robot's serial port)")
+        if not 0.0 < self.press_depth_mm <= self.max_press_mm:
+            raise UsageError(
+                f"--press-depth {self.press_depth_mm:g} mm is past the z limit of "
+                f"{self.max_press_mm:g} mm below contact; press less (the simulator's nominal "
+                "press is 2 mm)"
+            )
 
 
 @dataclass(frozen=True)

@@ -125,6 +125,7 @@ class CanSensor:
                 msg.arbitration_id, msg.data, msg.timestamp, msg.is_extended_id
             )
             if r is not None and r.board == self.cfg.board and r.triangle == self.cfg.triangle:
+                _refuse_if_faulted(r)
                 return r
 
     def flush(self) -> None:
@@ -153,6 +154,18 @@ class CanSensor:
         if self.logger is not None:
             self.logger.stop()
         self.bus.shutdown()
+
+
+def _refuse_if_faulted(r: skin_can.Reading) -> None:
+    """A reading whose board says the triangle does not answer is never a tap: a
+    disconnected fingertip would otherwise give silent zero taps."""
+    bad = r.error_bits & (skin_can.ERR_NO_ACK | skin_can.ERR_NOT_CONNECTED)
+    if bad:
+        what = "is not connected" if bad & skin_can.ERR_NOT_CONNECTED else "does not acknowledge"
+        raise RunError(
+            f"board {r.board} triangle {r.triangle} {what} (error bits 0x{r.error_bits:x}); "
+            "the tap was refused: check the fingertip's cable, then --resume"
+        )
 
 
 class VirtualMTB:
