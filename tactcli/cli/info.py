@@ -15,7 +15,7 @@ from rich.text import Text
 
 from tactcli.cli.common import handle_errors, out
 from tactcli.errors import FormatError, UsageError
-from tactcli.formats.lock import writer_of
+from tactcli.formats.lock import refuse_if_written
 
 
 def _fmt(v: object) -> str:
@@ -85,9 +85,7 @@ def info(
         raise UsageError(f"{path} does not exist; check the path")
     if path.is_dir():
         raise UsageError(f"{path} is a folder; give a tactcli file")
-    pid = writer_of(path)
-    if pid is not None:
-        raise UsageError(f"{path} is being written by process {pid}; wait for it to finish")
+    refuse_if_written(path)
     try:
         f = h5py.File(path, "r")
     except OSError as e:

@@ -199,7 +199,7 @@ def _collect(
     outline = Circle(cfg.object_radius_mm)
     try:
         if cfg.resume:
-            dataset.recover(part, grid.taps_per_row)  # a chunk torn by a kill -9 is re-tapped
+            done = dataset.recover(part, grid.taps_per_row)  # a chunk torn by a kill: re-tapped
             writer = dataset.DatasetWriter.reopen(part, grid.taps_per_row)
             stored = json.loads(str(writer.f.attrs.get("options_json", "{}")))
             mismatch = _diff(stored, json.loads(json.dumps(options, default=str)))
@@ -209,7 +209,6 @@ def _collect(
                     f"cannot resume {part}: option {mismatch} differs; rerun with the original "
                     "options or use --force to restart"
                 )
-            done = writer.taps_complete
             writer.truncate(done)  # taps past the last commit were cut short by the stop
             if cfg.hardware is not None and cfg.hardware.can.log is not None:
                 logs = json.loads(str(writer.f.attrs.get("can_logs_json", "[]")))

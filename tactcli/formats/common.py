@@ -21,6 +21,7 @@ import numpy as np
 
 from tactcli import __version__
 from tactcli.errors import FormatError, OutputExistsError, UsageError
+from tactcli.formats.lock import refuse_if_written
 
 
 def utc_now() -> str:
@@ -183,14 +184,6 @@ def atomic_h5(path: str | Path) -> Iterator[h5py.File]:
         fill_units(f)
 
 
-def _refuse_if_being_written(p: Path) -> None:
-    from tactcli.formats.lock import writer_of
-
-    pid = writer_of(p)
-    if pid is not None:
-        raise UsageError(f"{p} is being written by process {pid}; wait for it to finish")
-
-
 def open_h5(path: str | Path, fmt: str, max_version: int) -> h5py.File:
     """Open a tactcli file for reading and check its format name and version."""
     p = Path(path)
@@ -198,7 +191,7 @@ def open_h5(path: str | Path, fmt: str, max_version: int) -> h5py.File:
         raise UsageError(f"{p} does not exist; check the path")
     if p.is_dir():
         raise UsageError(f"{p} is a folder; give a tactcli '{fmt}' file")
-    _refuse_if_being_written(p)
+    refuse_if_written(p)
     try:
         f = h5py.File(p, "r")
     except OSError as e:

@@ -19,7 +19,6 @@ from tactcli.errors import FormatError
 from tactcli.formats.common import (
     attr_float,
     attr_str,
-    fill_units,
     open_h5,
     read_array,
     write_attrs,
@@ -205,6 +204,12 @@ def _create(
     g["position_mm"].attrs["units"] = "mm"
 
 
+#: The datasets a collection run appends to, tap by tap.
+APPENDED = ("taps", "angle_deg", "position_mm", "angle_class", "position_class")
+#: Root attributes that count a run's progress (set afresh by a writer).
+_PROGRESS = ("rows_complete", "taps_complete", "complete")
+
+
 def _append(
     f: h5py.File,
     taps: np.ndarray,
@@ -215,22 +220,18 @@ def _append(
 ) -> None:
     n0 = f["taps"].shape[0]
     n1 = n0 + len(taps)
-    for name, data in (
-        ("angle_deg", angle),
-        ("position_mm", pos),
-        ("angle_class", aclass),
-        ("position_class", pclass),
-        ("taps", taps),
-    ):
+    for name, data in zip(APPENDED, (taps, angle, pos, aclass, pclass), strict=True):
         ds = f[name]
         ds.resize(n1, axis=0)
         ds[n0:n1] = data
 
 
-#: The datasets a collection run appends to, tap by tap.
-APPENDED = ("taps", "angle_deg", "position_mm", "angle_class", "position_class")
-#: Root attributes that count a run's progress (set afresh by a writer).
-_PROGRESS = ("rows_complete", "taps_complete", "complete")
+def _taps_complete(f: h5py.File, taps_per_row: int) -> int:
+    """Taps committed (flushed with their flag); a file written before tap-level commits
+    counts whole rows."""
+    if "taps_complete" in f.attrs:
+        return int(f.attrs["taps_complete"])
+    return int(f.attrs.get("rows_complete", 0)) * taps_per_row
 
 
 def _readable_prefix(f: h5py.File, n: int) -> int:
@@ -260,47 +261,35 @@ def recover(path: str | Path, taps_per_row: int) -> int:
     resume re-taps from there (taps are keyed by their index: the result is the same).
     """
     p = Path(path)
+    tmp = p.with_name(p.name + ".recovering")
     try:
         with h5py.File(p, "r") as f:
-            if "taps_complete" in f.attrs:
-                n = int(f.attrs["taps_complete"])
-            else:
-                n = int(f.attrs.get("rows_complete", 0)) * taps_per_row
-            n = min(n, *(f[name].shape[0] for name in APPENDED))
+            n = min(_taps_complete(f, taps_per_row), *(f[name].shape[0] for name in APPENDED))
             k = _readable_prefix(f, n)
             if k == n:
                 return int(n)
-            attrs = {a: f.attrs[a] for a in f.attrs if a not in _PROGRESS}
             shape = f["taps"].shape
-            classes = (f["classes/angle_deg"][()], f["classes/position_mm"][()])
-            kept = {name: f[name][:k] for name in APPENDED}
-            taxels = {name: f["taxels"][name][()] for name in f["taxels"]} if "taxels" in f else {}
-            taxel_attrs = dict(f["taxels"].attrs) if "taxels" in f else {}
+            w = DatasetWriter.create(
+                tmp,
+                n_samples=shape[1],
+                n_taxels=shape[2],
+                class_angle_deg=f["classes/angle_deg"][()],
+                class_position_mm=f["classes/position_mm"][()],
+                attrs={a: f.attrs[a] for a in f.attrs if a not in _PROGRESS},
+                taps_per_row=taps_per_row,
+            )
+            try:
+                if k:
+                    w.append(*(f[name][:k] for name in APPENDED))
+                if "taxels" in f:
+                    f.copy("taxels", w.f)  # the group whole: datasets, units, attributes
+            finally:
+                w.close()
     except (OSError, KeyError) as e:
+        tmp.unlink(missing_ok=True)
         raise FormatError(
             f"{p} was damaged beyond reading when its run stopped; start again with --force"
         ) from e
-    tmp = p.with_name(p.name + ".recovering")
-    w = DatasetWriter.create(
-        tmp,
-        n_samples=shape[1],
-        n_taxels=shape[2],
-        class_angle_deg=classes[0],
-        class_position_mm=classes[1],
-        attrs=attrs,
-        taps_per_row=taps_per_row,
-    )
-    try:
-        if k:
-            w.append(*(kept[name] for name in APPENDED))
-        if taxels:
-            g = w.f.create_group("taxels")
-            for name, v in taxels.items():
-                g.create_dataset(name, data=v)
-            g.attrs.update(taxel_attrs)
-            fill_units(g)
-    finally:
-        w.close()
     os.replace(tmp, p)
     return k
 
@@ -342,11 +331,7 @@ class DatasetWriter:
 
     @property
     def taps_complete(self) -> int:
-        """Taps committed (flushed with their flag); a file written before tap-level
-        commits counts whole rows."""
-        if "taps_complete" in self.f.attrs:
-            return int(self.f.attrs["taps_complete"])
-        return self.rows_complete * self.taps_per_row
+        return _taps_complete(self.f, self.taps_per_row)
 
     @property
     def n_taps(self) -> int:
@@ -354,7 +339,7 @@ class DatasetWriter:
 
     def truncate(self, n_taps: int) -> None:
         """Drop taps past `n_taps` (a row interrupted between resize and flag)."""
-        for name in ("taps", "angle_deg", "position_mm", "angle_class", "position_class"):
+        for name in APPENDED:
             self.f[name].resize(n_taps, axis=0)
 
     def append(

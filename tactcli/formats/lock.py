@@ -29,15 +29,19 @@ def _pid(path: Path) -> str:
     return "unknown"
 
 
-def refuse_if_written(out: str | Path) -> None:
-    """One line if another process is writing `out`: checked before any other verdict on
-    its files (an interrupted run's .partial is a running one's too)."""
-    pid = writer_of(out)
+def _being_written(path: str | Path, pid: str) -> UsageError:
+    return UsageError(
+        f"{path} is being written by process {pid}; wait for it to finish "
+        "or stop it, then run again"
+    )
+
+
+def refuse_if_written(path: str | Path) -> None:
+    """One line if another process is writing `path` (an output or its .partial): checked
+    before any other verdict on its files, by writers and readers alike."""
+    pid = writer_of(path)
     if pid is not None:
-        raise UsageError(
-            f"{out} is being written by process {pid}; wait for it to finish "
-            "or stop it, then run again"
-        )
+        raise _being_written(path, pid)
 
 
 @contextlib.contextmanager
@@ -50,10 +54,7 @@ def writing(out: str | Path) -> Iterator[None]:
             fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except BlockingIOError:
             os.close(fd)
-            raise UsageError(
-                f"{out} is being written by process {_pid(path)}; wait for it to finish "
-                "or stop it, then run again"
-            ) from None
+            raise _being_written(out, _pid(path)) from None
         # The holder before us may have removed the file after we opened it: then we hold
         # a lock on a file nobody else can see, and must take the one on disk instead.
         try:

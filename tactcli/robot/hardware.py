@@ -42,17 +42,12 @@ class GrblZ:
         """Press to the depth and return once z has stopped there (the tap window opens on
         a finger that is down, not on its way)."""
         self.device.request(self.dialect.move_z(-self.depth_mm, self.speed))
-        self._wait()
+        self.device.wait_until_still()
 
     def retract(self) -> None:
         """Lift to the clearance and return once z is up (no XY move drags the finger)."""
         self.device.request(self.dialect.move_z(self.clearance_mm, self.speed))
-        self._wait()
-
-    def _wait(self) -> None:
-        cmd = self.dialect.wait_command()
-        if cmd is not None:
-            self.device.request(cmd)
+        self.device.wait_until_still()
 
 
 @dataclass(frozen=True)
@@ -166,8 +161,7 @@ class HardwareRig(Rig):
         }
 
     def close(self) -> None:
-        with contextlib.suppress(Exception):  # Ctrl-C or a fault: lift the finger first
-            self.z.retract()
+        _lift(self.z)  # Ctrl-C or a fault: lift the finger first
         self.xy.stop()
         self.xy.close()
         if self.z.device is not self.xy.device:

@@ -191,6 +191,13 @@ class LineDevice:
         line, self._buffer = self._buffer.split(term, 1)
         return line.decode(errors="replace").strip()
 
+    def wait_until_still(self) -> None:
+        """Return only once every move sent has ended (a move is done before the next
+        step): the dialect's wait command, where its moves are answered when planned."""
+        cmd = self.dialect.wait_command()
+        if cmd is not None:
+            self.request(cmd)
+
     def request(self, command: str, *, query: bool = False) -> list[str]:
         """Send a command and return the reply lines before its acknowledgement."""
         import serial
@@ -257,13 +264,7 @@ class CartesianRobot:
                 f"x {xmin:g}..{xmax:g}, y {ymin:g}..{ymax:g}; move the object"
             )
         self.device.request(self.device.dialect.move(x_mm, y_mm, self.speed))
-        self.wait()
-
-    def wait(self) -> None:
-        """Return only once the axes have stopped (a move is done before the next step)."""
-        cmd = self.device.dialect.wait_command()
-        if cmd is not None:
-            self.device.request(cmd)
+        self.device.wait_until_still()
 
     def position(self) -> tuple[float, float, float]:
         d = self.device.dialect
