@@ -374,9 +374,10 @@ def test_alpha_zero_reproduces_none_under_every_normalisation(
 def test_a_stopped_sweep_resumes_bit_exact(
     small_data: dict[str, Path], tmp_path: Path, sig: str
 ) -> None:
-    """kill mid-sweep. SIGTERM (a batch system's stop): the finished chunks are in
-    OUT.partial at once, no 30 s wait. SIGKILL: the last checkpoint survives whole. Either
-    way --resume ends with the uninterrupted tables."""
+    """kill mid-sweep. SIGTERM (a batch system's stop) ends it as Ctrl-C does, with its
+    checkpoint written (which chunks it holds depends on the machine's speed; that every
+    finished chunk is kept is tested in-process above). SIGKILL: the last checkpoint
+    survives whole. Either way --resume ends with the uninterrupted tables."""
     import os
     import signal
     import subprocess
@@ -403,25 +404,23 @@ def test_a_stopped_sweep_resumes_bit_exact(
         text=True,
     )
 
-    def chunks_saved() -> int:
+    def checkpoint_readable() -> bool:
         try:
             with h5py.File(part, "r") as f:
-                return len(f)
+                return "identity" in f.attrs
         except OSError:
-            return 0
+            return False
 
     deadline = time.time() + 120
-    while (
-        proc.poll() is None and time.time() < deadline and not (tmp_path / "cut.h5.lock").exists()
-    ):
-        time.sleep(0.05)
+    while proc.poll() is None and time.time() < deadline and not checkpoint_readable():
+        time.sleep(0.05)  # the sweep runs: its first checkpoint is written, SIGTERM handled
     time.sleep(1.0)  # let a few chunks finish
     os.kill(proc.pid, getattr(signal, sig))
     _, err = proc.communicate(timeout=120)
     assert not out.exists() and "Traceback" not in err
     if sig == "SIGTERM":
         assert proc.returncode == 130, err
-        assert "--resume" in err and chunks_saved() >= 1
+        assert "--resume" in err and checkpoint_readable()
     res = runner.invoke(app, [*args, "--out", str(out), "--resume"])
     assert res.exit_code == 0, res.output
     _, a = exploration.read(whole)

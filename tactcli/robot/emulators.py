@@ -119,12 +119,17 @@ class FakeGrbl(FakeController):
         self.seconds_per_mm = seconds_per_mm
         self._done_at = 0.0
         self._goal = [0.0, 0.0, 0.0]
+        self._moving = 0  # moves planned and not yet ended
+        self._still = threading.Condition()
         super().__init__(faults)
 
     def _finish(self, old: list[float], new: list[float]) -> None:
         self.position = list(new)
         if self.on_move is not None:
             self.on_move(old, list(new))
+        with self._still:
+            self._moving -= 1
+            self._still.notify_all()
 
     def handle(self, line: str) -> None:
         if line == "?":
@@ -138,7 +143,8 @@ class FakeGrbl(FakeController):
             self.reply("error:22")
             return
         if line.startswith("G4"):  # a dwell: answered once every planned move has ended
-            time.sleep(max(self._done_at - time.monotonic(), 0.0))
+            with self._still:
+                self._still.wait_for(lambda: self._moving == 0)
             self.reply("ok")
             return
         if line.startswith(("G0", "G1")):
@@ -151,6 +157,8 @@ class FakeGrbl(FakeController):
             self.moves += 1
             dist = sum((a - b) ** 2 for a, b in zip(old, new, strict=True)) ** 0.5
             delay = dist * self.seconds_per_mm
+            with self._still:
+                self._moving += 1
             if delay <= 0.0:
                 self._finish(old, new)
             else:
