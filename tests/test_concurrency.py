@@ -59,6 +59,9 @@ def test_a_second_writer_is_refused_and_the_job_survives(tmp_path: Path) -> None
 
 
 def test_collect_killed_at_random_points_resumes_bit_exact(tmp_path: Path) -> None:
+    """Killed -9 again and again, a collection resumes to the uninterrupted taps. Rarely a
+    kill tears the HDF5 file's own metadata (HDF5 is not crash-safe); then the resume is
+    refused in one line and the run starts again with --force, to the same taps."""
     out = tmp_path / "k.h5"
     part = partial_path(out)
     rng = np.random.default_rng(7)
@@ -70,6 +73,11 @@ def test_collect_killed_at_random_points_resumes_bit_exact(tmp_path: Path) -> No
     )
     if not out.exists():
         res = runner.invoke(app, ["collect", "--out", str(out), "--seed", "5", *GRID, "--resume"])
+        if res.exit_code == 2 and "damaged beyond reading" in res.stderr:
+            assert len(res.stderr.strip().splitlines()) == 1
+            res = runner.invoke(
+                app, ["collect", "--out", str(out), "--seed", "5", *GRID, "--force"]
+            )
         assert res.exit_code == 0, res.output
     assert kills >= 2
     whole = tmp_path / "w.h5"
