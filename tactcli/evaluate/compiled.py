@@ -15,7 +15,8 @@ import numpy as np
 
 from tactcli.evidence import draws
 from tactcli.evidence.bank import BankArrays, EvidenceBank, bank_arrays
-from tactcli.perception import kernel
+from tactcli.perception import decision, kernel
+from tactcli.perception.active import reposition
 
 
 class TrialsOut(NamedTuple):
@@ -67,19 +68,20 @@ def _trials(
             top = kernel.vmax(ab) * inv
             last = t == max_taps
             for s in range(m):
-                if pending[s] and (top > th[s] or last):  # eq. 7 at each threshold
+                crossed = decision.exceeds(top, th[s])
+                if pending[s] and (crossed or last):  # eq. 7 at each threshold
                     out_a[i, s] = kernel.angle_distance(
                         class_angle[kernel.argmax(ab)], class_angle[angle]
                     )
                     out_p[i, s] = abs(class_pos[kernel.argmax(pb)] - class_pos[pos])
                     out_t[i, s] = t
-                    capped[i, s] = not top > th[s]
+                    capped[i, s] = not crossed
                     pending[s] = False
                     left -= 1
             if left == 0:
                 break
             if active:  # eqs. 8-9 on the class grid, clipped to it
-                pos = min(max(pos + fix - kernel.argmax(pb), 0), n_p - 1)
+                pos = reposition(pos, fix, kernel.argmax(pb), 0, n_p - 1)
 
 
 def run_trials(

@@ -17,12 +17,13 @@ import numpy as np
 
 from tactcli.evidence import draws
 from tactcli.evidence.bank import BankArrays, bank_arrays
+from tactcli.explore import control
 from tactcli.explore.control import PREDICTION_CODES, STRATEGY_CODES
 from tactcli.explore.fpu import FTZ_DAZ, get_csr, set_csr
 from tactcli.explore.sources import ReplaySource
 from tactcli.explore.trace import CLOSE_TOL_MM, FollowParams, Trace
-from tactcli.perception import kernel
-from tactcli.perception.active import sensing_reach
+from tactcli.perception import decision, kernel
+from tactcli.perception.active import normal_step, reposition, sensing_reach
 from tactcli.perception.classes import is_uniform, nearest_class
 from tactcli.shapes.outline import VERTEX_TOL_MM, Circle, Outline, Polygon
 
@@ -64,46 +65,6 @@ def _geometry(
         angle = (np.degrees(np.arctan2(oy, ox)) + 90.0) % 360.0
     arc = shape[n + best_k] + best_t * shape[2 * n + best_k]
     return angle, -best if inside else best, arc
-
-
-@nb.njit(cache=True, fastmath=True)
-def _forward(
-    belief: np.ndarray,
-    scale: np.float32,
-    shift: int,
-    n_a: int,
-    p_fwd: np.ndarray,
-) -> None:
-    """Eq. 12: the decided belief (times `scale`) shifted by `shift` angle classes.
-    Unsigned indices spare numba's negative-index checks, so the copy vectorises."""
-    u = np.uint64
-    na = u(n_a)
-    s = u(shift % n_a)
-    for q in range(u(belief.shape[0] // n_a)):
-        b = q * na
-        for m in range(na - s):
-            p_fwd[b + m + s] = belief[b + m] * scale
-        for m in range(na - s, na):
-            p_fwd[b + m + s - na] = belief[b + m] * scale
-
-
-@nb.njit(cache=True, fastmath=True)
-def _forward_angle(ab: np.ndarray, shift: int, n_p: int, p_fwd: np.ndarray) -> None:
-    """Eq. 12 on the angle marginal alone, positions flat (the `angle` reading)."""
-    n_a = ab.shape[0]
-    w = np.float32(1.0 / n_p)
-    for q in range(n_p):
-        b = q * n_a
-        for m in range(n_a):
-            p_fwd[b + (m + shift) % n_a] = ab[m] * w
-
-
-@nb.njit(cache=True)
-def _roll(src: np.ndarray, shift: int, dst: np.ndarray) -> None:
-    """dst[m + shift] = src[m], cyclically (dst is not src)."""
-    n = src.shape[0]
-    for m in range(n):
-        dst[(m + shift) % n] = src[m]
 
 
 class OutlineArrays(NamedTuple):
@@ -204,9 +165,8 @@ def follow_replay(
             # The decision's starting belief: flat, or eq. 11's weighted prior.
             prior = strategy == 1 and has_fwd
             if prior:
-                rest = b_i * flat
                 for c in range(n_cls):
-                    post[c] = a_i * p_fwd[c] + rest
+                    post[c] = control.prior_mix(a_i, b_i, p_fwd[c], n_cls)
             else:
                 post[:] = flat
             inv = f32(1.0)
@@ -215,10 +175,11 @@ def follow_replay(
             pending = True
             if prior and a_i > 0:
                 for m in range(n_a):
-                    ab[m] = a_i * fwd_ab[m] + b_i / n_a
+                    ab[m] = control.prior_mix(a_i, b_i, fwd_ab[m], n_a)
                 for q in range(n_p):
-                    pb[q] = a_i * fwd_pb[q] + b_i / n_p
-                pending = not kernel.vmax(ab) > th_i  # the prior crosses before any tap (alpha = 1)
+                    pb[q] = control.prior_mix(a_i, b_i, fwd_pb[q], n_p)
+                # the prior crosses before any tap (alpha = 1)
+                pending = not decision.exceeds(kernel.vmax(ab), th_i)
             mix = strategy == 2 and has_fwd
             ang, sd, _ = _geometry(kind, shape, verts, x, y)
             c0 = nearest_class(ang, sd, class_angle, class_pos, uniform)
@@ -232,10 +193,10 @@ def follow_replay(
                 if mix:  # eq. 13: the belief tested is the mixture
                     best = f32(0.0)
                     for m in range(n_a):
-                        best = max(best, a_i * fwd_ab[m] + b_i * ab[m] * inv)
+                        best = max(best, control.posterior_mix(a_i, b_i, fwd_ab[m], ab[m] * inv))
                 else:
                     best = kernel.vmax(ab) * inv
-                if best > th_i or t == max_taps:  # eq. 7
+                if decision.exceeds(best, th_i) or t == max_taps:  # eq. 7
                     pending = False
                 elif active:
                     # eqs. 8-9 on the tested belief; replay repositions along the true
@@ -243,19 +204,19 @@ def follow_replay(
                     if mix:
                         q_best, v_best = 0, f32(-1.0)
                         for q in range(n_p):
-                            v = a_i * fwd_pb[q] + b_i * pb[q] * inv
+                            v = control.posterior_mix(a_i, b_i, fwd_pb[q], pb[q] * inv)
                             if v > v_best:
                                 q_best, v_best = q, v
                         x_loc = class_pos[q_best]
                     else:
                         x_loc = class_pos[kernel.argmax(pb)]
-                    new = min(max(offset + (x_fix - x_loc), -reach), reach)
-                    nrm = np.radians(ang - 90.0)
+                    new = reposition(offset, x_fix, x_loc, -reach, reach)
                     dist = new - offset
                     moves[i] += 1
                     if dist != 0.0:
-                        x += dist * np.cos(nrm)
-                        y += dist * np.sin(nrm)
+                        dx, dy = normal_step(ang, dist)
+                        x += dx
+                        y += dy
                         offset = new
                         ang, sd, _ = _geometry(kind, shape, verts, x, y)
                         c0 = nearest_class(ang, sd, class_angle, class_pos, uniform)
@@ -265,19 +226,19 @@ def follow_replay(
                 if mix and prediction != 0:
                     # Record the mixture's decision (eq. 14), carry the posterior (eq. 12).
                     for m in range(n_a):
-                        mab[m] = a_i * fwd_ab[m] + b_i * ab[m] * inv
+                        mab[m] = control.posterior_mix(a_i, b_i, fwd_ab[m], ab[m] * inv)
                     for q in range(n_p):
-                        mpb[q] = a_i * fwd_pb[q] + b_i * pb[q] * inv
+                        mpb[q] = control.posterior_mix(a_i, b_i, fwd_pb[q], pb[q] * inv)
                     ab *= inv
                     pb *= inv
                     rec_ab, rec_pb = mab, mpb
                 elif mix:
                     for c in range(n_cls):
-                        post[c] = a_i * p_fwd[c] + b_i * post[c] * inv
+                        post[c] = control.posterior_mix(a_i, b_i, p_fwd[c], post[c] * inv)
                     for m in range(n_a):
-                        ab[m] = a_i * fwd_ab[m] + b_i * ab[m] * inv
+                        ab[m] = control.posterior_mix(a_i, b_i, fwd_ab[m], ab[m] * inv)
                     for q in range(n_p):
-                        pb[q] = a_i * fwd_pb[q] + b_i * pb[q] * inv
+                        pb[q] = control.posterior_mix(a_i, b_i, fwd_pb[q], pb[q] * inv)
                     inv = f32(1.0)
                 else:
                     ab *= inv
@@ -294,20 +255,24 @@ def follow_replay(
             position_out[i, k, 0] = x
             position_out[i, k, 1] = y
             # Control layer: eq. 12's forward shift, then eq. 10's move along the edge.
-            if prediction == 2:
-                _forward_angle(ab, shift, n_p, p_fwd)
-                fwd_pb[:] = f32(1.0 / n_p)
+            one = f32(1.0)
+            control.shift_blocks(ab, one, shift, n_a, fwd_ab)
+            if prediction == 2:  # the angle marginal alone, positions flat
+                w_p = f32(1.0 / n_p)
+                for q in range(n_p):
+                    for m in range(n_a):
+                        p_fwd[q * n_a + m] = fwd_ab[m] * w_p
+                fwd_pb[:] = w_p
                 rank_pb[:] = fwd_pb  # a decision from this prior alone has no position
             else:
-                _forward(post, inv, shift, n_a, p_fwd)
+                control.shift_blocks(post, inv, shift, n_a, p_fwd)
                 fwd_pb[:] = pb
-            _roll(ab, shift, fwd_ab)
-            _roll(rank_ab, shift, rolled)
+            control.shift_blocks(rank_ab, one, shift, n_a, rolled)
             rank_ab, rolled = rolled, rank_ab
             has_fwd = True
-            w = np.radians(angle_dec[i, k])
-            x += d_mm * np.cos(w)
-            y += d_mm * np.sin(w)
+            dx, dy = control.step(angle_dec[i, k], d_mm)
+            x += dx
+            y += dy
             moves[i] += 1
             n_decisions[i] += 1
             ang, sd, arc = _geometry(kind, shape, verts, x, y)

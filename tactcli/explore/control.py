@@ -1,5 +1,9 @@
 """The control layer's pure functions (paper eqs. 10-14).
 
+The equations are compiled functions (numba) of scalars, which the contour sweep's
+loop calls; their plain functions (`.py_func`) take numpy arrays for the vectorised
+engine, so each is written once.
+
 Beliefs are probabilities over flat classes c = angle_class * n_positions +
 position_class on the last axis.
 """
@@ -7,9 +11,13 @@ position_class on the last axis.
 from __future__ import annotations
 
 from enum import StrEnum
+from typing import Any
 
+import numba as nb
 import numpy as np
 from numpy.typing import NDArray
+
+from tactcli.perception.active import normal_step
 
 F64 = NDArray[np.float64]
 
@@ -54,17 +62,56 @@ def prediction_source(
     return np.asarray(np.broadcast_to(angle, joint.shape).reshape(posterior.shape))
 
 
+@nb.njit(cache=True, fastmath=True, inline="always")
+def step(angle_deg: Any, d_mm: Any) -> tuple[Any, Any]:
+    """Eq. 10: MOVE = (d cos w_dec, d sin w_dec), along the perceived edge."""
+    w = np.radians(angle_deg)
+    return d_mm * np.cos(w), d_mm * np.sin(w)
+
+
+@nb.njit(cache=True, fastmath=True, inline="always")
+def prior_mix(alpha: Any, beta: Any, p_fwd: Any, n: int) -> Any:
+    """Eq. 11: alpha P_fwd + (1 - alpha) P_flat over n classes, with beta = 1 - alpha
+    (taken once per contour, in the belief's float type). The same weights give the
+    prior's marginals from P_fwd's (n the angles or the positions)."""
+    return alpha * p_fwd + beta / n
+
+
+@nb.njit(cache=True, fastmath=True, inline="always")
+def posterior_mix(alpha: Any, beta: Any, p_fwd: Any, posterior: Any) -> Any:
+    """Eq. 13: alpha P_fwd + (1 - alpha) P(c|z_t), with beta = 1 - alpha; the same
+    weights mix the marginals (eq. 14 decides on them)."""
+    return alpha * p_fwd + beta * posterior
+
+
+@nb.njit(cache=True, fastmath=True, inline="always")
+def shift_blocks(src: np.ndarray, scale: Any, shift: int, block: int, dst: np.ndarray) -> None:
+    """Eq. 12's shift: within each run of `block` entries, dst[m + shift] = src[m] * scale,
+    cyclically (dst is not src). Position-major beliefs shift in blocks of n_angles; an
+    angle-major one is one block shifted by shift * n_positions. Unsigned indices spare
+    numba's negative-index checks, so the copy vectorises."""
+    u = np.uint64
+    nb_ = u(block)
+    s = u(shift % block)
+    for q in range(u(src.shape[0] // block)):
+        b = q * nb_
+        for m in range(nb_ - s):
+            dst[b + m + s] = src[b + m] * scale
+        for m in range(nb_ - s, nb_):
+            dst[b + m + s - nb_] = src[b + m] * scale
+
+
 def exploratory_move(angle_deg: F64, d_mm: float) -> F64:
-    """Eq. 10: MOVE = (d cos w_dec, d sin w_dec), along the perceived edge (..., 2)."""
-    w = np.radians(np.asarray(angle_deg, dtype=np.float64))
-    return np.stack([d_mm * np.cos(w), d_mm * np.sin(w)], axis=-1)
+    """Eq. 10 for each row: the moves along the perceived edges (..., 2)."""
+    dx, dy = step.py_func(np.asarray(angle_deg, dtype=np.float64), d_mm)
+    return np.stack([dx, dy], axis=-1)
 
 
 def normal_move(angle_deg: F64, distance_mm: F64) -> F64:
-    """An active repositioning (eq. 9) along the outward normal of the perceived edge (..., 2)."""
-    n = np.radians(np.asarray(angle_deg, dtype=np.float64) - 90.0)
-    dist = np.asarray(distance_mm, dtype=np.float64)
-    return np.stack([dist * np.cos(n), dist * np.sin(n)], axis=-1)
+    """Eq. 9's repositioning moves along the outward normals of the perceived edges (..., 2)."""
+    a = np.asarray(angle_deg, dtype=np.float64)
+    dx, dy = normal_step.py_func(a, np.asarray(distance_mm, dtype=np.float64))
+    return np.stack([dx, dy], axis=-1)
 
 
 def forward_shift(belief: F64, n_angles: int, n_positions: int, shift_classes: int) -> F64:
@@ -72,19 +119,22 @@ def forward_shift(belief: F64, n_angles: int, n_positions: int, shift_classes: i
 
     A positive shift moves mass to larger angles: the direction of travel when
     following a convex outline counter-clockwise. Position beliefs are untouched.
+    Rows are angle-major, so the shift is one cyclic block of shift * n_positions.
     """
-    joint = belief.reshape(*belief.shape[:-1], n_angles, n_positions)
-    return np.asarray(np.roll(joint, shift_classes, axis=-2).reshape(belief.shape))
+    src = np.ascontiguousarray(belief, dtype=np.float64).reshape(-1, n_angles * n_positions)
+    out = np.empty_like(src)
+    for row, dst in zip(src, out, strict=True):
+        shift_blocks(row, 1.0, shift_classes * n_positions, row.shape[0], dst)
+    return out.reshape(np.shape(belief))
 
 
 def weighted_prior(p_fwd: F64, alpha: F64 | float) -> F64:
-    """Eq. 11: P_prior = alpha * P_fwd + (1 - alpha) * P_flat."""
+    """Eq. 11 for each row (alpha one per row, or shared)."""
     a = np.asarray(alpha, dtype=np.float64)[..., None] if np.ndim(alpha) else alpha
-    n = p_fwd.shape[-1]
-    return np.asarray(a * p_fwd + (1.0 - a) / n)
+    return np.asarray(prior_mix.py_func(a, 1.0 - a, p_fwd, p_fwd.shape[-1]))
 
 
 def weighted_posterior(p_fwd: F64, posterior: F64, alpha: F64 | float) -> F64:
-    """Eq. 13: P_posterior = alpha * P_fwd + (1 - alpha) * P(c|z_t)."""
+    """Eq. 13 for each row (alpha one per row, or shared)."""
     a = np.asarray(alpha, dtype=np.float64)[..., None] if np.ndim(alpha) else alpha
-    return np.asarray(a * p_fwd + (1.0 - a) * posterior)
+    return np.asarray(posterior_mix.py_func(a, 1.0 - a, p_fwd, posterior))

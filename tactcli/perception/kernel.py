@@ -18,7 +18,7 @@ import numba as nb
 import numpy as np
 
 
-@nb.njit(cache=True, fastmath=True)
+@nb.njit(cache=True, fastmath=True, inline="always")
 def vmax(v: np.ndarray) -> float:
     """The largest entry (eq. 7's test reads the angle marginal's)."""
     best: float = v[0]
@@ -37,7 +37,7 @@ def argmax(v: np.ndarray) -> int:
     return k
 
 
-@nb.njit(cache=True, fastmath=True, inline="never")
+@nb.njit(cache=True, fastmath=True, inline="always")
 def tap_update(
     post: np.ndarray, r: np.ndarray, inv: Any, ab: np.ndarray, pb: np.ndarray, n_a: int
 ) -> Any:  # float64 or float32, as the belief
@@ -60,7 +60,7 @@ def tap_update(
     return total
 
 
-@nb.njit(cache=True, fastmath=True)
+@nb.njit(cache=True, fastmath=True, inline="always")
 def tap_update_or_restart(
     post: np.ndarray,
     r: np.ndarray,
