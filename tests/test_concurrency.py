@@ -59,25 +59,20 @@ def test_a_second_writer_is_refused_and_the_job_survives(tmp_path: Path) -> None
 
 
 def test_collect_killed_at_random_points_resumes_bit_exact(tmp_path: Path) -> None:
-    """Killed -9 again and again, a collection resumes to the uninterrupted taps. Rarely a
-    kill tears the HDF5 file's own metadata (HDF5 is not crash-safe); then the resume is
-    refused in one line and the run starts again with --force, to the same taps."""
+    """Killed -9 again and again, a collection resumes to the uninterrupted taps: a kill
+    that tears the HDF5 file's own metadata leaves the journal, which the resume
+    rebuilds the file from."""
     out = tmp_path / "k.h5"
     part = partial_path(out)
     rng = np.random.default_rng(7)
     kills = kill_at_random(
         lambda: _collect(out, *(["--resume"] if part.exists() else []), pace="0.002"),
-        5,
+        8,
         rng,
         (0.2, 1.2),
     )
     if not out.exists():
         res = runner.invoke(app, ["collect", "--out", str(out), "--seed", "5", *GRID, "--resume"])
-        if res.exit_code == 2 and "damaged beyond reading" in res.stderr:
-            assert len(res.stderr.strip().splitlines()) == 1
-            res = runner.invoke(
-                app, ["collect", "--out", str(out), "--seed", "5", *GRID, "--force"]
-            )
         assert res.exit_code == 0, res.output
     assert kills >= 2
     whole = tmp_path / "w.h5"

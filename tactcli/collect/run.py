@@ -13,7 +13,7 @@ import numpy as np
 from tactcli import paper
 from tactcli.collect.grid import GridConfig
 from tactcli.errors import OutputExistsError, UsageError
-from tactcli.formats import dataset
+from tactcli.formats import dataset, journal
 from tactcli.formats.common import check_output, provenance_attrs, utc_now
 from tactcli.formats.lock import refuse_if_written, writing
 from tactcli.robot.hardware import HardwareConfig
@@ -144,9 +144,10 @@ def check(cfg: CollectConfig) -> None:
     part = partial_path(out)
     refuse_if_written(out)
     if cfg.resume:
-        if not part.exists():
-            if out.exists():
-                raise UsageError(f"{out} is already complete; nothing to resume")
+        if not part.exists() and out.exists():
+            journal.journal_path(out).unlink(missing_ok=True)  # a run stopped as it finished
+            raise UsageError(f"{out} is already complete; nothing to resume")
+        if not part.exists() and not journal.journal_path(out).exists():
             raise UsageError(f"no interrupted run to resume ({part} not found); drop --resume")
     else:
         check_output(out, cfg.force)
@@ -198,8 +199,16 @@ def _collect(
     pclass = grid.tap_position_class()
     outline = Circle(cfg.object_radius_mm)
     try:
-        if cfg.resume:
-            done = dataset.recover(part, grid.taps_per_row)  # a chunk torn by a kill: re-tapped
+        jpath = journal.journal_path(out)
+        kept = journal.read(jpath) if cfg.resume else None
+        # A run killed before it committed anything (no file, a journal without its
+        # head) resumes by starting afresh.
+        if cfg.resume and (kept is not None or part.exists()):
+            if kept is not None:  # the journal holds every committed tap, whatever the file
+                dataset.rebuild(part, kept.head, kept.arrays)
+                done = kept.n_taps
+            else:  # a run from before journals: what the file itself keeps
+                done = dataset.recover(part, grid.taps_per_row)  # a torn chunk is re-tapped
             writer = dataset.DatasetWriter.reopen(part, grid.taps_per_row)
             stored = json.loads(str(writer.f.attrs.get("options_json", "{}")))
             mismatch = _diff(stored, json.loads(json.dumps(options, default=str)))
@@ -210,11 +219,17 @@ def _collect(
                     "options or use --force to restart"
                 )
             writer.truncate(done)  # taps past the last commit were cut short by the stop
+            writer.f.attrs["taps_complete"] = done
+            writer.f.attrs["rows_complete"] = done // grid.taps_per_row
             if cfg.hardware is not None and cfg.hardware.can.log is not None:
                 logs = json.loads(str(writer.f.attrs.get("can_logs_json", "[]")))
                 writer.f.attrs["can_logs_json"] = json.dumps([*logs, str(cfg.hardware.can.log)])
             if "taxels" not in writer.f:  # stopped before the geometry was written
                 _write_taxels(writer)
+            writer.f.flush()
+            jr = journal.Journal.rewrite(
+                jpath, dataset.head_of(writer.f, grid.taps_per_row), writer.committed()
+            )
         else:
             attrs = {
                 "sample_rate_hz": rig.sample_rate_hz,
@@ -234,6 +249,17 @@ def _collect(
                 "object on the left",
                 **provenance_attrs(options),
             }
+            jr = journal.Journal.create(
+                jpath,
+                journal.Head(
+                    rig.n_samples,
+                    rig.n_taxels,
+                    grid.taps_per_row,
+                    np.asarray(angles, dtype=np.float64),
+                    grid.class_positions_mm(),
+                    attrs,
+                ),
+            )
             writer = dataset.DatasetWriter.create(
                 part,
                 n_samples=rig.n_samples,
@@ -262,20 +288,24 @@ def _collect(
                     k = slice(j, min(j + block, tpr))
                     n = k.stop - k.start
                     taps = rig.taps_at(xy[k], tap_generators(cfg.seed, first + j, n))
-                    writer.append(
+                    block_arrays = (
                         taps,
                         np.full(n, ang),
                         positions[k].copy(),
                         np.full(n, row, dtype=np.int64),
                         pclass[k],
                     )
+                    jr.append(first + j, block_arrays)  # committed once in the journal
+                    writer.append(*block_arrays)
                 if progress:
                     progress(row + 1, grid.n_angles)
             writer.finish({"finished_utc": utc_now()})
             n_taps = writer.n_taps
         finally:
             writer.close()
+            jr.close()
     finally:
         rig.close()
     os.replace(part, out)
+    jpath.unlink(missing_ok=True)
     return CollectResult(out, n_taps, start, time.perf_counter() - t0)

@@ -29,7 +29,7 @@ class TrialsOut(NamedTuple):
     true_class: np.ndarray  # int64, (n,) the trial's first class
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, fastmath=True)  # the kernel inlined here keeps its fast reductions
 def _trials(
     bank: BankArrays,
     present: np.ndarray,

@@ -1,8 +1,9 @@
 """Format 'dataset' version 1: a grid of taps with their poses and classes.
 
 Written by `tactcli collect`, read by `train`, `evaluate` and `explore --replay`.
-The writer appends one angle row at a time and flushes, so an interrupted
-collection leaves a readable file of completed rows that `--resume` continues.
+The writer appends a block of taps at a time and flushes, so an interrupted
+collection leaves a readable file of committed taps that `--resume` continues; the
+run's journal (formats/journal.py) holds them too, for a file a kill tore.
 """
 
 from __future__ import annotations
@@ -23,6 +24,7 @@ from tactcli.formats.common import (
     read_array,
     write_attrs,
 )
+from tactcli.formats.journal import Head
 
 FORMAT = "dataset"
 VERSION = 1
@@ -294,6 +296,41 @@ def recover(path: str | Path, taps_per_row: int) -> int:
     return k
 
 
+def head_of(f: h5py.File, taps_per_row: int) -> Head:
+    """What a journal keeps of a run's file besides its taps (`formats.journal`)."""
+    shape = f["taps"].shape
+    return Head(
+        n_samples=int(shape[1]),
+        n_taxels=int(shape[2]),
+        taps_per_row=taps_per_row,
+        class_angle_deg=f["classes/angle_deg"][()],
+        class_position_mm=f["classes/position_mm"][()],
+        attrs={a: f.attrs[a] for a in f.attrs if a not in _PROGRESS},
+    )
+
+
+def rebuild(path: str | Path, head: Head, arrays: tuple[np.ndarray, ...]) -> None:
+    """Write an interrupted run's file afresh from its journal: the head and the taps
+    committed, put in place atomically (the taxels group is the caller's)."""
+    p = Path(path)
+    tmp = p.with_name(p.name + ".rebuilding")
+    w = DatasetWriter.create(
+        tmp,
+        n_samples=head.n_samples,
+        n_taxels=head.n_taxels,
+        class_angle_deg=head.class_angle_deg,
+        class_position_mm=head.class_position_mm,
+        attrs=head.attrs,
+        taps_per_row=head.taps_per_row,
+    )
+    try:
+        if len(arrays[0]):
+            w.append(*arrays)
+    finally:
+        w.close()
+    os.replace(tmp, p)
+
+
 class DatasetWriter:
     """Appends taps to a dataset file in blocks (a whole row on the simulator, one tap on
     hardware), flushing after each so a fault loses at most the block in flight."""
@@ -336,6 +373,11 @@ class DatasetWriter:
     @property
     def n_taps(self) -> int:
         return int(self.f["taps"].shape[0])
+
+    def committed(self) -> tuple[np.ndarray, ...]:
+        """The committed taps and their fields, in the order `append` takes them."""
+        n = self.taps_complete
+        return tuple(self.f[name][:n] for name in APPENDED)
 
     def truncate(self, n_taps: int) -> None:
         """Drop taps past `n_taps` (a row interrupted between resize and flag)."""
