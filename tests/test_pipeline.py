@@ -321,6 +321,14 @@ def test_quick_study_end_to_end_and_skips_unchanged_stages(tmp_path: Path) -> No
     cmd = [sys.executable, "-m", "tactcli", "pipeline", "pipelines/quick.toml"]
     first = subprocess.run(cmd, cwd=work, capture_output=True, text=True, timeout=300)
     assert first.returncode == 0, first.stderr[-2000:]
+    # Each stage with a progress bar reports it through the pipeline (plain lines here,
+    # as stdout is not a terminal), ending at its total.
+    import re
+
+    done = r"^\[([\w-]+)\] [\d,]+ of [\d,]+ \(100 %\), \d+ s$"
+    ended = set(re.findall(done, first.stdout, re.M))
+    barred = {"collect-train", "collect-test", "evaluate", "explore-sweep", "explore-benchmark"}
+    assert barred <= ended, first.stdout[-3000:]
     report = (work / "reports" / "quick" / "REPORT.md").read_text()
     # Every numeric dataset of every file the study wrote says its units.
     import h5py
@@ -343,6 +351,13 @@ def test_quick_study_end_to_end_and_skips_unchanged_stages(tmp_path: Path) -> No
     assert not undocumented(sorted((work / "data" / "quick").glob("*.h5")))
     for key in [f"| P{i} |" for i in range(1, 12)]:
         assert key in report
+    # Each headline row has a verdict, and the quick study says its counts are too small.
+    rows = [line for line in report.splitlines() if re.match(r"\| P\d+ \| ", line)]
+    assert len(rows) == 11
+    for line in rows:
+        cell = line.rstrip(" |").rsplit("| ", 1)[1]
+        assert cell.startswith(("close (", "**differs** (", "holds", "-")), line
+    assert "**Counts too small to judge.**" in report and "10 contours a sweep cell" in report
     assert "![Fig. 9" in report and (work / "reports" / "quick" / "fig09_ring.png").exists()
     # The paper's qualitative conclusions that the quick study's files can test, judged.
     assert "## The paper's qualitative conclusions" in report
@@ -503,3 +518,35 @@ def test_the_data_figure_tells_the_twelve_taxels_apart(
                 for label in other.get_xticklabels():
                     if label.get_text():
                         assert not title.overlaps(label.get_window_extent(renderer))
+
+
+def test_progress_lines_round_trip_and_other_lines_pass() -> None:
+    from tactcli.pipeline import progress
+
+    assert progress.parse_line(progress.format_line(37, 90)) == (37, 90)
+    for other in ("error: no such file", "@tactcli-progress 3", "@tactcli-progress a b", ""):
+        assert progress.parse_line(other) is None
+
+
+def test_a_command_under_a_pipeline_writes_its_progress_as_lines(tmp_path: Path) -> None:
+    """The child side: with the pipeline's variable set, collect's bar becomes lines on
+    stderr, the last at the total; without it, none."""
+    from tactcli.pipeline import progress
+
+    args = ["collect", "--out", str(tmp_path / "a.h5"), "--n-angles", "4", "--angle-step", "90"]
+    res = CliRunner().invoke(app, args, env={progress.ENV: progress.LINES})
+    assert res.exit_code == 0, res.output
+    got = [progress.parse_line(line) for line in res.stderr.splitlines()]
+    assert got and all(g is not None for g in got) and got[-1] == (4, 4)
+    res = CliRunner().invoke(app, [*args[:2], str(tmp_path / "b.h5"), *args[3:]])
+    assert "@tactcli-progress" not in res.stderr
+
+
+def test_verdicts_are_close_within_the_band_and_give_the_ratios() -> None:
+    from tactcli.pipeline.report import CLOSE_FACTOR, verdict
+
+    assert verdict("P2", (12.2, 0.8)) == "close (1× / 1×)"
+    assert verdict("P2", (12.2 * CLOSE_FACTOR * 1.01, 0.8)).startswith("**differs** (1.5×")
+    assert verdict("P5", (6.0, 0.53)) == "**differs** (0.22× / 0.088× the paper's)"
+    assert verdict("P9", True) == "holds" and verdict("P9", False) == "**differs**"
+    assert verdict("P1", None) == "-"

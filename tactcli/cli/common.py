@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import functools
+import os
 import sys
+import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any, TypeVar
@@ -21,6 +23,7 @@ from rich.progress import (
 from typer.core import TyperGroup
 
 from tactcli.errors import TactcliError, UsageError
+from tactcli.pipeline import progress as progress_lines
 
 F = TypeVar("F", bound=Callable[..., Any])
 
@@ -143,11 +146,19 @@ class LazyBar:
         self.description = description
         self._progress: Progress | None = None
         self._task: Any = None
+        self._last = -1e9  # when the last progress line was written
 
     def __enter__(self) -> LazyBar:
         return self
 
     def update(self, done: int, total: int) -> None:
+        if os.environ.get(progress_lines.ENV) == progress_lines.LINES:  # under a pipeline
+            now = time.monotonic()
+            if done >= total or now - self._last >= 0.25:
+                sys.stderr.write(progress_lines.format_line(done, total))
+                sys.stderr.flush()
+                self._last = now
+            return
         if self._progress is None:
             self._progress = Progress(
                 TextColumn("[bold]{task.description}"),

@@ -4,11 +4,85 @@ from __future__ import annotations
 
 import time
 from pathlib import Path
-from typing import Annotated
+from types import TracebackType
+from typing import Annotated, Any
 
 import typer
+from rich.console import Console
+from rich.progress import (
+    BarColumn,
+    MofNCompleteColumn,
+    Progress,
+    SpinnerColumn,
+    TextColumn,
+    TimeElapsedColumn,
+    TimeRemainingColumn,
+)
 
 from tactcli.cli.common import handle_errors, out
+
+#: Without a terminal, a running stage's progress is printed at most this often (s).
+PLAIN_EVERY_S = 20.0
+
+
+class StageProgress:
+    """The running stage's progress while a pipeline runs: a live bar with its ETA on a
+    terminal; elsewhere (a log, CI) a line every PLAIN_EVERY_S seconds."""
+
+    def __init__(self, console: Console) -> None:
+        self.console = console
+        self._bars: Progress | None = None
+        if console.is_terminal:
+            self._bars = Progress(
+                SpinnerColumn(),
+                TextColumn("{task.description}", markup=False),
+                BarColumn(),
+                MofNCompleteColumn(),
+                TimeElapsedColumn(),
+                TextColumn("eta"),
+                TimeRemainingColumn(),
+                console=console,
+                transient=True,
+            )
+        self._tasks: dict[str, Any] = {}
+        self._started: dict[str, float] = {}
+        self._printed: dict[str, float] = {}
+
+    def __enter__(self) -> StageProgress:
+        if self._bars is not None:
+            self._bars.start()
+        return self
+
+    def __exit__(
+        self, kind: type[BaseException] | None, e: BaseException | None, tb: TracebackType | None
+    ) -> None:
+        if self._bars is not None:
+            self._bars.stop()
+
+    def log(self, message: str) -> None:
+        self.console.print(message, markup=False)
+
+    def update(self, stage: str, done: int | None, total: int | None) -> None:
+        now = time.monotonic()
+        if done is None:  # the stage started
+            self._started[stage] = self._printed[stage] = now
+            if self._bars is not None:
+                self._tasks[stage] = self._bars.add_task(f"[{stage}]", total=None)
+            return
+        if done < 0:  # the stage ended
+            if self._bars is not None and stage in self._tasks:
+                self._bars.remove_task(self._tasks.pop(stage))
+            return
+        if self._bars is not None:
+            self._bars.update(self._tasks[stage], completed=done, total=total)
+            return
+        total = total or 0
+        if done >= total or now - self._printed[stage] >= PLAIN_EVERY_S:
+            self._printed[stage] = now
+            took = now - self._started[stage]
+            eta = f", eta {took * (total - done) / done:.0f} s" if 0 < done < total else ""
+            share = f" ({100 * done / total:.0f} %)" if total else ""
+            self.log(f"[{stage}] {done:,} of {total:,}{share}, {took:.0f} s{eta}")
 
 
 @handle_errors
@@ -50,7 +124,8 @@ def pipeline(
         out.print(f"{n} of {len(steps)} stages would run")
         return
     t0 = time.perf_counter()
-    results = runner.run(study, log=lambda m: out.print(m, markup=False), force=force)
+    with StageProgress(out) as shown:
+        results = runner.run(study, log=shown.log, force=force, on_progress=shown.update)
     existing = study.reports / "REPORT.md"
     if not any(r.ran for r in results) and existing.exists():
         out.print(f"every stage is up to date; {existing} is unchanged")

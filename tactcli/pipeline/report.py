@@ -24,6 +24,38 @@ from tactcli.pipeline.conclusions import run_summary
 from tactcli.pipeline.runner import StageResult, read_lock
 from tactcli.pipeline.spec import Study
 
+#: Numbers behind the headline rows, for their verdicts: a tuple of values in PAPER's
+#: order, or for a qualitative row whether it holds.
+Values = dict[str, tuple[float, ...] | bool]
+
+#: The paper's counts: Monte Carlo trials per threshold and contours per sweep cell.
+PAPER_TRIALS, PAPER_CONTOURS = 10_000, 5_000
+
+
+def small_counts_banner(
+    ev: evaluation.EvaluationFile | None, sweep_attrs: dict[str, Any] | None
+) -> list[str]:
+    """A warning above the headline table when the study's counts are far below the
+    paper's, so its numbers show the pipeline working rather than what it measures."""
+    parts = []
+    if ev is not None:
+        trials = int(json.loads(str(ev.attrs.get("options_json", "{}"))).get("trials", 0))
+        if 0 < trials < PAPER_TRIALS / 10:
+            parts.append(f"{trials:,} trials a threshold (the paper: {PAPER_TRIALS:,})")
+    if sweep_attrs is not None:
+        contours = int(json.loads(str(sweep_attrs["options_json"])).get("contours", 0))
+        if 0 < contours < PAPER_CONTOURS / 10:
+            parts.append(f"{contours:,} contours a sweep cell (the paper: {PAPER_CONTOURS:,})")
+    if not parts:
+        return []
+    return [
+        f"> **Counts too small to judge.** This study runs {' and '.join(parts)}: its "
+        "numbers show that the pipeline works, not what the method achieves; "
+        "`make reproduce` runs the full study.",
+        "",
+    ]
+
+
 PAPER = {
     "P1": ("passive, best position class: angle error", "3.7°"),
     "P2": ("passive, all positions, best over thresholds: angle / position", "12.2° / 0.8 mm"),
@@ -42,7 +74,39 @@ PAPER = {
 }
 
 
-def _evaluation_rows(ev: evaluation.EvaluationFile) -> dict[str, str]:
+#: The paper's numbers behind PAPER's text (deg, then mm, or taps), for the verdicts.
+PAPER_VALUES: dict[str, tuple[float, ...]] = {
+    "P1": (3.7,),
+    "P2": (12.2, 0.8),
+    "P3": (3.3, 0.2),
+    "P4": (5.0,),
+    "P5": (27.0, 6.0),
+    "P6": (4.0, 0.2),
+    "P7": (2.6, 0.15),
+    "P8": (1.4, 0.04),
+    "P11": (1.98,),
+}
+#: A number is "close" within this factor of the paper's either way. The paper states
+#: no spread for its figures, so the band is tactcli's own, and said so in the report.
+CLOSE_FACTOR = 1.5
+
+
+def verdict(key: str, got: tuple[float, ...] | bool | None) -> str:
+    """The verdict column: `close` when every number is within CLOSE_FACTOR of the
+    paper's, `differs` with the ratios otherwise; for P9 and P10, whether the pattern
+    the paper describes holds."""
+    if got is None:
+        return "-"
+    if isinstance(got, bool):
+        return "holds" if got else "**differs**"
+    ratios = [g / p for g, p in zip(got, PAPER_VALUES[key], strict=True)]
+    text = " / ".join(f"{r:.2g}×" for r in ratios)
+    if all(1 / CLOSE_FACTOR <= r <= CLOSE_FACTOR for r in ratios):
+        return f"close ({text})"
+    return f"**differs** ({text} the paper's)"
+
+
+def _evaluation_rows(ev: evaluation.EvaluationFile, values: Values) -> dict[str, str]:
     p, a = ev.modes["passive"], ev.modes["active"]
     # Pooled as the ring figure is: one threshold leaves too few trials per class.
     per_pos, trials = p.angle_error_by_position(0.5)
@@ -53,6 +117,7 @@ def _evaluation_rows(ev: evaluation.EvaluationFile) -> dict[str, str]:
         "P1": f"{per_pos[j]:.1f}° (position class {pos[j]:+g} mm; θ {ths.min():g}-"
         f"{ths.max():g} pooled, {int(trials[j])} trials)"
     }
+    values["P1"] = (float(per_pos[j]),)
     for key, res in (("P2", p), ("P3", a)):
         s = res.summary
         i, k = int(np.argmin(s["angle_error_deg"])), int(np.argmin(s["position_error_mm"]))
@@ -60,9 +125,11 @@ def _evaluation_rows(ev: evaluation.EvaluationFile) -> dict[str, str]:
             f"{s['angle_error_deg'][i]:.1f}° / {s['position_error_mm'][k]:.2f} mm "
             f"(θ {res.thresholds[i]:g} / {res.thresholds[k]:g})"
         )
+        values[key] = (float(s["angle_error_deg"][i]), float(s["position_error_mm"][k]))
     s = a.summary
     got = sec41.statistics(ev)
     i = int(np.flatnonzero(a.thresholds == got.p4_threshold)[0])
+    values["P4"] = (float(got.p4_taps),)
     rows["P4"] = (
         f"{got.p4_taps:.1f} taps: the lowest θ within 25 % of the minimum angle error "
         f"({s['angle_error_deg'][i]:.1f}° at θ {got.p4_threshold:g}; "
@@ -187,18 +254,21 @@ def model_line(path: Path) -> str:
     )
 
 
-def _sweep_rows(attrs: dict[str, Any], g: dict[str, dict[str, np.ndarray]]) -> dict[str, str]:
+def _sweep_rows(
+    attrs: dict[str, Any], g: dict[str, dict[str, np.ndarray]], values: Values
+) -> dict[str, str]:
     contours = json.loads(attrs["options_json"]).get("contours", "?")
     seconds = attrs.get("sweep_seconds")
     rows = {}
     for key, mode in (("P5", "passive"), ("P6", "active")):
         s = g[f"sweep/{mode}"]
-        rows[key] = (
-            f"{np.nanmin(s['angle_error_deg']):.1f}° / {np.nanmin(s['position_error_mm']):.2f} mm"
-        )
+        best = float(np.nanmin(s["angle_error_deg"])), float(np.nanmin(s["position_error_mm"]))
+        rows[key] = f"{best[0]:.1f}° / {best[1]:.2f} mm"
+        values[key] = best
     for key, name in (("P7", "weighted-prior"), ("P8", "weighted-posterior")):
         s = g[f"sweep/{name}"]
         i, j = conclusions.best_over_alpha(s)
+        values[key] = (float(s["angle_error_deg"][i, j]), float(s["position_error_mm"][i, j]))
         rows[key] = (
             f"{s['angle_error_deg'][i, j]:.1f}° / {s['position_error_mm'][i, j]:.2f} mm "
             f"({s['taps_per_decision'][i, j]:.1f} taps; α {s['alphas'][i]:g}, "
@@ -289,10 +359,15 @@ def benchmark_section(path: Path) -> list[str]:
 HEADLINE_CAP = paper.MAX_TAPS  # explore's default --max-taps
 
 
-def _live_rows(live: dict[str, list[dict[str, Any]]]) -> dict[str, str]:
+def _live_rows(live: dict[str, list[dict[str, Any]]], values: Values) -> dict[str, str]:
     rows = {}
     if live.get("live_circle"):
         parts = []
+        # Fig. 15: only active perception at a high threshold completes the circle.
+        values["P9"] = all(
+            bool(r["closed"]) == (bool(r["active"]) and r["threshold"] >= 0.5)
+            for r in live["live_circle"]
+        )
         for r in live["live_circle"]:
             parts.append(
                 f"{'active' if r['active'] else 'passive'} θ {r['threshold']:g}: "
@@ -301,6 +376,7 @@ def _live_rows(live: dict[str, list[dict[str, Any]]]) -> dict[str, str]:
         rows["P9"] = "; ".join(parts)
     if live.get("live_shapes"):
         parts = []
+        values["P10"] = all(bool(r["closed"]) for r in live["live_shapes"])
         for r in live["live_shapes"]:
             parts.append(
                 f"{r['shape']}: {'traced' if r['closed'] else 'not closed'} "
@@ -315,6 +391,8 @@ def _live_rows(live: dict[str, list[dict[str, Any]]]) -> dict[str, str]:
                 if r["angle"] < cur[0]:
                     best[r["strategy"]] = (r["angle"], r["alpha"])
         rows["P11"] = "; ".join(f"{k}: {v[0]:.2f}° (α {v[1]:g})" for k, v in sorted(best.items()))
+        if best:
+            values["P11"] = (min(v[0] for v in best.values()),)
     for r in live.get("live_headline") or []:
         capped = int(np.sum(r["decision_taps"] >= HEADLINE_CAP))
         rows["headline"] = (
@@ -337,11 +415,12 @@ def write(study: Study, results: list[StageResult], seconds: float) -> Path:
         for key in ("live_circle", "live_shapes", "live_strategies", "live_headline")
     }
     measured: dict[str, str] = {}
+    values: Values = {}
     if ev is not None:
-        measured.update(_evaluation_rows(ev))
+        measured.update(_evaluation_rows(ev, values))
     if sweep is not None:
-        measured.update(_sweep_rows(*sweep))
-    measured.update(_live_rows(live))
+        measured.update(_sweep_rows(*sweep, values))
+    measured.update(_live_rows(live, values))
     lock = read_lock(study)
     import h5py
     import matplotlib
@@ -357,12 +436,19 @@ def write(study: Study, results: list[StageResult], seconds: float) -> Path:
         "",
         "## Headline figures",
         "",
-        "| id | what | paper | tactcli |",
-        "|---|---|---|---|",
+        *small_counts_banner(ev, sweep[0] if sweep is not None else None),
+        "| id | what | paper | tactcli | verdict |",
+        "|---|---|---|---|---|",
     ]
     for key, (what, ref) in PAPER.items():
-        lines.append(f"| {key} | {what} | {ref} | {measured.get(key, 'not run in this study')} |")
+        got = measured.get(key, "not run in this study")
+        lines.append(f"| {key} | {what} | {ref} | {got} | {verdict(key, values.get(key))} |")
     lines += [
+        "",
+        f"Verdict: *close* when every number is within a factor of {CLOSE_FACTOR:g} of the "
+        "paper's (the ratios are tactcli's over the paper's); the paper states no spread "
+        "for these figures, so the band is ours. P9 and P10 hold when the pattern the "
+        "paper describes holds.",
         "",
         f"Fixation position used by active perception: {measured.get('fixation', '?')}.",
         *(["", f"The headline command: {measured['headline']}"] if "headline" in measured else []),

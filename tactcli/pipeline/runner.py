@@ -8,8 +8,10 @@ file), so a re-run says why a stage ran again.
 from __future__ import annotations
 
 import json
+import os
 import subprocess
 import sys
+import threading
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -18,6 +20,7 @@ from typing import Any
 
 from tactcli.errors import StageError
 from tactcli.formats.common import atomic_text, sha256_file
+from tactcli.pipeline import progress
 from tactcli.pipeline.fingerprint import code_fingerprint
 from tactcli.pipeline.spec import Stage, Study
 
@@ -99,7 +102,50 @@ def plan(study: Study, force: bool = False) -> list[tuple[str, str | None]]:
     return steps
 
 
-def run(study: Study, log: Callable[[str], None] = print, force: bool = False) -> list[StageResult]:
+#: on_progress(stage, done, total): a stage started (None, None), reported its progress,
+#: or ended (done == total == -1).
+OnProgress = Callable[[str, int | None, int | None], None]
+
+
+def _run_stage(stage: Stage, on_progress: OnProgress | None) -> tuple[int, str, str]:
+    """Run one stage's command, passing its progress lines to `on_progress` as they
+    come; returns its exit code, stdout and the rest of its stderr."""
+    argv = [sys.executable, "-m", "tactcli", *stage.run, "--force"]
+    env = {**os.environ, progress.ENV: progress.LINES}
+    proc = subprocess.Popen(
+        argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env, bufsize=1
+    )
+    assert proc.stdout is not None and proc.stderr is not None
+    stdout: list[str] = []
+    drain = threading.Thread(target=lambda: stdout.extend(proc.stdout or ()), daemon=True)
+    drain.start()
+    rest: list[str] = []
+    if on_progress is not None:
+        on_progress(stage.name, None, None)
+    try:
+        for line in proc.stderr:
+            got = progress.parse_line(line)
+            if got is None:
+                rest.append(line)
+            elif on_progress is not None:
+                on_progress(stage.name, *got)
+        code = proc.wait()
+    finally:
+        if proc.poll() is None:  # Ctrl-C in the pipeline: the stage stops with it
+            proc.terminate()
+            proc.wait()
+        drain.join()
+        if on_progress is not None:
+            on_progress(stage.name, -1, -1)
+    return code, "".join(stdout), "".join(rest)
+
+
+def run(
+    study: Study,
+    log: Callable[[str], None] = print,
+    force: bool = False,
+    on_progress: OnProgress | None = None,
+) -> list[StageResult]:
     lock = read_lock(study)
     study.data.mkdir(parents=True, exist_ok=True)
     study.reports.mkdir(parents=True, exist_ok=True)
@@ -125,11 +171,10 @@ def run(study: Study, log: Callable[[str], None] = print, force: bool = False) -
         for o in stage.outs:
             Path(o).parent.mkdir(parents=True, exist_ok=True)
         t0 = time.perf_counter()
-        argv = [sys.executable, "-m", "tactcli", *stage.run, "--force"]
-        proc = subprocess.run(argv, capture_output=True, text=True)
+        code, stdout, stderr = _run_stage(stage, on_progress)
         took = time.perf_counter() - t0
-        if proc.returncode != 0:
-            tail = (proc.stderr or proc.stdout).strip().splitlines()[-1:] or ["(no output)"]
+        if code != 0:
+            tail = (stderr or stdout).strip().splitlines()[-1:] or ["(no output)"]
             why = tail[0].removeprefix("error: ")
             raise StageError(f"stage {stage.name} ({' '.join(stage.run[:2])} ...) failed: {why}")
         lock[stage.name] = {
