@@ -16,6 +16,7 @@ from rich.progress import (
     BarColumn,
     MofNCompleteColumn,
     Progress,
+    ProgressColumn,
     TextColumn,
     TimeElapsedColumn,
     TimeRemainingColumn,
@@ -138,6 +139,18 @@ class OneLineGroup(TyperGroup):
         sys.exit(rv if isinstance(rv, int) else 0)
 
 
+def bar_columns() -> tuple[ProgressColumn, ...]:
+    """A progress bar's columns: what, the bar, done of total, elapsed and ETA."""
+    return (
+        TextColumn("{task.description}", markup=False),
+        BarColumn(),
+        MofNCompleteColumn(),
+        TimeElapsedColumn(),
+        TextColumn("eta"),
+        TimeRemainingColumn(),
+    )
+
+
 class LazyBar:
     """A rich progress bar with ETA that appears on the first update, so errors found
     while a stage checks its inputs stay alone on stderr."""
@@ -160,15 +173,7 @@ class LazyBar:
                 self._last = now
             return
         if self._progress is None:
-            self._progress = Progress(
-                TextColumn("[bold]{task.description}"),
-                BarColumn(),
-                MofNCompleteColumn(),
-                TimeElapsedColumn(),
-                TextColumn("eta"),
-                TimeRemainingColumn(),
-                console=console,
-            )
+            self._progress = Progress(*bar_columns(), console=console)
             self._progress.start()
             self._task = self._progress.add_task(self.description, total=total)
         self._progress.update(self._task, completed=done, total=total)

@@ -14,8 +14,7 @@ from rich.table import Table
 from rich.text import Text
 
 from tactcli.cli.common import handle_errors, out
-from tactcli.errors import FormatError, UsageError
-from tactcli.formats.lock import refuse_if_written
+from tactcli.formats.common import open_readable
 
 
 def _fmt(v: object) -> str:
@@ -81,16 +80,7 @@ def info(
 
     Example: tactcli info data/evaluation.h5 --json
     """
-    if not path.exists():
-        raise UsageError(f"{path} does not exist; check the path")
-    if path.is_dir():
-        raise UsageError(f"{path} is a folder; give a tactcli file")
-    refuse_if_written(path)
-    try:
-        f = h5py.File(path, "r")
-    except OSError as e:
-        raise FormatError(f"{path} is not a readable HDF5 file; give a tactcli file") from e
-    with f:
+    with open_readable(path) as f:
         if as_json:
             print(_as_json(path, f))
             return

@@ -9,17 +9,9 @@ from typing import Annotated, Any
 
 import typer
 from rich.console import Console
-from rich.progress import (
-    BarColumn,
-    MofNCompleteColumn,
-    Progress,
-    SpinnerColumn,
-    TextColumn,
-    TimeElapsedColumn,
-    TimeRemainingColumn,
-)
+from rich.progress import Progress, SpinnerColumn
 
-from tactcli.cli.common import handle_errors, out
+from tactcli.cli.common import bar_columns, handle_errors, out
 
 #: Without a terminal, a running stage's progress is printed at most this often (s).
 PLAIN_EVERY_S = 20.0
@@ -33,17 +25,7 @@ class StageProgress:
         self.console = console
         self._bars: Progress | None = None
         if console.is_terminal:
-            self._bars = Progress(
-                SpinnerColumn(),
-                TextColumn("{task.description}", markup=False),
-                BarColumn(),
-                MofNCompleteColumn(),
-                TimeElapsedColumn(),
-                TextColumn("eta"),
-                TimeRemainingColumn(),
-                console=console,
-                transient=True,
-            )
+            self._bars = Progress(SpinnerColumn(), *bar_columns(), console=console, transient=True)
         self._tasks: dict[str, Any] = {}
         self._started: dict[str, float] = {}
         self._printed: dict[str, float] = {}

@@ -184,18 +184,25 @@ def atomic_h5(path: str | Path) -> Iterator[h5py.File]:
         fill_units(f)
 
 
-def open_h5(path: str | Path, fmt: str, max_version: int) -> h5py.File:
-    """Open a tactcli file for reading and check its format name and version."""
+def open_readable(path: str | Path, what: str = "a tactcli file") -> h5py.File:
+    """Open an HDF5 file for reading, with one line for a path that is missing, a
+    folder, being written or not HDF5 (`what` names the file wanted)."""
     p = Path(path)
     if not p.exists():
         raise UsageError(f"{p} does not exist; check the path")
     if p.is_dir():
-        raise UsageError(f"{p} is a folder; give a tactcli '{fmt}' file")
+        raise UsageError(f"{p} is a folder; give {what}")
     refuse_if_written(p)
     try:
-        f = h5py.File(p, "r")
+        return h5py.File(p, "r")
     except OSError as e:
-        raise FormatError(f"{p} is not a readable HDF5 file; give a tactcli '{fmt}' file") from e
+        raise FormatError(f"{p} is not a readable HDF5 file; give {what}") from e
+
+
+def open_h5(path: str | Path, fmt: str, max_version: int) -> h5py.File:
+    """Open a tactcli file for reading and check its format name and version."""
+    p = Path(path)
+    f = open_readable(p, f"a tactcli '{fmt}' file")
     try:
         got = f.attrs.get("tactcli_format")
     except (OSError, KeyError, RuntimeError) as e:

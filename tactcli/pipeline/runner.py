@@ -112,31 +112,32 @@ def _run_stage(stage: Stage, on_progress: OnProgress | None) -> tuple[int, str, 
     come; returns its exit code, stdout and the rest of its stderr."""
     argv = [sys.executable, "-m", "tactcli", *stage.run, "--force"]
     env = {**os.environ, progress.ENV: progress.LINES}
-    proc = subprocess.Popen(
-        argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env, bufsize=1
-    )
-    assert proc.stdout is not None and proc.stderr is not None
     stdout: list[str] = []
-    drain = threading.Thread(target=lambda: stdout.extend(proc.stdout or ()), daemon=True)
-    drain.start()
     rest: list[str] = []
-    if on_progress is not None:
-        on_progress(stage.name, None, None)
-    try:
-        for line in proc.stderr:
-            got = progress.parse_line(line)
-            if got is None:
-                rest.append(line)
-            elif on_progress is not None:
-                on_progress(stage.name, *got)
-        code = proc.wait()
-    finally:
-        if proc.poll() is None:  # Ctrl-C in the pipeline: the stage stops with it
-            proc.terminate()
-            proc.wait()
-        drain.join()
+    with subprocess.Popen(
+        argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env, bufsize=1
+    ) as proc:
+        out, err = proc.stdout, proc.stderr
+        assert out is not None and err is not None
+        drain = threading.Thread(target=lambda: stdout.extend(out), daemon=True)
+        drain.start()
         if on_progress is not None:
-            on_progress(stage.name, -1, -1)
+            on_progress(stage.name, None, None)
+        try:
+            for line in err:
+                got = progress.parse_line(line)
+                if got is None:
+                    rest.append(line)
+                elif on_progress is not None:
+                    on_progress(stage.name, *got)
+            code = proc.wait()
+        finally:
+            if proc.poll() is None:  # Ctrl-C in the pipeline: the stage stops with it
+                proc.terminate()
+                proc.wait()
+            drain.join()
+            if on_progress is not None:
+                on_progress(stage.name, -1, -1)
     return code, "".join(stdout), "".join(rest)
 
 
