@@ -428,3 +428,21 @@ def test_a_stopped_sweep_resumes_bit_exact(
     for g in a:
         for k in a[g]:
             np.testing.assert_array_equal(a[g][k], b[g][k], err_msg=f"{g}/{k}")
+
+
+def test_lost_reasons_are_a_list_of_strings_one_a_contour(
+    small_data: dict[str, Path], tmp_path: Path
+) -> None:
+    import h5py
+
+    from tactcli.formats import exploration
+
+    out = tmp_path / "r.h5"
+    args = ["explore", "--model", str(small_data["model"]), "--replay", str(small_data["test"])]
+    res = runner.invoke(app, [*args, "--passive", "--contours", "4", "--out", str(out)])
+    assert res.exit_code == 0, res.output
+    with h5py.File(out) as f:
+        assert f.attrs["lost_reasons"].shape == (4,)  # an array in the file, not JSON text
+    reasons = exploration.read(out)[0]["lost_reasons"]
+    assert isinstance(reasons, list) and len(reasons) == 4
+    assert all(isinstance(r, str) for r in reasons)

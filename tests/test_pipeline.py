@@ -108,6 +108,9 @@ def test_each_plot_kind_writes_an_image(
         assert (
             head.startswith(b"\x89PNG") if suffix == ".png" else b"<?xml" in head or b"<svg" in head
         )
+        if suffix == ".svg":  # labels stay text, not glyph paths
+            svg = out.read_text()
+            assert "<text" in svg and '<use xlink:href="#DejaVu' not in svg
 
 
 def _drawn(monkeypatch: pytest.MonkeyPatch, kind: str, inputs: list[Path], out: Path) -> Any:

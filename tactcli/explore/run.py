@@ -9,6 +9,7 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
+import h5py
 import numpy as np
 
 from tactcli import paper
@@ -306,7 +307,9 @@ def run(
     model = model_file.load(cfg.model)
     attrs = run_attrs(cfg, outline)
     tr, m, groups, rig_json = trace_runs(cfg, model, outline, on_decision)
-    attrs["lost_reasons"] = [LOST_REASONS[int(c)] for c in tr.lost]
+    # A list of strings in the file (an HDF5 string array), one a contour.
+    reasons = [LOST_REASONS[int(c)] for c in tr.lost]
+    attrs["lost_reasons"] = np.array(reasons, dtype=h5py.string_dtype())
     attrs["kind"] = "runs"
     if rig_json is not None:  # the rig that tapped: for the simulator, its finger
         attrs["rig_json"] = rig_json

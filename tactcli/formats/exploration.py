@@ -53,10 +53,19 @@ def write(
                     d.attrs["units"] = u
 
 
+def _attr(value: Any) -> Any:
+    """An attribute as Python holds it: text as str, a string array as a list of str."""
+    if isinstance(value, bytes):
+        return value.decode()
+    if isinstance(value, np.ndarray) and value.dtype.kind in "OSU":
+        return [v.decode() if isinstance(v, bytes) else str(v) for v in value.tolist()]
+    return value
+
+
 def read(path: str | Path) -> tuple[dict[str, Any], dict[str, dict[str, np.ndarray]]]:
     """Root attributes and every group's arrays; checks the metrics a run file needs."""
     with open_h5(path, FORMAT, VERSION) as f:
-        attrs = {k: (v.decode() if isinstance(v, bytes) else v) for k, v in f.attrs.items()}
+        attrs = {k: _attr(v) for k, v in f.attrs.items()}
         groups: dict[str, dict[str, np.ndarray]] = {}
         if "metrics" in f:
             for name in ("angle_error_deg", "position_error_mm", "closed"):  # required

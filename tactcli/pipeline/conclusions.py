@@ -49,10 +49,16 @@ def run_summary(path: Path) -> dict[str, Any]:
         "taps": float(m["taps_per_decision"][0]),
         "decision_taps": np.asarray(g["runs"]["taps"][0, :k]),
         "decision_belief": np.asarray(g["runs"]["belief"][0, :k]),
-        "lost": json.loads(attrs["lost_reasons"])[0]
-        if isinstance(attrs.get("lost_reasons"), str)
-        else "",
+        "lost": _lost_reasons(attrs.get("lost_reasons"))[0],
     }
+
+
+def _lost_reasons(value: Any) -> list[str]:
+    """Each contour's reason for ending unclosed: a list in the file (JSON text in files
+    written by earlier tactcli versions)."""
+    if isinstance(value, str):
+        return list(json.loads(value))
+    return list(value) if value is not None and len(value) else [""]
 
 
 def wide_margin(passive: float, active: float) -> bool:

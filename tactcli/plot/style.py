@@ -38,6 +38,7 @@ plt.rcParams.update(
         "ytick.labelsize": 8,
         "figure.dpi": 110,
         "savefig.dpi": 150,
+        "svg.fonttype": "none",  # SVG text stays text (editable, searchable), not paths
         "axes.spines.top": False,
         "axes.spines.right": False,
     }
