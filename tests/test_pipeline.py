@@ -88,6 +88,7 @@ def results(small_data: dict[str, Path], tmp_path_factory: pytest.TempPathFactor
         ("acuity", ["ev"]),
         ("acuity", ["sweep"]),
         ("strategies", ["sweep"]),
+        ("sweep-maps", ["sweep"]),
         ("contours", ["run", "live"]),
         ("shapes", ["live"]),
         ("benchmark", ["bench"]),
@@ -139,6 +140,7 @@ def _drawn(monkeypatch: pytest.MonkeyPatch, kind: str, inputs: list[Path], out: 
         ("ring", ["ev"]),
         ("acuity", ["ev"]),
         ("strategies", ["sweep"]),
+        ("sweep_maps", ["sweep"]),
         ("contours", ["run", "live"]),
         ("benchmark", ["bench"]),
     ],
@@ -553,3 +555,29 @@ def test_verdicts_are_close_within_the_band_and_give_the_ratios() -> None:
     assert verdict("P5", (6.0, 0.53)) == "**differs** (0.22× / 0.088× the paper's)"
     assert verdict("P9", True) == "holds" and verdict("P9", False) == "**differs**"
     assert verdict("P1", None) == "-"
+
+
+def test_sweep_maps_draw_the_files_grid_cell_by_cell(
+    results: dict, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    from tactcli.formats import exploration
+
+    fig = _drawn(monkeypatch, "sweep_maps", [results["sweep"]], tmp_path / "m.png")
+    groups = exploration.read(results["sweep"])[1]
+    names = [n for n in ("weighted-prior", "weighted-posterior") if f"sweep/{n}" in groups]
+    panels = [ax for ax in fig.axes if ax.get_label() != "<colorbar>"]
+    assert len(panels) == 3 * len(names)
+    keys = ("angle_error_deg", "position_error_mm", "taps_per_decision")
+    for r, name in enumerate(names):
+        g = groups[f"sweep/{name}"]
+        for c, key in enumerate(keys):
+            ax = panels[3 * r + c]
+            assert ax.get_title().startswith(name)
+            drawn = ax.collections[0].get_array()
+            np.testing.assert_array_equal(np.ma.filled(drawn, np.nan).ravel(), g[key].ravel())
+            labels = [t.get_text() for t in ax.get_yticklabels()]
+            assert labels[0] == f"{g['alphas'][0]:g}"
+            if c < 2:  # the star sits on the lowest error
+                (star,) = ax.lines
+                i, j = np.unravel_index(np.nanargmin(g[key]), g[key].shape)
+                assert (star.get_xdata()[0], star.get_ydata()[0]) == (j + 0.5, i + 0.5)

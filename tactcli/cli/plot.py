@@ -19,6 +19,7 @@ class Kind(StrEnum):
     ring = "ring"  # Fig. 9
     acuity = "acuity"  # Figs. 10, 12
     strategies = "strategies"  # Figs. 13-14
+    sweep_maps = "sweep-maps"  # the strategy sweep as alpha x theta maps (beyond the paper)
     contours = "contours"  # Figs. 11, 15
     shapes = "shapes"  # Fig. 16
     benchmark = "benchmark"  # shape benchmark: errors and closure (beyond the paper)
@@ -33,7 +34,8 @@ def plot(
     force: Annotated[bool, typer.Option(help="Overwrite an existing output.")] = False,
 ) -> None:
     """Draw one of the paper's figures: data (Fig. 5), taps (4), ring (9), acuity (10, 12),
-    strategies (13-14), contours (11, 15), shapes (16).
+    strategies (13-14), contours (11, 15), shapes (16); beyond the paper, sweep-maps (the
+    strategy sweep as α × θ maps), benchmark and forward (the shape benchmark).
 
     Example: tactcli plot ring data/evaluation.h5 --out reports/fig09.png
     """

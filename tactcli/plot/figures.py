@@ -324,6 +324,49 @@ def strategies(inputs: list[Path], out: Path) -> Path:
     return save(fig, out)
 
 
+def sweep_maps(inputs: list[Path], out: Path) -> Path:
+    """The strategy sweep as alpha x theta maps: angle error, position error and decision
+    time for each strategy (the grid Figs. 13-14 draw as lines)."""
+    _, groups = exploration.read(inputs[0])
+    names = [n for n in ("weighted-prior", "weighted-posterior") if f"sweep/{n}" in groups]
+    if not names:
+        raise UsageError(f"{inputs[0]} has no strategy sweep; run explore --sweep")
+    panels = (
+        ("angle_error_deg", "angle error (deg)", ERROR_CMAP),
+        ("position_error_mm", "position error (mm)", ERROR_CMAP),
+        ("taps_per_decision", "decision time (taps)", "viridis"),
+    )
+    fig, axes = plt.subplots(
+        len(names), 3, figsize=(12, 3.6 * len(names)), squeeze=False, layout="constrained"
+    )
+    for r, name in enumerate(names):
+        g = groups[f"sweep/{name}"]
+        alphas, thetas = g["alphas"], g["thresholds"]
+        for ax, (key, label, cmap) in zip(axes[r], panels, strict=True):
+            values = np.ma.masked_invalid(g[key])
+            # One cell per grid value, equal in size however the grid is spaced.
+            mesh = ax.pcolormesh(values, cmap=cmap)
+            best = np.unravel_index(np.ma.argmin(values), values.shape)
+            if key != "taps_per_decision":
+                ax.plot(best[1] + 0.5, best[0] + 0.5, "w*", ms=12, mec=INK, mew=0.8)
+            _grid_ticks(ax.set_xticks, ax.set_xticklabels, thetas)
+            _grid_ticks(ax.set_yticks, ax.set_yticklabels, alphas)
+            ax.set_xlabel("belief threshold θ")
+            ax.set_ylabel("α")
+            ax.set_title(f"{name}: {label.split(' (')[0]}")
+            fig.colorbar(mesh, ax=ax, label=label, shrink=0.9)
+    fig.suptitle("The strategy sweep over α × θ (replayed circle; ★ the lowest error)")
+    return save(fig, out)
+
+
+def _grid_ticks(set_ticks: Any, set_labels: Any, values: np.ndarray) -> None:
+    """Ticks at the cells' centres, labelled with the grid's values (at most 11)."""
+    every = max(1, int(np.ceil(len(values) / 11)))
+    idx = np.arange(0, len(values), every)
+    set_ticks(idx + 0.5)
+    set_labels([f"{v:g}" for v in np.asarray(values)[idx]])
+
+
 def _trace_panels(inputs: list[Path], out: Path, taps: bool, title: str) -> Path:
     cols = min(4, len(inputs))
     rows = int(np.ceil(len(inputs) / cols))
@@ -522,6 +565,7 @@ KINDS = {
     "ring": ring,
     "acuity": acuity,
     "strategies": strategies,
+    "sweep-maps": sweep_maps,
     "contours": contours,
     "shapes": shapes,
     "benchmark": benchmark,
