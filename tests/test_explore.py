@@ -228,7 +228,7 @@ def test_user_shapes_from_files(tmp_path: Path) -> None:
 def test_explore_bad_input_one_line_exit_2(small_data: dict[str, Path], tmp_path: Path) -> None:
     (tmp_path / "bad.json").write_text("{not json")
     (tmp_path / "cross.json").write_text(json.dumps([[0, 0], [30, 0], [30, 30], [10, -10]]))
-    (tmp_path / "arc.svg").write_text('<svg><path d="M0 0 A 5 5 0 0 1 10 0 Z"/></svg>')
+    (tmp_path / "line.svg").write_text('<svg><line x1="0" y1="0" x2="10" y2="0"/></svg>')
     m = ["explore", "--model", str(small_data["model"]), "--out", str(tmp_path / "o.h5")]
     rp = ["--replay", str(small_data["test"])]
     cases = [
@@ -239,7 +239,7 @@ def test_explore_bad_input_one_line_exit_2(small_data: dict[str, Path], tmp_path
         ([*m, *rp, "--shape", "hexagon"], "unknown shape"),
         ([*m, *rp, "--shape", str(tmp_path / "bad.json")], "cannot read the shape"),
         ([*m, *rp, "--shape", str(tmp_path / "cross.json")], "crosses itself"),
-        ([*m, *rp, "--shape", str(tmp_path / "arc.svg")], "arcs"),
+        ([*m, *rp, "--shape", str(tmp_path / "line.svg")], "no closed shape"),
         ([*m, *rp, "--step", "0"], "--step"),
         ([*m, "--live", "sim", "--sweep"], "--sweep replays"),
         ([*m, *rp, "--resume"], "--resume continues an interrupted --sweep"),

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -93,3 +95,56 @@ def test_vertices_themselves_keep_a_side_angle() -> None:
     _, ang = sq.nearest(sq.vertices)
     for i, a in enumerate(ang):
         assert a in (sq._angle[i - 1], sq._angle[i])
+
+
+# An outline as a drawing program saves it: a physical page size over a viewBox
+# (1 user unit = 0.1 mm), editor namespaces and metadata, a layer group with a
+# translate, a nested group that rotates and scales, and a path with an arc.
+EDITOR_SVG = """<?xml version="1.0" encoding="UTF-8" standalone="no"?>
+<svg xmlns="http://www.w3.org/2000/svg"
+     xmlns:inkscape="http://www.inkscape.org/namespaces/inkscape"
+     xmlns:sodipodi="http://sodipodi.sourceforge.net/DTD/sodipodi-0.dtd"
+     width="80mm" height="80mm" viewBox="0 0 800 800" version="1.1">
+  <sodipodi:namedview id="namedview1" inkscape:document-units="mm"/>
+  <defs id="defs1"/>
+  <metadata><title>tape holder</title></metadata>
+  <g inkscape:label="Layer 1" inkscape:groupmode="layer" transform="translate(400,400)">
+    <g transform="rotate(30) scale(2)">
+      <path style="fill:none;stroke:#000000;stroke-width:0.5"
+            d="M -100,-50 H 100 V 0 A 50,50 0 0 1 50,50 H -100 Z"/>
+    </g>
+  </g>
+</svg>
+"""
+
+
+def test_an_editor_style_svg_is_read_to_its_size_in_mm(tmp_path: Path) -> None:
+    (tmp_path / "holder.svg").write_text(EDITOR_SVG)
+    shape = load_shape(str(tmp_path / "holder.svg"))
+    # In user units: sides 200, 50, a quarter circle of radius 50, 150 and 100; scaled
+    # by 2, then 0.1 mm a user unit.
+    want = (200 + 50 + np.pi * 50 / 2 + 150 + 100) * 2 * 0.1
+    assert shape.perimeter_mm == pytest.approx(want, rel=1e-3)
+    # The transforms place it: its first corner, (-100, -50) rotated 30 degrees and
+    # scaled by 2 about the layer's origin (400, 400), in mm.
+    a = np.radians(30)
+    corner = (np.array([400, 400]) + 2 * np.array(
+        [-100 * np.cos(a) + 50 * np.sin(a), -100 * np.sin(a) - 50 * np.cos(a)]
+    )) * 0.1  # fmt: skip
+    assert np.min(np.hypot(*(shape.vertices - corner).T)) < 1e-4
+
+
+@pytest.mark.parametrize(
+    ("body", "perimeter"),
+    [
+        ('<g transform="scale(0.1)"><circle cx="0" cy="0" r="180"/></g>', 2 * np.pi * 18),
+        ('<rect x="0" y="0" width="30" height="10"/>', 80.0),
+        ('<polygon points="0,0 30,0 0,30"/>', 60 + 30 * np.sqrt(2)),
+        ('<path d="M0 0 A 5 5 0 0 1 10 0 Z"/>', np.pi * 5 + 10),
+        ('<g transform="matrix(2,0,0,2,5,5)"><ellipse cx="0" cy="0" rx="10" ry="10"/></g>',
+         2 * np.pi * 20),
+    ],
+)  # fmt: skip
+def test_svg_transforms_arcs_and_basic_shapes(tmp_path: Path, body: str, perimeter: float) -> None:
+    (tmp_path / "s.svg").write_text(f'<svg xmlns="http://www.w3.org/2000/svg">{body}</svg>')
+    assert load_shape(str(tmp_path / "s.svg")).perimeter_mm == pytest.approx(perimeter, rel=2e-3)

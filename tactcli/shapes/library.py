@@ -23,7 +23,7 @@ import numpy as np
 from tactcli import paper
 from tactcli.errors import UsageError
 from tactcli.shapes.outline import Circle, Outline, Polygon
-from tactcli.shapes.svg import path_from_svg, path_vertices
+from tactcli.shapes.svg import outline_vertices
 
 
 def _tape_holder(n: int = 720) -> Polygon:
@@ -89,7 +89,7 @@ def load_shape(name: str) -> Outline:
         elif suffix == ".csv":
             v = _vertices_from_csv(text)
         elif suffix == ".svg":
-            v = path_vertices(path_from_svg(text))
+            v = outline_vertices(text)
         else:
             raise ValueError("the file must end in .json, .csv or .svg")
         poly = Polygon(v)

@@ -1,114 +1,68 @@
-"""A small SVG path reader: the outline of the first <path> (or a `d` string) as vertices.
+"""An object's outline from an SVG drawing, in mm, through svgelements.
 
-Supports the path commands M, L, H, V, C, S, Q, T and Z, absolute and relative;
-curves are sampled. Units are taken as mm. Arcs (A) are not supported: convert
-them to curves in the drawing program.
+The first closed shape in the document (a <path>, <circle>, <ellipse>, <rect> or
+<polygon>), with every transform on the way to it applied (nested groups, the viewBox)
+and its curves and arcs sampled every SAMPLE_MM. Lengths come out in mm: a document
+that gives its size in physical units (width="60mm" with a viewBox, as drawing programs
+write it) is drawn to that size; in one without (bare user units or px) a user unit is
+taken as 1 mm. The XML is read with defusedxml first, so entity expansion and external
+references are refused before svgelements sees the text.
 """
 
 from __future__ import annotations
 
-import re
+import io
 
 import numpy as np
+import svgelements as se
 from defusedxml import ElementTree as ET
 
-_TOKEN = re.compile(r"[MmLlHhVvCcSsQqTtZzAa]|[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?")
+#: Spacing of the points sampled along a curve or an arc (mm).
+SAMPLE_MM = 0.25
+#: At most this many points on one curve or arc.
+MAX_POINTS_PER_SEGMENT = 2000
+#: svgelements' pixels per inch: 25.4 makes one px (and one bare user unit) 1 mm.
+PPI_MM = 25.4
 
 
-def path_from_svg(text: str) -> str:
-    """The `d` attribute of the first <path> element of an SVG document (parsed with
-    defusedxml: entity expansion and external references are refused)."""
-    root = ET.fromstring(text)
-    for el in root.iter():
-        if el.tag.rsplit("}", 1)[-1] == "path" and el.get("d"):
-            return str(el.get("d"))
-    raise ValueError("the SVG has no <path> element with a 'd' attribute")
+def outline_vertices(text: str) -> np.ndarray:
+    """Vertices (n, 2), in mm, of the first closed shape in an SVG document."""
+    root = ET.fromstring(text)  # refuses entities and external references (ValueError)
+    if root.tag.rsplit("}", 1)[-1] != "svg":
+        raise ValueError("the file is XML but not SVG (its root is not <svg>)")
+    doc = se.SVG.parse(io.StringIO(text), reify=True, ppi=PPI_MM, on_error="raise")
+    for el in doc.elements():
+        if not isinstance(el, se.Shape) or isinstance(el, se.SimpleLine | se.Polyline):
+            continue
+        path = se.Path(el).reify()  # every transform applied to the points
+        if not len(path):
+            continue
+        for sub in path.as_subpaths():
+            v = _sample(se.Path(sub))
+            if len(v) >= 3:
+                return v
+    raise ValueError(
+        "the SVG has no closed shape (a <path>, <circle>, <ellipse>, <rect> or <polygon>)"
+    )
 
 
-def path_vertices(d: str, samples_per_curve: int = 16) -> np.ndarray:
-    """Vertices (n, 2) of the first closed subpath of an SVG path string."""
-    tokens = _TOKEN.findall(d)
-    if not tokens:
-        raise ValueError("the SVG path is empty")
-    pts: list[tuple[float, ...]] = []
-    i = 0
-    cmd = ""
-    cur = np.zeros(2)
-    start = np.zeros(2)
-    last_ctrl: np.ndarray | None = None
-    t = np.linspace(0, 1, samples_per_curve + 1)[1:]
-
-    def num() -> float:
-        nonlocal i
-        if i >= len(tokens) or tokens[i].isalpha():
-            raise ValueError(f"the SVG path ends early after command {cmd!r}")
-        v = float(tokens[i])
-        i += 1
-        return v
-
-    while i < len(tokens):
-        if tokens[i].isalpha():
-            cmd = tokens[i]
-            i += 1
-            if cmd in "Zz":
-                break
-            if cmd in "Aa":
-                raise ValueError("SVG arcs (A) are not supported; convert them to curves")
-        elif not cmd:
-            raise ValueError("the SVG path must start with a command")
-        rel = cmd.islower()
-        c = cmd.upper()
-        base = cur if rel else np.zeros(2)
-        if c == "M":
-            cur = base + np.array([num(), num()])
-            start = cur.copy()
-            pts.append((float(cur[0]), float(cur[1])))
-            cmd = "l" if rel else "L"
-            last_ctrl = None
-        elif c == "L":
-            cur = base + np.array([num(), num()])
-            pts.append((float(cur[0]), float(cur[1])))
-            last_ctrl = None
-        elif c == "H":
-            cur = np.array([(cur[0] if rel else 0.0) + num(), cur[1]])
-            pts.append((float(cur[0]), float(cur[1])))
-            last_ctrl = None
-        elif c == "V":
-            cur = np.array([cur[0], (cur[1] if rel else 0.0) + num()])
-            pts.append((float(cur[0]), float(cur[1])))
-            last_ctrl = None
-        elif c in "CS":
-            if c == "C":
-                c1 = base + np.array([num(), num()])
-            else:
-                c1 = 2 * cur - last_ctrl if last_ctrl is not None else cur.copy()
-            c2 = base + np.array([num(), num()])
-            end = base + np.array([num(), num()])
-            curve = (
-                ((1 - t) ** 3)[:, None] * cur
-                + (3 * (1 - t) ** 2 * t)[:, None] * c1
-                + (3 * (1 - t) * t**2)[:, None] * c2
-                + (t**3)[:, None] * end
-            )
-            pts.extend(map(tuple, curve))
-            last_ctrl, cur = c2, end
-        elif c in "QT":
-            if c == "Q":
-                q = base + np.array([num(), num()])
-            else:
-                q = 2 * cur - last_ctrl if last_ctrl is not None else cur.copy()
-            end = base + np.array([num(), num()])
-            curve = (
-                ((1 - t) ** 2)[:, None] * cur
-                + (2 * (1 - t) * t)[:, None] * q
-                + (t**2)[:, None] * end
-            )
-            pts.extend(map(tuple, curve))
-            last_ctrl, cur = q, end
-    del start
-    v = np.array(pts, dtype=np.float64)
-    if len(v) >= 2 and np.allclose(v[0], v[-1]):
-        v = v[:-1]
-    if len(v) < 3:
-        raise ValueError("the SVG path has fewer than 3 points")
-    return v
+def _sample(path: se.Path) -> np.ndarray:
+    """Points along one subpath: each line's end, curves and arcs every SAMPLE_MM."""
+    pts: list[tuple[float, float]] = []
+    for seg in path:
+        if isinstance(seg, se.Move):
+            pts.append((float(seg.end.x), float(seg.end.y)))
+        elif isinstance(seg, se.Line | se.Close):
+            if seg.end is not None:
+                pts.append((float(seg.end.x), float(seg.end.y)))
+        else:  # Bézier curves and arcs
+            n = int(np.clip(np.ceil(seg.length() / SAMPLE_MM), 4, MAX_POINTS_PER_SEGMENT))
+            for t in np.linspace(0.0, 1.0, n + 1)[1:]:
+                p = seg.point(float(t))
+                pts.append((float(p.x), float(p.y)))
+    v = np.asarray(pts, dtype=np.float64).reshape(-1, 2)
+    if len(v) > 1 and np.allclose(v[0], v[-1]):
+        v = v[:-1]  # the closing point repeats the first
+    keep = np.ones(len(v), dtype=bool)
+    keep[1:] = np.any(np.abs(np.diff(v, axis=0)) > 1e-9, axis=1)  # drop repeated points
+    return v[keep]
