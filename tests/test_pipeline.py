@@ -14,6 +14,7 @@ import pytest
 from typer.testing import CliRunner
 
 from tactcli.cli import app
+from tactcli.errors import UsageError
 from tactcli.pipeline import fingerprint, spec
 
 runner = CliRunner()
@@ -248,9 +249,9 @@ def test_pipeline_params_are_filled_in_and_overridden(tmp_path: Path) -> None:
     full = spec.load(paper, {"contours": "5000"})
     sweep = {s.name: s for s in full.stages}["explore-sweep"]
     assert sweep.run[sweep.run.index("--contours") + 1] == "5000"
-    assert full.params == {"contours": "5000"}
+    assert full.params["contours"] == "5000" and full.params["trials"] == "10000"
     for args, words in [
-        (["--set", "countours=5000"], "no parameter 'countours' to set (it defines: contours)"),
+        (["--set", "countours=5000"], "no parameter 'countours' to set (it defines: alphas, angle_step, contours,"),
         (["--set", "contours"], "is not NAME=VALUE"),
     ]:
         res = runner.invoke(app, ["pipeline", str(paper), *args])
@@ -322,7 +323,8 @@ def test_quick_study_end_to_end_and_skips_unchanged_stages(tmp_path: Path) -> No
     """`make reproduce QUICK=1`'s pipeline, run as a subprocess in a scratch copy."""
     work = tmp_path / "w"
     (work / "pipelines").mkdir(parents=True)
-    shutil.copy(ROOT / "pipelines" / "quick.toml", work / "pipelines" / "quick.toml")
+    for name in ("quick.toml", "paper.toml"):  # quick derives from paper
+        shutil.copy(ROOT / "pipelines" / name, work / "pipelines" / name)
     cmd = [sys.executable, "-m", "tactcli", "pipeline", "pipelines/quick.toml"]
     first = subprocess.run(cmd, cwd=work, capture_output=True, text=True, timeout=300)
     assert first.returncode == 0, first.stderr[-2000:]
@@ -581,3 +583,39 @@ def test_sweep_maps_draw_the_files_grid_cell_by_cell(
                 (star,) = ax.lines
                 i, j = np.unravel_index(np.nanargmin(g[key]), g[key].shape)
                 assert (star.get_xdata()[0], star.get_ydata()[0]) == (j + 0.5, i + 0.5)
+
+
+def test_a_derived_study_keeps_replaces_and_sets_the_bases_stages(tmp_path: Path) -> None:
+    base = tmp_path / "base.toml"
+    base.write_text(
+        "[study]\nname = 'base'\n[params]\nn = 3\n"
+        "[[stage]]\nname = 'a'\nrun = ['collect', '--out', '{data}/a.h5', '--n-angles', '{n}']\n"
+        "outs = ['{data}/a.h5']\n"
+        "[[stage]]\nname = 'b'\nrun = ['train', '{data}/a.h5', '--out', '{data}/b.h5']\n"
+        "deps = ['{data}/a.h5']\nouts = ['{data}/b.h5']\n"
+        "[[stage]]\nname = 'c'\nrun = ['plot', 'data', '{data}/a.h5', '--out', '{reports}/c.png']\n"
+        "deps = ['{data}/a.h5']\nouts = ['{reports}/c.png']\n"
+        "[report]\nmodel = '{data}/b.h5'\n"
+        "figures = [{file = '{reports}/c.png', caption = 'c'}]\n"
+    )
+    small = tmp_path / "small.toml"
+    small.write_text(
+        "[study]\nname = 'small'\nextends = 'base.toml'\ndata = 'd2'\nkeep = ['a', 'c']\n"
+        "[params]\nn = 2\n"
+        "[[stage]]\nname = 'c'\nrun = ['plot', 'taps', '{data}/a.h5', '--out', '{reports}/c.png']\n"
+        "deps = ['{data}/a.h5']\nouts = ['{reports}/c.png']\n"
+    )
+    study = spec.load(small)
+    assert study.name == "small" and [s.name for s in study.stages] == ["a", "c"]
+    assert study.stages[0].run == ["collect", "--out", "d2/a.h5", "--n-angles", "2"]
+    assert study.stages[1].run[:2] == ["plot", "taps"]
+    assert "model" not in study.report  # b is not kept, so its model is not reported
+    assert [f["file"] for f in study.report["figures"]] == ["reports/c.png"]
+    for text, words in (
+        ("keep = ['zz']", "keep names 'zz'"),
+        ("keep = ['a']\n[params]\nm = 1", "sets 'm', which"),
+    ):
+        bad = tmp_path / "bad.toml"
+        bad.write_text(f"[study]\nextends = 'base.toml'\n{text}\n")
+        with pytest.raises(UsageError, match=words):
+            spec.load(bad)

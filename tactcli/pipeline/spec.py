@@ -141,6 +141,9 @@ def load(
         raise UsageError(f"{p} is not a text file; give a pipeline file (TOML)") from e
     except tomllib.TOMLDecodeError as e:
         raise UsageError(f"{p} is not valid TOML ({e}); fix the file") from e
+    derived = "extends" in raw.get("study", {})
+    if derived:
+        raw = _derive(p, raw)
     study = raw.get("study", {})
     params = _params(p, raw, overrides or {})
     subs = {"data": study.get("data", "data"), "reports": study.get("reports", "reports")}
@@ -167,12 +170,79 @@ def load(
     if not stages:
         raise UsageError(f"{p} defines no [[stage]]; add at least one")
     _confine(p, Path.cwd() if root is None else Path(root), subs, stages)
+    report = _fill_checked(p, "[report]", raw.get("report", {}), subs)
+    if derived:  # the base's report, less what the stages left out would have written
+        report = _produced(report, {o for st in stages for o in st.outs})
     return Study(
         study.get("name", p.stem),
         p,
         Path(subs["data"]),
         Path(subs["reports"]),
         stages,
-        _fill_checked(p, "[report]", raw.get("report", {}), subs),
+        report,
         params,
     )
+
+
+def _derive(p: Path, raw: dict[str, Any]) -> dict[str, Any]:
+    """A study derived from another (`extends` under [study]): the base's stages that
+    `keep` names, in the base's order, any of them replaced by a [[stage]] of the same
+    name; the base's [params] with this file's values; the base's [report]."""
+    study = dict(raw["study"])
+    base_path = p.parent / str(study.pop("extends"))
+    if not base_path.is_file():
+        raise UsageError(f"{p}: extends {base_path}, which is not a pipeline file; fix the path")
+    try:
+        base = tomllib.loads(base_path.read_text())
+    except (UnicodeDecodeError, tomllib.TOMLDecodeError) as e:
+        raise UsageError(f"{p}: its base {base_path} does not read as TOML ({e})") from e
+    if "extends" in base.get("study", {}):
+        raise UsageError(f"{p}: its base {base_path} extends another; derive from one file")
+    base_stages = {s.get("name"): s for s in base.get("stage", [])}
+    keep = study.pop("keep", list(base_stages))
+    unknown = [n for n in keep if n not in base_stages]
+    if unknown:
+        raise UsageError(f"{p}: keep names {unknown[0]!r}, which {base_path} has no stage of")
+    replaced = {s.get("name"): s for s in raw.get("stage", [])}
+    for name in replaced:
+        if name not in keep:
+            raise UsageError(f"{p}: stage {name!r} replaces none that is kept; add it to keep")
+    params = dict(base.get("params", {}))
+    for name, value in raw.get("params", {}).items():
+        if name not in params:
+            raise UsageError(
+                f"{p}: [params] sets {name!r}, which {base_path} does not define; "
+                "derive only the base's parameters"
+            )
+        params[name] = value
+    return {
+        "study": {**base.get("study", {}), **study},
+        "params": params,
+        "stage": [replaced.get(n, base_stages[n]) for n in base_stages if n in keep],
+        "report": raw.get("report", base.get("report", {})),
+    }
+
+
+def _produced(value: Any, outs: set[str]) -> Any:
+    """A report table with only the files the study's stages write: a path another
+    stage would have written is dropped, from lists too (figures by their file)."""
+    if isinstance(value, dict):
+        kept = {}
+        for k, v in value.items():
+            v = _produced(v, outs)
+            if v is not None:
+                kept[k] = v
+        return kept
+    if isinstance(value, list):
+        items = []
+        for v in value:
+            if isinstance(v, dict):
+                files = [x for k, x in v.items() if k in ("file", "evaluation")]
+                if all(f in outs for f in files):
+                    items.append(v)
+            elif _produced(v, outs) is not None:
+                items.append(v)
+        return items
+    if isinstance(value, str) and value.endswith((".h5", ".png", ".svg", ".csv")):
+        return value if value in outs else None
+    return value
