@@ -333,6 +333,8 @@ CASES: list[tuple[list[str], str]] = [
     (["pipeline", "{d}/recurse.toml"], ""),
     (["pipeline", "{d}/no_stages.toml"], ""),
     (["pipeline", "{d}/escape.toml", "--set", "nonsense"], "--set"),
+    (["pipeline", "{d}/no_stages.toml", "--jobs", "0"], "--jobs"),
+    (["pipeline", "{d}/no_stages.toml", "--jobs", "many"], "--jobs"),
     # -- info
     (["info", "{d}/missing.h5"], "does not exist"),
     (["info", "{d}/folder"], ""),

@@ -251,7 +251,10 @@ def test_pipeline_params_are_filled_in_and_overridden(tmp_path: Path) -> None:
     assert sweep.run[sweep.run.index("--contours") + 1] == "5000"
     assert full.params["contours"] == "5000" and full.params["trials"] == "10000"
     for args, words in [
-        (["--set", "countours=5000"], "no parameter 'countours' to set (it defines: alphas, angle_step, contours,"),
+        (
+            ["--set", "countours=5000"],
+            "no parameter 'countours' to set (it defines: alphas, angle_step, contours,",
+        ),
         (["--set", "contours"], "is not NAME=VALUE"),
     ]:
         res = runner.invoke(app, ["pipeline", str(paper), *args])
@@ -619,3 +622,52 @@ def test_a_derived_study_keeps_replaces_and_sets_the_bases_stages(tmp_path: Path
         bad.write_text(f"[study]\nextends = 'base.toml'\n{text}\n")
         with pytest.raises(UsageError, match=words):
             spec.load(bad)
+
+
+def test_jobs_run_independent_stages_side_by_side_and_wait_for_inputs(tmp_path: Path) -> None:
+    """Two collects run at once; train waits for both, and the lock records every stage.
+    A stage that fails stops new ones from starting and the failure is raised."""
+    import time as _time
+
+    from tactcli.errors import StageError
+    from tactcli.pipeline import runner as pipeline_runner
+
+    grid = ["--angle-step", "90", "--n-angles", "4", "--sim-tap-seconds", "0.01"]
+    toml = (
+        (
+            "[study]\nname = 'j'\ndata = '{root}/d'\nreports = '{root}/r'\n"
+            "[[stage]]\nname = 'a'\nrun = ['collect', '--out', '{data}/a.h5', '--seed', '1', GRID]\n"
+            "outs = ['{data}/a.h5']\n"
+            "[[stage]]\nname = 'b'\nrun = ['collect', '--out', '{data}/b.h5', '--seed', '2', GRID]\n"
+            "outs = ['{data}/b.h5']\n"
+            "[[stage]]\nname = 'm'\nrun = ['train', '{data}/a.h5', '--test', '{data}/b.h5', "
+            "'--out', '{data}/m.h5']\ndeps = ['{data}/a.h5', '{data}/b.h5']\nouts = ['{data}/m.h5']\n"
+        )
+        .replace("GRID", ", ".join(f"'{g}'" for g in grid))
+        .replace("{root}", str(tmp_path))
+    )
+    (tmp_path / "j.toml").write_text(toml)
+    study = spec.load(tmp_path / "j.toml", root=tmp_path)
+    assert pipeline_runner.needs(study) == {"a": set(), "b": set(), "m": {"a", "b"}}
+    spans: dict[str, list[float]] = {}
+
+    def seen(stage: str, done: int | None, total: int | None) -> None:
+        spans.setdefault(stage, []).append(_time.monotonic())
+
+    results = pipeline_runner.run(study, log=lambda m: None, on_progress=seen, jobs=2)
+    assert [r.name for r in results] == ["a", "b", "m"] and all(r.ran for r in results)
+    a0, a1 = spans["a"][0], spans["a"][-1]
+    b0, b1 = spans["b"][0], spans["b"][-1]
+    assert a0 < b1 and b0 < a1  # the collects overlapped
+    assert spans["m"][0] >= max(a1, b1)  # train started after both ended
+    lock = pipeline_runner.read_lock(study)
+    assert set(lock) == {"a", "b", "m"}
+    # A failing stage: its partner still finishes, the one after it never starts.
+    (tmp_path / "d" / "a.h5").unlink()
+    bad = toml.replace("'--seed', '2'", "'--seed', '-1'")
+    (tmp_path / "j.toml").write_text(bad)
+    study = spec.load(tmp_path / "j.toml", root=tmp_path)
+    with pytest.raises(StageError, match="stage b"):
+        pipeline_runner.run(study, log=lambda m: None, jobs=2)
+    assert (tmp_path / "d" / "a.h5").exists()
+    assert "m" in pipeline_runner.read_lock(study)  # only from the first run

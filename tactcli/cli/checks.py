@@ -63,6 +63,7 @@ BOUNDS: dict[str, Bound] = {
     "max_taps": Bound(1, 10_000, hint="the paper caps at 50"),
     "max_decisions": Bound(1, 1_000_000),
     "contours": Bound(1, 1_000_000),
+    "jobs": Bound(1, 64, hint="stages at once; this machine has few cores"),
     "chunk": Bound(1),
     "chunk_cells": Bound(1),
     "count": Bound(1),

@@ -89,10 +89,18 @@ def pipeline(
             "(default: the working folder)."
         ),
     ] = None,
+    jobs: Annotated[
+        int,
+        typer.Option(
+            "--jobs",
+            "-j",
+            help="Run up to this many stages at once (a stage waits for those it reads).",
+        ),
+    ] = 1,
 ) -> None:
     """Run the study stage by stage and write <reports>/REPORT.md.
 
-    Example: tactcli pipeline pipelines/paper.toml --set contours=5000
+    Example: tactcli pipeline pipelines/paper.toml --set contours=5000 --jobs 2
     """
     from tactcli.pipeline import report, runner, spec
 
@@ -107,7 +115,7 @@ def pipeline(
         return
     t0 = time.perf_counter()
     with StageProgress(out) as shown:
-        results = runner.run(study, log=shown.log, force=force, on_progress=shown.update)
+        results = runner.run(study, log=shown.log, force=force, on_progress=shown.update, jobs=jobs)
     existing = study.reports / "REPORT.md"
     if not any(r.ran for r in results) and existing.exists():
         out.print(f"every stage is up to date; {existing} is unchanged")

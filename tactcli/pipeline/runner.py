@@ -7,6 +7,7 @@ file), so a re-run says why a stage ran again.
 
 from __future__ import annotations
 
+import concurrent.futures
 import json
 import os
 import subprocess
@@ -141,53 +142,106 @@ def _run_stage(stage: Stage, on_progress: OnProgress | None) -> tuple[int, str, 
     return code, "".join(stdout), "".join(rest)
 
 
+def _stage(
+    study: Study,
+    stage: Stage,
+    lock: dict[str, Any],
+    guard: threading.Lock,
+    log: Callable[[str], None],
+    force: bool,
+    on_progress: OnProgress | None,
+) -> StageResult:
+    """Run one stage if it is out of date (its inputs made), recording it in the lock."""
+    for d in stage.deps:
+        if not Path(d).exists():
+            raise StageError(
+                f"stage {stage.name}: input {d} does not exist; an earlier stage "
+                "should make it: check the pipeline file"
+            )
+    deps = {d: sha256_file(d) for d in stage.deps}
+    with guard:
+        entry = lock.get(stage.name)
+    reason = "forced" if force else _why(stage, entry, deps)
+    if reason is None:
+        log(f"[{stage.name}] up to date")
+        return StageResult(stage.name, False, "up to date", float((entry or {}).get("seconds", 0)))
+    log(f"[{stage.name}] runs: {reason}")
+    for o in stage.outs:
+        Path(o).parent.mkdir(parents=True, exist_ok=True)
+    t0 = time.perf_counter()
+    code, stdout, stderr = _run_stage(stage, on_progress)
+    took = time.perf_counter() - t0
+    if code != 0:
+        tail = (stderr or stdout).strip().splitlines()[-1:] or ["(no output)"]
+        why = tail[0].removeprefix("error: ")
+        raise StageError(f"stage {stage.name} ({' '.join(stage.run[:2])} ...) failed: {why}")
+    record = {
+        "run": stage.run,
+        "deps": deps,
+        "outs": stage.outs,
+        "outs_sha256": {o: sha256_file(o) for o in stage.outs if Path(o).is_file()},
+        "code": code_fingerprint(),
+        "seconds": took,
+        "finished_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
+    }
+    with guard:  # one writer of the lock file, however many stages run
+        lock[stage.name] = record
+        _write_lock(study, lock)
+    log(f"[{stage.name}] done in {took:.1f} s")
+    return StageResult(stage.name, True, reason, took)
+
+
+def needs(study: Study) -> dict[str, set[str]]:
+    """The earlier stages whose outputs each stage reads: what it waits for."""
+    made: dict[str, str] = {}
+    wait: dict[str, set[str]] = {}
+    for st in study.stages:
+        wait[st.name] = {made[d] for d in st.deps if d in made}
+        made.update((o, st.name) for o in st.outs)
+    return wait
+
+
 def run(
     study: Study,
     log: Callable[[str], None] = print,
     force: bool = False,
     on_progress: OnProgress | None = None,
+    jobs: int = 1,
 ) -> list[StageResult]:
+    """Run the study's stages, `jobs` at a time: a stage starts once every earlier stage
+    whose outputs it reads has ended (in file order with one job). A failure stops new
+    stages from starting; those running finish, and the failure is raised."""
     lock = read_lock(study)
+    guard = threading.Lock()
     study.data.mkdir(parents=True, exist_ok=True)
     study.reports.mkdir(parents=True, exist_ok=True)
-    results = []
-    for stage in study.stages:
-        for d in stage.deps:
-            if not Path(d).exists():
-                raise StageError(
-                    f"stage {stage.name}: input {d} does not exist; an earlier stage "
-                    "should make it: check the pipeline file"
-                )
-        deps = {d: sha256_file(d) for d in stage.deps}
-        reason = "forced" if force else _why(stage, lock.get(stage.name), deps)
-        if reason is None:
-            log(f"[{stage.name}] up to date")
-            results.append(
-                StageResult(
-                    stage.name, False, "up to date", float(lock[stage.name].get("seconds", 0.0))
-                )
+    if jobs <= 1:
+        return [_stage(study, st, lock, guard, log, force, on_progress) for st in study.stages]
+    wait = needs(study)
+    results: dict[str, StageResult] = {}
+    pending = list(study.stages)
+    failure: BaseException | None = None
+    with concurrent.futures.ThreadPoolExecutor(max_workers=jobs) as pool:
+        running: dict[concurrent.futures.Future[StageResult], str] = {}
+        while pending or running:
+            if failure is None:
+                for st in [st for st in pending if wait[st.name] <= results.keys()]:
+                    if len(running) >= jobs:
+                        break
+                    pending.remove(st)
+                    job = pool.submit(_stage, study, st, lock, guard, log, force, on_progress)
+                    running[job] = st.name
+            if not running:
+                break
+            finished, _ = concurrent.futures.wait(
+                running, return_when=concurrent.futures.FIRST_COMPLETED
             )
-            continue
-        log(f"[{stage.name}] runs: {reason}")
-        for o in stage.outs:
-            Path(o).parent.mkdir(parents=True, exist_ok=True)
-        t0 = time.perf_counter()
-        code, stdout, stderr = _run_stage(stage, on_progress)
-        took = time.perf_counter() - t0
-        if code != 0:
-            tail = (stderr or stdout).strip().splitlines()[-1:] or ["(no output)"]
-            why = tail[0].removeprefix("error: ")
-            raise StageError(f"stage {stage.name} ({' '.join(stage.run[:2])} ...) failed: {why}")
-        lock[stage.name] = {
-            "run": stage.run,
-            "deps": deps,
-            "outs": stage.outs,
-            "outs_sha256": {o: sha256_file(o) for o in stage.outs if Path(o).is_file()},
-            "code": code_fingerprint(),
-            "seconds": took,
-            "finished_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
-        }
-        _write_lock(study, lock)
-        log(f"[{stage.name}] done in {took:.1f} s")
-        results.append(StageResult(stage.name, True, reason, took))
-    return results
+            for job in finished:
+                name = running.pop(job)
+                try:
+                    results[name] = job.result()
+                except BaseException as e:  # kept, and raised once the running stages end
+                    failure = failure or e
+    if failure is not None:
+        raise failure
+    return [results[st.name] for st in study.stages]
