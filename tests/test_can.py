@@ -120,6 +120,15 @@ def test_a_triangle_the_board_reports_faulty_refuses_the_tap(rig, bits: int, wor
         sensor.read_reading()
 
 
+def test_a_board_at_another_period_is_refused_at_calibration(rig) -> None:
+    board, sensor = rig
+    board.publish(np.zeros((50, 12)), period_s=0.04)  # 25 Hz, the files would say 50 Hz
+    with pytest.raises(RunError, match=r"every 40\.0 ms, but the data would record 50 Hz"):
+        sensor.calibrate(50)
+    board.publish(np.zeros((50, 12)), period_s=0.021)  # within the tolerance
+    assert sensor.calibrate(50).shape == (12,)
+
+
 def test_other_boards_and_fingertips_are_ignored(rig) -> None:
     board, sensor = rig
     thumb = VirtualMTB(sensor.cfg.channel, triangle=4)

@@ -234,14 +234,22 @@ def test_hardware_collect_killed_at_random_points_resumes_bit_exact(tmp_path: Pa
     script = Path(__file__).with_name("hil_collect.py")
 
     def committed() -> int:
-        """Where the grid resumes: the committed taps that still read back (a kill -9 in
-        the middle of a write can tear the chunk being written; collect re-taps it)."""
+        """Where the grid resumes: the taps the run's journal committed (the emulated
+        skin keys each tap's noise by its index, so it starts its count there)."""
+        from tactcli.formats import journal
+
+        kept = journal.read(journal.journal_path(out))
+        if kept is not None:
+            return kept.n_taps
         return dataset.recover(part, 90) if part.exists() else 0
 
     def start() -> subprocess.Popen[bytes]:
         # resume what was committed; a kill before the first commit starts afresh over
         # the run's own CAN log (--force)
-        extra = ["--resume"] if part.exists() else ["--force"]
+        from tactcli.formats import journal
+
+        resumable = part.exists() or journal.journal_path(out).exists()
+        extra = ["--resume"] if resumable else ["--force"]
         return subprocess.Popen(
             [sys.executable, str(script), str(out), str(committed()), *extra],
             stdout=subprocess.DEVNULL,

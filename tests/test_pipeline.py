@@ -633,18 +633,16 @@ def test_jobs_run_independent_stages_side_by_side_and_wait_for_inputs(tmp_path: 
     from tactcli.pipeline import runner as pipeline_runner
 
     grid = ["--angle-step", "90", "--n-angles", "4", "--sim-tap-seconds", "0.01"]
+    stage = "[[stage]]\nname = '{}'\nrun = [{}]\ndeps = [{}]\nouts = ['{{data}}/{}.h5']\n"
+    collect = "'collect', '--out', '{{data}}/{}.h5', '--seed', '{}', " + ", ".join(
+        f"'{g}'" for g in grid
+    )
+    fit = "'train', '{data}/a.h5', '--test', '{data}/b.h5', '--out', '{data}/m.h5'"
     toml = (
-        (
-            "[study]\nname = 'j'\ndata = '{root}/d'\nreports = '{root}/r'\n"
-            "[[stage]]\nname = 'a'\nrun = ['collect', '--out', '{data}/a.h5', '--seed', '1', GRID]\n"
-            "outs = ['{data}/a.h5']\n"
-            "[[stage]]\nname = 'b'\nrun = ['collect', '--out', '{data}/b.h5', '--seed', '2', GRID]\n"
-            "outs = ['{data}/b.h5']\n"
-            "[[stage]]\nname = 'm'\nrun = ['train', '{data}/a.h5', '--test', '{data}/b.h5', "
-            "'--out', '{data}/m.h5']\ndeps = ['{data}/a.h5', '{data}/b.h5']\nouts = ['{data}/m.h5']\n"
-        )
-        .replace("GRID", ", ".join(f"'{g}'" for g in grid))
-        .replace("{root}", str(tmp_path))
+        f"[study]\nname = 'j'\ndata = '{tmp_path}/d'\nreports = '{tmp_path}/r'\n"
+        + stage.format("a", collect.format("a", 1), "", "a")
+        + stage.format("b", collect.format("b", 2), "", "b")
+        + stage.format("m", fit, "'{data}/a.h5', '{data}/b.h5'", "m")
     )
     (tmp_path / "j.toml").write_text(toml)
     study = spec.load(tmp_path / "j.toml", root=tmp_path)

@@ -34,6 +34,10 @@ class CanConfig:
     stall_s: float | None = None  # no reading for this long is a stalled bus
 
 
+#: How far the board's measured period may stray from the configured one (a fraction).
+PERIOD_TOLERANCE = 0.2
+
+
 class LogBus:
     """A recorded CAN log (any python-can format) read back as a bus, frame by frame.
 
@@ -136,10 +140,28 @@ class CanSensor:
         self.reassembler.pending.clear()
 
     def calibrate(self, n: int = 50) -> np.ndarray:
-        """Baseline = mean of 255 - raw at no load, as the robot's skin software does."""
-        raw = np.array([self.read_reading().raw for _ in range(n)], dtype=np.float64)
+        """Baseline = mean of 255 - raw at no load, as the robot's skin software does.
+        The readings' timestamps check the board's period against the one the files
+        record (`check_period`)."""
+        readings = [self.read_reading() for _ in range(n)]
+        self.check_period([r.timestamp for r in readings])
+        raw = np.array([r.raw for r in readings], dtype=np.float64)
         self.baseline = 255.0 - raw.mean(axis=0)
         return self.baseline
+
+    def check_period(self, timestamps: list[float]) -> None:
+        """Refuse a board whose readings come at another period than `cfg.period_s` (the
+        sample rate every dataset records) by more than PERIOD_TOLERANCE."""
+        steps = np.diff(np.asarray(timestamps, dtype=np.float64))
+        if len(steps) < 2:
+            return
+        got, want = float(np.median(steps)), self.cfg.period_s
+        if not abs(got - want) <= PERIOD_TOLERANCE * want:
+            raise RunError(
+                f"board {self.cfg.board} triangle {self.cfg.triangle} sends a reading every "
+                f"{1e3 * got:.1f} ms, but the data would record {1 / want:g} Hz "
+                f"({1e3 * want:g} ms); set the board's period (--can-configure)"
+            )
 
     def pressures(self, n: int | None = None) -> Iterator[np.ndarray]:
         """The next n readings (forever when None) as pressure counts (12,) uint8."""
@@ -184,7 +206,8 @@ class VirtualMTB:
     ) -> None:
         import can
 
-        self.bus = can.Bus(interface="virtual", channel=channel)
+        # The readings keep the emulated board's own clock, as a real adapter stamps them.
+        self.bus = can.Bus(interface="virtual", channel=channel, preserve_timestamps=True)
         self.board = board
         self.triangle = triangle
         self.noload = noload
