@@ -20,6 +20,8 @@ PIPELINE := pipelines/paper.toml
 endif
 # CONTOURS=N: contours per sweep cell (the paper's count is 5000; default 1500, see README).
 SETTINGS := $(if $(CONTOURS),--set contours=$(CONTOURS))
+# JOBS=N: run up to N independent stages at once (tactcli pipeline --jobs).
+SETTINGS += $(if $(JOBS),--jobs $(JOBS))
 
 .PHONY: install test lint reproduce benchmark clean distclean
 .DELETE_ON_ERROR:
