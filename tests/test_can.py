@@ -41,7 +41,7 @@ def test_ids_and_frames_round_trip() -> None:
     assert a[0] == 0x40 and b[0] == 0xC0 and len(a) == len(b) == 8
     rs = skin_can.Reassembler()
     assert rs.feed(0x4E0, a, 1.0) is None
-    got = rs.feed(0x4E0, b, 1.02)
+    got = rs.feed(0x4E0, b, 1.0002)
     assert got is not None and list(got.raw) == raw
     assert got.out_of_range == 0b1000_0000_0001 and got.error_bits == skin_can.ERR_NOT_CONNECTED
     assert got.out_of_range_mask()[[0, 11]].all() and got.board == 14
@@ -50,6 +50,34 @@ def test_ids_and_frames_round_trip() -> None:
     rs.feed(0x4E1, a, 2.0)
     got = rs.feed(0x4E1, b, 2.0)
     assert got is not None and len(b) == 6 and got.out_of_range == 0 and got.triangle == 1
+
+
+def test_frames_pair_in_either_order_but_never_across_periods() -> None:
+    """The MTB's transmit buffer is a stack: B can leave before A. Frames of two periods
+    (20 ms apart) never make one reading, whichever came first."""
+    raw = list(range(100, 112))
+    a, b = skin_can.encode_reading(raw)
+    rs = skin_can.Reassembler()
+    assert rs.feed(0x4E0, b, 5.0) is None
+    got = rs.feed(0x4E0, a, 5.0003)
+    assert got is not None and list(got.raw) == raw and got.timestamp == 5.0003  # A's time
+    assert rs.feed(0x4E0, a, 6.0) is None  # its B lost ...
+    assert rs.feed(0x4E0, b, 6.02) is None  # ... and the next period's B does not pair
+    assert rs.faults["missing_frame_b"] == 1
+    assert rs.feed(0x4E0, a, 6.0201) is not None  # the next period pairs
+    rs.feed(0x4E0, b, 7.0)
+    rs.finish()  # a frame left waiting at the end counts
+    assert rs.faults == {"garbled": 0, "missing_frame_a": 1, "missing_frame_b": 1}
+
+
+def test_readings_sent_b_first_are_read_whole(rig) -> None:
+    board, sensor = rig
+    tap = np.tile(np.arange(12) * 10, (6, 1)) + np.arange(6)[:, None]
+    board.publish(tap, b_first={1, 2, 4})
+    got = [sensor.read_reading() for _ in range(6)]
+    want = skin_can.raw_from_pressure(tap, skin_can.NOLOAD)
+    assert [r.raw for r in got] == [tuple(int(v) for v in row) for row in want]
+    assert sum(sensor.reassembler.faults.values()) == 0
 
 
 def test_pressure_conversion_inverts_the_board() -> None:

@@ -130,9 +130,10 @@ def test_a_legacy_frame_never_completes_a_periodic_reading() -> None:
     _, b = skin_can.encode_reading(range(100, 112))
     assert rs.feed(skin_can.skin_id(14, 2, skin_can.PERIODIC_SKIN), a, 0.0) is None
     assert rs.feed(skin_can.skin_id(14, 2, skin_can.LEGACY_SKIN), b, 0.001) is None
-    assert rs.faults["missing_frame_a"] == 1  # the legacy B had no legacy A
     r = rs.feed(skin_can.skin_id(14, 2, skin_can.PERIODIC_SKIN), b, 0.002)
     assert r is not None and r.raw == tuple(range(7)) + tuple(range(107, 112))
+    rs.finish()
+    assert rs.faults["missing_frame_a"] == 1  # the legacy B never had a legacy A
 
 
 def test_a_blf_container_the_reader_skips_is_counted_not_printed(

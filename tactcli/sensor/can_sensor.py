@@ -235,8 +235,10 @@ class VirtualMTB:
         garble: set[int] | None = None,
         stop_after: int | None = None,
         error_bits: int = 0,
+        b_first: set[int] | None = None,
     ) -> None:
-        """Send readings for pressures (n, 12) in counts; faults by reading index."""
+        """Send readings for pressures (n, 12) in counts; faults by reading index, and
+        frame B sent before A for the readings in `b_first` (the board's stack order)."""
         import can
 
         self.poll_commands()
@@ -249,13 +251,13 @@ class VirtualMTB:
             a, b = skin_can.encode_reading(r, oor, error_bits)
             if garble and i in garble:
                 a = bytes([0x13]) + a[1:]
-            self.bus.send(
-                can.Message(timestamp=self.time, arbitration_id=cid, data=a, is_extended_id=False)
-            )
-            if not (drop_frame_b and i in drop_frame_b):
+            frames = [a] if drop_frame_b and i in drop_frame_b else [a, b]
+            if b_first and i in b_first:
+                frames.reverse()
+            for data in frames:
                 self.bus.send(
                     can.Message(
-                        timestamp=self.time, arbitration_id=cid, data=b, is_extended_id=False
+                        timestamp=self.time, arbitration_id=cid, data=data, is_extended_id=False
                     )
                 )
             self.time += period_s

@@ -114,6 +114,7 @@ def decode_log(path: str | Path) -> Decoded:
             r = rs.feed(msg.arbitration_id, msg.data, msg.timestamp, msg.is_extended_id)
             if r is not None:
                 out.append(r)
+    rs.finish()  # frames left waiting at the end of the log never found their partner
     if warned.n:
         rs.faults["reader_warnings"] = warned.n  # parts of the log the reader skipped
     if not out:

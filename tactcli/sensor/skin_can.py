@@ -81,16 +81,24 @@ class Reading:
         return np.array([(self.out_of_range >> k) & 1 == 1 for k in range(N_TAXELS)])
 
 
+#: Frames A and B of one reading leave the board back to back; partners further apart
+#: than this (s) belong to different periods (20 ms at 50 Hz) and are never paired.
+MAX_PAIR_GAP_S = 0.005
+
+
 @dataclass
 class Reassembler:
-    """Pairs frames A and B per (class, board, triangle): a legacy frame on the same
-    board and triangle never completes a periodic one. Never emits half a reading.
+    """Pairs frames A and B per (class, board, triangle), in either order (the MTB's
+    transmit buffer is a stack, so B can leave first), and only within MAX_PAIR_GAP_S of
+    each other: two frames from different periods never make a reading, and a legacy
+    frame never completes a periodic one. Never emits half a reading.
 
-    Faults are counted, not raised: a B without its A, an A replaced by another A
-    before its B (the B was lost), frames of the wrong length or header.
+    Faults are counted, not raised: a frame whose partner never came (a B without its A,
+    an A without its B), frames of the wrong length or header.
     """
 
     classes: tuple[int, ...] = (PERIODIC_SKIN, LEGACY_SKIN)
+    max_gap_s: float = MAX_PAIR_GAP_S
     pending: dict[tuple[int, int, int], tuple[float, bytes]] = field(default_factory=dict)
     faults: dict[str, int] = field(
         default_factory=lambda: {"garbled": 0, "missing_frame_a": 0, "missing_frame_b": 0}
@@ -113,29 +121,37 @@ class Reassembler:
         if not data or data[0] not in (FRAME_A, FRAME_B):
             self.faults["garbled"] += 1
             return None
-        if data[0] == FRAME_A:
-            if len(data) != 8:
-                self.faults["garbled"] += 1
-                return None
-            if key in self.pending:
-                self.faults["missing_frame_b"] += 1
-            self.pending[key] = (timestamp, data)
-            return None
-        if len(data) not in (6, 8):
+        if len(data) != 8 and not (data[0] == FRAME_B and len(data) == 6):
             self.faults["garbled"] += 1
-            self.pending.pop(key, None)
+            if data[0] == FRAME_B:
+                self.pending.pop(key, None)
             return None
         first = self.pending.pop(key, None)
-        if first is None:
-            self.faults["missing_frame_a"] += 1
-            return None
-        ts, a = first
-        raw = tuple(a[1:8]) + tuple(data[1:6])
-        oor = err = 0
-        if len(data) == 8:
-            oor = (data[6] << 4) | (data[7] >> 4)
-            err = data[7] & 0xF
-        return Reading(ts, board, tri, raw, oor, err)
+        if first is not None:
+            ts, other = first
+            if other[0] != data[0] and abs(timestamp - ts) <= self.max_gap_s:
+                a, b = (other, data) if other[0] == FRAME_A else (data, other)
+                return _reading(ts if other[0] == FRAME_A else timestamp, board, tri, a, b)
+            # the earlier frame's partner never came
+            self.faults["missing_frame_b" if other[0] == FRAME_A else "missing_frame_a"] += 1
+        self.pending[key] = (timestamp, data)
+        return None
+
+    def finish(self) -> None:
+        """The end of the stream: a frame still waiting for its partner counts as a fault."""
+        for _, data in self.pending.values():
+            self.faults["missing_frame_b" if data[0] == FRAME_A else "missing_frame_a"] += 1
+        self.pending.clear()
+
+
+def _reading(ts: float, board: int, tri: int, a: bytes, b: bytes) -> Reading:
+    """The reading frames A and B carry (B's diagnostics bytes only when it has 8)."""
+    raw = tuple(a[1:8]) + tuple(b[1:6])
+    oor = err = 0
+    if len(b) == 8:
+        oor = (b[6] << 4) | (b[7] >> 4)
+        err = b[7] & 0xF
+    return Reading(ts, board, tri, raw, oor, err)
 
 
 def pressure_from_raw(raw: np.ndarray, baseline: np.ndarray) -> np.ndarray:
