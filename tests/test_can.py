@@ -52,6 +52,24 @@ def test_ids_and_frames_round_trip() -> None:
     assert got is not None and len(b) == 6 and got.out_of_range == 0 and got.triangle == 1
 
 
+def test_the_board_is_set_up_by_default_as_the_icub_fingertip() -> None:
+    ch = f"tactcli-test-{next(_channels)}"
+    mtb = VirtualMTB(ch)
+    bus = can.Bus(interface="virtual", channel=ch)
+    sensor = CanSensor(CanConfig(channel=ch, stall_s=0.05), bus=bus)  # default set-up
+    try:
+        mtb.poll_commands()
+        cfg = mtb.config
+        assert cfg[hex(skin_can.SET_BRD_CFG)] == bytes([0x4D, 1, 20, skin_can.NOLOAD])
+        triangle = cfg[hex(skin_can.SET_TRIANG_CFG)]
+        assert triangle[3] == 0 and triangle[4] == 1  # no shift, enabled
+        assert triangle[5] | (triangle[6] << 8) == 0x2000
+        assert hex(skin_can.SET_TXMODE) in cfg
+    finally:
+        sensor.close()
+        mtb.close()
+
+
 def test_frames_pair_in_either_order_but_never_across_periods() -> None:
     """The MTB's transmit buffer is a stack: B can leave before A. Frames of two periods
     (20 ms apart) never make one reading, whichever came first."""

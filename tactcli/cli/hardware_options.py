@@ -40,9 +40,13 @@ class CanArgs:
     can_triangle: Annotated[
         int, typer.Option("--can-triangle", "--triangle", help="Fingertip: 0 index .. 4 thumb.")
     ] = 0
-    can_configure: Annotated[bool, typer.Option(help="Send the board set-up commands first.")] = (
-        False
-    )
+    can_configure: Annotated[
+        bool,
+        typer.Option(
+            help="Set the board up first (the iCub fingertip's period, shift and CDC offset); "
+            "--no-can-configure for a board set up elsewhere."
+        ),
+    ] = True
 
     def config(self, log: Path | None = None) -> CanConfig:
         return CanConfig(

@@ -28,7 +28,7 @@ class CanConfig:
     board: int = skin_can.HAND_BOARD
     triangle: int = 0  # 0..4: index, middle, ring, little, thumb
     period_s: float = 0.02  # 50 Hz, as the paper samples
-    configure: bool = False  # send SET_BRD_CFG / SET_TRIANG_CFG / SET_TXMODE first
+    configure: bool = True  # send SET_BRD_CFG / SET_TRIANG_CFG / SET_TXMODE first
     noload: int = skin_can.NOLOAD
     log: Path | None = None  # write every received frame here (.blf, .asc, ...)
     stall_s: float | None = None  # no reading for this long is a stalled bus

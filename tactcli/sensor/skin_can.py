@@ -172,10 +172,12 @@ def board_config_commands(
     period_ms: int = 20,
     noload: int = NOLOAD,
     triangles: tuple[int, int] = (0, 4),
-    shift: int = 2,
-    cdc_offset: int = 0x2200,
+    shift: int = 0,
+    cdc_offset: int = 0x2000,
 ) -> list[tuple[int, bytes]]:
-    """The polling commands that set up a board and start transmission: (ID, data) pairs."""
+    """The polling commands that set up a board and start transmission: (ID, data) pairs.
+    The defaults are the iCub fingertip's own set-up (no shift, CDC offset 0x2000), four
+    times as sensitive as a shift of 2."""
     cid = (POLLING << 8) | board
     return [
         (cid, bytes([SET_BRD_CFG, 1, period_ms, noload])),  # skin type 1: palm/fingertip
