@@ -289,6 +289,42 @@ def test_monitor_reads_a_virtual_board() -> None:
         board.close()
 
 
+def test_python_cans_own_configuration_is_used_when_no_can_flag_is_given(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    import threading
+
+    ch = f"tactcli-env-{next(_channels)}"
+    board = VirtualMTB(ch)
+    stop = threading.Event()
+
+    def transmit() -> None:
+        while not stop.is_set():
+            board.publish(np.full((1, 12), 42))
+            stop.wait(0.002)
+
+    monkeypatch.setenv("CAN_INTERFACE", "virtual")
+    monkeypatch.setenv("CAN_CHANNEL", ch)
+    t = threading.Thread(target=transmit, daemon=True)
+    try:
+        t.start()
+        res = runner.invoke(app, ["sensor", "monitor", "--count", "60"])
+        assert res.exit_code == 0, res.output
+        assert res.stdout.strip() == "pressure " + " ".join(["  0"] * 12)
+    finally:
+        stop.set()
+        t.join()
+        board.close()
+    # With neither flags nor a python-can configuration: one line naming both ways.
+    for name in ("CAN_INTERFACE", "CAN_CHANNEL", "CAN_BITRATE", "CAN_CONFIG"):
+        monkeypatch.delenv(name, raising=False)
+    monkeypatch.setenv("HOME", str(tmp_path))
+    monkeypatch.chdir(tmp_path)
+    res = runner.invoke(app, ["sensor", "monitor", "--count", "5"])
+    assert res.exit_code == 2 and len(res.stderr.strip().splitlines()) == 1, res.output
+    assert "python-can has no configuration" in res.stderr
+
+
 def test_a_log_reads_back_as_the_sensor(tmp_path: Path) -> None:
     """A recorded session replays through the same sensor code (`--can-interface log`)."""
     ch = f"tactcli-test-{next(_channels)}"

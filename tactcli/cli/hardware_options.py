@@ -29,11 +29,20 @@ F = TypeVar("F", bound=Callable[..., Any])
 class CanArgs:
     """The skin on its CAN bus (python-can's interface and channel, the MTB's address)."""
 
-    can_interface: Annotated[str, typer.Option(help="python-can interface of the skin.")] = (
-        "socketcan"
-    )
-    can_channel: Annotated[str, typer.Option(help="python-can channel of the skin.")] = "can0"
-    can_bitrate: Annotated[int, typer.Option(help="CAN bitrate, bit/s.")] = 1_000_000
+    can_interface: Annotated[
+        str | None,
+        typer.Option(
+            help="python-can interface of the skin, e.g. socketcan (default: python-can's "
+            "own configuration, CAN_INTERFACE or can.ini)."
+        ),
+    ] = None
+    can_channel: Annotated[
+        str | None,
+        typer.Option(help="python-can channel of the skin, e.g. can0 (default: as above)."),
+    ] = None
+    can_bitrate: Annotated[
+        int | None, typer.Option(help="CAN bitrate, bit/s; the skin runs at 1000000.")
+    ] = None
     can_board: Annotated[
         int, typer.Option("--can-board", "--board", help="MTB board address (hand boards: 14).")
     ] = skin_can.HAND_BOARD

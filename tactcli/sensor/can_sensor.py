@@ -22,9 +22,12 @@ from tactcli.sensor import skin_can
 
 @dataclass(frozen=True)
 class CanConfig:
-    interface: str = "virtual"
-    channel: str = "tactcli"
-    bitrate: int = 1_000_000
+    """The skin's bus. An interface, channel or bitrate left None is python-can's own
+    configuration (CAN_INTERFACE, CAN_CHANNEL, CAN_BITRATE or a can.ini)."""
+
+    interface: str | None = "virtual"
+    channel: str | None = "tactcli"
+    bitrate: int | None = 1_000_000
     board: int = skin_can.HAND_BOARD
     triangle: int = 0  # 0..4: index, middle, ring, little, thumb
     period_s: float = 0.02  # 50 Hz, as the paper samples
@@ -73,10 +76,22 @@ def open_bus(cfg: CanConfig) -> Any:
     import can
 
     if cfg.interface == "log":
+        if cfg.channel is None:
+            raise UsageError("--can-interface log needs --can-channel LOGFILE")
         return LogBus(cfg.channel)
+    given: dict[str, Any] = {
+        "interface": cfg.interface,
+        "channel": cfg.channel,
+        "bitrate": cfg.bitrate,
+    }
     try:
-        return can.Bus(interface=cfg.interface, channel=cfg.channel, bitrate=cfg.bitrate)
+        return can.Bus(**{k: v for k, v in given.items() if v is not None})
     except (can.CanError, ValueError, ImportError, OSError) as e:
+        if cfg.interface is None and isinstance(e, can.CanInterfaceNotImplementedError):
+            raise UsageError(
+                "no CAN interface given and python-can has no configuration; give "
+                "--can-interface and --can-channel (or set CAN_INTERFACE, CAN_CHANNEL)"
+            ) from e
         raise UsageError(
             f"cannot open CAN interface {cfg.interface!r} channel {cfg.channel!r} "
             f"({e}); check --can-interface and --can-channel"
