@@ -88,3 +88,32 @@ def test_disconnect_mid_run_is_a_clear_error() -> None:
 def test_bad_port_is_a_usage_error(tmp_path) -> None:  # type: ignore[no-untyped-def]
     with pytest.raises(UsageError, match="cannot open the rcx port"):
         LineDevice(str(tmp_path / "no-such-tty"), RCXDialect())
+
+
+def test_grbl_is_reset_and_heard_before_any_command() -> None:
+    """Opening the port resets a Grbl board; tactcli sends a soft reset (Ctrl-X) and
+    waits for the banner, so no command goes to a controller still booting."""
+    fake = FakeGrbl()
+    try:
+        dev = LineDevice(fake.port, GrblDialect(), timeout_s=1.0)
+        assert fake.resets == 1 and fake.log == []  # nothing sent before the banner
+        dev.request("G21")
+        assert fake.log == ["G21"]
+        dev.port.close()
+        LineDevice(fake.port, GrblDialect(), timeout_s=1.0).port.close()  # every open
+        assert fake.resets == 2
+    finally:
+        fake.close()
+
+
+def test_a_grbl_locked_at_start_or_silent_is_one_clear_line() -> None:
+    locked = FakeGrbl(Faults(locked_at_start=True))
+    silent = FakeRCX()  # answers no reset: no banner
+    try:
+        with pytest.raises(RunError, match=r"starts locked in alarm .*\$H.*\$X"):
+            LineDevice(locked.port, GrblDialect(), timeout_s=1.0)
+        with pytest.raises(RunError, match=r"no grbl banner .* within 0\.3 s of a reset"):
+            LineDevice(silent.port, GrblDialect(), timeout_s=0.3)
+    finally:
+        locked.close()
+        silent.close()

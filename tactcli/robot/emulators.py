@@ -22,6 +22,7 @@ class Faults:
     refuse: set[str] = field(default_factory=set)  # command prefixes answered NG / error:N
     silent_after_moves: int | None = None  # stop answering after this many moves
     alarm_after_moves: int | None = None  # Grbl: send ALARM:1 after this many moves
+    locked_at_start: bool = False  # Grbl: homing enabled, so it starts locked in alarm
     disconnect_after_moves: int | None = None  # close the port after this many moves
 
 
@@ -46,6 +47,9 @@ class FakeController(threading.Thread):
     def handle(self, line: str) -> None:  # pragma: no cover - overridden
         raise NotImplementedError
 
+    def soft_reset(self) -> None:
+        """A real-time reset byte: controllers that do not know it ignore it."""
+
     def run(self) -> None:
         buf = b""
         while not self._halt.is_set():
@@ -56,6 +60,10 @@ class FakeController(threading.Thread):
                 buf += os.read(self.master, 1024)
             except OSError:
                 return
+            if b"\x18" in buf:  # a soft reset (Ctrl-X): a real-time byte, no line
+                before, _, buf = buf.rpartition(b"\x18")
+                del before  # what was half-sent before the reset is dropped, as Grbl does
+                self.soft_reset()
             while self.terminator in buf:
                 raw, buf = buf.split(self.terminator, 1)
                 line = raw.decode(errors="replace").strip()
@@ -121,6 +129,7 @@ class FakeGrbl(FakeController):
         self._goal = [0.0, 0.0, 0.0]
         self._moving = 0  # moves planned and not yet ended
         self._still = threading.Condition()
+        self.resets = 0
         super().__init__(faults)
 
     def _finish(self, old: list[float], new: list[float]) -> None:
@@ -130,6 +139,14 @@ class FakeGrbl(FakeController):
         with self._still:
             self._moving -= 1
             self._still.notify_all()
+
+    def soft_reset(self) -> None:
+        """As Grbl: the banner, and the unlock message when homing is enabled."""
+        self.resets += 1
+        self.reply("")
+        self.reply("Grbl 1.1h ['$' for help]")
+        if self.faults.locked_at_start:
+            self.reply("[MSG:'$H'|'$X' to unlock]")
 
     def handle(self, line: str) -> None:
         if line == "?":

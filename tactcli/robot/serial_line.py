@@ -54,6 +54,15 @@ class Dialect(ABC):
         controller answers a move itself only when it ends)."""
         return None
 
+    def reset(self) -> tuple[bytes, str] | None:
+        """What to send when the port opens and the banner the controller answers with
+        (None: the controller needs no start-up)."""
+        return None
+
+    def locked(self, line: str) -> bool:
+        """Whether a start-up line says the controller is locked until it is homed."""
+        return False
+
     def is_ok(self, line: str) -> bool:
         return line.strip().upper() == "OK"
 
@@ -133,6 +142,14 @@ class GrblDialect(Dialect):
         # when the planner has run empty, i.e. when the axes have stopped.
         return "G4 P0"
 
+    def reset(self) -> tuple[bytes, str] | None:
+        # Opening the port resets many Grbl boards; a soft reset (Ctrl-X) makes every
+        # start the same, and the banner says the firmware is listening.
+        return b"\x18", "Grbl "
+
+    def locked(self, line: str) -> bool:
+        return "'$H'|'$X' to unlock" in line  # homing enabled: alarm until homed
+
     def is_ok(self, line: str) -> bool:
         return line.strip() == "ok"
 
@@ -144,6 +161,10 @@ class GrblDialect(Dialect):
 
 
 DIALECTS: dict[str, type[Dialect]] = {"rcx": RCXDialect, "grbl": GrblDialect}
+
+
+#: How long after the banner a controller's start-up messages are read (s).
+START_UP_LINES_S = 0.05
 
 
 class LineDevice:
@@ -172,6 +193,38 @@ class LineDevice:
                 f"cannot open the {dialect.name} port {port} ({e}); check --port"
             ) from e
         self._buffer = b""
+        try:
+            self._start_up()
+        except BaseException:
+            self.port.close()  # a controller that will not start: the port is released
+            raise
+
+    def _start_up(self) -> None:
+        """Reset the controller and wait for its banner before any command, then refuse
+        one that starts locked in alarm (it must be homed first)."""
+        plan = self.dialect.reset()
+        if plan is None:
+            return
+        wake, banner = plan
+        self.port.reset_input_buffer()  # whatever it said before the reset
+        self.port.write(wake)
+        deadline = time.monotonic() + self.timeout_s
+        while (line := self._read_line(deadline)) is not None:
+            if line.startswith(banner):
+                break
+        else:
+            raise RunError(
+                f"no {self.dialect.name} banner ({banner.strip()!r}) within "
+                f"{self.timeout_s:g} s of a reset; check --port and the baud rate "
+                f"({self.dialect.settings.baudrate})"
+            )
+        soon = time.monotonic() + START_UP_LINES_S  # the lines that follow the banner
+        while (line := self._read_line(soon)) is not None:
+            if self.dialect.locked(line):
+                raise RunError(
+                    f"the {self.dialect.name} controller starts locked in alarm ({line}); "
+                    "home it ($H) or unlock it ($X) from a terminal, then start again"
+                )
 
     def _read_line(self, deadline: float) -> str | None:
         import serial
