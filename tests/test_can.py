@@ -2,7 +2,10 @@
 
 from __future__ import annotations
 
+import contextlib
 import itertools
+import threading
+from collections.abc import Iterator
 from pathlib import Path
 
 import can
@@ -251,12 +254,11 @@ def test_decode_bad_input(tmp_path: Path) -> None:
     assert res.exit_code == 2 and len(res.stderr.strip().splitlines()) == 1
 
 
-def test_monitor_reads_a_virtual_board() -> None:
-    """A board transmitting at its own pace from a thread, as a real one would."""
-    import threading
-
-    ch = f"tactcli-test-{next(_channels)}"
-    board = VirtualMTB(ch)
+@contextlib.contextmanager
+def _transmitting(channel: str) -> Iterator[None]:
+    """A board sending 42 counts on `channel` at its own pace from a thread, as a real
+    one would, until the block ends."""
+    board = VirtualMTB(channel)
     stop = threading.Event()
 
     def transmit() -> None:
@@ -265,56 +267,38 @@ def test_monitor_reads_a_virtual_board() -> None:
             stop.wait(0.002)
 
     t = threading.Thread(target=transmit, daemon=True)
+    t.start()
     try:
-        t.start()
-        res = runner.invoke(
-            app,
-            [
-                "sensor",
-                "monitor",
-                "--can-interface",
-                "virtual",
-                "--can-channel",
-                ch,
-                "--count",
-                "60",
-            ],
-        )
-        assert res.exit_code == 0, res.output
-        # The board presses 42 counts from the start, so that is its baseline: 0 pressure.
-        assert res.stdout.strip() == "pressure " + " ".join(["  0"] * 12)
+        yield
     finally:
         stop.set()
         t.join()
         board.close()
+
+
+#: The board presses 42 counts from the start, so that is its baseline: 0 pressure.
+AT_BASELINE = "pressure " + " ".join(["  0"] * 12)
+
+
+def test_monitor_reads_a_virtual_board() -> None:
+    ch = f"tactcli-test-{next(_channels)}"
+    with _transmitting(ch):
+        args = ["--can-interface", "virtual", "--can-channel", ch, "--count", "60"]
+        res = runner.invoke(app, ["sensor", "monitor", *args])
+        assert res.exit_code == 0, res.output
+        assert res.stdout.strip() == AT_BASELINE
 
 
 def test_python_cans_own_configuration_is_used_when_no_can_flag_is_given(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    import threading
-
     ch = f"tactcli-env-{next(_channels)}"
-    board = VirtualMTB(ch)
-    stop = threading.Event()
-
-    def transmit() -> None:
-        while not stop.is_set():
-            board.publish(np.full((1, 12), 42))
-            stop.wait(0.002)
-
     monkeypatch.setenv("CAN_INTERFACE", "virtual")
     monkeypatch.setenv("CAN_CHANNEL", ch)
-    t = threading.Thread(target=transmit, daemon=True)
-    try:
-        t.start()
+    with _transmitting(ch):
         res = runner.invoke(app, ["sensor", "monitor", "--count", "60"])
         assert res.exit_code == 0, res.output
-        assert res.stdout.strip() == "pressure " + " ".join(["  0"] * 12)
-    finally:
-        stop.set()
-        t.join()
-        board.close()
+        assert res.stdout.strip() == AT_BASELINE
     # With neither flags nor a python-can configuration: one line naming both ways.
     for name in ("CAN_INTERFACE", "CAN_CHANNEL", "CAN_BITRATE", "CAN_CONFIG"):
         monkeypatch.delenv(name, raising=False)
