@@ -12,6 +12,8 @@ from tactcli.collect.run import run as collect
 
 #: A coarse grid (12 angles every 30 deg, the paper's 18 positions) that runs in a second.
 SMALL_GRID = GridConfig(angle_step_deg=30.0, n_angles=12)
+#: The same grid as collect's options.
+SMALL_GRID_ARGS = ["--angle-step", "30", "--n-angles", "12"]
 
 
 @pytest.fixture(scope="session")

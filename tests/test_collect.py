@@ -19,7 +19,7 @@ from tactcli.collect.grid import GridConfig
 from tactcli.collect.run import CollectConfig, partial_path, run
 from tactcli.formats import dataset
 
-from .conftest import SMALL_GRID
+from .conftest import SMALL_GRID, SMALL_GRID_ARGS
 from .helpers import partial_count
 
 runner = CliRunner()
@@ -102,18 +102,7 @@ def test_resume_with_other_options_is_refused(tmp_path: Path) -> None:
     run(CollectConfig(out=out, grid=SMALL_GRID, seed=1), stop_after_rows=1)
     res = runner.invoke(
         app,
-        [
-            "collect",
-            "--out",
-            str(out),
-            "--seed",
-            "9",
-            "--resume",
-            "--angle-step",
-            "30",
-            "--n-angles",
-            "12",
-        ],
+        ["collect", "--out", str(out), "--seed", "9", "--resume", *SMALL_GRID_ARGS],
     )
     assert res.exit_code == 2
     assert "seed" in res.stderr and "differs" in res.stderr
@@ -176,18 +165,7 @@ def test_a_chunk_torn_by_a_kill_is_re_tapped_on_resume(tmp_path: Path) -> None:
     assert kept == (n_chunks - 1) * chunk_taps < 5 * SMALL_GRID.taps_per_row
     res = runner.invoke(
         app,
-        [
-            "collect",
-            "--out",
-            str(out),
-            "--seed",
-            "6",
-            "--angle-step",
-            "30",
-            "--n-angles",
-            "12",
-            "--resume",
-        ],
+        ["collect", "--out", str(out), "--seed", "6", *SMALL_GRID_ARGS, "--resume"],
     )
     assert res.exit_code == 0, res.output
     whole = tmp_path / "w.h5"

@@ -19,11 +19,11 @@ from typer.testing import CliRunner
 from tactcli.cli import app
 from tactcli.collect.run import CollectConfig, partial_path, run
 from tactcli.formats import dataset
-from tests.conftest import SMALL_GRID
+from tests.conftest import SMALL_GRID, SMALL_GRID_ARGS
 from tests.helpers import kill_at_random, partial_count
 
 runner = CliRunner()
-GRID = ["--angle-step", "30", "--n-angles", "12"]
+GRID = SMALL_GRID_ARGS
 
 
 def _collect(out: Path, *extra: str, pace: str = "0.004") -> subprocess.Popen[bytes]:

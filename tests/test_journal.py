@@ -14,10 +14,10 @@ from tactcli.cli import app
 from tactcli.collect.run import CollectConfig, partial_path, run
 from tactcli.formats import dataset, journal
 
-from .conftest import SMALL_GRID
+from .conftest import SMALL_GRID, SMALL_GRID_ARGS
 
 runner = CliRunner()
-GRID_ARGS = ["--angle-step", "30", "--n-angles", "12"]
+GRID_ARGS = SMALL_GRID_ARGS
 
 
 def _head() -> journal.Head:

@@ -270,23 +270,8 @@ def recover(path: str | Path, taps_per_row: int) -> int:
             k = _readable_prefix(f, n)
             if k == n:
                 return int(n)
-            shape = f["taps"].shape
-            w = DatasetWriter.create(
-                tmp,
-                n_samples=shape[1],
-                n_taxels=shape[2],
-                class_angle_deg=f["classes/angle_deg"][()],
-                class_position_mm=f["classes/position_mm"][()],
-                attrs={a: f.attrs[a] for a in f.attrs if a not in _PROGRESS},
-                taps_per_row=taps_per_row,
-            )
-            try:
-                if k:
-                    w.append(*(f[name][:k] for name in APPENDED))
-                if "taxels" in f:
-                    f.copy("taxels", w.f)  # the group whole: datasets, units, attributes
-            finally:
-                w.close()
+            arrays = tuple(f[name][:k] for name in APPENDED)
+            _write_fresh(tmp, head_of(f, taps_per_row), arrays, f.get("taxels"))
     except (OSError, KeyError) as e:
         tmp.unlink(missing_ok=True)
         raise FormatError(
@@ -314,8 +299,17 @@ def rebuild(path: str | Path, head: Head, arrays: tuple[np.ndarray, ...]) -> Non
     committed, put in place atomically (the taxels group is the caller's)."""
     p = Path(path)
     tmp = p.with_name(p.name + ".rebuilding")
+    _write_fresh(tmp, head, arrays)
+    os.replace(tmp, p)
+
+
+def _write_fresh(
+    path: Path, head: Head, arrays: tuple[np.ndarray, ...], taxels: h5py.Group | None = None
+) -> None:
+    """A run's file from scratch: the head, the taps committed and, when given, a copy
+    of the taxels group whole (datasets, units, attributes)."""
     w = DatasetWriter.create(
-        tmp,
+        path,
         n_samples=head.n_samples,
         n_taxels=head.n_taxels,
         class_angle_deg=head.class_angle_deg,
@@ -326,9 +320,10 @@ def rebuild(path: str | Path, head: Head, arrays: tuple[np.ndarray, ...]) -> Non
     try:
         if len(arrays[0]):
             w.append(*arrays)
+        if taxels is not None:
+            taxels.file.copy(taxels, w.f)
     finally:
         w.close()
-    os.replace(tmp, p)
 
 
 class DatasetWriter:

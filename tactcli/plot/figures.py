@@ -290,12 +290,18 @@ def acuity(inputs: list[Path], out: Path) -> Path:
     return save(fig, out)
 
 
-def strategies(inputs: list[Path], out: Path) -> Path:
-    """Figs. 13-14: contour-averaged errors against decision time, one line per alpha."""
-    _, groups = exploration.read(inputs[0])
+def _strategy_sweeps(path: Path) -> tuple[dict[str, dict[str, np.ndarray]], list[str]]:
+    """A sweep file's groups and the strategies it swept (one line if it swept none)."""
+    _, groups = exploration.read(path)
     names = [n for n in ("weighted-prior", "weighted-posterior") if f"sweep/{n}" in groups]
     if not names:
-        raise UsageError(f"{inputs[0]} has no strategy sweep; run explore --sweep")
+        raise UsageError(f"{path} has no strategy sweep; run explore --sweep")
+    return groups, names
+
+
+def strategies(inputs: list[Path], out: Path) -> Path:
+    """Figs. 13-14: contour-averaged errors against decision time, one line per alpha."""
+    groups, names = _strategy_sweeps(inputs[0])
     fig, axes = plt.subplots(
         len(names), 2, figsize=(9.5, 3.6 * len(names)), squeeze=False, layout="constrained"
     )
@@ -327,10 +333,7 @@ def strategies(inputs: list[Path], out: Path) -> Path:
 def sweep_maps(inputs: list[Path], out: Path) -> Path:
     """The strategy sweep as alpha x theta maps: angle error, position error and decision
     time for each strategy (the grid Figs. 13-14 draw as lines)."""
-    _, groups = exploration.read(inputs[0])
-    names = [n for n in ("weighted-prior", "weighted-posterior") if f"sweep/{n}" in groups]
-    if not names:
-        raise UsageError(f"{inputs[0]} has no strategy sweep; run explore --sweep")
+    groups, names = _strategy_sweeps(inputs[0])
     panels = (
         ("angle_error_deg", "angle error (deg)", ERROR_CMAP),
         ("position_error_mm", "position error (mm)", ERROR_CMAP),
@@ -349,8 +352,8 @@ def sweep_maps(inputs: list[Path], out: Path) -> Path:
             best = np.unravel_index(np.ma.argmin(values), values.shape)
             if key != "taps_per_decision":
                 ax.plot(best[1] + 0.5, best[0] + 0.5, "w*", ms=12, mec=INK, mew=0.8)
-            _grid_ticks(ax.set_xticks, ax.set_xticklabels, thetas)
-            _grid_ticks(ax.set_yticks, ax.set_yticklabels, alphas)
+            _grid_ticks(ax.xaxis, thetas)
+            _grid_ticks(ax.yaxis, alphas)
             ax.set_xlabel("belief threshold θ")
             ax.set_ylabel("α")
             ax.set_title(f"{name}: {label.split(' (')[0]}")
@@ -359,12 +362,10 @@ def sweep_maps(inputs: list[Path], out: Path) -> Path:
     return save(fig, out)
 
 
-def _grid_ticks(set_ticks: Any, set_labels: Any, values: np.ndarray) -> None:
+def _grid_ticks(axis: Any, values: np.ndarray) -> None:
     """Ticks at the cells' centres, labelled with the grid's values (at most 11)."""
-    every = max(1, int(np.ceil(len(values) / 11)))
-    idx = np.arange(0, len(values), every)
-    set_ticks(idx + 0.5)
-    set_labels([f"{v:g}" for v in np.asarray(values)[idx]])
+    idx = np.arange(0, len(values), max(1, int(np.ceil(len(values) / 11))))
+    axis.set_ticks(idx + 0.5, labels=[f"{v:g}" for v in np.asarray(values)[idx]])
 
 
 def _trace_panels(inputs: list[Path], out: Path, taps: bool, title: str) -> Path:

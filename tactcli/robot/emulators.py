@@ -61,8 +61,7 @@ class FakeController(threading.Thread):
             except OSError:
                 return
             if b"\x18" in buf:  # a soft reset (Ctrl-X): a real-time byte, no line
-                before, _, buf = buf.rpartition(b"\x18")
-                del before  # what was half-sent before the reset is dropped, as Grbl does
+                buf = buf.rpartition(b"\x18")[2]  # what came before it is dropped, as Grbl does
                 self.soft_reset()
             while self.terminator in buf:
                 raw, buf = buf.split(self.terminator, 1)
