@@ -104,10 +104,12 @@ def test_draws_equal_the_counter_hash_written_out_one_by_one_and_batched() -> No
 
 def test_outline_arrays_know_circles_and_polygons_only() -> None:
     assert compiled.outline_arrays(load_shape("circle"))[0] == compiled.CIRCLE  # type: ignore[index]
-    sq = compiled.outline_arrays(load_shape("square"))
-    assert sq is not None and sq.kind == compiled.POLYGON and len(sq.shape) == 3 * len(sq.verts)
-    assert sq.perimeter == load_shape("square").perimeter_mm
-    assert compiled.outline_arrays(load_shape("circle")).verts.shape == (0, 2)  # type: ignore[union-attr]
+    square = load_shape("square")
+    sq = compiled.outline_arrays(square)
+    assert sq is not None and sq.kind == compiled.POLYGON and sq.polygon.a.shape == (4, 2)
+    assert sq.perimeter == square.perimeter_mm
+    assert sq.polygon.arc0[-1] + sq.polygon.length[-1] == pytest.approx(square.perimeter_mm)
+    assert compiled.outline_arrays(load_shape("circle")).polygon.a.shape == (0, 2)  # type: ignore[union-attr]
 
 
 def test_decisions_from_the_prior_alone_keep_turning_by_the_shift() -> None:
@@ -153,11 +155,11 @@ def test_compiled_geometry_equals_the_outlines_own(name: str) -> None:
     outline = load_shape(name)
     arrays = compiled.outline_arrays(outline)
     assert arrays is not None
-    kind, shape, verts, _ = arrays
+    kind, circle, polygon, _ = arrays
     rng = np.random.default_rng(3)
     edge = outline.boundary(400)
     pts = edge + rng.normal(0.0, 3.0, edge.shape)
-    got = np.array([compiled._geometry(kind, shape, verts, x, y) for x, y in pts])
+    got = np.array([compiled._geometry(kind, circle, polygon, x, y) for x, y in pts])
     _, angle = outline.nearest(pts)
     np.testing.assert_allclose(got[:, 1], outline.signed_distance(pts), atol=1e-9)
     da = (got[:, 0] - angle + 180.0) % 360.0 - 180.0

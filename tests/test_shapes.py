@@ -6,6 +6,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from tactcli.shapes import Circle, Polygon
 from tactcli.shapes.library import load_shape
@@ -148,3 +150,56 @@ def test_an_editor_style_svg_is_read_to_its_size_in_mm(tmp_path: Path) -> None:
 def test_svg_transforms_arcs_and_basic_shapes(tmp_path: Path, body: str, perimeter: float) -> None:
     (tmp_path / "s.svg").write_text(f'<svg xmlns="http://www.w3.org/2000/svg">{body}</svg>')
     assert load_shape(str(tmp_path / "s.svg")).perimeter_mm == pytest.approx(perimeter, rel=2e-3)
+
+
+def _radial_polygon(seed: int, n: int) -> Polygon:
+    """A random star-shaped outline: convex and concave vertices, segments of any length."""
+    rng = np.random.default_rng(seed)
+    phi = np.sort(rng.uniform(0, 2 * np.pi, n))
+    r = rng.uniform(5.0, 25.0, n)
+    return Polygon(np.column_stack([r * np.cos(phi), r * np.sin(phi)]))
+
+
+@settings(max_examples=40, deadline=None)
+@given(seed=st.integers(0, 10_000), n=st.integers(3, 40))
+def test_polygon_point_geometry_against_independent_references(seed: int, n: int) -> None:
+    """The compiled per-point geometry (shapes.outline.polygon_point, which the sweep's loop
+    and the outlines' methods share) against shapely and the plain numpy scan: distance,
+    side, nearest point, arc position and edge angle."""
+    import shapely
+
+    from tactcli.shapes.outline import polygon_point
+
+    poly = _radial_polygon(seed, n)
+    rng = np.random.default_rng(seed + 1)
+    pts = poly.boundary(60) + rng.normal(0.0, 4.0, (60, 2))
+    got = np.array([polygon_point(poly.arrays, x, y) for x, y in pts])
+    angle, sd, arc = got.T
+    shp = shapely.Polygon(poly.vertices)
+    dist, t = poly._project(pts)
+    np.testing.assert_allclose(np.abs(sd), dist.min(axis=1), atol=1e-12)
+    off = np.abs(sd) > 1e-6
+    inside = shapely.contains_xy(shp, pts[:, 0], pts[:, 1])
+    np.testing.assert_array_equal((sd < 0)[off], inside[off])
+    near, angle_v = poly.nearest(pts)
+    # the vectorised method reads the same (its level angles by numpy's arctan2)
+    np.testing.assert_allclose((angle_v - angle + 180) % 360 - 180, 0.0, atol=1e-9)
+    np.testing.assert_allclose(np.hypot(*(pts - near).T), np.abs(sd), atol=1e-12)
+    np.testing.assert_allclose(shapely.distance(shp.boundary, shapely.points(near)), 0, atol=1e-9)
+    # the arc position is the arc length along the outline to the nearest point
+    ref_arc = shapely.line_locate_point(shapely.LinearRing(poly.vertices), shapely.points(near))
+    gap = (arc - ref_arc + 0.5 * poly.perimeter_mm) % poly.perimeter_mm - 0.5 * poly.perimeter_mm
+    np.testing.assert_allclose(gap, 0.0, atol=1e-9)
+    # the edge angle: the segment's direction, or off a vertex the level line's, whose
+    # outward normal (angle - 90 deg) points from the outline to the point outside
+    k = dist.argmin(axis=1)
+    tk = t[np.arange(len(pts)), k]
+    mid = (tk > 0) & (tk < 1)
+    seg = poly.vertices[(k + 1) % len(poly.vertices)] - poly.vertices[k]
+    seg_angle = np.degrees(np.arctan2(seg[:, 1], seg[:, 0]))
+    np.testing.assert_allclose(((angle - seg_angle + 180) % 360 - 180)[mid], 0.0, atol=1e-9)
+    corner = ~mid & off
+    normal = np.radians(angle - 90.0)
+    out = np.where(inside, -1.0, 1.0)[:, None] * (pts - near) / np.abs(sd)[:, None]
+    cos = np.sum(np.column_stack([np.cos(normal), np.sin(normal)]) * out, axis=1)
+    np.testing.assert_allclose(cos[corner], 1.0, atol=1e-9)

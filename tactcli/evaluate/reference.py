@@ -107,12 +107,10 @@ def run_plain(
         tap = bank.order[bank.starts[c] + j]
         x = log_post + bank.log_lik[tap]
         log_post = x - np.logaddexp.reduce(x)
-        post = np.exp(log_post).reshape(a_n, p_n)
-        ab = post.sum(axis=1)
-        pb = post.sum(axis=0)
+        ab, pb = bayes.marginals(np.exp(log_post), a_n, p_n)
         if ab.max() > threshold or t == max_taps:
-            da = abs(
-                (bank.class_angle_deg[ab.argmax()] - bank.class_angle_deg[angle] + 180) % 360 - 180
+            da = decision.circular_error_deg(
+                bank.class_angle_deg[ab.argmax()], bank.class_angle_deg[angle]
             )
             dp = abs(bank.class_position_mm[pb.argmax()] - bank.class_position_mm[pos])
             return float(da), float(dp), t, not ab.max() > threshold

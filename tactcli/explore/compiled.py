@@ -25,55 +25,36 @@ from tactcli.explore.trace import CLOSE_TOL_MM, FollowParams, Trace
 from tactcli.perception import decision, kernel
 from tactcli.perception.active import normal_step, reposition, sensing_reach
 from tactcli.perception.classes import is_uniform, nearest_class
-from tactcli.shapes.outline import VERTEX_TOL_MM, Circle, Outline, Polygon
+from tactcli.shapes.outline import (
+    Circle,
+    Outline,
+    Polygon,
+    PolygonArrays,
+    circle_point,
+    polygon_point,
+)
 
 CIRCLE, POLYGON = 0, 1
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, inline="always")
 def _geometry(
-    kind: int, shape: np.ndarray, verts: np.ndarray, x: float, y: float
+    kind: int, circle: np.ndarray, polygon: PolygonArrays, x: float, y: float
 ) -> tuple[float, float, float]:
-    """True edge angle (deg), signed distance (mm) and arc position (mm) at (x, y)."""
+    """True edge angle (deg), signed distance (mm) and arc position (mm) at (x, y): the
+    outlines' own per-point geometry (shapes/outline.py)."""
     if kind == CIRCLE:
-        dx, dy = x - shape[0], y - shape[1]
-        phi = np.arctan2(dy, dx)
-        angle = (np.degrees(phi) + 90.0) % 360.0
-        sd = np.hypot(dx, dy) - shape[2]
-        arc = (phi % (2 * np.pi)) * shape[2]
-        return angle, sd, arc
-    n = verts.shape[0]
-    best, best_k, best_t = np.inf, 0, 0.0
-    inside = False
-    for k in range(n):
-        ax, ay = verts[k, 0], verts[k, 1]
-        bx, by = verts[(k + 1) % n, 0], verts[(k + 1) % n, 1]
-        sx, sy = bx - ax, by - ay
-        len2 = max(sx * sx + sy * sy, 1e-300)
-        t = min(max(((x - ax) * sx + (y - ay) * sy) / len2, 0.0), 1.0)
-        d = np.hypot(x - (ax + t * sx), y - (ay + t * sy))
-        if d < best:
-            best, best_k, best_t = d, k, t
-        if (ay > y) != (by > y) and x < ax + (y - ay) * sx / (by - ay):
-            inside = not inside  # even-odd ray cast
-    angle = shape[best_k]
-    if (best_t <= 0.0 or best_t >= 1.0) and best > VERTEX_TOL_MM:  # as `Polygon.nearest`
-        k1 = (best_k + 1) % n if best_t >= 1.0 else best_k
-        ox, oy = x - verts[k1, 0], y - verts[k1, 1]
-        if inside:
-            ox, oy = -ox, -oy
-        angle = (np.degrees(np.arctan2(oy, ox)) + 90.0) % 360.0
-    arc = shape[n + best_k] + best_t * shape[2 * n + best_k]
-    return angle, -best if inside else best, arc
+        return circle_point(circle[0], circle[1], circle[2], x, y)
+    return polygon_point(polygon, x, y)
 
 
 class OutlineArrays(NamedTuple):
-    """An outline as `_geometry` reads it: a circle's (x, y, r), or a polygon's edge
-    angles, arc starts and lengths with its vertices."""
+    """An outline as `_geometry` reads it: a circle's (x, y, r), or a polygon's arrays
+    (empty for a circle)."""
 
     kind: int  # CIRCLE or POLYGON
-    shape: np.ndarray
-    verts: np.ndarray  # (n, 2); empty for a circle
+    circle: np.ndarray  # (3,); zeros for a polygon
+    polygon: PolygonArrays
     perimeter: float  # mm
 
 
@@ -127,7 +108,7 @@ def follow_replay(
     `bank.ratios` rows are position-major (`ReplaySource.ratios`, `kernel.tap_update`).
     Beliefs are float32 with flush-to-zero set (fpu.py) for the run.
     """
-    kind, shape, verts, perimeter = outline
+    kind, circle, polygon, perimeter = outline
     ratios, order, starts, counts, class_angle, class_pos, key = bank
     strategy, alpha, theta, active, x_fix, reach, d_mm, shift = policy[:8]
     prediction, max_taps, lost_mm, close_tol, uniform = policy[8:]
@@ -156,7 +137,7 @@ def follow_replay(
     set_csr(csr | FTZ_DAZ)
     for i in range(start.shape[0]):
         x, y = start[i, 0], start[i, 1]
-        arc_prev = _geometry(kind, shape, verts, x, y)[2]
+        arc_prev = _geometry(kind, circle, polygon, x, y)[2]
         has_fwd = False
         a_i, th_i = f32(alpha[i]), f32(theta[i])
         b_i = f32(1.0) - a_i
@@ -181,7 +162,7 @@ def follow_replay(
                 # the prior crosses before any tap (alpha = 1)
                 pending = not decision.exceeds(kernel.vmax(ab), th_i)
             mix = strategy == 2 and has_fwd
-            ang, sd, _ = _geometry(kind, shape, verts, x, y)
+            ang, sd, _ = _geometry(kind, circle, polygon, x, y)
             c0 = nearest_class(ang, sd, class_angle, class_pos, uniform)
             while pending and t < max_taps:
                 t += 1
@@ -218,7 +199,7 @@ def follow_replay(
                         x += dx
                         y += dy
                         offset = new
-                        ang, sd, _ = _geometry(kind, shape, verts, x, y)
+                        ang, sd, _ = _geometry(kind, circle, polygon, x, y)
                         c0 = nearest_class(ang, sd, class_angle, class_pos, uniform)
             # The decided belief and its marginals (eq. 14 for the weighted posterior).
             rec_ab, rec_pb = ab, pb  # the marginals the decision is recorded from
@@ -275,7 +256,7 @@ def follow_replay(
             y += dy
             moves[i] += 1
             n_decisions[i] += 1
-            ang, sd, arc = _geometry(kind, shape, verts, x, y)
+            ang, sd, arc = _geometry(kind, circle, polygon, x, y)
             progress[i] += (arc - arc_prev + 0.5 * perimeter) % perimeter - 0.5 * perimeter
             arc_prev = arc
             if progress[i] >= perimeter - close_tol:
@@ -289,22 +270,20 @@ def follow_replay(
     set_csr(csr)
 
 
+def _no_polygon() -> PolygonArrays:
+    """The empty polygon arrays a circle's `OutlineArrays` carry."""
+    v, e = np.zeros((0, 2)), np.zeros(0)
+    return PolygonArrays(v, v, e, e, e, e)
+
+
 def outline_arrays(outline: Outline) -> OutlineArrays | None:
     """The outline as the kernel takes it, or None for an outline it does not know."""
     perim = float(outline.perimeter_mm)
     if isinstance(outline, Circle):
-        return OutlineArrays(
-            CIRCLE, np.array([*outline.centre, outline.radius_mm]), np.zeros((0, 2)), perim
-        )
+        circle = np.array([*outline.centre, outline.radius_mm])
+        return OutlineArrays(CIRCLE, circle, _no_polygon(), perim)
     if isinstance(outline, Polygon):
-        v = outline.vertices
-        seg = np.roll(v, -1, axis=0) - v
-        lengths = np.sqrt(np.maximum(np.sum(seg * seg, axis=1), 1e-300))
-        cum = np.concatenate([[0.0], np.cumsum(lengths)[:-1]])
-        angle = np.degrees(np.arctan2(seg[:, 1], seg[:, 0])) % 360.0
-        return OutlineArrays(
-            POLYGON, np.concatenate([angle, cum, lengths]), np.ascontiguousarray(v), perim
-        )
+        return OutlineArrays(POLYGON, np.zeros(3), outline.arrays, perim)
     return None
 
 

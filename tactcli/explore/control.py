@@ -17,6 +17,7 @@ import numba as nb
 import numpy as np
 from numpy.typing import NDArray
 
+from tactcli.perception import bayes
 from tactcli.perception.active import normal_step
 
 F64 = NDArray[np.float64]
@@ -57,9 +58,9 @@ def prediction_source(
         return decided
     if prediction is Prediction.posterior:
         return posterior
-    joint = posterior.reshape(*posterior.shape[:-1], n_angles, n_positions)
-    angle = joint.sum(axis=-1, keepdims=True) / n_positions
-    return np.asarray(np.broadcast_to(angle, joint.shape).reshape(posterior.shape))
+    angle = bayes.marginals(posterior, n_angles, n_positions)[0][..., None] / n_positions  # eq. 6
+    joint_shape = (*posterior.shape[:-1], n_angles, n_positions)
+    return np.asarray(np.broadcast_to(angle, joint_shape).reshape(posterior.shape))
 
 
 @nb.njit(cache=True, fastmath=True, inline="always")

@@ -13,7 +13,7 @@ import numpy as np
 from tactcli.perception.kernel import angle_distance
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, inline="always")  # each caller its own copy (shapes/outline.py)
 def nearest_class(
     angle: float, sd: float, class_angle: np.ndarray, class_pos: np.ndarray, uniform: bool
 ) -> int:

@@ -7,7 +7,9 @@ type. Every loop takes its taps here: the contour sweep in float32 with flush-to
 adaptive and oracle forward models) row by row through `update_rows`. The numpy
 functions of bayes.py and decision.py are the documented reference it is tested
 against (tests/test_perception.py through evaluate, tests/test_compiled.py through the
-sweep's loop and the engine).
+sweep's loop and the engine). Eqs. 5-6 stand twice, once here fused into the tap and
+once as `bayes.marginals`, which the vectorised engine also reads its whole beliefs
+through (eq. 11's prior and eq. 13's mixture are not a tap's pass).
 """
 
 from __future__ import annotations
@@ -16,6 +18,8 @@ from typing import Any
 
 import numba as nb
 import numpy as np
+
+from tactcli.angles import wrap
 
 
 @nb.njit(cache=True, fastmath=True, inline="always")
@@ -94,7 +98,8 @@ def update_rows(
         pb[i] *= inv
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, inline="always")
 def angle_distance(a: float, b: float) -> float:
     """|a - b| on the circle, degrees in [0, 180] (as decision.circular_error_deg)."""
-    return abs((a - b + 180.0) % 360.0 - 180.0)
+    d: float = abs(wrap(a - b))
+    return d

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 from abc import ABC, abstractmethod
 from dataclasses import dataclass
+from typing import Any, NamedTuple
 
 import numba as nb
 import numpy as np
@@ -60,9 +61,14 @@ class Circle(Outline):
     radius_mm: float
     centre: tuple[float, float] = (0.0, 0.0)
 
+    def _point(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """`circle_point` on arrays of points (..., 2)."""
+        p = np.asarray(points, dtype=np.float64)
+        cx, cy = self.centre
+        return circle_point.py_func(cx, cy, self.radius_mm, p[..., 0], p[..., 1])
+
     def signed_distance(self, points: np.ndarray) -> np.ndarray:
-        d = np.asarray(points, dtype=np.float64) - np.asarray(self.centre)
-        return np.asarray(np.hypot(d[..., 0], d[..., 1]) - self.radius_mm)
+        return np.asarray(self._point(points)[1])
 
     def nearest(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         d = np.asarray(points, dtype=np.float64) - np.asarray(self.centre)
@@ -70,7 +76,7 @@ class Circle(Outline):
         near = np.asarray(self.centre) + self.radius_mm * np.stack(
             [np.cos(phi), np.sin(phi)], axis=-1
         )
-        return near, (np.degrees(phi) + 90.0) % 360.0
+        return near, np.asarray(self._point(points)[0])
 
     def boundary(self, n: int = 720) -> np.ndarray:
         phi = np.linspace(0.0, 2 * np.pi, n, endpoint=False)
@@ -83,9 +89,7 @@ class Circle(Outline):
         return float(2 * np.pi * self.radius_mm)
 
     def arc_position(self, points: np.ndarray) -> np.ndarray:
-        d = np.asarray(points, dtype=np.float64) - np.asarray(self.centre)
-        phi = np.arctan2(d[..., 1], d[..., 0]) % (2 * np.pi)
-        return np.asarray(phi * self.radius_mm)
+        return np.asarray(self._point(points)[2])
 
     def edge_point(self, angle_deg: float) -> np.ndarray:
         phi = np.radians(angle_deg - 90.0)
@@ -97,6 +101,111 @@ VERTEX_TOL_MM = 1e-9  # nearer a vertex than this, a point takes its segment's a
 
 #: The largest coordinate an outline may have, mm (10 m: beyond any tabletop object).
 MAX_COORD_MM = 10_000.0
+
+
+# Per-point geometry, compiled (numba): written once for the outlines' own methods and
+# the contour sweep's loop (explore/compiled.py), which calls it a point at a time. The
+# functions are inlined into each caller: numba compiles a called function under its
+# first caller's flags and keeps that copy for every later caller, so a shared copy
+# would take the sweep's fast-math in one process and not in another.
+
+
+@nb.njit(cache=True, inline="always")
+def circle_point(cx: float, cy: float, r: float, x: Any, y: Any) -> tuple[Any, Any, Any]:
+    """Edge angle (deg), signed distance (mm) and arc position (mm) of (x, y) about the
+    circle of radius r at (cx, cy). Scalars compiled; arrays through `.py_func`."""
+    dx, dy = x - cx, y - cy
+    phi = np.arctan2(dy, dx)
+    return (np.degrees(phi) + 90.0) % 360.0, np.hypot(dx, dy) - r, (phi % (2 * np.pi)) * r
+
+
+class PolygonArrays(NamedTuple):
+    """A polygon as the compiled geometry reads it, counter-clockwise: segment k runs
+    from vertex k to vertex k + 1."""
+
+    a: np.ndarray  # (m, 2) the vertices, the segments' starts
+    seg: np.ndarray  # (m, 2) the segments, end less start
+    len2: np.ndarray  # (m,) their squared lengths, floored at 1e-300
+    angle: np.ndarray  # (m,) their edge angles, deg
+    arc0: np.ndarray  # (m,) the arc length where each starts, mm
+    length: np.ndarray  # (m,) their lengths, mm
+
+
+@nb.njit(cache=True, inline="always")
+def _segment_projection(
+    x: float, y: float, a: np.ndarray, seg: np.ndarray, len2: np.ndarray, k: int
+) -> tuple[float, float, float]:
+    """The offset (dx, dy) of (x, y) from segment k's point nearest it, and that point's
+    parameter t in [0, 1] along the segment."""
+    t = min(max(((x - a[k, 0]) * seg[k, 0] + (y - a[k, 1]) * seg[k, 1]) / len2[k], 0.0), 1.0)
+    return x - (a[k, 0] + t * seg[k, 0]), y - (a[k, 1] + t * seg[k, 1]), t
+
+
+@nb.njit(cache=True, inline="always")
+def _polygon_nearest(
+    p: PolygonArrays, x: float, y: float
+) -> tuple[int, float, float, bool, float, float]:
+    """The first nearest segment k of (x, y), its parameter t there, the distance, whether
+    (x, y) lies over the object (even-odd ray cast) and the nearest outline point."""
+    a, seg = p.a, p.seg
+    n = a.shape[0]
+    best, k, t = np.inf, 0, 0.0
+    inside = False
+    for j in range(n):
+        dx, dy, tj = _segment_projection(x, y, a, seg, p.len2, j)
+        d = np.hypot(dx, dy)
+        if d < best:
+            best, k, t = d, j, tj
+        ay, by = a[j, 1], a[(j + 1) % n, 1]
+        if (ay > y) != (by > y) and x < a[j, 0] + (y - ay) * seg[j, 0] / seg[j, 1]:
+            inside = not inside
+    return k, t, best, inside, a[k, 0] + t * seg[k, 0], a[k, 1] + t * seg[k, 1]
+
+
+@nb.njit(cache=True, inline="always")
+def _off_vertex(t: float, d: float) -> bool:
+    """The nearest outline point is a vertex and the point is not on it."""
+    return (t <= 0.0 or t >= 1.0) and d > VERTEX_TOL_MM
+
+
+@nb.njit(cache=True, inline="always")
+def level_angle(ox: Any, oy: Any) -> Any:
+    """The edge angle (deg) off a vertex: the distance field's level line, perpendicular
+    to the outward vertex-to-point offset (ox, oy), so the angle turns smoothly round a
+    corner instead of jumping. Scalars compiled; arrays through `.py_func`."""
+    return (np.degrees(np.arctan2(oy, ox)) + 90.0) % 360.0
+
+
+@nb.njit(cache=True, inline="always")
+def polygon_point(p: PolygonArrays, x: float, y: float) -> tuple[float, float, float]:
+    """Edge angle (deg), signed distance (mm) and arc position (mm) of (x, y): the
+    segment's angle, or off a vertex (a convex corner, or inside a concave one) the
+    `level_angle`."""
+    k, t, d, inside, nx, ny = _polygon_nearest(p, x, y)
+    angle = p.angle[k]
+    if _off_vertex(t, d):
+        ox, oy = x - nx, y - ny  # outline to point: outward if the point is off the object
+        angle = level_angle(-ox, -oy) if inside else level_angle(ox, oy)
+    return angle, -d if inside else d, p.arc0[k] + t * p.length[k]
+
+
+@nb.njit(cache=True)
+def _polygon_points(
+    p: PolygonArrays, pts: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """For points (n, 2): the nearest segment's angle, the arc position, the nearest
+    outline point, and the outward offset where that is a vertex (NaN elsewhere)."""
+    n = pts.shape[0]
+    angle, arc, near = np.empty(n), np.empty(n), np.empty((n, 2))
+    off = np.full((n, 2), np.nan)
+    for i in range(n):
+        x, y = pts[i, 0], pts[i, 1]
+        k, t, d, inside, near[i, 0], near[i, 1] = _polygon_nearest(p, x, y)
+        angle[i], arc[i] = p.angle[k], p.arc0[k] + t * p.length[k]
+        if _off_vertex(t, d):
+            s = -1.0 if inside else 1.0
+            off[i, 0], off[i, 1] = s * (x - near[i, 0]), s * (y - near[i, 1])
+    return angle, arc, near, off
 
 
 class Polygon(Outline):
@@ -121,15 +230,16 @@ class Polygon(Outline):
         self._len2 = np.maximum(np.sum(self._seg * self._seg, axis=1), 1e-300)
         self._angle = np.degrees(np.arctan2(self._seg[:, 1], self._seg[:, 0])) % 360.0
         self._chunks = segment_chunks(self._a, self._b)
+        length = np.sqrt(self._len2)
+        arc0 = np.concatenate([[0.0], np.cumsum(length)[:-1]])
+        self.arrays = PolygonArrays(self._a, self._seg, self._len2, self._angle, arc0, length)
         self._shape: object = None  # a prepared shapely polygon, built on first use
 
-    def _project(
-        self, p: np.ndarray, segments: np.ndarray | None = None
-    ) -> tuple[np.ndarray, np.ndarray]:
-        """Distances (n, m) and segment parameters t (n, m) for flat points p (n, 2)."""
+    def _project(self, p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Distances (n, m) and segment parameters t (n, m) for flat points p (n, 2), every
+        point against every segment in numpy: the plain scan that the tests and
+        benchmarks/bench_simulator.py hold the compiled geometry to."""
         a, seg, len2 = self._a, self._seg, self._len2
-        if segments is not None:
-            a, seg, len2 = a[segments], seg[segments], len2[segments]
         rel = p[:, None, :] - a[None, :, :]
         t = np.clip(np.sum(rel * seg[None], axis=2) / len2[None], 0.0, 1.0)
         closest = a[None] + t[..., None] * seg[None]
@@ -156,41 +266,30 @@ class Polygon(Outline):
         d = self._distance(flat)
         return np.asarray(np.where(self._inside(flat), -d, d).reshape(pts.shape[:-1]))
 
-    def nearest(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Nearest outline points and the edge angle there. A point whose nearest outline
-        point is a vertex (off a convex corner, or inside a concave one) takes the angle of
-        the distance field's level line through it, perpendicular to the vertex-to-point
-        direction: the angle turns smoothly round a corner instead of jumping at it."""
+    def _points(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """`polygon_point` on points (..., 2): edge angles, arc positions, nearest points.
+        The level angles off vertices run in numpy (`level_angle.py_func`), as every
+        vectorised angle does."""
         pts = np.asarray(points, dtype=np.float64)
-        flat = pts.reshape(-1, 2)
-        dist, t = self._project(flat)
-        k = np.argmin(dist, axis=1)
-        tk = t[np.arange(len(flat)), k]
-        near = self._a[k] + tk[:, None] * self._seg[k]
-        angle = self._angle[k]
-        d = dist[np.arange(len(flat)), k]
-        corner = ((tk <= 0.0) | (tk >= 1.0)) & (d > VERTEX_TOL_MM)
-        if corner.any():
-            off = flat[corner] - near[corner]  # outline to point: outward if the point is off
-            off[self._inside(flat[corner])] *= -1.0
-            angle[corner] = (np.degrees(np.arctan2(off[:, 1], off[:, 0])) + 90.0) % 360.0
-        return near.reshape(pts.shape), angle.reshape(pts.shape[:-1])
+        flat = np.ascontiguousarray(pts.reshape(-1, 2))
+        angle, arc, near, off = _polygon_points(self.arrays, flat)
+        corner = ~np.isnan(off[:, 0])
+        angle[corner] = level_angle.py_func(off[corner, 0], off[corner, 1])
+        shape = pts.shape[:-1]
+        return angle.reshape(shape), arc.reshape(shape), near.reshape(pts.shape)
+
+    def nearest(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Nearest outline points and the edge angle there (`polygon_point`: off a vertex,
+        the angle of the distance field's level line)."""
+        angle, _, near = self._points(points)
+        return near, angle
 
     @property
     def perimeter_mm(self) -> float:
         return float(np.sqrt(self._len2).sum())
 
     def arc_position(self, points: np.ndarray) -> np.ndarray:
-        pts = np.asarray(points, dtype=np.float64)
-        flat = pts.reshape(-1, 2)
-        lengths = np.sqrt(self._len2)
-        cum = np.concatenate([[0.0], np.cumsum(lengths)])
-        out = np.empty(len(flat))
-        for s in range(0, len(flat), 1024):
-            dist, t = self._project(flat[s : s + 1024])
-            k = np.argmin(dist, axis=1)
-            out[s : s + 1024] = cum[k] + t[np.arange(len(k)), k] * lengths[k]
-        return np.asarray(out.reshape(pts.shape[:-1]))
+        return self._points(points)[1]
 
     def boundary(self, n: int = 720) -> np.ndarray:
         lengths = np.sqrt(self._len2)
@@ -218,23 +317,14 @@ def segment_chunks(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return out
 
 
-@nb.njit(cache=True, inline="always")
-def _segment_distance2(
-    x: float, y: float, a: np.ndarray, seg: np.ndarray, len2: np.ndarray, k: int
-) -> float:
-    """Squared distance of (x, y) to segment k."""
-    t = min(max(((x - a[k, 0]) * seg[k, 0] + (y - a[k, 1]) * seg[k, 1]) / len2[k], 0.0), 1.0)
-    dx, dy = x - (a[k, 0] + t * seg[k, 0]), y - (a[k, 1] + t * seg[k, 1])
-    return float(dx * dx + dy * dy)
-
-
 @nb.njit(cache=True)
 def _chunk_distance2(
     x: float, y: float, a: np.ndarray, seg: np.ndarray, len2: np.ndarray, j: int, d2: float
 ) -> float:
     """min(d2, squared distance of (x, y) to the segments of chunk j)."""
     for k in range(j * CHUNK, min((j + 1) * CHUNK, a.shape[0])):
-        d2 = min(d2, _segment_distance2(x, y, a, seg, len2, k))
+        dx, dy, _ = _segment_projection(x, y, a, seg, len2, k)
+        d2 = min(d2, float(dx * dx + dy * dy))
     return d2
 
 
