@@ -37,12 +37,13 @@ from tactcli.shapes.outline import (
 CIRCLE, POLYGON = 0, 1
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True, fastmath=True)  # fast-math named: numba keeps it whoever calls first
 def _geometry(
     kind: int, circle: np.ndarray, polygon: PolygonArrays, x: float, y: float
 ) -> tuple[float, float, float]:
     """True edge angle (deg), signed distance (mm) and arc position (mm) at (x, y): the
-    outlines' own per-point geometry (shapes/outline.py)."""
+    outlines' own per-point geometry (shapes/outline.py), inlined here under the loop's
+    fast-math."""
     if kind == CIRCLE:
         return circle_point(circle[0], circle[1], circle[2], x, y)
     return polygon_point(polygon, x, y)
