@@ -166,6 +166,69 @@ CASES: list[tuple[list[str], str]] = [
     ([*COL, "--robot", "grbl", "--port", "{d}/none"], ""),
     ([*COL, "--robot", "grbl", "--port", "{d}/folder"], ""),
     ([*COL, "--robot", "grbl", "--port", "{d}/afile"], ""),
+    ([*COL, "--robot", "grbl", "--port", "{d}/none", "--sensor", "nope"], "not one of"),
+    ([*COL, "--robot", "grbl", "--port", "{d}/none", "--sensor", "sim"], "--port"),
+    ([*COL, "--robot", "rcx", "--port", "{d}/none", "--z-axis", "nope"], "not one of"),
+    ([*COL, "--robot", "rcx", "--port", "{d}/none", "--z-axis", "nxt"], "--z-port"),
+    (
+        [*COL, "--robot", "rcx", "--port", "{d}/none", "--z-axis", "nxt", "--z-port", "{d}/none"],
+        "--nxt-mm-per-degree",
+    ),
+    (
+        [
+            *COL,
+            "--robot",
+            "rcx",
+            "--port",
+            "{d}/none",
+            "--z-axis",
+            "nxt",
+            "--z-port",
+            "{d}/none",
+            "--nxt-mm-per-degree",
+            "0",
+            "--nxt-home-height",
+            "5",
+        ],
+        "--nxt-mm-per-degree",
+    ),
+    (
+        [
+            *COL,
+            "--robot",
+            "rcx",
+            "--port",
+            "{d}/none",
+            "--z-axis",
+            "nxt",
+            "--z-port",
+            "{d}/none",
+            "--nxt-mm-per-degree",
+            "0.02",
+            "--nxt-home-height",
+            "-1",
+        ],
+        "--nxt-home-height",
+    ),
+    (
+        [
+            *COL,
+            "--robot",
+            "rcx",
+            "--port",
+            "{d}/none",
+            "--z-axis",
+            "nxt",
+            "--z-port",
+            "{d}/none",
+            "--nxt-mm-per-degree",
+            "0.02",
+            "--nxt-home-height",
+            "5",
+        ],
+        "",
+    ),
+    ([*COL, "--robot", "grbl", "--port", "{d}/none", "--nxt-mm-per-degree", "x"], "--nxt-mm"),
     # -- train
     (["train", "{d}/missing.h5", "--out", "{d}/out.h5"], "does not exist"),
     (["train", "{d}/text.h5", "--out", "{d}/out.h5"], ""),
@@ -233,6 +296,8 @@ CASES: list[tuple[list[str], str]] = [
     ([*EXP, "--live", "sim"], "--replay"),
     (["explore", *M, "--live", "nope", "--out", "{d}/out.h5"], "not one of"),
     (["explore", *M, "--live", "rcx", "--out", "{d}/out.h5"], "--port"),
+    (["explore", *M, "--live", "grbl", "--sensor", "nope", "--out", "{d}/out.h5"], "not one of"),
+    (["explore", *M, "--live", "grbl", "--sensor", "sim", "--out", "{d}/out.h5"], "--port"),
     (["explore", *M, "--replay", "{d}/missing.h5", "--out", "{d}/out.h5"], "does not exist"),
     (["explore", *M, "--replay", "{d}/corrupt.h5", "--out", "{d}/out.h5"], ""),
     (["explore", *M, "--replay", "{d}/model.h5", "--out", "{d}/out.h5"], ""),
@@ -361,6 +426,13 @@ CASES: list[tuple[list[str], str]] = [
     (["sim", "calibrate", "{d}/bad_objective.toml", "--out", "{d}/out.toml"], ""),
     (["sim", "calibrate", "{d}/folder", "--out", "{d}/out.toml"], ""),
     (["sim", "profiles", "extra"], ""),
+    # -- emulate
+    (["emulate"], "controller"),
+    (["emulate", "nope"], "not one of"),
+    (["emulate", "grbl", "--seconds-per-mm", "-1"], "--seconds-per-mm"),
+    (["emulate", "grbl", "--seconds-per-mm", "nan"], "--seconds-per-mm"),
+    (["emulate", "rcx", "--seconds-per-mm", "1e9"], "--seconds-per-mm"),
+    (["emulate", "rcx", "--z-axis", "nope"], "not one of"),
 ]
 #: Run as real processes through the installed entry point, not in-process.
 SUBPROCESS = {0, 5, 60, 120, 200}
@@ -417,4 +489,4 @@ def test_the_table_is_large_and_covers_every_subcommand() -> None:
     assert len(CASES) >= 150
     top = {a[0] for a, _ in CASES}
     assert {"collect", "train", "evaluate", "explore", "benchmark", "plot", "pipeline"} <= top
-    assert {"info", "sensor", "sim"} <= top
+    assert {"info", "sensor", "sim", "emulate"} <= top

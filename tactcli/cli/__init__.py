@@ -8,6 +8,7 @@ from tactcli import __version__
 from tactcli.cli import (
     benchmark,
     collect,
+    emulate,
     evaluate,
     explore,
     info,
@@ -54,6 +55,7 @@ app.command("benchmark", cls=CheckedCommand)(benchmark.benchmark)
 app.command("plot", cls=CheckedCommand)(plot.plot)
 app.command("pipeline", cls=CheckedCommand)(pipeline.pipeline)
 app.command("info", cls=CheckedCommand)(info.info)
+app.command("emulate", cls=CheckedCommand)(emulate.emulate)
 app.add_typer(sensor.app, name="sensor")
 app.add_typer(sim.app, name="sim")
 

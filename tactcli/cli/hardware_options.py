@@ -17,7 +17,8 @@ from typing import Annotated, Any, TypeVar, get_type_hints
 
 import typer
 
-from tactcli.robot.hardware import HardwareConfig
+from tactcli.robot.hardware import HardwareConfig, SensorKind, ZAxisKind
+from tactcli.robot.nxt import NxtConfig
 from tactcli.robot.rig import Robot, config_type
 from tactcli.sensor import skin_can
 from tactcli.sensor.can_sensor import CanConfig
@@ -83,6 +84,33 @@ class RigArgs(CanArgs):
         Path | None,
         typer.Option(help="CAN log of every frame (default: beside the output, .blf)."),
     ] = None
+    z_axis: Annotated[
+        ZAxisKind,
+        typer.Option(help="The z axis that taps: grbl, or nxt (the paper's LEGO NXT on --z-port)."),
+    ] = ZAxisKind.grbl
+    nxt_mm_per_degree: Annotated[
+        float | None,
+        typer.Option(
+            help="NXT z axis: travel per motor degree, mm (negative if it turns the other way up)."
+        ),
+    ] = None
+    nxt_home_height: Annotated[
+        float | None,
+        typer.Option(help="NXT z axis: its touch switch's height above the object, mm."),
+    ] = None
+    sensor: Annotated[
+        SensorKind,
+        typer.Option(
+            help="The skin on a real robot: can (the fingertip on its bus) or sim (the "
+            "simulator at the pose the robot reports: rehearses a rig with no fingertip)."
+        ),
+    ] = SensorKind.can
+
+    def nxt(self) -> NxtConfig | None:
+        """The NXT build's config, once both of its measurements are given."""
+        if self.nxt_mm_per_degree is None or self.nxt_home_height is None:
+            return None
+        return NxtConfig(mm_per_degree=self.nxt_mm_per_degree, home_mm=self.nxt_home_height)
 
     def hardware(
         self, robot: Robot | str, out: Path, press_depth: float | None
@@ -98,6 +126,9 @@ class RigArgs(CanArgs):
             object_xy=(self.object_x, self.object_y),
             press_depth_mm=2.0 if press_depth is None else press_depth,
             can=self.config(log),
+            sensor=self.sensor,
+            z_axis=self.z_axis,
+            nxt=self.nxt(),
         )
         return cfg
 

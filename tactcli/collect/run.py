@@ -20,6 +20,7 @@ from tactcli.robot.hardware import HardwareConfig
 from tactcli.robot.rig import Rig, Robot, make_rig, robot_named
 from tactcli.scale.stop import interrupt_on_sigterm
 from tactcli.sensor import fingertip, profiles
+from tactcli.sensor.sim_skin import SimSkinConfig
 from tactcli.sensor.simulator import SimConfig
 from tactcli.shapes.outline import Circle
 
@@ -93,7 +94,8 @@ def _rig(cfg: CollectConfig) -> Rig:
         )
     if cfg.hardware is None:
         raise UsageError(f"--robot {cfg.robot} needs --port (and --z-port for an RCX robot)")
-    return make_rig(cfg.robot, opts=cfg.hardware)
+    skin = SimSkinConfig(Circle(cfg.object_radius_mm), cfg.seed, cfg.sim)  # for --sensor sim
+    return make_rig(cfg.robot, opts=cfg.hardware, skin=skin)
 
 
 def _diff(stored: dict[str, Any], wanted: dict[str, Any], prefix: str = "") -> str | None:

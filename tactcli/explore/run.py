@@ -153,12 +153,14 @@ def _source(cfg: ExploreConfig, model: HistogramModel, outline: Outline) -> TapS
             raise UsageError(f"{cfg.replay} lacks taps for some classes; replay needs a full grid")
         return ReplaySource(outline, bank, draws.key(cfg.seed, 7))
     from tactcli.robot.rig import make_rig
+    from tactcli.sensor.sim_skin import SimSkinConfig
 
     run_seed = cfg.seed + 1000  # the live run's run-to-run effects and tap keys
     if cfg.live != "sim":
         if cfg.hardware is None:
             raise UsageError(f"--live {cfg.live} needs --port (and --z-port for an RCX robot)")
-        rig = make_rig(str(cfg.live), opts=cfg.hardware)
+        skin = SimSkinConfig(outline, run_seed, live_simulator(cfg, model))  # --sensor sim
+        rig = make_rig(str(cfg.live), opts=cfg.hardware, skin=skin)
     else:
         rig = make_rig("sim", outline=outline, run_seed=run_seed, sim=live_simulator(cfg, model))
     if rig.n_taxels != model.n_taxels:

@@ -119,8 +119,12 @@ class FakeGrbl(FakeController):
         faults: Faults | None = None,
         on_move: Callable[[list[float], list[float]], None] | None = None,
         seconds_per_mm: float = 0.0,
+        ok_before_status: bool = False,
     ) -> None:
         self.on_move = on_move  # called with (old, new) position as a move ends
+        # `?` is real-time: its status report and the `ok` to the line's end may come in
+        # either order on a real Grbl.
+        self.ok_before_status = ok_before_status
         # As Grbl: `ok` to a G1 once it is planned; the axes reach the target this long per
         # mm later, and `G4 P0` is answered only then (0: moves end at once).
         self.seconds_per_mm = seconds_per_mm
@@ -148,10 +152,12 @@ class FakeGrbl(FakeController):
             self.reply("[MSG:'$H'|'$X' to unlock]")
 
     def handle(self, line: str) -> None:
-        if line == "?":
+        if line == "?":  # Run while a planned move has not ended, as Grbl reports it
             x, y, z = self.position
-            self.reply(f"<Idle|MPos:{x:.3f},{y:.3f},{z:.3f}|FS:0,0>")
-            self.reply("ok")
+            state = "Run" if self._moving else "Idle"
+            status = f"<{state}|MPos:{x:.3f},{y:.3f},{z:.3f}|FS:0,0>"
+            for text in ("ok", status) if self.ok_before_status else (status, "ok"):
+                self.reply(text)
             return
         if line == "!":
             return
@@ -192,3 +198,111 @@ class FakeGrbl(FakeController):
             self.reply("ok")
         else:
             self.reply("error:20")
+
+
+class FakeNxt(threading.Thread):
+    """A LEGO NXT brick on a pseudo-terminal, as its Bluetooth serial port carries it:
+    length-framed direct commands for one motor on a z axis and a touch switch.
+
+    The motor turns `deg_per_s_per_power` degrees a second per unit of power and stops
+    `overshoot_deg` past a tacho limit, as the firmware brakes; the switch closes once
+    the motor has turned `switch_deg` up from where the brick started.
+    """
+
+    def __init__(
+        self,
+        switch_deg: float = 400.0,
+        deg_per_s_per_power: float = 10.0,
+        overshoot_deg: int = 1,
+        silent: bool = False,
+    ) -> None:
+        super().__init__(daemon=True)
+        self.master, self._slave = os.openpty()
+        import tty
+
+        tty.setraw(self._slave)
+        self.port = os.ttyname(self._slave)
+        self.switch_deg = switch_deg
+        self.rate = deg_per_s_per_power
+        self.overshoot = overshoot_deg
+        self.silent = silent
+        self.log: list[int] = []  # opcodes received
+        self._zero = 0.0  # where the rotation count was reset
+        self._lock = threading.Lock()
+        self._from, self._t0, self._speed, self._limit = 0.0, time.monotonic(), 0.0, 0.0
+        self.powered = False
+        self._halt = threading.Event()
+        self.start()
+
+    def angle(self) -> float:
+        """The motor's absolute angle, degrees up from where the brick started."""
+        with self._lock:
+            turned = self._speed * (time.monotonic() - self._t0)
+            if self._limit and abs(turned) >= self._limit:
+                turned = (self._limit + self.overshoot) * (1 if self._speed > 0 else -1)
+            return self._from + turned
+
+    def _running(self) -> bool:
+        with self._lock:
+            if self._speed == 0.0:
+                return False
+            if not self._limit:
+                return True
+            return abs(self._speed * (time.monotonic() - self._t0)) < self._limit
+
+    def _set(self, power: int, run: int, limit: int) -> None:
+        here = self.angle()
+        with self._lock:
+            self._from, self._t0 = here, time.monotonic()
+            self._speed = self.rate * power if run == 0x20 else 0.0
+            self._limit = float(limit)
+        self.powered = power != 0 and run == 0x20
+
+    def _answer(self, telegram: bytes) -> bytes:
+        import struct
+
+        opcode = telegram[1]
+        self.log.append(opcode)
+        if opcode == 0x04:  # SETOUTPUTSTATE
+            _, power, _, _, _, run, limit = struct.unpack("<BbBBbBI", telegram[2:13])
+            self._set(power, run, limit)
+            return b""
+        if opcode == 0x06:  # GETOUTPUTSTATE
+            run = 0x20 if self._running() else 0x00
+            rot = round(self.angle() - self._zero)
+            return struct.pack("<BbBBbBIiii", 0, 0, 0, 0, 0, run, 0, rot, rot, rot)
+        if opcode == 0x07:  # GETINPUTVALUES: the switch, as a boolean
+            pressed = self.angle() >= self.switch_deg
+            return struct.pack("<BBBBBHHhh", 0, 1, 0, 0x01, 0x20, 0, 0, int(pressed), 0)
+        if opcode == 0x0A:  # RESETMOTORPOSITION (absolute)
+            self._zero = self.angle()
+            return b""
+        return b""  # SETINPUTMODE and the rest: accepted
+
+    def run(self) -> None:
+        import struct
+
+        buf = b""
+        while not self._halt.is_set():
+            r, _, _ = select.select([self.master], [], [], 0.02)
+            if not r:
+                continue
+            try:
+                buf += os.read(self.master, 1024)
+            except OSError:
+                return
+            while len(buf) >= 2 and len(buf) >= 2 + struct.unpack("<H", buf[:2])[0]:
+                size = struct.unpack("<H", buf[:2])[0]
+                telegram, buf = buf[2 : 2 + size], buf[2 + size :]
+                data = self._answer(telegram)
+                if self.silent:
+                    continue
+                reply = bytes((0x02, telegram[1], 0)) + data
+                os.write(self.master, struct.pack("<H", len(reply)) + reply)
+
+    def close(self) -> None:
+        self._halt.set()
+        self.join(timeout=1)
+        for fd in (self.master, self._slave):
+            with contextlib.suppress(OSError):
+                os.close(fd)

@@ -10,14 +10,17 @@ from __future__ import annotations
 import contextlib
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from enum import StrEnum
 from typing import ClassVar
 
 import numpy as np
 
 from tactcli.errors import RunError, UsageError
+from tactcli.robot.nxt import NxtConfig, NxtLink, NxtZ
 from tactcli.robot.rig import Rig, Robot
 from tactcli.robot.serial_line import CartesianRobot, GrblDialect, LineDevice
 from tactcli.sensor.can_sensor import CanConfig, CanSensor
+from tactcli.sensor.sim_skin import Pose, SimSkin, SimSkinConfig
 
 
 class GrblZ:
@@ -49,6 +52,26 @@ class GrblZ:
         self.device.request(self.dialect.move_z(self.clearance_mm, self.speed))
         self.device.wait_until_still()
 
+    def height(self) -> float:
+        """Where z reports itself, mm (negative: pressed below the contact height)."""
+        return self.dialect.parse_position(
+            self.device.request(self.dialect.position_query(), query=True)
+        )[2]
+
+
+class ZAxisKind(StrEnum):
+    """The z axis that taps (`--z-axis`)."""
+
+    grbl = "grbl"  # the gantry's own Grbl z, or a second Grbl board (--z-port)
+    nxt = "nxt"  # the paper's LEGO NXT motor on --z-port, homed on a touch switch
+
+
+class SensorKind(StrEnum):
+    """The skin a real robot carries (`--sensor`)."""
+
+    can = "can"  # the fingertip on its CAN bus
+    sim = "sim"  # the simulator at the pose the robot reports (sensor/sim_skin.py)
+
 
 @dataclass(frozen=True)
 class HardwareConfig:
@@ -57,10 +80,14 @@ class HardwareConfig:
 
     robot: ClassVar[Robot]
     port: str = ""
-    z_port: str | None = None  # the Grbl z axis's port
+    z_port: str | None = None  # the z axis's port: a second Grbl board, or the NXT brick
     object_xy: tuple[float, float] = (300.0, 150.0)
     press_depth_mm: float = 2.0
     can: CanConfig = field(default_factory=CanConfig)
+    #: The simulated skin rehearses a rig with no fingertip on it.
+    sensor: SensorKind = SensorKind.can
+    z_axis: ZAxisKind = ZAxisKind.grbl
+    nxt: NxtConfig | None = None  # the NXT build's travel and home (with --z-axis nxt)
     timeout_s: float = 5.0
     #: The deepest press z may make below the contact height, mm: twice the fingertip's
     #: ~2 mm foam dielectric (docs/hardware.md); deeper would crush the pad.
@@ -71,6 +98,15 @@ class HardwareConfig:
         opens or any command is sent."""
         if not self.port:
             raise UsageError(f"--robot {self.robot} needs --port (the robot's serial port)")
+        if self.z_axis is ZAxisKind.nxt:
+            if not self.z_port:
+                raise UsageError("--z-axis nxt needs --z-port, the NXT brick's serial port")
+            if self.nxt is None:
+                raise UsageError(
+                    "--z-axis nxt needs --nxt-mm-per-degree and --nxt-home-height, the "
+                    "build's travel per motor degree and its home switch above the object"
+                )
+            self.nxt.check()
         if not 0.0 < self.press_depth_mm <= self.max_press_mm:
             raise UsageError(
                 f"--press-depth {self.press_depth_mm:g} mm is past the z limit of "
@@ -81,14 +117,14 @@ class HardwareConfig:
 
 @dataclass(frozen=True)
 class RcxConfig(HardwareConfig):
-    """A Yamaha RCX x-y robot on `port` with a Grbl z axis on `z_port` (the paper's rig)."""
+    """A Yamaha RCX x-y robot on `port` with a z axis on `z_port` (the paper's rig: an NXT)."""
 
     robot: ClassVar[Robot] = Robot.rcx
 
     def check(self) -> None:
         super().check()
         if not self.z_port:
-            raise UsageError("an RCX robot moves only x-y: give --z-port, the Grbl z axis")
+            raise UsageError("an RCX robot moves only x-y: give --z-port, the z axis's port")
 
 
 @dataclass(frozen=True)
@@ -96,6 +132,12 @@ class GrblConfig(HardwareConfig):
     """A Grbl gantry on `port`, its own z axis unless `z_port` names another Grbl board."""
 
     robot: ClassVar[Robot] = Robot.grbl
+
+
+#: What HardwareRig reads a tap from: the CAN skin, or the simulator at the robot's pose.
+Skin = CanSensor | SimSkin
+#: What taps: a Grbl z axis, or the paper's NXT motor.
+ZAxis = GrblZ | NxtZ
 
 
 class HardwareRig(Rig):
@@ -106,8 +148,8 @@ class HardwareRig(Rig):
     def __init__(
         self,
         xy: CartesianRobot,
-        z: GrblZ,
-        sensor: CanSensor,
+        z: ZAxis,
+        sensor: Skin,
         object_xy: tuple[float, float] = (300.0, 150.0),
         name: str = "rcx",
         calibrate_readings: int = 50,
@@ -120,16 +162,15 @@ class HardwareRig(Rig):
         xmin, xmax, ymin, ymax = xy.limits
         ox, oy = self.object_xy
         self.limits = (xmin - ox, xmax - ox, ymin - oy, ymax - oy)
-        self.sample_rate_hz = 1.0 / sensor.cfg.period_s
+        self.sample_rate_hz = 1.0 / sensor.period_s
         self.z.retract()
         self.sensor.calibrate(calibrate_readings)  # no load: the fingertip is up
 
     def _taps_at(self, xy: np.ndarray, rngs: Sequence[np.random.Generator]) -> np.ndarray:
-        del rngs  # real taps carry their own randomness
         taps = []
-        for x, y in xy:
+        for (x, y), rng in zip(xy, rngs, strict=True):
             self.xy.move_to(float(self.object_xy[0] + x), float(self.object_xy[1] + y))
-            self.sensor.flush()
+            self.sensor.start_tap(rng)  # real taps carry their own randomness; sim uses it
             self.z.press()
             tap = []
             try:
@@ -147,58 +188,87 @@ class HardwareRig(Rig):
         return np.stack(taps)
 
     def describe(self) -> dict[str, object]:
-        c = self.sensor.cfg
         return {
             "robot": self.name,
             "object_xy_mm": self.object_xy.tolist(),
             "press_depth_mm": self.z.depth_mm,
-            "can_interface": c.interface,
-            "can_channel": c.channel,
-            "board": c.board,
-            "triangle": c.triangle,
-            "baseline": self.sensor.baseline.tolist(),
-            "can_log": str(c.log) if c.log else None,
+            **self.sensor.describe(),
         }
 
     def close(self) -> None:
         _lift(self.z)  # Ctrl-C or a fault: lift the finger first
         self.xy.stop()
         self.xy.close()
-        if self.z.device is not self.xy.device:
-            self.z.device.close()
+        _release(self.z, self.xy)
         self.sensor.close()
 
 
-def hardware_rig(opts: HardwareConfig) -> HardwareRig:
-    """Open the robot, z axis and CAN sensor named by the options. If any step fails
-    (a port that does not answer, a bus that will not open, a calibration that times
-    out), what was opened is closed again: the finger lifted, the axes stopped (servo off,
-    feed hold), ports and bus released."""
+def hardware_rig(opts: HardwareConfig, skin: SimSkinConfig | None = None) -> HardwareRig:
+    """Open the robot, z axis and sensor named by the options (`skin`: the simulated
+    object and fingertip for `--sensor sim`). If any step fails (a port that does not
+    answer, a bus that will not open, a calibration that times out), what was opened is
+    closed again: the finger lifted, the axes stopped (servo off, feed hold), ports and
+    bus released."""
     from tactcli.robot.serial_line import DIALECTS
 
     opts.check()
+    if opts.sensor is SensorKind.sim and skin is None:
+        raise UsageError("--sensor sim needs a simulated object; use it with collect or explore")
     with contextlib.ExitStack() as undo:
         dev = LineDevice(opts.port, DIALECTS[opts.robot.value](), timeout_s=opts.timeout_s)
         undo.callback(dev.close)
         xy = CartesianRobot(dev)
         undo.callback(xy.stop)  # runs before the port closes (last in, first out)
-        if not opts.z_port:
-            zdev = dev
+        z: ZAxis
+        if opts.z_axis is ZAxisKind.nxt:
+            assert opts.nxt is not None and opts.z_port
+            z = NxtZ(NxtLink(opts.z_port), opts.nxt, opts.press_depth_mm)
+            undo.callback(z.close)  # motor off, port released
+            undo.callback(_lift, z)
+            z.home()  # up to the touch switch: the heights are known from here
         else:
-            zdev = LineDevice(opts.z_port, GrblDialect(), timeout_s=opts.timeout_s)
-            undo.callback(zdev.close)
-            for cmd in zdev.dialect.init_commands():
-                zdev.request(cmd)
-        z = GrblZ(zdev, opts.press_depth_mm)
-        undo.callback(_lift, z)
-        sensor = CanSensor(opts.can)
+            if not opts.z_port:
+                zdev = dev
+            else:
+                zdev = LineDevice(opts.z_port, GrblDialect(), timeout_s=opts.timeout_s)
+                undo.callback(zdev.close)
+                for cmd in zdev.dialect.init_commands():
+                    zdev.request(cmd)
+            z = GrblZ(zdev, opts.press_depth_mm)
+            undo.callback(_lift, z)
+        sensor: Skin
+        if opts.sensor is SensorKind.sim:
+            assert skin is not None
+            sensor = SimSkin(skin, _pose(xy, z, opts.object_xy))
+        else:
+            sensor = CanSensor(opts.can)
         undo.callback(sensor.close)
         rig = HardwareRig(xy, z, sensor, opts.object_xy, name=opts.robot.value)
         undo.pop_all()  # opened whole: the rig's own close() takes over
     return rig
 
 
-def _lift(z: GrblZ) -> None:
+def _lift(z: ZAxis) -> None:
     """Retract, whatever state the axis is in (clean-up must not raise)."""
     with contextlib.suppress(Exception):
         z.retract()
+
+
+def _release(z: ZAxis, xy: CartesianRobot) -> None:
+    """Close the z axis's own port (an NXT's with its motor off), not a shared one."""
+    if isinstance(z, NxtZ):
+        z.close()
+    elif z.device is not xy.device:
+        z.device.close()
+
+
+def _pose(xy: CartesianRobot, z: ZAxis, object_xy: tuple[float, float]) -> Pose:
+    """The pose the robot reports, in the object's frame, with the z axis's height."""
+
+    def pose() -> tuple[float, float, float]:
+        x, y, z_xy = xy.position()
+        shared = isinstance(z, GrblZ) and z.device is xy.device
+        height = z_xy if shared else z.height()
+        return x - object_xy[0], y - object_xy[1], height
+
+    return pose

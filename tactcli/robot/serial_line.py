@@ -66,6 +66,11 @@ class Dialect(ABC):
     def is_ok(self, line: str) -> bool:
         return line.strip().upper() == "OK"
 
+    def answered(self, lines: list[str]) -> bool:
+        """Whether a query's reply lines hold its answer (the acknowledgement may come
+        before the answer, as Grbl's `ok` to the line can precede its status report)."""
+        return True
+
     def refusal(self, line: str) -> str | None:
         """The refusal in a reply line, or None."""
         return None
@@ -152,6 +157,11 @@ class GrblDialect(Dialect):
 
     def is_ok(self, line: str) -> bool:
         return line.strip() == "ok"
+
+    def answered(self, lines: list[str]) -> bool:
+        # `?` is a real-time command: the status report is sent on its own, while the
+        # `ok` answers the empty line after it, in either order.
+        return any(line.startswith("<") for line in lines)
 
     def refusal(self, line: str) -> str | None:
         return line.strip() if line.strip().startswith("error:") else None
@@ -266,6 +276,7 @@ class LineDevice:
                 ) from e
             deadline = time.monotonic() + self.timeout_s
             lines: list[str] = []
+            acked = False
             while (line := self._read_line(deadline)) is not None:
                 if not line:
                     continue
@@ -280,8 +291,11 @@ class LineDevice:
                         f"{refusal}; check the workspace and the controller state"
                     )
                 if self.dialect.is_ok(line):
+                    acked = True
+                else:
+                    lines.append(line)
+                if acked and (not query or self.dialect.answered(lines)):
                     return lines
-                lines.append(line)
             if attempt + 1 == attempts:
                 raise RunError(
                     f"no reply from the {self.dialect.name} controller to {command!r} "

@@ -147,6 +147,30 @@ class CanSensor:
                 _refuse_if_faulted(r)
                 return r
 
+    @property
+    def period_s(self) -> float:
+        """The board's configured reading period, s."""
+        return self.cfg.period_s
+
+    def start_tap(self, rng: object = None) -> None:
+        """A tap starts with the press: readings queued before now are dropped (`flush`).
+        `rng` is the simulated skin's (sim_skin.py); a real skin has its own noise."""
+        del rng
+        self.flush()
+
+    def describe(self) -> dict[str, object]:
+        """What a file's provenance records about the skin."""
+        c = self.cfg
+        return {
+            "sensor": "can",
+            "can_interface": c.interface,
+            "can_channel": c.channel,
+            "board": c.board,
+            "triangle": c.triangle,
+            "baseline": self.baseline.tolist(),
+            "can_log": str(c.log) if c.log else None,
+        }
+
     def flush(self) -> None:
         """Drop readings queued before now (a tap starts with the press), logging them."""
         while (msg := self.bus.recv(timeout=0.0)) is not None:

@@ -1,0 +1,85 @@
+"""The tap simulator as a real robot's skin: `--sensor sim` with `--robot rcx|grbl`.
+
+Each tap reads the pose the robot reports (x-y from the robot, depth from the z
+axis) and answers with the simulated tap there, or no-load readings while the finger
+is up. A gantry can so run a whole `collect` or `explore --live` with no fingertip on
+it: the motion, limits, retracts and resumes are the real ones, and the taps are the
+simulator's, keyed by the run seed and tap index as a simulated run keys them, so a
+run on an emulated controller reproduces `--robot sim` exactly.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass
+
+import numpy as np
+
+from tactcli.errors import RunError
+from tactcli.sensor.profiles import make_simulator
+from tactcli.sensor.simulator import SimConfig
+from tactcli.shapes.outline import Outline
+
+#: The pose a robot reports, object frame: x, y (mm) and z (mm, negative when pressed).
+Pose = Callable[[], tuple[float, float, float]]
+
+
+@dataclass(frozen=True)
+class SimSkinConfig:
+    """The simulated object and fingertip behind `--sensor sim`."""
+
+    outline: Outline
+    run_seed: int
+    sim: SimConfig | None = None
+
+
+class SimSkin:
+    """The sensor interface of `CanSensor` (calibrate, start_tap, pressures, close) over
+    the tap simulator at the robot's reported pose."""
+
+    def __init__(self, cfg: SimSkinConfig, pose: Pose) -> None:
+        self.cfg = cfg
+        self.pose = pose
+        self.simulator = make_simulator(cfg.sim)
+        self.run = self.simulator.run_effects(cfg.run_seed)
+        self.period_s = 1.0 / self.simulator.cfg.sample_rate_hz
+        self.n_samples = self.simulator.cfg.n_samples
+        self.baseline = np.zeros(12)
+        self._rng: np.random.Generator | None = None
+
+    def calibrate(self, n: int = 50) -> np.ndarray:
+        """No baseline to measure; refuses a finger that is down (as a real skin's
+        baseline would read the press as no load)."""
+        del n
+        if self.pose()[2] < 0.0:
+            raise RunError("the z axis reports the finger pressed at calibration; retract it")
+        return self.baseline
+
+    def start_tap(self, rng: np.random.Generator | None = None) -> None:
+        """The next tap's random stream (a simulated run's key for this tap)."""
+        self._rng = rng
+
+    def pressures(self, n: int | None = None) -> Iterator[np.ndarray]:
+        """The tap at the reported pose, reading by reading (n at most the simulator's
+        samples); zeros while the finger is up."""
+        count = self.n_samples if n is None else n
+        if count > self.n_samples:
+            raise RunError(f"the simulated skin gives {self.n_samples} readings a tap, not {n}")
+        x, y, z = self.pose()
+        if z < 0.0:
+            rng = self._rng if self._rng is not None else np.random.default_rng()
+            tap = self.simulator.simulate(self.cfg.outline, np.array([[x, y]]), [rng], self.run)[0]
+        else:
+            tap = np.zeros((self.n_samples, 12), dtype=np.uint8)
+        self._rng = None
+        yield from tap[:count]
+
+    def describe(self) -> dict[str, object]:
+        return {
+            "sensor": "sim",
+            "simulator": self.simulator.cfg.to_dict(),
+            "run_effects": self.run.to_dict(),
+        }
+
+    def close(self) -> None:
+        return None

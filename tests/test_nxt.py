@@ -1,0 +1,135 @@
+"""The paper's LEGO NXT z axis, driven through its direct commands against an emulated
+brick on a pseudo-terminal (the bytes its Bluetooth serial port carries)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+from typer.testing import CliRunner
+
+from tactcli.cli import app
+from tactcli.errors import RunError, UsageError
+from tactcli.formats import dataset
+from tactcli.robot import nxt
+from tactcli.robot.emulators import FakeNxt, FakeRCX
+from tactcli.robot.nxt import NxtConfig, NxtLink, NxtZ
+
+runner = CliRunner()
+CFG = NxtConfig(mm_per_degree=0.02, home_mm=5.0, timeout_s=5.0)
+FAST = 2000.0  # emulated degrees a second per unit of power: tests need not wait
+
+
+def _axis(brick: FakeNxt, cfg: NxtConfig = CFG) -> NxtZ:
+    return NxtZ(NxtLink(brick.port), cfg, depth_mm=2.0)
+
+
+def test_homing_drives_up_to_the_switch_and_counts_heights_from_it() -> None:
+    brick = FakeNxt(switch_deg=400.0, deg_per_s_per_power=FAST)
+    try:
+        z = _axis(brick)
+        z.home()
+        assert brick.angle() >= 400.0  # stopped on the switch
+        assert z.height() == pytest.approx(5.0, abs=3 * 0.02)
+        assert not brick.powered
+        z.close()
+    finally:
+        brick.close()
+
+
+def test_a_press_and_a_retract_end_before_they_return() -> None:
+    """Each move is a tacho-limited turn, awaited until the motor reports itself idle at
+    its target: the tap window opens on a finger that is down."""
+    brick = FakeNxt(deg_per_s_per_power=300.0)  # 9,000 deg/s at power 30: ~40 ms a move
+    try:
+        z = _axis(brick)
+        z.home()
+        z.press()
+        assert not brick._running()
+        assert z.height() == pytest.approx(-2.0, abs=3 * 0.02)
+        z.retract()
+        assert not brick._running()
+        assert z.height() == pytest.approx(5.0, abs=3 * 0.02)
+        assert brick.log.count(nxt.SET_OUTPUT_STATE) >= 3  # home, press, retract
+        z.close()
+        assert not brick.powered  # closing switched the motor off
+    finally:
+        brick.close()
+
+
+def test_homing_without_the_switch_gives_up_with_the_motor_off() -> None:
+    brick = FakeNxt(switch_deg=1e9, deg_per_s_per_power=FAST)
+    try:
+        z = _axis(brick, NxtConfig(0.02, 5.0, home_travel_mm=2.0, timeout_s=5.0))
+        with pytest.raises(RunError, match="without closing the touch switch"):
+            z.home()
+        assert not brick.powered
+        z.close()
+    finally:
+        brick.close()
+
+
+def test_a_move_before_homing_is_refused() -> None:
+    brick = FakeNxt(deg_per_s_per_power=FAST)
+    try:
+        z = _axis(brick)
+        with pytest.raises(RunError, match="homed"):
+            z.press()
+        assert nxt.SET_OUTPUT_STATE not in brick.log  # nothing was sent to the motor
+        z.close()
+    finally:
+        brick.close()
+
+
+def test_a_silent_brick_is_one_line() -> None:
+    brick = FakeNxt(silent=True)
+    try:
+        link = NxtLink(brick.port, timeout_s=0.3)
+        with pytest.raises(RunError, match="no reply from the NXT brick"):
+            link.request(nxt.GET_OUTPUT_STATE, bytes((0,)))
+        link.close()
+    finally:
+        brick.close()
+
+
+@pytest.mark.parametrize(
+    ("cfg", "words"),
+    [
+        (NxtConfig(0.0, 5.0), "--nxt-mm-per-degree"),
+        (NxtConfig(5.0, 5.0), "--nxt-mm-per-degree"),
+        (NxtConfig(float("nan"), 5.0), "--nxt-mm-per-degree"),
+        (NxtConfig(0.02, 0.0), "--nxt-home-height"),
+        (NxtConfig(0.02, float("inf")), "--nxt-home-height"),
+    ],
+)
+def test_the_build_measurements_are_checked(cfg: NxtConfig, words: str) -> None:
+    with pytest.raises(UsageError, match=words):
+        cfg.check()
+
+
+def test_collect_on_an_rcx_with_the_nxt_z_axis_taps_what_the_simulator_taps(
+    tmp_path: Path,
+) -> None:
+    """The paper's rig (RCX x-y, NXT z) through the real drivers, with the simulated skin
+    reading the pose they report: the same taps as `--robot sim`, bit for bit."""
+    rcx, brick = FakeRCX(), FakeNxt(deg_per_s_per_power=FAST)
+    grid = ["--seed", "4", "--angle-step", "90", "--n-angles", "2"]
+    try:
+        res = runner.invoke(
+            app,
+            ["collect", "--out", str(tmp_path / "hw.h5"), *grid, "--robot", "rcx",
+             "--port", rcx.port, "--z-axis", "nxt", "--z-port", brick.port,
+             "--nxt-mm-per-degree", "0.02", "--nxt-home-height", "5", "--sensor", "sim"],
+        )  # fmt: skip
+        assert res.exit_code == 0, res.output
+        assert not brick.powered  # the run ended with the motor off
+    finally:
+        rcx.close()
+        brick.close()
+    res = runner.invoke(app, ["collect", "--out", str(tmp_path / "sim.h5"), *grid])
+    assert res.exit_code == 0
+    hw, sim = dataset.read(tmp_path / "hw.h5"), dataset.read(tmp_path / "sim.h5")
+    assert hw.taps.shape == (180, 100, 12)
+    np.testing.assert_array_equal(hw.taps, sim.taps)
+    assert brick.log.count(nxt.SET_OUTPUT_STATE) >= 2 * 180  # a press and a retract a tap

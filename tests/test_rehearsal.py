@@ -1,0 +1,174 @@
+"""Rehearsing a rig with no fingertip: `--sensor sim` on a real robot's drivers, and
+`tactcli emulate` serving the controllers from the shell."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import h5py
+import numpy as np
+import pytest
+from typer.testing import CliRunner
+
+from tactcli.cli import app
+from tactcli.errors import RunError
+from tactcli.formats import dataset
+from tactcli.robot.emulators import FakeGrbl, FakeRCX
+from tactcli.robot.hardware import GrblConfig, SensorKind, hardware_rig
+from tactcli.robot.serial_line import CartesianRobot, GrblDialect, LineDevice
+from tactcli.sensor.sim_skin import SimSkinConfig
+from tactcli.shapes import Circle
+
+runner = CliRunner()
+GRID = ["--angle-step", "90", "--n-angles", "2"]
+
+
+def _collect(out: Path, *rig: str) -> None:
+    res = runner.invoke(app, ["collect", "--out", str(out), "--seed", "4", *GRID, *rig])
+    assert res.exit_code == 0, res.output
+
+
+@pytest.mark.parametrize("robot", ["grbl", "rcx"])
+def test_a_real_robot_with_the_simulated_skin_taps_what_the_simulator_taps(
+    tmp_path: Path, robot: str
+) -> None:
+    """The taps come from the pose the controller reports (x-y from the robot, the press
+    from the z axis), keyed as a simulated run keys them: the same taps, bit for bit."""
+    z = FakeGrbl()
+    xy = z if robot == "grbl" else FakeRCX()
+    try:
+        ports = ["--port", xy.port] + ([] if robot == "grbl" else ["--z-port", z.port])
+        _collect(tmp_path / "hw.h5", "--robot", robot, *ports, "--sensor", "sim")
+    finally:
+        xy.close()
+        if z is not xy:
+            z.close()
+    _collect(tmp_path / "sim.h5")
+    hw, sim = dataset.read(tmp_path / "hw.h5"), dataset.read(tmp_path / "sim.h5")
+    assert hw.taps.shape == (180, 100, 12) and hw.source == f"robot:{robot}"
+    assert hw.taps.max() > 100  # real presses, not the no-load zeros
+    np.testing.assert_array_equal(hw.taps, sim.taps)
+    assert z.moves >= 2 * 180  # every tap pressed and retracted through the z driver
+
+
+def test_the_simulated_skin_reads_no_load_while_the_finger_is_up() -> None:
+    grbl = FakeGrbl()
+    rig = hardware_rig(
+        GrblConfig(port=grbl.port, sensor=SensorKind.sim),
+        SimSkinConfig(Circle(10.0), run_seed=1),
+    )
+    try:
+        up = np.array(list(rig.sensor.pressures(100)))
+        assert up.shape == (100, 12) and not up.any()  # z at the clearance: no contact
+        tap = rig.taps_at(np.array([[0.0, 10.0]]), [np.random.default_rng(0)])
+        assert tap.max() > 100
+        assert rig.describe()["sensor"] == "sim"
+    finally:
+        rig.close()
+        grbl.close()
+
+
+def test_the_simulated_skin_refuses_a_finger_left_pressed() -> None:
+    from tactcli.sensor.sim_skin import SimSkin
+
+    skin = SimSkin(SimSkinConfig(Circle(10.0), run_seed=1), lambda: (0.0, 0.0, -2.0))
+    with pytest.raises(RunError, match="pressed at calibration"):
+        skin.calibrate()
+
+
+def test_sensor_sim_needs_a_simulated_object() -> None:
+    from tactcli.errors import UsageError
+
+    with pytest.raises(UsageError, match="--sensor sim needs a simulated object"):
+        hardware_rig(GrblConfig(port="/dev/null", sensor=SensorKind.sim))
+
+
+def test_a_grbl_position_query_waits_for_the_status_whichever_comes_first() -> None:
+    """`?` is real-time: Grbl's status report and the `ok` to the line's end arrive in
+    either order; a reply of `ok` first must not read as a status without MPos."""
+    for ok_first in (False, True):
+        grbl = FakeGrbl(ok_before_status=ok_first)
+        try:
+            robot = CartesianRobot(LineDevice(grbl.port, GrblDialect()))
+            robot.move_to(12.5, 30.25)
+            assert robot.position() == (12.5, 30.25, 0.0)
+            robot.close()
+        finally:
+            grbl.close()
+
+
+def test_the_emulated_grbl_reports_run_until_a_move_has_ended() -> None:
+    grbl = FakeGrbl(seconds_per_mm=0.02)
+    try:
+        dev = LineDevice(grbl.port, GrblDialect())
+        dev.request("G1 X10.000 F600")  # answered when planned: 0.2 s of travel to go
+        assert dev.request("?", query=True)[0].startswith("<Run|")
+        dev.wait_until_still()
+        assert dev.request("?", query=True)[0].startswith("<Idle|MPos:10.000,")
+        dev.close()
+    finally:
+        grbl.close()
+
+
+def _tactcli(*args: str, timeout: float = 120) -> subprocess.CompletedProcess[str]:
+    return subprocess.run(
+        [sys.executable, "-m", "tactcli", *args], capture_output=True, text=True, timeout=timeout
+    )
+
+
+def _port_lines(proc: subprocess.Popen[str]) -> dict[str, str]:
+    """The ports `tactcli emulate` prints, by what it names them."""
+    assert proc.stdout is not None
+    found: dict[str, str] = {}
+    deadline = time.monotonic() + 60
+    while time.monotonic() < deadline:
+        line = proc.stdout.readline()
+        if not line or line.startswith("Ctrl-C"):
+            break
+        if " on /dev/" in line:
+            name, _, port = line.strip().rpartition(" on ")
+            found[name] = port
+    return found
+
+
+def test_the_shell_rehearses_a_hardware_collect_and_live_explore(tmp_path: Path) -> None:
+    """As a user would from two shells: `tactcli emulate grbl` serves the controller,
+    `collect` and `explore --live grbl` drive it with the simulated skin, and the
+    emulator stops cleanly on SIGTERM, counting the moves it made."""
+    emu = subprocess.Popen(
+        [sys.executable, "-m", "tactcli", "emulate", "grbl", "--seconds-per-mm", "0.0005"],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    try:
+        port = _port_lines(emu)["grbl"]
+        rig = ["--robot", "grbl", "--port", port, "--sensor", "sim"]
+        for name, seed in (("train", "1"), ("test", "2")):
+            res = _tactcli("collect", "--out", str(tmp_path / f"{name}.h5"), "--seed", seed,
+                           "--angle-step", "30", "--n-angles", "12", *rig)  # fmt: skip
+            assert res.returncode == 0, res.stderr
+        res = _tactcli("train", str(tmp_path / "train.h5"), "--out", str(tmp_path / "m.h5"))
+        assert res.returncode == 0, res.stderr
+        res = _tactcli("explore", "--model", str(tmp_path / "m.h5"), "--live", "grbl",
+                       "--port", port, "--sensor", "sim", "--shape", "circle-2cm",
+                       "--max-decisions", "6", "--out", str(tmp_path / "live.h5"))  # fmt: skip
+        assert res.returncode == 0, res.stderr
+        with h5py.File(tmp_path / "live.h5") as f:
+            assert f.attrs["mode"] == "live:grbl"
+            assert int(f["runs/n_decisions"][0]) == 6
+            assert np.all(f["runs/taps"][0, :6] >= 1)
+        emu.send_signal(signal.SIGTERM)
+        rest, err = emu.communicate(timeout=30)
+        assert emu.returncode == 0, err
+        moves = int(rest.split("stopped after ")[1].split()[0])
+        assert moves > 2 * 2 * 12 * 90  # both grids' presses and retracts, and the explore's
+    finally:
+        if emu.poll() is None:
+            os.kill(emu.pid, signal.SIGKILL)
+            emu.wait()
