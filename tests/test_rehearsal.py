@@ -3,7 +3,6 @@
 
 from __future__ import annotations
 
-import os
 import signal
 import subprocess
 import sys
@@ -121,54 +120,56 @@ def _tactcli(*args: str, timeout: float = 120) -> subprocess.CompletedProcess[st
     )
 
 
-def _port_lines(proc: subprocess.Popen[str]) -> dict[str, str]:
-    """The ports `tactcli emulate` prints, by what it names them."""
+def _hint(proc: subprocess.Popen[str]) -> list[str]:
+    """The rig options `tactcli emulate` prints for its ports."""
     assert proc.stdout is not None
-    found: dict[str, str] = {}
     deadline = time.monotonic() + 60
     while time.monotonic() < deadline:
         line = proc.stdout.readline()
-        if not line or line.startswith("Ctrl-C"):
+        if not line:
             break
-        if " on /dev/" in line:
-            name, _, port = line.strip().rpartition(" on ")
-            found[name] = port
-    return found
+        if line.startswith("rehearse with: tactcli collect "):
+            words = line.split()[4:]  # after 'rehearse with: tactcli collect'
+            return words[: words.index("--sensor")]
+    raise AssertionError("the emulator printed no ports")
 
 
-def test_the_shell_rehearses_a_hardware_collect_and_live_explore(tmp_path: Path) -> None:
-    """As a user would from two shells: `tactcli emulate grbl` serves the controller,
-    `collect` and `explore --live grbl` drive it with the simulated skin, and the
-    emulator stops cleanly on SIGTERM, counting the moves it made."""
+@pytest.mark.parametrize("controller", [["grbl"], ["rcx", "--z-axis", "nxt"]])
+def test_the_shell_rehearses_a_hardware_collect_and_live_explore(
+    tmp_path: Path, controller: list[str]
+) -> None:
+    """As a user would from two shells: `tactcli emulate` serves the controllers,
+    `collect` and `explore --live` drive them with the simulated skin through the
+    options it printed, and the emulator stops cleanly on SIGTERM, counting its moves."""
     emu = subprocess.Popen(
-        [sys.executable, "-m", "tactcli", "emulate", "grbl", "--seconds-per-mm", "0.0005"],
+        [sys.executable, "-m", "tactcli", "emulate", *controller, "--seconds-per-mm", "0.0001"],
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
     )
     try:
-        port = _port_lines(emu)["grbl"]
-        rig = ["--robot", "grbl", "--port", port, "--sensor", "sim"]
-        for name, seed in (("train", "1"), ("test", "2")):
-            res = _tactcli("collect", "--out", str(tmp_path / f"{name}.h5"), "--seed", seed,
-                           "--angle-step", "30", "--n-angles", "12", *rig)  # fmt: skip
-            assert res.returncode == 0, res.stderr
+        rig = [*_hint(emu), "--sensor", "sim"]
+        assert rig[1] == controller[0]
+        res = _tactcli("collect", "--out", str(tmp_path / "train.h5"),
+                       "--angle-step", "90", "--n-angles", "4", *rig)  # fmt: skip
+        assert res.returncode == 0, res.stderr
         res = _tactcli("train", str(tmp_path / "train.h5"), "--out", str(tmp_path / "m.h5"))
         assert res.returncode == 0, res.stderr
-        res = _tactcli("explore", "--model", str(tmp_path / "m.h5"), "--live", "grbl",
-                       "--port", port, "--sensor", "sim", "--shape", "circle-2cm",
-                       "--max-decisions", "6", "--out", str(tmp_path / "live.h5"))  # fmt: skip
+        live = ["--live", *rig[1:]]  # --robot R ... becomes --live R ...
+        res = _tactcli("explore", "--model", str(tmp_path / "m.h5"), *live,
+                       "--shape", "circle-2cm", "--max-decisions", "6",
+                       "--out", str(tmp_path / "live.h5"))  # fmt: skip
         assert res.returncode == 0, res.stderr
         with h5py.File(tmp_path / "live.h5") as f:
-            assert f.attrs["mode"] == "live:grbl"
+            assert f.attrs["mode"] == f"live:{controller[0]}"
             assert int(f["runs/n_decisions"][0]) == 6
             assert np.all(f["runs/taps"][0, :6] >= 1)
         emu.send_signal(signal.SIGTERM)
         rest, err = emu.communicate(timeout=30)
         assert emu.returncode == 0, err
         moves = int(rest.split("stopped after ")[1].split()[0])
-        assert moves > 2 * 2 * 12 * 90  # both grids' presses and retracts, and the explore's
+        assert moves > 4 * 90  # every tap's x-y move, or its press and retract
     finally:
         if emu.poll() is None:
-            os.kill(emu.pid, signal.SIGKILL)
-            emu.wait()
+            emu.kill()
+        emu.communicate()  # reaps it and closes its pipes

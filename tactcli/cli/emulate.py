@@ -41,7 +41,7 @@ def emulate(
     seconds_per_mm: Annotated[
         float,
         typer.Option(
-            help="How long the Grbl axes take per mm of travel, s (0: at once). Grbl says ok "
+            help="How long the axes take per mm of travel, s (0: at once). Grbl says ok "
             "when a move is planned, not when it ends, as a real one does."
         ),
     ] = 0.0,
@@ -76,7 +76,9 @@ def emulate(
         running.append(xy)
         hint = f"--robot {controller} --port {xy.port}"
         if z_axis is ZAxisKind.nxt:
-            nxt = FakeNxt(switch_deg=NXT_SWITCH_DEG)
+            # the same travel time per mm at the driver's 30 % power (0: near at once)
+            rate = 1.0 / (seconds_per_mm * NXT_MM_PER_DEGREE * 30) if seconds_per_mm else 2000.0
+            nxt = FakeNxt(switch_deg=NXT_SWITCH_DEG, deg_per_s_per_power=rate)
             running.append(nxt)
             out.print(f"nxt z axis on {nxt.port}")
             hint += (
@@ -92,7 +94,7 @@ def emulate(
         out.print("Ctrl-C stops the emulator")
         _wait_for_stop()
     finally:
-        moves = sum(c.moves for c in running if isinstance(c, FakeController))
+        moves = sum(c.moves for c in running)
         for c in running:
             c.close()
     out.print(f"stopped after {moves} moves")

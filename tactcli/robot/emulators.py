@@ -11,6 +11,7 @@ import contextlib
 import os
 import re
 import select
+import termios
 import threading
 import time
 from collections.abc import Callable
@@ -55,6 +56,7 @@ class FakeController(threading.Thread):
         while not self._halt.is_set():
             r, _, _ = select.select([self.master], [], [], 0.02)
             if not r:
+                self._forget_parity()
                 continue
             try:
                 buf += os.read(self.master, 1024)
@@ -77,6 +79,16 @@ class FakeController(threading.Thread):
                     os.close(self.master)
                     os.close(self._slave)
                     return
+
+    def _forget_parity(self) -> None:
+        """A pty keeps no parity: it drops PARENB but keeps the PARODD an RCX client set
+        (8O1), and the next client's open is then refused (EINVAL). Between requests the
+        emulated port forgets it, so a user can run one command after another on it."""
+        with contextlib.suppress(OSError, termios.error):
+            attrs = termios.tcgetattr(self._slave)
+            if attrs[2] & termios.PARODD and not attrs[2] & termios.PARENB:
+                attrs[2] &= ~termios.PARODD
+                termios.tcsetattr(self._slave, termios.TCSANOW, attrs)
 
     def close(self) -> None:
         self._halt.set()
@@ -227,6 +239,7 @@ class FakeNxt(threading.Thread):
         self.overshoot = overshoot_deg
         self.silent = silent
         self.log: list[int] = []  # opcodes received
+        self.moves = 0  # turns started
         self._zero = 0.0  # where the rotation count was reset
         self._lock = threading.Lock()
         self._from, self._t0, self._speed, self._limit = 0.0, time.monotonic(), 0.0, 0.0
@@ -257,6 +270,7 @@ class FakeNxt(threading.Thread):
             self._speed = self.rate * power if run == 0x20 else 0.0
             self._limit = float(limit)
         self.powered = power != 0 and run == 0x20
+        self.moves += self.powered
 
     def _answer(self, telegram: bytes) -> bytes:
         import struct

@@ -22,6 +22,7 @@ import time
 from dataclasses import dataclass
 
 from tactcli.errors import RunError, UsageError
+from tactcli.robot.serial_line import TermiosError
 
 # Direct-command telegram types and opcodes.
 DIRECT = 0x00  # a direct command, reply required
@@ -83,7 +84,7 @@ class NxtLink:
         self.timeout_s = timeout_s
         try:
             self.port = serial.serial_for_url(port, timeout=timeout_s)
-        except (serial.SerialException, ValueError) as e:
+        except (serial.SerialException, ValueError, OSError, TermiosError) as e:
             raise UsageError(f"cannot open the NXT port {port} ({e}); check --z-port") from e
 
     def request(self, opcode: int, payload: bytes) -> bytes:

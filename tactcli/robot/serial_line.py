@@ -17,6 +17,13 @@ from typing import Any
 
 from tactcli.errors import RunError, UsageError
 
+#: What the OS raises for port settings it refuses (e.g. a parity a pty cannot keep).
+TermiosError: type[Exception] = OSError  # Windows has no termios
+with contextlib.suppress(ImportError):
+    import termios
+
+    TermiosError = termios.error
+
 
 @dataclass(frozen=True)
 class SerialSettings:
@@ -198,7 +205,7 @@ class LineDevice:
                 stopbits=s.stopbits,
                 timeout=0.05,
             )
-        except (serial.SerialException, ValueError) as e:
+        except (serial.SerialException, ValueError, OSError, TermiosError) as e:
             raise UsageError(
                 f"cannot open the {dialect.name} port {port} ({e}); check --port"
             ) from e
