@@ -5,6 +5,7 @@ from __future__ import annotations
 import contextlib
 import itertools
 import threading
+import time
 from collections.abc import Iterator
 from pathlib import Path
 
@@ -346,3 +347,43 @@ def test_a_log_reads_back_as_the_sensor(tmp_path: Path) -> None:
     assert res.exit_code == 0, res.output
     # 50 readings set the baseline, then 100 are shown: the last is the tap's last.
     assert res.stdout.strip() == "pressure " + " ".join(f"{int(v):3d}" for v in tap[99])
+
+
+def test_sensor_record_logs_every_frame_raw_for_decode(tmp_path: Path) -> None:
+    """`sensor record` writes the bus's frames to a python-can log, sends nothing, and
+    `sensor decode` reads the readings back."""
+    from tactcli.sensor.record import record_frames
+
+    ch = f"record-{next(_channels)}"
+    mtb = VirtualMTB(ch)
+    got: list[int] = []
+    cfg = CanConfig(interface="virtual", channel=ch)
+    rec = threading.Thread(
+        target=lambda: got.append(record_frames(cfg, tmp_path / "r.blf", 10.0, 60))
+    )
+    try:
+        rec.start()
+        time.sleep(0.3)  # the recorder's bus is open
+        mtb.publish(np.full((30, 12), 7.0), period_s=0.001)
+        rec.join(timeout=20)
+        mtb.poll_commands()
+    finally:
+        mtb.close()
+    assert got == [60] and not rec.is_alive()
+    assert mtb.config == {}  # a recording sends the board no set-up
+    res = runner.invoke(
+        app, ["sensor", "decode", str(tmp_path / "r.blf"), "--out", str(tmp_path / "r.h5")]
+    )
+    assert res.exit_code == 0 and "30 readings from board 14 triangle 0" in res.stdout
+    assert not list(tmp_path.glob(".r.blf*"))  # the temporary name is gone
+
+
+def test_sensor_record_stops_after_its_seconds_on_a_quiet_bus(tmp_path: Path) -> None:
+    ch = f"record-{next(_channels)}"
+    res = runner.invoke(
+        app,
+        ["sensor", "record", "--can-interface", "virtual", "--can-channel", ch,
+         "--seconds", "0.3", "--out", str(tmp_path / "quiet.asc")],
+    )  # fmt: skip
+    assert res.exit_code == 0, res.output
+    assert "0 frames" in res.stdout and (tmp_path / "quiet.asc").exists()

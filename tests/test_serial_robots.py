@@ -117,3 +117,39 @@ def test_a_grbl_locked_at_start_or_silent_is_one_clear_line() -> None:
     finally:
         locked.close()
         silent.close()
+
+
+def test_a_lift_mid_press_drops_the_press_and_retracts_at_once() -> None:
+    """Ctrl-C or a fault while a press is still under way: the retract must not queue
+    behind the press, and no feed hold may pause it. The lift holds (`!`), waits until
+    the axes rest, soft-resets (dropping the planned press, keeping the position) and
+    only then retracts, returning once z is up."""
+    from tactcli.robot.hardware import GrblZ, _lift
+
+    ended: list[list[float]] = []
+    grbl = FakeGrbl(on_move=lambda old, new: ended.append(new), seconds_per_mm=0.3)
+    try:
+        dev = LineDevice(grbl.port, GrblDialect())
+        z = GrblZ(dev, depth_mm=2.0)
+        dev.request(dev.dialect.move_z(-2.0, 10.0))  # planned: 0.6 s of travel to go
+        _lift(z)
+        assert grbl.holds == 1 and grbl.resets == 2  # at the open, and after the hold
+        assert [p[2] for p in ended] == [5.0]  # the press never ran; the retract did
+        assert dev.request("?", query=True)[0].startswith("<Idle|MPos:0.000,0.000,5.000")
+        dev.close()
+    finally:
+        grbl.close()
+
+
+def test_a_soft_reset_while_moving_locks_grbl() -> None:
+    """Why the lift holds first: Grbl reset mid-motion has lost its position and starts
+    in alarm; tactcli says so in one line instead of moving on."""
+    grbl = FakeGrbl(seconds_per_mm=0.3)
+    try:
+        dev = LineDevice(grbl.port, GrblDialect())
+        dev.request("G1 X10.000 F600")  # under way for 3 s
+        with pytest.raises(RunError, match="locked in alarm"):
+            dev._start_up()  # a soft reset without the hold
+        dev.close()
+    finally:
+        grbl.close()

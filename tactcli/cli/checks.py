@@ -69,6 +69,11 @@ BOUNDS: dict[str, Bound] = {
     "count": Bound(1),
     "step": Bound(0, 1000, above=True, hint="mm; the paper steps 2 mm"),
     "delta": Bound(-180, 180, hint="deg per step; the paper uses 5"),
+    "seconds_per_mm": Bound(0, 10, hint="s of travel per mm, such as 0.05"),
+    "nxt_mm_per_degree": Bound(-1, 1, hint="mm of z travel per motor degree, measured"),
+    "nxt_home_height": Bound(0, 100, above=True, hint="mm from the touch switch to the object"),
+    "seconds": Bound(0, 1e7, hint="0 records until Ctrl-C"),
+    "frames": Bound(0, BIG, hint="0 records until Ctrl-C"),
 }
 
 

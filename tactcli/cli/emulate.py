@@ -16,7 +16,6 @@ from typing import Annotated
 import typer
 
 from tactcli.cli.common import handle_errors, out
-from tactcli.errors import UsageError
 from tactcli.robot.emulators import FakeController, FakeGrbl, FakeNxt, FakeRCX, Faults
 from tactcli.robot.hardware import ZAxisKind
 
@@ -60,11 +59,6 @@ def emulate(
     Example: tactcli emulate grbl, then in another shell:
     tactcli collect --robot grbl --port PORT --sensor sim --out rehearsal.h5
     """
-    if not 0.0 <= seconds_per_mm <= 10.0:
-        raise UsageError(
-            f"--seconds-per-mm {seconds_per_mm:g} is outside 0..10 s; give a travel time "
-            "per mm such as 0.05"
-        )
     running: list[FakeController | FakeNxt] = []
     try:
         if controller is Controller.rcx:

@@ -13,6 +13,7 @@ from rich.table import Table
 from tactcli.cli import hardware_options as hw
 from tactcli.cli.checks import CheckedCommand
 from tactcli.cli.common import console, handle_errors, out
+from tactcli.errors import UsageError
 from tactcli.formats.common import check_output
 
 app = typer.Typer(
@@ -76,3 +77,37 @@ def monitor(
         pass
     finally:
         s.close()
+
+
+#: The log formats python-can writes, by suffix (`can.Logger`).
+LOG_SUFFIXES = (".asc", ".blf", ".csv", ".db", ".log", ".trc")
+
+
+@app.command("record", cls=CheckedCommand)
+@handle_errors
+@hw.can_options
+def record(
+    out_path: Annotated[
+        Path,
+        typer.Option("--out", "-o", help="CAN log to write: .blf, .asc, .csv, .db, .log, .trc."),
+    ],
+    can: hw.CanArgs = hw.CanArgs(),  # the shared skin options, added by @hw.can_options
+    seconds: Annotated[float, typer.Option(help="Stop after this long, s (0: Ctrl-C).")] = 0.0,
+    frames: Annotated[int, typer.Option(help="Stop after this many frames (0: Ctrl-C).")] = 0,
+    force: Annotated[bool, typer.Option(help="Overwrite an existing output.")] = False,
+) -> None:
+    """Record every frame on the skin's bus, raw, to a python-can log (no set-up sent, no
+    decoding: `sensor decode` and `--can-interface log` read it back).
+
+    Example: tactcli sensor record --can-interface socketcan --can-channel can0 --out skin.blf
+    """
+    from tactcli.sensor.record import record_frames
+
+    if out_path.suffix.lower() not in LOG_SUFFIXES:
+        raise UsageError(
+            f"--out {out_path}: python-can writes logs ending {', '.join(LOG_SUFFIXES)}; "
+            "pick one (.blf keeps every frame compactly)"
+        )
+    check_output(out_path, force)
+    n = record_frames(can.config(), out_path, seconds, frames)
+    out.print(f"wrote {out_path}: {n} frames")

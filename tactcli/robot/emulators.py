@@ -48,8 +48,14 @@ class FakeController(threading.Thread):
     def handle(self, line: str) -> None:  # pragma: no cover - overridden
         raise NotImplementedError
 
+    #: Whether `!` is a real-time feed hold (Grbl), not part of a line.
+    realtime_hold = False
+
     def soft_reset(self) -> None:
         """A real-time reset byte: controllers that do not know it ignore it."""
+
+    def feed_hold(self) -> None:
+        """A real-time feed hold (Grbl's `!`)."""
 
     def run(self) -> None:
         buf = b""
@@ -65,6 +71,9 @@ class FakeController(threading.Thread):
             if b"\x18" in buf:  # a soft reset (Ctrl-X): a real-time byte, no line
                 buf = buf.rpartition(b"\x18")[2]  # what came before it is dropped, as Grbl does
                 self.soft_reset()
+            if self.realtime_hold and b"!" in buf:  # a feed hold: real-time, picked out
+                buf = buf.replace(b"!", b"")
+                self.feed_hold()
             while self.terminator in buf:
                 raw, buf = buf.split(self.terminator, 1)
                 line = raw.decode(errors="replace").strip()
@@ -125,6 +134,7 @@ class FakeRCX(FakeController):
 
 class FakeGrbl(FakeController):
     terminator = b"\n"
+    realtime_hold = True
 
     def __init__(
         self,
@@ -145,6 +155,9 @@ class FakeGrbl(FakeController):
         self._moving = 0  # moves planned and not yet ended
         self._still = threading.Condition()
         self.resets = 0
+        self.holds = 0
+        self._held = False  # a feed hold has stopped the axes; a soft reset clears it
+        self._timers: list[threading.Timer] = []
         super().__init__(faults)
 
     def _finish(self, old: list[float], new: list[float]) -> None:
@@ -152,21 +165,44 @@ class FakeGrbl(FakeController):
         if self.on_move is not None:
             self.on_move(old, list(new))
         with self._still:
-            self._moving -= 1
+            self._moving = max(self._moving - 1, 0)  # a hold may have dropped it already
             self._still.notify_all()
 
+    def _drop_planned(self) -> None:
+        """Moves planned and not yet ended stop where they stand (here: where the last
+        ended move left the axes) and leave the planner."""
+        for t in self._timers:
+            t.cancel()
+        self._timers.clear()
+        with self._still:
+            self._moving = 0
+            self._still.notify_all()
+        self._goal = list(self.position)
+        self._done_at = 0.0
+
+    def feed_hold(self) -> None:
+        """As Grbl: the axes decelerate to a stop and hold, keeping their position."""
+        self.holds += 1
+        self._drop_planned()
+        self._held = True
+
     def soft_reset(self) -> None:
-        """As Grbl: the banner, and the unlock message when homing is enabled."""
+        """As Grbl: the planner is flushed and the banner printed; a reset while the axes
+        were moving (no feed hold first) loses the position, so Grbl starts in alarm and
+        asks to be homed, as it also does when homing is enabled."""
+        lost = self._moving > 0 and not self._held
         self.resets += 1
+        self._drop_planned()
+        self._held = False
         self.reply("")
         self.reply("Grbl 1.1h ['$' for help]")
-        if self.faults.locked_at_start:
+        if self.faults.locked_at_start or lost:
             self.reply("[MSG:'$H'|'$X' to unlock]")
 
     def handle(self, line: str) -> None:
         if line == "?":  # Run while a planned move has not ended, as Grbl reports it
             x, y, z = self.position
-            state = "Run" if self._moving else "Idle"
+            state = "Hold:0" if self._held else "Run" if self._moving else "Idle"
             status = f"<{state}|MPos:{x:.3f},{y:.3f},{z:.3f}|FS:0,0>"
             for text in ("ok", status) if self.ok_before_status else (status, "ok"):
                 self.reply(text)
@@ -198,7 +234,9 @@ class FakeGrbl(FakeController):
             else:
                 start = max(self._done_at, time.monotonic())
                 self._done_at = start + delay
-                threading.Timer(self._done_at - time.monotonic(), self._finish, (old, new)).start()
+                timer = threading.Timer(self._done_at - time.monotonic(), self._finish, (old, new))
+                self._timers = [t for t in self._timers if t.is_alive()] + [timer]
+                timer.start()
             if (
                 self.faults.alarm_after_moves is not None
                 and self.moves >= self.faults.alarm_after_moves

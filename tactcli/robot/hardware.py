@@ -52,6 +52,12 @@ class GrblZ:
         self.device.request(self.dialect.move_z(self.clearance_mm, self.speed))
         self.device.wait_until_still()
 
+    def lift_now(self) -> None:
+        """The retract for a fault or Ctrl-C: whatever is queued (a press still under way)
+        is dropped first, then the finger lifts and the call returns once it is up."""
+        self.device.abort()
+        self.retract()
+
     def height(self) -> float:
         """Where z reports itself, mm (negative: pressed below the contact height)."""
         return self.dialect.parse_position(
@@ -171,9 +177,9 @@ class HardwareRig(Rig):
         for (x, y), rng in zip(xy, rngs, strict=True):
             self.xy.move_to(float(self.object_xy[0] + x), float(self.object_xy[1] + y))
             self.sensor.start_tap(rng)  # real taps carry their own randomness; sim uses it
-            self.z.press()
             tap = []
             try:
+                self.z.press()
                 for p in self.sensor.pressures(self.n_samples):
                     if p.max() >= self.reflex_counts:  # the reflex: lift at once
                         raise RunError(
@@ -182,8 +188,10 @@ class HardwareRig(Rig):
                             "lifted and the tap dropped: reduce --press-depth and --resume"
                         )
                     tap.append(p)
-            finally:
-                self.z.retract()  # away from the object after every contact
+            except BaseException:  # the reflex, a fault, Ctrl-C mid-press: lift at once
+                _lift(self.z)
+                raise
+            self.z.retract()  # away from the object after every contact
             taps.append(np.array(tap, dtype=np.uint8))
         return np.stack(taps)
 
@@ -249,9 +257,14 @@ def hardware_rig(opts: HardwareConfig, skin: SimSkinConfig | None = None) -> Har
 
 
 def _lift(z: ZAxis) -> None:
-    """Retract, whatever state the axis is in (clean-up must not raise)."""
+    """Retract at once, whatever state the axis is in: a Grbl axis drops its queued
+    moves first (feed hold, soft reset), so no press still planned runs after the lift
+    and no feed hold pauses it (clean-up must not raise)."""
     with contextlib.suppress(Exception):
-        z.retract()
+        if isinstance(z, GrblZ):
+            z.lift_now()
+        else:
+            z.retract()
 
 
 def _release(z: ZAxis, xy: CartesianRobot) -> None:

@@ -61,6 +61,15 @@ class Dialect(ABC):
         controller answers a move itself only when it ends)."""
         return None
 
+    def hold(self) -> bytes | None:
+        """A real-time byte that stops the axes at once, before anything queued (None: the
+        controller queues nothing: each move is answered when it ends)."""
+        return None
+
+    def held(self, status: str) -> bool:
+        """Whether a status report says the axes have come to rest after `hold`."""
+        return True
+
     def reset(self) -> tuple[bytes, str] | None:
         """What to send when the port opens and the banner the controller answers with
         (None: the controller needs no start-up)."""
@@ -153,6 +162,13 @@ class GrblDialect(Dialect):
         # Grbl answers `ok` to a move once it is planned; a zero dwell is answered only
         # when the planner has run empty, i.e. when the axes have stopped.
         return "G4 P0"
+
+    def hold(self) -> bytes | None:
+        return b"!"  # feed hold: decelerate to a stop, keeping the position
+
+    def held(self, status: str) -> bool:
+        # `Hold:0` once the hold is complete; Idle if nothing was moving
+        return status.startswith(("<Hold:0", "<Idle"))
 
     def reset(self) -> tuple[bytes, str] | None:
         # Opening the port resets many Grbl boards; a soft reset (Ctrl-X) makes every
@@ -260,6 +276,26 @@ class LineDevice:
             self._buffer += chunk
         line, self._buffer = self._buffer.split(term, 1)
         return line.decode(errors="replace").strip()
+
+    def abort(self) -> None:
+        """Stop at once and drop every queued move, as Grbl documents for a safe stop: a
+        feed hold (real-time), a wait until the axes are at rest, then a soft reset, which
+        after a completed hold keeps the position; then the start-up again (banner, no
+        alarm) and the dialect's set-up. A controller that queues nothing needs none."""
+        hold = self.dialect.hold()
+        if hold is None:
+            return
+        self.port.write(hold)
+        deadline = time.monotonic() + self.timeout_s
+        while time.monotonic() < deadline:
+            status = self.request(self.dialect.position_query(), query=True)
+            if any(self.dialect.held(line) for line in status):
+                break
+            time.sleep(0.02)
+        self._buffer = b""
+        self._start_up()  # the soft reset, and its banner
+        for cmd in self.dialect.init_commands():
+            self.request(cmd)
 
     def wait_until_still(self) -> None:
         """Return only once every move sent has ended (a move is done before the next
