@@ -429,6 +429,9 @@ CASES: list[tuple[list[str], str]] = [
     (["sensor", "record", "--out", "{d}/r.blf", "--can-interface", "nope"], ""),
     (["emulate", "grbl", "--seconds-per-mm", "11"], "--seconds-per-mm"),
     ([*COL, "--robot", "rcx", "--port", "{d}/none", "--nxt-home-height", "0"], "--nxt-home-height"),
+    ([*COL, "--robot", "rcx", "--port", "{d}/none", "--drift-rate", "-0.1"], "--drift-rate"),
+    ([*COL, "--robot", "rcx", "--port", "{d}/none", "--drift-rate", "2"], "--drift-rate"),
+    (["explore", *M, "--live", "rcx", "--drift-rate", "nan", "--out", "{d}/o.h5"], "--drift-rate"),
     ([*COL, "--robot", "rcx", "--port", "{d}/none", "--nxt-mm-per-degree", "2"], "--nxt-mm"),
     # -- sim
     (["sim", "calibrate", "{d}/missing.toml", "--out", "{d}/out.toml"], ""),

@@ -311,3 +311,38 @@ def test_a_rig_that_fails_to_open_lifts_and_stops_what_it_opened(tmp_path: Path)
         assert world.z.position[2] > 0  # lifted
         assert world.xy.log[-1] == "@SERVO OFF"
     assert not (tmp_path / "x.h5").exists()
+
+
+def test_drift_compensation_tracks_a_drifting_skin_between_taps(tmp_path: Path) -> None:
+    """A skin whose baseline drifts (here 0.002 counts a reading: 0.3 a tap with the idle
+    readings between, 54 over the grid) reads ever more pressure without compensation;
+    `--drift-rate` tracks the baseline on the unloaded readings between taps, as the
+    iCub's skinManager does, and the taps stay the simulator's to within the drift
+    inside one tap. (A taxel pressed to the skin's 8-bit ceiling cannot show the drift
+    either way, so the comparison is over the taxels the finger loads below it.) The run
+    records the skin's last baseline."""
+    import json
+
+    sim_out = tmp_path / "sim.h5"
+    res = runner.invoke(app, ["collect", "--out", str(sim_out), "--seed", "4", *GRID, *SIM])
+    assert res.exit_code == 0
+    sim = dataset.read(sim_out).taps.astype(np.float64)
+    err = {}
+    for rate in ("0", "0.2"):
+        ch = f"hil-{next(_channels)}"
+        circle = Circle(PAPER_CIRCLE_RADIUS_MM)
+        with EmulatedRig(circle, 4, ch, sim=FINGER, drift_per_reading=0.002) as world:
+            out = tmp_path / f"hw-{rate}.h5"
+            res = _collect_hil(world, out, ch, "--drift-rate", rate)  # type: ignore[assignment]
+            assert res.exit_code == 0, res.output
+        hw = dataset.read(out)
+        loaded = (sim > 0) & (sim < 180)  # touched, and below the ceiling
+        err[rate] = float(np.abs(hw.taps.astype(np.float64) - sim)[loaded].mean())
+        end = json.loads(str(hw.attrs["rig_end_json"]))
+        assert end["drift_rate"] == float(rate)
+    assert err["0"] > 15.0  # the late taps read the drift as pressure
+    assert err["0.2"] < 1.0
+    assert (
+        json.loads(str(dataset.read(tmp_path / "hw-0.2.h5").attrs["rig_end_json"]))["drift_updates"]
+        > 100 * 180 / 4
+    )

@@ -74,6 +74,7 @@ BOUNDS: dict[str, Bound] = {
     "nxt_home_height": Bound(0, 100, above=True, hint="mm from the touch switch to the object"),
     "seconds": Bound(0, 1e7, hint="0 records until Ctrl-C"),
     "frames": Bound(0, BIG, hint="0 records until Ctrl-C"),
+    "drift_rate": Bound(0, 1, hint="0 is off; 0.05 tracks a slow drift"),
 }
 
 

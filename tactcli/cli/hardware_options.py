@@ -11,7 +11,7 @@ from __future__ import annotations
 import functools
 import inspect
 from collections.abc import Callable
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, fields, replace
 from pathlib import Path
 from typing import Annotated, Any, TypeVar, get_type_hints
 
@@ -98,6 +98,13 @@ class RigArgs(CanArgs):
         float | None,
         typer.Option(help="NXT z axis: its touch switch's height above the object, mm."),
     ] = None
+    drift_rate: Annotated[
+        float,
+        typer.Option(
+            help="Track the skin's baseline drift between taps, as the iCub's skinManager "
+            "does: each unloaded reading moves it this fraction of the way (0: off; e.g. 0.05)."
+        ),
+    ] = 0.0
     sensor: Annotated[
         SensorKind,
         typer.Option(
@@ -125,7 +132,7 @@ class RigArgs(CanArgs):
             z_port=self.z_port,
             object_xy=(self.object_x, self.object_y),
             press_depth_mm=2.0 if press_depth is None else press_depth,
-            can=self.config(log),
+            can=replace(self.config(log), drift_rate=self.drift_rate),
             sensor=self.sensor,
             z_axis=self.z_axis,
             nxt=self.nxt(),

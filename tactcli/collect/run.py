@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import os
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
@@ -98,6 +99,10 @@ def _rig(cfg: CollectConfig) -> Rig:
     return make_rig(cfg.robot, opts=cfg.hardware, skin=skin)
 
 
+def _rig_json(rig: Rig) -> str:
+    return json.dumps(rig.describe(), default=str)
+
+
 def _diff(stored: dict[str, Any], wanted: dict[str, Any], prefix: str = "") -> str | None:
     for key in sorted(set(stored) | set(wanted)):
         a, b = stored.get(key), wanted.get(key)
@@ -187,7 +192,6 @@ def _collect(
     progress: Callable[[int, int], None] | None,
     stop_after_rows: int | None,
 ) -> CollectResult:
-    import json
     import time
 
     grid = cfg.grid
@@ -241,7 +245,7 @@ def _collect(
                 else "",
                 "source": "simulator" if cfg.robot == "sim" else f"robot:{cfg.robot}",
                 "seed": cfg.seed,
-                "rig_json": json.dumps(rig.describe(), default=str),
+                "rig_json": _rig_json(rig),
                 "started_utc": utc_now(),
                 "object": f"circle radius {cfg.object_radius_mm:.4f} mm",
                 "position_convention": "signed distance of the fingertip centre from the edge "
@@ -301,7 +305,8 @@ def _collect(
                     writer.append(*block_arrays)
                 if progress:
                     progress(row + 1, grid.n_angles)
-            writer.finish({"finished_utc": utc_now()})
+            # the rig as the run left it (a drift-tracked skin's last baseline)
+            writer.finish({"finished_utc": utc_now(), "rig_end_json": _rig_json(rig)})
             n_taps = writer.n_taps
         finally:
             writer.close()

@@ -30,6 +30,7 @@ class EmulatedRig:
         sim: SimConfig | None = None,
         idle_readings: int = 50,
         seconds_per_mm: float = 0.0,
+        drift_per_reading: float = 0.0,
     ) -> None:
         self.outline = outline
         self.seed = run_seed
@@ -39,6 +40,7 @@ class EmulatedRig:
         self.idle_readings = idle_readings
         self.taps = 0
         self.mtb = VirtualMTB(channel)
+        self.mtb.drift_per_reading = drift_per_reading  # the skin's baseline drifting
         # the Grbl axes take this long per mm (0: at once), answering G4 P0 only when done
         self.z = FakeGrbl(on_move=self._z_moved, seconds_per_mm=seconds_per_mm)
         self.xy = self.z if robot == "grbl" else FakeRCX()

@@ -19,6 +19,9 @@ import numpy as np
 from tactcli.errors import RunError, UsageError
 from tactcli.sensor import skin_can
 
+#: Below this pressure (counts) on every taxel a reading is taken as no load.
+DRIFT_TOUCH_COUNTS = 6
+
 
 @dataclass(frozen=True)
 class CanConfig:
@@ -35,6 +38,11 @@ class CanConfig:
     noload: int = skin_can.NOLOAD
     log: Path | None = None  # write every received frame here (.blf, .asc, ...)
     stall_s: float | None = None  # no reading for this long is a stalled bus
+    #: Drift compensation (0: off): each unloaded reading between taps moves the baseline
+    #: this fraction of the way to itself, as the iCub's skinManager tracks it.
+    drift_rate: float = 0.0
+    #: A reading is unloaded when no taxel reads above this pressure (counts).
+    drift_touch_counts: int = DRIFT_TOUCH_COUNTS
 
 
 #: How far the board's measured period may stray from the configured one (a fraction).
@@ -106,6 +114,7 @@ class CanSensor:
         self.bus = bus if bus is not None else open_bus(cfg)
         self.reassembler = skin_can.Reassembler()
         self.baseline = np.full(skin_can.N_TAXELS, 255.0 - cfg.noload)
+        self.drift_updates = 0  # unloaded readings the baseline has tracked
         self.logger: Any = None
         if cfg.log is not None:
             import can
@@ -163,20 +172,43 @@ class CanSensor:
         c = self.cfg
         return {
             "sensor": "can",
+            "drift_updates": self.drift_updates,
             "can_interface": c.interface,
             "can_channel": c.channel,
             "board": c.board,
             "triangle": c.triangle,
             "baseline": self.baseline.tolist(),
             "can_log": str(c.log) if c.log else None,
+            "drift_rate": c.drift_rate,
+            "drift_touch_counts": c.drift_touch_counts,
         }
 
     def flush(self) -> None:
-        """Drop readings queued before now (a tap starts with the press), logging them."""
+        """Drop readings queued before now (a tap starts with the press), logging them;
+        with drift compensation on, the unloaded ones update the baseline first."""
         while (msg := self.bus.recv(timeout=0.0)) is not None:
             if self.logger is not None:
                 self.logger(msg)
+            if self.cfg.drift_rate > 0.0:
+                r = self.reassembler.feed(
+                    msg.arbitration_id, msg.data, msg.timestamp, msg.is_extended_id
+                )
+                if r is not None and r.board == self.cfg.board and r.triangle == self.cfg.triangle:
+                    self.track_drift(np.asarray(r.raw, dtype=np.float64), r.error_bits)
         self.reassembler.pending.clear()
+
+    def track_drift(self, raw: np.ndarray, error_bits: int = 0) -> bool:
+        """Move the baseline toward an unloaded reading's own (255 - raw) by `drift_rate`;
+        a loaded or faulted reading is left out. Returns whether it was used."""
+        if (
+            error_bits
+            or skin_can.pressure_from_raw(raw, self.baseline).max() > self.cfg.drift_touch_counts
+        ):
+            return False
+        rate = self.cfg.drift_rate
+        self.baseline = (1.0 - rate) * self.baseline + rate * (255.0 - raw)
+        self.drift_updates += 1
+        return True
 
     def calibrate(self, n: int = 50) -> np.ndarray:
         """Baseline = mean of 255 - raw at no load, as the robot's skin software does.
@@ -253,6 +285,10 @@ class VirtualMTB:
         self.transmitting = True
         self.config: dict[str, bytes] = {}
         self.time = 0.0
+        # A baseline that drifts, as a capacitive skin's does over hours: each reading
+        # reads this many counts more pressure than the last (0: no drift).
+        self.drift_per_reading = 0.0
+        self.drift = 0.0
 
     def poll_commands(self) -> None:
         """Apply polling commands sent to this board (SET_BRD_CFG sets the no-load level)."""
@@ -282,7 +318,12 @@ class VirtualMTB:
 
         self.poll_commands()
         cid = skin_can.skin_id(self.board, self.triangle)
-        raw = skin_can.raw_from_pressure(pressure, self.noload)
+        p = np.asarray(pressure, dtype=np.float64)
+        if self.drift_per_reading:
+            steps = self.drift + self.drift_per_reading * np.arange(1, len(p) + 1)
+            self.drift = float(steps[-1]) if len(p) else self.drift
+            p = np.rint(p + steps[:, None])
+        raw = skin_can.raw_from_pressure(p, self.noload)
         for i, r in enumerate(raw):
             if stop_after is not None and i >= stop_after:
                 return
