@@ -387,3 +387,37 @@ def test_sensor_record_stops_after_its_seconds_on_a_quiet_bus(tmp_path: Path) ->
     )  # fmt: skip
     assert res.exit_code == 0, res.output
     assert "0 frames" in res.stdout and (tmp_path / "quiet.asc").exists()
+
+
+class _FailingBus:
+    """An adapter that answers for a while, then fails as an unplugged one does."""
+
+    def __init__(self, inner: can.BusABC, after: int) -> None:
+        self.inner, self.left = inner, after
+
+    def recv(self, timeout: float | None = None) -> can.Message | None:
+        self.left -= 1
+        if self.left < 0:
+            raise can.CanOperationError("Failed to receive: device unplugged")
+        return self.inner.recv(timeout=timeout)
+
+    def send(self, msg: can.Message) -> None:
+        self.inner.send(msg)
+
+    def shutdown(self) -> None:
+        self.inner.shutdown()
+
+
+def test_an_adapter_that_fails_mid_read_is_one_line() -> None:
+    ch = f"tactcli-test-{next(_channels)}"
+    mtb = VirtualMTB(ch)
+    try:
+        inner = can.Bus(interface="virtual", channel=ch)
+        sensor = CanSensor(CanConfig(channel=ch, configure=False), bus=_FailingBus(inner, 30))
+        mtb.idle(40)
+        with pytest.raises(RunError, match="the CAN adapter failed while reading board 14") as e:
+            sensor.read_tap(40)
+        assert "CanOperationError" in str(e.value) and "\n" not in str(e.value)
+        sensor.close()
+    finally:
+        mtb.close()

@@ -106,6 +106,19 @@ def open_bus(cfg: CanConfig) -> Any:
         ) from e
 
 
+def receive(bus: Any, timeout: float, what: str) -> Any:
+    """`bus.recv`, with an adapter's failure (unplugged, driver error) as one line."""
+    import can
+
+    try:
+        return bus.recv(timeout=timeout)
+    except (can.CanError, OSError, ValueError) as e:
+        raise RunError(
+            f"the CAN adapter failed while reading {what} ({type(e).__name__}: {e}); "
+            "check the adapter and its cable, then --resume"
+        ) from e
+
+
 class CanSensor:
     """Reads one fingertip (board, triangle) and turns raw readings into pressure taps."""
 
@@ -124,6 +137,10 @@ class CanSensor:
             self.configure()
 
     @property
+    def _what(self) -> str:
+        return f"board {self.cfg.board} triangle {self.cfg.triangle}"
+
+    @property
     def stall_s(self) -> float:
         return self.cfg.stall_s if self.cfg.stall_s is not None else 5 * self.cfg.period_s + 0.1
 
@@ -140,7 +157,7 @@ class CanSensor:
         deadline = time.monotonic() + self.stall_s
         while True:
             left = deadline - time.monotonic()
-            msg = self.bus.recv(timeout=max(left, 0.0)) if left > 0 else None
+            msg = receive(self.bus, max(left, 0.0), self._what) if left > 0 else None
             if msg is None:
                 raise RunError(
                     f"CAN bus stalled: no reading from board {self.cfg.board} triangle "
@@ -186,7 +203,7 @@ class CanSensor:
     def flush(self) -> None:
         """Drop readings queued before now (a tap starts with the press), logging them;
         with drift compensation on, the unloaded ones update the baseline first."""
-        while (msg := self.bus.recv(timeout=0.0)) is not None:
+        while (msg := receive(self.bus, 0.0, self._what)) is not None:
             if self.logger is not None:
                 self.logger(msg)
             if self.cfg.drift_rate > 0.0:

@@ -12,7 +12,7 @@ import time
 from pathlib import Path
 
 from tactcli.formats.common import atomic_path
-from tactcli.sensor.can_sensor import CanConfig, open_bus
+from tactcli.sensor.can_sensor import CanConfig, open_bus, receive
 
 
 def record_frames(cfg: CanConfig, out: Path, seconds: float = 0.0, frames: int = 0) -> int:
@@ -28,7 +28,7 @@ def record_frames(cfg: CanConfig, out: Path, seconds: float = 0.0, frames: int =
             try:
                 end = time.monotonic() + seconds if seconds else None
                 while (not frames or n < frames) and (end is None or time.monotonic() < end):
-                    msg = bus.recv(timeout=0.1)
+                    msg = receive(bus, 0.1, "the bus")
                     if msg is not None:
                         logger(msg)
                         n += 1
