@@ -439,6 +439,15 @@ CASES: list[tuple[list[str], str]] = [
     (["sim", "calibrate", "{d}/bad_objective.toml", "--out", "{d}/out.toml"], ""),
     (["sim", "calibrate", "{d}/folder", "--out", "{d}/out.toml"], ""),
     (["sim", "profiles", "extra"], ""),
+    # -- rig
+    (["rig", "home", "--robot", "sim"], "sim robot"),
+    (["rig", "home", "--robot", "grbl"], "--port"),
+    (["rig", "home", "--robot", "grbl", "--port", "{d}/none"], ""),
+    (["rig", "home", "--robot", "rcx", "--port", "{d}/none", "--z-axis", "nxt"], "--z-port"),
+    (["rig", "jog", "--robot", "grbl", "--port", "{d}/none", "--dx", "nan"], "--dx"),
+    (["rig", "jog", "--robot", "grbl", "--port", "{d}/none", "--dy", "5000"], "--dy"),
+    (["rig", "jog", "--robot", "grbl", "--port", "{d}/none", "--dz", "-101"], "--dz"),
+    (["rig", "jog", "--robot", "nope"], "not one of"),
     # -- emulate
     (["emulate"], "controller"),
     (["emulate", "nope"], "not one of"),
@@ -502,4 +511,4 @@ def test_the_table_is_large_and_covers_every_subcommand() -> None:
     assert len(CASES) >= 150
     top = {a[0] for a, _ in CASES}
     assert {"collect", "train", "evaluate", "explore", "benchmark", "plot", "pipeline"} <= top
-    assert {"info", "sensor", "sim", "emulate"} <= top
+    assert {"info", "sensor", "sim", "emulate", "rig"} <= top

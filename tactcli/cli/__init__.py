@@ -14,6 +14,7 @@ from tactcli.cli import (
     info,
     pipeline,
     plot,
+    rig,
     sensor,
     sim,
     train,
@@ -57,6 +58,7 @@ app.command("pipeline", cls=CheckedCommand)(pipeline.pipeline)
 app.command("info", cls=CheckedCommand)(info.info)
 app.command("emulate", cls=CheckedCommand)(emulate.emulate)
 app.add_typer(sensor.app, name="sensor")
+app.add_typer(rig.app, name="rig")
 app.add_typer(sim.app, name="sim")
 
 

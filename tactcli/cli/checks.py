@@ -75,6 +75,9 @@ BOUNDS: dict[str, Bound] = {
     "seconds": Bound(0, 1e7, hint="0 records until Ctrl-C"),
     "frames": Bound(0, BIG, hint="0 records until Ctrl-C"),
     "drift_rate": Bound(0, 1, hint="0 is off; 0.05 tracks a slow drift"),
+    "dx": Bound(-1000, 1000, hint="mm"),
+    "dy": Bound(-1000, 1000, hint="mm"),
+    "dz": Bound(-100, 100, hint="mm"),
 }
 
 

@@ -1,9 +1,10 @@
 """The options that name a real rig, declared once and shared by `collect`, `explore
---live` and `sensor monitor`.
+--live`, `sensor monitor|record` and `rig home|jog`.
 
 `rig_options` adds the robot and skin options to a command and hands it one `RigArgs`;
-`can_options` adds the skin's alone and hands it one `CanArgs`. Each option's name,
-help and default stand here only, so the commands cannot drift apart.
+`can_options` adds the skin's alone (`CanArgs`), `axes_options` the robot's and its z
+axis's alone (`AxesArgs`). Each option's name, help and default stand here only, so the
+commands cannot drift apart.
 """
 
 from __future__ import annotations
@@ -71,18 +72,12 @@ class CanArgs:
 
 
 @dataclass(frozen=True)
-class RigArgs(CanArgs):
-    """A Cartesian robot on serial ports with the skin on CAN, and the CAN log's path."""
+class AxesArgs:
+    """A Cartesian robot on its serial port and the z axis that taps."""
 
     port: Annotated[str, typer.Option("--port", help="Robot serial port (rcx, grbl).")] = ""
-    z_port: Annotated[str | None, typer.Option("--z-port", help="Grbl z-axis port (with rcx).")] = (
-        None
-    )
-    object_x: Annotated[float, typer.Option(help="Object centre in the robot frame, x mm.")] = 300.0
-    object_y: Annotated[float, typer.Option(help="Object centre in the robot frame, y mm.")] = 150.0
-    can_log: Annotated[
-        Path | None,
-        typer.Option(help="CAN log of every frame (default: beside the output, .blf)."),
+    z_port: Annotated[
+        str | None, typer.Option("--z-port", help="z-axis port: a Grbl board, or the NXT brick.")
     ] = None
     z_axis: Annotated[
         ZAxisKind,
@@ -97,6 +92,35 @@ class RigArgs(CanArgs):
     nxt_home_height: Annotated[
         float | None,
         typer.Option(help="NXT z axis: its touch switch's height above the object, mm."),
+    ] = None
+
+    def nxt(self) -> NxtConfig | None:
+        """The NXT build's config, once both of its measurements are given."""
+        if self.nxt_mm_per_degree is None or self.nxt_home_height is None:
+            return None
+        return NxtConfig(mm_per_degree=self.nxt_mm_per_degree, home_mm=self.nxt_home_height)
+
+    def axes(self, robot: Robot | str) -> HardwareConfig | None:
+        """The config registered with a real robot's backend (no skin), or None for the
+        simulator."""
+        cls = config_type(robot)
+        if cls is None:
+            return None
+        cfg: HardwareConfig = cls(
+            port=self.port, z_port=self.z_port, z_axis=self.z_axis, nxt=self.nxt()
+        )
+        return cfg
+
+
+@dataclass(frozen=True)
+class RigArgs(CanArgs, AxesArgs):
+    """The robot and its z axis, the skin on CAN, where the object sits, and the CAN log."""
+
+    object_x: Annotated[float, typer.Option(help="Object centre in the robot frame, x mm.")] = 300.0
+    object_y: Annotated[float, typer.Option(help="Object centre in the robot frame, y mm.")] = 150.0
+    can_log: Annotated[
+        Path | None,
+        typer.Option(help="CAN log of every frame (default: beside the output, .blf)."),
     ] = None
     drift_rate: Annotated[
         float,
@@ -113,34 +137,24 @@ class RigArgs(CanArgs):
         ),
     ] = SensorKind.can
 
-    def nxt(self) -> NxtConfig | None:
-        """The NXT build's config, once both of its measurements are given."""
-        if self.nxt_mm_per_degree is None or self.nxt_home_height is None:
-            return None
-        return NxtConfig(mm_per_degree=self.nxt_mm_per_degree, home_mm=self.nxt_home_height)
-
     def hardware(
         self, robot: Robot | str, out: Path, press_depth: float | None
     ) -> HardwareConfig | None:
         """The config registered with a real robot's backend, or None for the simulator."""
-        cls = config_type(robot)
-        if cls is None:
+        axes = self.axes(robot)
+        if axes is None:
             return None
         log = self.can_log if self.can_log is not None else out.with_suffix(".blf")
-        cfg: HardwareConfig = cls(
-            port=self.port,
-            z_port=self.z_port,
+        return replace(
+            axes,
             object_xy=(self.object_x, self.object_y),
             press_depth_mm=2.0 if press_depth is None else press_depth,
             can=replace(self.config(log), drift_rate=self.drift_rate),
             sensor=self.sensor,
-            z_axis=self.z_axis,
-            nxt=self.nxt(),
         )
-        return cfg
 
 
-def _adding(cls: type[CanArgs], name: str) -> Callable[[F], F]:
+def _adding(cls: type[Any], name: str) -> Callable[[F], F]:
     """A decorator that adds `cls`'s fields as options and passes them as one `name`."""
     hints = get_type_hints(cls, include_extras=True)  # the Annotated options, bases included
     own = [
@@ -167,3 +181,4 @@ def _adding(cls: type[CanArgs], name: str) -> Callable[[F], F]:
 
 rig_options = _adding(RigArgs, "rig")
 can_options = _adding(CanArgs, "can")
+axes_options = _adding(AxesArgs, "axes")

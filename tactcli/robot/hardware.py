@@ -211,39 +211,47 @@ class HardwareRig(Rig):
         self.sensor.close()
 
 
+def open_axes(opts: HardwareConfig, undo: contextlib.ExitStack) -> tuple[CartesianRobot, ZAxis]:
+    """Open the robot and its z axis (an NXT axis homes), registering with `undo` what
+    puts them safe again: the finger lifted, the axes stopped (servo off, feed hold),
+    the NXT's motor off, the ports closed, in that order."""
+    from tactcli.robot.serial_line import DIALECTS
+
+    dev = LineDevice(opts.port, DIALECTS[opts.robot.value](), timeout_s=opts.timeout_s)
+    undo.callback(dev.close)
+    xy = CartesianRobot(dev)
+    undo.callback(xy.stop)  # runs before the port closes (last in, first out)
+    z: ZAxis
+    if opts.z_axis is ZAxisKind.nxt:
+        assert opts.nxt is not None and opts.z_port
+        z = NxtZ(NxtLink(opts.z_port), opts.nxt, opts.press_depth_mm)
+        undo.callback(z.close)  # motor off, port released
+        undo.callback(_lift, z)
+        z.home()  # up to the touch switch: the heights are known from here
+    else:
+        if not opts.z_port:
+            zdev = dev
+        else:
+            zdev = LineDevice(opts.z_port, GrblDialect(), timeout_s=opts.timeout_s)
+            undo.callback(zdev.close)
+            for cmd in zdev.dialect.init_commands():
+                zdev.request(cmd)
+        z = GrblZ(zdev, opts.press_depth_mm)
+        undo.callback(_lift, z)
+    return xy, z
+
+
 def hardware_rig(opts: HardwareConfig, skin: SimSkinConfig | None = None) -> HardwareRig:
     """Open the robot, z axis and sensor named by the options (`skin`: the simulated
     object and fingertip for `--sensor sim`). If any step fails (a port that does not
     answer, a bus that will not open, a calibration that times out), what was opened is
     closed again: the finger lifted, the axes stopped (servo off, feed hold), ports and
     bus released."""
-    from tactcli.robot.serial_line import DIALECTS
-
     opts.check()
     if opts.sensor is SensorKind.sim and skin is None:
         raise UsageError("--sensor sim needs a simulated object; use it with collect or explore")
     with contextlib.ExitStack() as undo:
-        dev = LineDevice(opts.port, DIALECTS[opts.robot.value](), timeout_s=opts.timeout_s)
-        undo.callback(dev.close)
-        xy = CartesianRobot(dev)
-        undo.callback(xy.stop)  # runs before the port closes (last in, first out)
-        z: ZAxis
-        if opts.z_axis is ZAxisKind.nxt:
-            assert opts.nxt is not None and opts.z_port
-            z = NxtZ(NxtLink(opts.z_port), opts.nxt, opts.press_depth_mm)
-            undo.callback(z.close)  # motor off, port released
-            undo.callback(_lift, z)
-            z.home()  # up to the touch switch: the heights are known from here
-        else:
-            if not opts.z_port:
-                zdev = dev
-            else:
-                zdev = LineDevice(opts.z_port, GrblDialect(), timeout_s=opts.timeout_s)
-                undo.callback(zdev.close)
-                for cmd in zdev.dialect.init_commands():
-                    zdev.request(cmd)
-            z = GrblZ(zdev, opts.press_depth_mm)
-            undo.callback(_lift, z)
+        xy, z = open_axes(opts, undo)
         sensor: Skin
         if opts.sensor is SensorKind.sim:
             assert skin is not None
