@@ -99,6 +99,8 @@ LIVE = ["explore", *M, "--live", "sim", "--out", "{d}/out.h5"]
 SWEEP = [*EXP, "--sweep", "--contours", "2"]
 BENCH = ["benchmark", *M, "--out", "{d}/out.h5", "--contours", "2", "--shapes", "circle-2cm"]
 COL = ["collect", "--out", "{d}/out.h5", "--n-angles", "2"]
+#: The paper's rig with its NXT z axis, on ports that do not exist.
+NXT = [*COL, "--robot", "rcx", "--port", "{d}/none", "--z-axis", "nxt", "--z-port", "{d}/none"]
 TRAIN = ["train", "{d}/train.h5", "--out", "{d}/out.h5"]
 EVAL = ["evaluate", "{d}/test.h5", *M, "--out", "{d}/out.h5", "--trials", "20"]
 PLOT = ["plot", "ring", "{d}/ev.h5"]
@@ -170,64 +172,10 @@ CASES: list[tuple[list[str], str]] = [
     ([*COL, "--robot", "grbl", "--port", "{d}/none", "--sensor", "sim"], "--port"),
     ([*COL, "--robot", "rcx", "--port", "{d}/none", "--z-axis", "nope"], "not one of"),
     ([*COL, "--robot", "rcx", "--port", "{d}/none", "--z-axis", "nxt"], "--z-port"),
-    (
-        [*COL, "--robot", "rcx", "--port", "{d}/none", "--z-axis", "nxt", "--z-port", "{d}/none"],
-        "--nxt-mm-per-degree",
-    ),
-    (
-        [
-            *COL,
-            "--robot",
-            "rcx",
-            "--port",
-            "{d}/none",
-            "--z-axis",
-            "nxt",
-            "--z-port",
-            "{d}/none",
-            "--nxt-mm-per-degree",
-            "0",
-            "--nxt-home-height",
-            "5",
-        ],
-        "--nxt-mm-per-degree",
-    ),
-    (
-        [
-            *COL,
-            "--robot",
-            "rcx",
-            "--port",
-            "{d}/none",
-            "--z-axis",
-            "nxt",
-            "--z-port",
-            "{d}/none",
-            "--nxt-mm-per-degree",
-            "0.02",
-            "--nxt-home-height",
-            "-1",
-        ],
-        "--nxt-home-height",
-    ),
-    (
-        [
-            *COL,
-            "--robot",
-            "rcx",
-            "--port",
-            "{d}/none",
-            "--z-axis",
-            "nxt",
-            "--z-port",
-            "{d}/none",
-            "--nxt-mm-per-degree",
-            "0.02",
-            "--nxt-home-height",
-            "5",
-        ],
-        "",
-    ),
+    (NXT, "--nxt-mm-per-degree"),
+    ([*NXT, "--nxt-mm-per-degree", "0", "--nxt-home-height", "5"], "--nxt-mm-per-degree"),
+    ([*NXT, "--nxt-mm-per-degree", "0.02", "--nxt-home-height", "-1"], "--nxt-home-height"),
+    ([*NXT, "--nxt-mm-per-degree", "0.02", "--nxt-home-height", "5"], ""),
     ([*COL, "--robot", "grbl", "--port", "{d}/none", "--nxt-mm-per-degree", "x"], "--nxt-mm"),
     # -- train
     (["train", "{d}/missing.h5", "--out", "{d}/out.h5"], "does not exist"),
