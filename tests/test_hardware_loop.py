@@ -178,6 +178,24 @@ def test_explore_live_through_the_drivers_matches_live_sim(tmp_path: Path) -> No
         np.testing.assert_array_equal(a["runs/angle_dec_deg"][()], b["runs/angle_dec_deg"][()])
         np.testing.assert_allclose(a["taps/log"][()], b["taps/log"][()], atol=1e-9)
         assert b.attrs["mode"] == "live:rcx"
+    # The run's CAN log drives the same exploration again, on robots with no skin behind.
+    from tactcli.robot.emulators import FakeGrbl, FakeRCX
+
+    rcx, z = FakeRCX(), FakeGrbl()
+    try:
+        res = runner.invoke(
+            app,
+            [*common, "--live", "rcx", "--port", rcx.port, "--z-port", z.port,
+             "--can-interface", "log", "--can-channel", str(tmp_path / "hw.blf"),
+             "--out", str(tmp_path / "again.h5")],
+        )  # fmt: skip
+        assert res.exit_code == 0, res.output
+    finally:
+        rcx.close()
+        z.close()
+    with h5py.File(tmp_path / "hw.h5") as b, h5py.File(tmp_path / "again.h5") as c:
+        np.testing.assert_array_equal(b["runs/angle_dec_deg"][()], c["runs/angle_dec_deg"][()])
+        np.testing.assert_array_equal(b["taps/log"][()], c["taps/log"][()])
 
 
 def _rig(world: EmulatedRig, channel: str, **kw: object):  # type: ignore[no-untyped-def]
@@ -346,3 +364,45 @@ def test_drift_compensation_tracks_a_drifting_skin_between_taps(tmp_path: Path) 
         json.loads(str(dataset.read(tmp_path / "hw-0.2.h5").attrs["rig_end_json"]))["drift_updates"]
         > 100 * 180 / 4
     )
+
+
+def test_a_collect_replays_tap_for_tap_from_its_own_can_log(tmp_path: Path) -> None:
+    """The CAN log a hardware collect writes drives a second collect (`--can-interface
+    log`) on robots with no skin behind them: the markers it holds where each tap began
+    make the replay drop what the run dropped, so the taps are the run's, bit for bit."""
+    from tactcli.robot.emulators import FakeGrbl, FakeRCX
+
+    ch = f"hil-{next(_channels)}"
+    with EmulatedRig(Circle(PAPER_CIRCLE_RADIUS_MM), run_seed=4, channel=ch, sim=FINGER) as world:
+        res = _collect_hil(world, tmp_path / "hw.h5", ch)
+        assert res.exit_code == 0, res.output
+    rcx, z = FakeRCX(), FakeGrbl()
+    try:
+        log = str(tmp_path / "hw.blf")
+        res = runner.invoke(
+            app,
+            ["collect", "--out", str(tmp_path / "replay.h5"), "--seed", "4", *GRID,
+             "--robot", "rcx", "--port", rcx.port, "--z-port", z.port,
+             "--can-interface", "log", "--can-channel", log],
+        )  # fmt: skip
+        assert res.exit_code == 0, res.output
+    finally:
+        rcx.close()
+        z.close()
+    hw, replay = dataset.read(tmp_path / "hw.h5"), dataset.read(tmp_path / "replay.h5")
+    np.testing.assert_array_equal(replay.taps, hw.taps)
+    # the same log without its markers (as `sensor record` writes) reads frames in order
+    import can
+
+    from tactcli.sensor.can_sensor import MARKER_ID, LogBus
+
+    marked = LogBus(log)
+    assert marked.marked
+    marked.shutdown()
+    with can.Logger(str(tmp_path / "plain.asc")) as out, can.LogReader(log) as frames:
+        for msg in frames:
+            if msg.arbitration_id != MARKER_ID:
+                out(msg)
+    plain = LogBus(tmp_path / "plain.asc")
+    assert not plain.marked and plain.recv(timeout=0.0) is None  # nothing is "queued"
+    plain.shutdown()

@@ -48,12 +48,37 @@ class CanConfig:
 #: How far the board's measured period may stray from the configured one (a fraction).
 PERIOD_TOLERANCE = 0.2
 
+#: The standard CAN id of the markers tactcli writes into its own logs (class 7: no skin
+#: board sends it, and the skin decoder passes it over): one before the session's first
+#: frame, and one where each tap's press begins, after the frames dropped before it.
+MARKER_ID = 0x7FF
+SESSION_MARK = b"tactcli\x01"
+TAP_MARK = b"tactcli\x02"
+
+
+def marker(kind: bytes, timestamp: float) -> Any:
+    import can
+
+    return can.Message(
+        timestamp=timestamp, arbitration_id=MARKER_ID, data=kind, is_extended_id=False
+    )
+
+
+def _is_mark(msg: Any, kind: bytes) -> bool:
+    return bool(
+        msg.arbitration_id == MARKER_ID and not msg.is_extended_id and bytes(msg.data) == kind
+    )
+
 
 class LogBus:
     """A recorded CAN log (any python-can format) read back as a bus, frame by frame.
 
     `--can-interface log --can-channel FILE` replays a session through the same sensor
-    code; the end of the log is a silent bus.
+    code; the end of the log is a silent bus. A log tactcli wrote while collecting or
+    exploring holds a marker where each tap began, so the frames that run dropped
+    before a tap are dropped again here (what is "queued now" is what precedes the next
+    marker), and the run replays tap for tap. In a log without markers (`sensor record`,
+    another program's) nothing is ever queued: frames are read in order.
     """
 
     def __init__(self, path: str | Path) -> None:
@@ -68,10 +93,28 @@ class LogBus:
             raise UsageError(f"cannot read the CAN log {p} ({e}); give a python-can log") from e
         self._messages = iter(self._reader)
         self.channel_info = f"log {p}"
+        self._ahead: Any = next(self._messages, None)
+        self.marked = self._ahead is not None and _is_mark(self._ahead, SESSION_MARK)
+        if self.marked:
+            self._ahead = next(self._messages, None)
+
+    def _take(self) -> Any:
+        msg, self._ahead = self._ahead, next(self._messages, None)
+        return msg
 
     def recv(self, timeout: float | None = None) -> Any:
-        del timeout  # a log answers at once, or not at all
-        return next(self._messages, None)
+        """The next frame (a log answers at once, or not at all). `timeout=0` asks what is
+        queued now: in a marked log the frames before the next tap marker, which ends
+        them; in an unmarked one, nothing."""
+        if timeout == 0.0:
+            if not self.marked or self._ahead is None:
+                return None
+            msg = self._take()
+            return None if _is_mark(msg, TAP_MARK) else msg
+        while (msg := self._take()) is not None:
+            if msg.arbitration_id != MARKER_ID:
+                return msg
+        return None
 
     def send(self, msg: Any) -> None:
         return None  # nobody listens on a recording
@@ -129,12 +172,22 @@ class CanSensor:
         self.baseline = np.full(skin_can.N_TAXELS, 255.0 - cfg.noload)
         self.drift_updates = 0  # unloaded readings the baseline has tracked
         self.logger: Any = None
+        self._last_ts: float | None = None  # the last logged frame's time (markers take it)
         if cfg.log is not None:
             import can
 
             self.logger = can.Logger(str(cfg.log))
         if cfg.configure:
             self.configure()
+
+    def _log(self, msg: Any) -> None:
+        """Log a received frame; a session's first is preceded by its session marker."""
+        if self.logger is None:
+            return
+        if self._last_ts is None:
+            self.logger(marker(SESSION_MARK, msg.timestamp))
+        self.logger(msg)
+        self._last_ts = msg.timestamp
 
     @property
     def _what(self) -> str:
@@ -164,8 +217,7 @@ class CanSensor:
                     f"{self.cfg.triangle} for {self.stall_s:.2f} s; check the cable, bitrate "
                     "and that the board transmits (--can-configure)"
                 )
-            if self.logger is not None:
-                self.logger(msg)
+            self._log(msg)
             r = self.reassembler.feed(
                 msg.arbitration_id, msg.data, msg.timestamp, msg.is_extended_id
             )
@@ -183,6 +235,8 @@ class CanSensor:
         `rng` is the simulated skin's (sim_skin.py); a real skin has its own noise."""
         del rng
         self.flush()
+        if self.logger is not None and self._last_ts is not None:
+            self.logger(marker(TAP_MARK, self._last_ts))  # where the replay's tap begins
 
     def describe(self) -> dict[str, object]:
         """What a file's provenance records about the skin."""
@@ -204,8 +258,7 @@ class CanSensor:
         """Drop readings queued before now (a tap starts with the press), logging them;
         with drift compensation on, the unloaded ones update the baseline first."""
         while (msg := receive(self.bus, 0.0, self._what)) is not None:
-            if self.logger is not None:
-                self.logger(msg)
+            self._log(msg)
             if self.cfg.drift_rate > 0.0:
                 r = self.reassembler.feed(
                     msg.arbitration_id, msg.data, msg.timestamp, msg.is_extended_id
