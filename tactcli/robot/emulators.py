@@ -24,7 +24,7 @@ class Faults:
     silent_after_moves: int | None = None  # stop answering after this many moves
     alarm_after_moves: int | None = None  # Grbl: send ALARM:1 after this many moves
     locked_at_start: bool = False  # Grbl: homing enabled, so it starts locked in alarm
-    disconnect_after_moves: int | None = None  # close the port after this many moves
+    disconnect_after_moves: int | None = None  # close the port at the command after this many moves
 
 
 class FakeController(threading.Thread):
@@ -83,11 +83,13 @@ class FakeController(threading.Thread):
                 f = self.faults
                 if f.silent_after_moves is not None and self.moves >= f.silent_after_moves:
                     continue
-                self.handle(line)
                 if f.disconnect_after_moves is not None and self.moves >= f.disconnect_after_moves:
+                    # the link drops as the next command comes: every answer sent before
+                    # it has arrived (closing right after an answer would race its read)
                     os.close(self.master)
                     os.close(self._slave)
                     return
+                self.handle(line)
 
     def _forget_parity(self) -> None:
         """A pty keeps no parity: it drops PARENB but keeps the PARODD an RCX client set
