@@ -76,7 +76,8 @@ def jog(
     axes: hw.AxesArgs = hw.AxesArgs(),  # the shared robot options, added by @hw.axes_options
 ) -> None:
     """Move the axes by (dx, dy, dz) mm and print where they are. Z may go no deeper than
-    the press limit below the contact height; x-y stay in the workspace.
+    the press limit below the contact height; x-y stay in the workspace. An NXT z axis
+    homes first (its heights are known only from its switch).
 
     Example: tactcli rig jog --robot grbl --port /dev/ttyACM0 --dz -0.5
     """

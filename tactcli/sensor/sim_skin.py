@@ -16,6 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from tactcli.errors import RunError
+from tactcli.sensor.fingertip import N_TAXELS
 from tactcli.sensor.profiles import make_simulator
 from tactcli.sensor.simulator import SimConfig
 from tactcli.shapes.outline import Outline
@@ -44,7 +45,7 @@ class SimSkin:
         self.run = self.simulator.run_effects(cfg.run_seed)
         self.period_s = 1.0 / self.simulator.cfg.sample_rate_hz
         self.n_samples = self.simulator.cfg.n_samples
-        self.baseline = np.zeros(12)
+        self.baseline = np.zeros(N_TAXELS)
         self._rng: np.random.Generator | None = None
 
     def calibrate(self, n: int = 50) -> np.ndarray:
@@ -70,7 +71,7 @@ class SimSkin:
             rng = self._rng if self._rng is not None else np.random.default_rng()
             tap = self.simulator.simulate(self.cfg.outline, np.array([[x, y]]), [rng], self.run)[0]
         else:
-            tap = np.zeros((self.n_samples, 12), dtype=np.uint8)
+            tap = np.zeros((self.n_samples, N_TAXELS), dtype=np.uint8)
         self._rng = None
         yield from tap[:count]
 
