@@ -387,6 +387,8 @@ CASES: list[tuple[list[str], str]] = [
     (["sim", "calibrate", "{d}/bad_objective.toml", "--out", "{d}/out.toml"], ""),
     (["sim", "calibrate", "{d}/folder", "--out", "{d}/out.toml"], ""),
     (["sim", "profiles", "extra"], ""),
+    ([*COL, "--dry-run"], "--robot rcx or grbl"),
+    ([*COL, "--robot", "grbl", "--dry-run", "--press-depth", "9"], "--press-depth"),
     # -- rig
     (["rig", "home", "--robot", "sim"], "sim robot"),
     (["rig", "home", "--robot", "grbl"], "--port"),

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import pytest
 from typer.testing import CliRunner
 
@@ -65,3 +67,30 @@ def test_a_jog_past_a_limit_is_refused_before_it_moves(extra: list[str], words: 
         assert grbl.position[2] >= 0.0  # the finger is up
     finally:
         grbl.close()
+
+
+def test_collect_dry_run_prints_every_command_and_opens_nothing(tmp_path: Path) -> None:
+    """`collect --dry-run` runs the real drivers against emulated controllers: it lists
+    what the collect would send, port by port, and touches neither the ports named (they
+    do not exist here) nor the output."""
+    res = runner.invoke(
+        app,
+        ["collect", "--robot", "rcx", "--port", str(tmp_path / "ttyUSB0"),
+         "--z-port", str(tmp_path / "ttyACM0"), "--n-angles", "1", "--taps-per-class", "1",
+         "--dry-run", "--out", str(tmp_path / "x.h5")],
+    )  # fmt: skip
+    assert res.exit_code == 0, res.output
+    lines = res.stdout.splitlines()
+    rcx, z = f"rcx {tmp_path / 'ttyUSB0'}: ", f"grbl z {tmp_path / 'ttyACM0'}: "
+    assert lines[0] == rcx + "@SERVO ON"
+    moves = [i for i, line in enumerate(lines) if line.startswith(rcx + "@MOVE")]
+    assert len(moves) == 90  # one tap at each position class across the edge
+    for i in moves:  # each tap: move, press and await, retract and await
+        assert lines[i + 1 : i + 5] == [
+            z + "G1 Z-2.000 F600",
+            z + "G4 P0",
+            z + "G1 Z5.000 F600",
+            z + "G4 P0",
+        ]
+    assert lines[-1] == rcx + "@SERVO OFF"  # the run ends with the servo off
+    assert not any(tmp_path.iterdir())  # no output written, no port created

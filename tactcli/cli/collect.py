@@ -62,6 +62,14 @@ def collect(
     yes: Annotated[
         bool, typer.Option("--yes", help="Collect a grid of more than 10 million taps.")
     ] = False,
+    dry_run: Annotated[
+        bool,
+        typer.Option(
+            "--dry-run",
+            help="Print the commands this collect would send to the robot and z axis (run "
+            "against emulated controllers; no port is opened and nothing is written).",
+        ),
+    ] = False,
     rig: hw.RigArgs = hw.RigArgs(),  # the shared rig options, added by @hw.rig_options
 ) -> None:
     """Tap a grid of edge angles x positions and write it to a dataset file.
@@ -87,6 +95,12 @@ def collect(
         yes=yes,
         hardware=rig.hardware(robot, out_path, press_depth),
     )
+    if dry_run:
+        from tactcli.robot.dry_run import collect_commands
+
+        for line in collect_commands(replace(cfg, force=True)):
+            out.print(line, highlight=False, markup=False)
+        return
     result = run_resumable(
         "collect", lambda bar: run(cfg, progress=bar), partial_path(out_path), "completed rows"
     )

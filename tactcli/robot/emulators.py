@@ -39,6 +39,7 @@ class FakeController(threading.Thread):
         self.position = [0.0, 0.0, 0.0]
         self.moves = 0
         self.log: list[str] = []
+        self.heard: list[tuple[float, str]] = []  # each command with when it came
         self._halt = threading.Event()
         self.start()
 
@@ -68,18 +69,21 @@ class FakeController(threading.Thread):
                 buf += os.read(self.master, 1024)
             except OSError:
                 return
-            if b"\x18" in buf:  # a soft reset (Ctrl-X): a real-time byte, no line
-                buf = buf.rpartition(b"\x18")[2]  # what came before it is dropped, as Grbl does
-                self.soft_reset()
             if self.realtime_hold and b"!" in buf:  # a feed hold: real-time, picked out
                 buf = buf.replace(b"!", b"")
+                self.heard.append((time.monotonic(), "! (feed hold)"))
                 self.feed_hold()
+            if b"\x18" in buf:  # a soft reset (Ctrl-X): a real-time byte, no line
+                buf = buf.rpartition(b"\x18")[2]  # what came before it is dropped, as Grbl does
+                self.heard.append((time.monotonic(), "Ctrl-X (soft reset)"))
+                self.soft_reset()
             while self.terminator in buf:
                 raw, buf = buf.split(self.terminator, 1)
                 line = raw.decode(errors="replace").strip()
                 if not line:
                     continue
                 self.log.append(line)
+                self.heard.append((time.monotonic(), line))
                 f = self.faults
                 if f.silent_after_moves is not None and self.moves >= f.silent_after_moves:
                     continue
@@ -252,6 +256,16 @@ class FakeGrbl(FakeController):
             self.reply("error:20")
 
 
+#: The direct commands a z axis sends, by opcode, as the NXT documentation names them.
+NXT_COMMANDS = {
+    0x04: "SETOUTPUTSTATE",
+    0x05: "SETINPUTMODE",
+    0x06: "GETOUTPUTSTATE",
+    0x07: "GETINPUTVALUES",
+    0x0A: "RESETMOTORPOSITION",
+}
+
+
 class FakeNxt(threading.Thread):
     """A LEGO NXT brick on a pseudo-terminal, as its Bluetooth serial port carries it:
     length-framed direct commands for one motor on a z axis and a touch switch.
@@ -279,6 +293,7 @@ class FakeNxt(threading.Thread):
         self.overshoot = overshoot_deg
         self.silent = silent
         self.log: list[int] = []  # opcodes received
+        self.heard: list[tuple[float, str]] = []  # each command, named, with when it came
         self.moves = 0  # turns started
         self._zero = 0.0  # where the rotation count was reset
         self._lock = threading.Lock()
@@ -317,6 +332,12 @@ class FakeNxt(threading.Thread):
 
         opcode = telegram[1]
         self.log.append(opcode)
+        self.heard.append(
+            (
+                time.monotonic(),
+                NXT_COMMANDS.get(opcode, f"0x{opcode:02x}") + " " + telegram[2:].hex(),
+            )
+        )
         if opcode == 0x04:  # SETOUTPUTSTATE
             _, power, _, _, _, run, limit = struct.unpack("<BbBBbBI", telegram[2:13])
             self._set(power, run, limit)

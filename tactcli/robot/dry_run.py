@@ -1,0 +1,67 @@
+"""A hardware collect's commands, without the hardware: `collect --dry-run`.
+
+The run goes through the real drivers, against emulated controllers (robot/emulators.py)
+with the simulated skin (sensor/sim_skin.py) and into a file that is thrown away, so
+what is printed is what a collect with these options would send, in order: each robot
+and z-axis command with the port it goes to. Position queries and the NXT's state polls
+are left out (`QUERIES`): the first come from the simulated skin, the second from how
+long a move takes.
+"""
+
+from __future__ import annotations
+
+import tempfile
+from dataclasses import replace
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+from tactcli.errors import UsageError
+from tactcli.robot.emulators import FakeController, FakeGrbl, FakeNxt, FakeRCX
+from tactcli.robot.hardware import SensorKind, ZAxisKind
+from tactcli.robot.rig import Robot
+
+if TYPE_CHECKING:
+    from tactcli.collect.run import CollectConfig
+
+
+def collect_commands(cfg: CollectConfig) -> list[str]:
+    """Every command the collect `cfg` would send, as `port-name: command` lines."""
+    from tactcli.collect.run import run
+
+    hw = cfg.hardware
+    if hw is None or cfg.robot == Robot.sim:
+        raise UsageError("--dry-run shows a real robot's commands; give --robot rcx or grbl")
+    robot = FakeGrbl() if cfg.robot == Robot.grbl else FakeRCX()
+    names: dict[FakeController | FakeNxt, str] = {robot: f"{cfg.robot} {hw.port or '(--port)'}"}
+    z_port = None
+    if hw.z_axis is ZAxisKind.nxt:
+        nxt = FakeNxt(deg_per_s_per_power=2000.0)
+        names[nxt] = f"nxt {hw.z_port or '(--z-port)'}"
+        z_port = nxt.port
+    elif hw.z_port or cfg.robot == Robot.rcx:
+        z = FakeGrbl()
+        names[z] = f"grbl z {hw.z_port or '(--z-port)'}"
+        z_port = z.port
+    try:
+        rehearsal = replace(hw, port=robot.port, z_port=z_port, sensor=SensorKind.sim)
+        with tempfile.TemporaryDirectory() as d:
+            run(replace(cfg, out=Path(d) / "dry-run.h5", hardware=rehearsal, resume=False))
+    finally:
+        for device in names:
+            device.close()
+    heard = [
+        (t, f"{names[device]}: {line}")
+        for device in names
+        for t, line in device.heard
+        if not _query(line)
+    ]
+    return [line for _, line in sorted(heard, key=lambda x: x[0])]
+
+
+#: Left out of the listing: position queries (the simulated skin's, which a CAN skin
+#: does not send) and the NXT's state polls (as many as a move takes to end).
+QUERIES = ("@?WHRXY", "?", "GETOUTPUTSTATE", "GETINPUTVALUES")
+
+
+def _query(line: str) -> bool:
+    return line in QUERIES or line.split(" ", 1)[0] in QUERIES
