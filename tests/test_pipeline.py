@@ -185,15 +185,26 @@ def test_acuity_plots_the_evaluation_files_numbers(
             )
 
 
+def _sweep_figure(
+    monkeypatch: pytest.MonkeyPatch,
+    kind: str,
+    results: dict,
+    out: Path,  # type: ignore[type-arg]
+) -> tuple[dict, list[str], list]:  # type: ignore[type-arg]
+    """A figure of the sweep drawn for real: the file's sweep groups, the strategies it
+    holds, and the figure's panels (colour bars aside)."""
+    from tactcli.formats import exploration
+
+    fig = _drawn(monkeypatch, kind, [results["sweep"]], out)
+    groups = exploration.read(results["sweep"])[1]
+    names = [n for n in ("weighted-prior", "weighted-posterior") if f"sweep/{n}" in groups]
+    return groups, names, [ax for ax in fig.axes if ax.get_label() != "<colorbar>"]
+
+
 def test_strategies_plots_one_line_per_alpha_from_the_sweep(
     results: dict, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    from tactcli.formats import exploration
-
-    fig = _drawn(monkeypatch, "strategies", [results["sweep"]], tmp_path / "s.png")
-    groups = exploration.read(results["sweep"])[1]
-    names = [n for n in ("weighted-prior", "weighted-posterior") if f"sweep/{n}" in groups]
-    panels = [ax for ax in fig.axes if ax.get_label() != "<colorbar>"]
+    groups, names, panels = _sweep_figure(monkeypatch, "strategies", results, tmp_path / "s.png")
     assert len(panels) == 2 * len(names)
     for r, name in enumerate(names):
         g = groups[f"sweep/{name}"]
@@ -565,12 +576,7 @@ def test_verdicts_are_close_within_the_band_and_give_the_ratios() -> None:
 def test_sweep_maps_draw_the_files_grid_cell_by_cell(
     results: dict, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    from tactcli.formats import exploration
-
-    fig = _drawn(monkeypatch, "sweep_maps", [results["sweep"]], tmp_path / "m.png")
-    groups = exploration.read(results["sweep"])[1]
-    names = [n for n in ("weighted-prior", "weighted-posterior") if f"sweep/{n}" in groups]
-    panels = [ax for ax in fig.axes if ax.get_label() != "<colorbar>"]
+    groups, names, panels = _sweep_figure(monkeypatch, "sweep_maps", results, tmp_path / "m.png")
     assert len(panels) == 3 * len(names)
     keys = ("angle_error_deg", "position_error_mm", "taps_per_decision")
     for r, name in enumerate(names):

@@ -16,13 +16,8 @@ from typing import Annotated
 import typer
 
 from tactcli.cli.common import handle_errors, out
-from tactcli.robot.emulators import FakeController, FakeGrbl, FakeNxt, FakeRCX, Faults
+from tactcli.robot.emulators import NXT_HOME_MM, NXT_MM_PER_DEGREE, FakeNxt, controllers
 from tactcli.robot.hardware import ZAxisKind
-
-#: The emulated NXT build: 0.02 mm a motor degree, its switch 5 mm above the object.
-NXT_MM_PER_DEGREE = 0.02
-NXT_HOME_MM = 5.0
-NXT_SWITCH_DEG = 400.0  # how far up from where the brick starts the switch closes
 
 
 class Controller(StrEnum):
@@ -59,38 +54,27 @@ def emulate(
     Example: tactcli emulate grbl, then in another shell:
     tactcli collect --robot grbl --port PORT --sensor sim --out rehearsal.h5
     """
-    running: list[FakeController | FakeNxt] = []
+    emu = controllers(
+        controller.value, z_axis is ZAxisKind.nxt, seconds_per_mm=seconds_per_mm, locked=locked
+    )
     try:
-        if controller is Controller.rcx:
-            xy: FakeController = FakeRCX()
-            out.print(f"rcx on {xy.port}")
-        else:
-            xy = FakeGrbl(Faults(locked_at_start=locked), seconds_per_mm=seconds_per_mm)
-            out.print(f"grbl on {xy.port}")
-        running.append(xy)
-        hint = f"--robot {controller} --port {xy.port}"
-        if z_axis is ZAxisKind.nxt:
-            # the same travel time per mm at the driver's 30 % power (0: near at once)
-            rate = 1.0 / (seconds_per_mm * NXT_MM_PER_DEGREE * 30) if seconds_per_mm else 2000.0
-            nxt = FakeNxt(switch_deg=NXT_SWITCH_DEG, deg_per_s_per_power=rate)
-            running.append(nxt)
-            out.print(f"nxt z axis on {nxt.port}")
+        out.print(f"{controller} on {emu.xy.port}")
+        hint = f"--robot {controller} --port {emu.xy.port}"
+        if isinstance(emu.z, FakeNxt):
+            out.print(f"nxt z axis on {emu.z.port}")
             hint += (
-                f" --z-axis nxt --z-port {nxt.port} --nxt-mm-per-degree {NXT_MM_PER_DEGREE}"
+                f" --z-axis nxt --z-port {emu.z.port} --nxt-mm-per-degree {NXT_MM_PER_DEGREE}"
                 f" --nxt-home-height {NXT_HOME_MM}"
             )
-        elif controller is Controller.rcx:
-            z = FakeGrbl(Faults(locked_at_start=locked), seconds_per_mm=seconds_per_mm)
-            running.append(z)
-            out.print(f"grbl z axis on {z.port}")
-            hint += f" --z-port {z.port}"
+        elif emu.z is not None:
+            out.print(f"grbl z axis on {emu.z.port}")
+            hint += f" --z-port {emu.z.port}"
         out.print(f"rehearse with: tactcli collect {hint} --sensor sim --out rehearsal.h5")
         out.print("Ctrl-C stops the emulator")
         _wait_for_stop()
     finally:
-        moves = sum(c.moves for c in running)
-        for c in running:
-            c.close()
+        moves = sum(c.moves for c in emu.all())
+        emu.close()
     out.print(f"stopped after {moves} moves")
 
 

@@ -17,7 +17,7 @@ from tactcli.cli import hardware_options as hw
 from tactcli.cli.checks import CheckedCommand
 from tactcli.cli.common import handle_errors, out
 from tactcli.errors import UsageError
-from tactcli.robot.hardware import GrblZ, HardwareConfig, ZAxis, ZAxisKind, open_axes
+from tactcli.robot.hardware import HardwareConfig, ZAxisKind, open_axes, release
 from tactcli.robot.nxt import NxtLink, NxtZ
 from tactcli.robot.rig import Robot
 
@@ -93,27 +93,15 @@ def jog(
             )
         # Up before across, across before down: the finger never crosses lower than it was.
         if dz > 0:
-            _move_z(z, target)
+            z.move_to(target)
         if dx or dy:
             xy.move_to(x + dx, y + dy)
         if dz < 0:
-            _move_z(z, target)
+            z.move_to(target)
         x, y, _ = xy.position()
         height = z.height()
         undo.pop_all()  # the jog succeeded: the axes stay where it put them
         xy.stop()
         xy.close()
-        if isinstance(z, NxtZ):
-            z.close()  # motor off
-        elif z.device is not xy.device:
-            z.device.close()
+        release(z, xy)  # an NXT's motor off
     out.print(f"at x {x:.3f} y {y:.3f} mm, z {height:.3f} mm above contact")
-
-
-def _move_z(z: ZAxis, target: float) -> None:
-    """z to `target` mm above contact, returning once it is there."""
-    if isinstance(z, NxtZ):
-        z.move_to(target)
-    elif isinstance(z, GrblZ):
-        z.device.request(z.dialect.move_z(target, z.speed))
-        z.device.wait_until_still()

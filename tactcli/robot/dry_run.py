@@ -16,7 +16,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from tactcli.errors import UsageError
-from tactcli.robot.emulators import FakeController, FakeGrbl, FakeNxt, FakeRCX
+from tactcli.robot.emulators import FakeController, FakeNxt, controllers
 from tactcli.robot.hardware import SensorKind, ZAxisKind
 from tactcli.robot.rig import Robot
 
@@ -31,24 +31,22 @@ def collect_commands(cfg: CollectConfig) -> list[str]:
     hw = cfg.hardware
     if hw is None or cfg.robot == Robot.sim:
         raise UsageError("--dry-run shows a real robot's commands; give --robot rcx or grbl")
-    robot = FakeGrbl() if cfg.robot == Robot.grbl else FakeRCX()
-    names: dict[FakeController | FakeNxt, str] = {robot: f"{cfg.robot} {hw.port or '(--port)'}"}
-    z_port = None
-    if hw.z_axis is ZAxisKind.nxt:
-        nxt = FakeNxt(deg_per_s_per_power=2000.0)
-        names[nxt] = f"nxt {hw.z_port or '(--z-port)'}"
-        z_port = nxt.port
-    elif hw.z_port or cfg.robot == Robot.rcx:
-        z = FakeGrbl()
-        names[z] = f"grbl z {hw.z_port or '(--z-port)'}"
-        z_port = z.port
+    emu = controllers(str(cfg.robot), hw.z_axis is ZAxisKind.nxt, own_z_port=bool(hw.z_port))
+    names: dict[FakeController | FakeNxt, str] = {emu.xy: f"{cfg.robot} {hw.port or '(--port)'}"}
+    if emu.z is not None:
+        kind = "nxt" if isinstance(emu.z, FakeNxt) else "grbl z"
+        names[emu.z] = f"{kind} {hw.z_port or '(--z-port)'}"
     try:
-        rehearsal = replace(hw, port=robot.port, z_port=z_port, sensor=SensorKind.sim)
+        rehearsal = replace(
+            hw,
+            port=emu.xy.port,
+            z_port=None if emu.z is None else emu.z.port,
+            sensor=SensorKind.sim,
+        )
         with tempfile.TemporaryDirectory() as d:
             run(replace(cfg, out=Path(d) / "dry-run.h5", hardware=rehearsal, resume=False))
     finally:
-        for device in names:
-            device.close()
+        emu.close()
     heard = [
         (t, f"{names[device]}: {line}")
         for device in names
@@ -64,4 +62,4 @@ QUERIES = ("@?WHRXY", "?", "GETOUTPUTSTATE", "GETINPUTVALUES")
 
 
 def _query(line: str) -> bool:
-    return line in QUERIES or line.split(" ", 1)[0] in QUERIES
+    return line.split(" ", 1)[0] in QUERIES

@@ -381,3 +381,50 @@ class FakeNxt(threading.Thread):
         for fd in (self.master, self._slave):
             with contextlib.suppress(OSError):
                 os.close(fd)
+
+
+#: The emulated NXT build: 0.02 mm a motor degree, its switch 5 mm above the object, and
+#: 400 degrees up from where the brick starts.
+NXT_MM_PER_DEGREE = 0.02
+NXT_HOME_MM = 5.0
+NXT_SWITCH_DEG = 400.0
+
+
+@dataclass
+class Controllers:
+    """A robot's emulated controllers: its x-y (or gantry) controller, and its z axis
+    when that has a port of its own."""
+
+    xy: FakeController
+    z: FakeController | FakeNxt | None
+
+    def all(self) -> list[FakeController | FakeNxt]:
+        return [self.xy] if self.z is None else [self.xy, self.z]
+
+    def close(self) -> None:
+        for device in self.all():
+            device.close()
+
+
+def controllers(
+    robot: str,
+    nxt: bool = False,
+    own_z_port: bool = False,
+    seconds_per_mm: float = 0.0,
+    locked: bool = False,
+) -> Controllers:
+    """The emulated controllers of a `robot` ("grbl" or "rcx"): an RCX always has a z
+    axis of its own, a Grbl gantry when `own_z_port`; `nxt` makes it the NXT. The axes
+    take `seconds_per_mm` per mm of travel (an NXT at the driver's 30 % power)."""
+
+    def grbl() -> FakeGrbl:
+        return FakeGrbl(Faults(locked_at_start=locked), seconds_per_mm=seconds_per_mm)
+
+    xy: FakeController = grbl() if robot == "grbl" else FakeRCX()
+    z: FakeController | FakeNxt | None = None
+    if nxt:
+        rate = 1.0 / (seconds_per_mm * NXT_MM_PER_DEGREE * 30) if seconds_per_mm else 2000.0
+        z = FakeNxt(switch_deg=NXT_SWITCH_DEG, deg_per_s_per_power=rate)
+    elif robot == "rcx" or own_z_port:
+        z = grbl()
+    return Controllers(xy, z)

@@ -41,16 +41,19 @@ class GrblZ:
         self.clearance_mm = clearance_mm
         self.speed = speed
 
+    def move_to(self, z_mm: float) -> None:
+        """z to `z_mm` above the contact height, returning once it has stopped there."""
+        self.device.request(self.dialect.move_z(z_mm, self.speed))
+        self.device.wait_until_still()
+
     def press(self) -> None:
         """Press to the depth and return once z has stopped there (the tap window opens on
         a finger that is down, not on its way)."""
-        self.device.request(self.dialect.move_z(-self.depth_mm, self.speed))
-        self.device.wait_until_still()
+        self.move_to(-self.depth_mm)
 
     def retract(self) -> None:
         """Lift to the clearance and return once z is up (no XY move drags the finger)."""
-        self.device.request(self.dialect.move_z(self.clearance_mm, self.speed))
-        self.device.wait_until_still()
+        self.move_to(self.clearance_mm)
 
     def lift_now(self) -> None:
         """The retract for a fault or Ctrl-C: whatever is queued (a press still under way)
@@ -207,7 +210,7 @@ class HardwareRig(Rig):
         _lift(self.z)  # Ctrl-C or a fault: lift the finger first
         self.xy.stop()
         self.xy.close()
-        _release(self.z, self.xy)
+        release(self.z, self.xy)
         self.sensor.close()
 
 
@@ -234,8 +237,7 @@ def open_axes(opts: HardwareConfig, undo: contextlib.ExitStack) -> tuple[Cartesi
         else:
             zdev = LineDevice(opts.z_port, GrblDialect(), timeout_s=opts.timeout_s)
             undo.callback(zdev.close)
-            for cmd in zdev.dialect.init_commands():
-                zdev.request(cmd)
+            zdev.set_up()
         z = GrblZ(zdev, opts.press_depth_mm)
         undo.callback(_lift, z)
     return xy, z
@@ -269,13 +271,10 @@ def _lift(z: ZAxis) -> None:
     moves first (feed hold, soft reset), so no press still planned runs after the lift
     and no feed hold pauses it (clean-up must not raise)."""
     with contextlib.suppress(Exception):
-        if isinstance(z, GrblZ):
-            z.lift_now()
-        else:
-            z.retract()
+        z.lift_now()
 
 
-def _release(z: ZAxis, xy: CartesianRobot) -> None:
+def release(z: ZAxis, xy: CartesianRobot) -> None:
     """Close the z axis's own port (an NXT's with its motor off), not a shared one."""
     if isinstance(z, NxtZ):
         z.close()

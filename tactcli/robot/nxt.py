@@ -184,9 +184,12 @@ class NxtZ:
         self.link.request(RESET_MOTOR_POSITION, bytes((c.motor_port, 0)))  # absolute: 0 here
         self.homed = True
 
+    def _height(self, rotation: int) -> float:
+        return self.cfg.home_mm + rotation * self.cfg.mm_per_degree
+
     def height(self) -> float:
         """Where the axis is, mm above the contact height (negative: pressed)."""
-        return self.cfg.home_mm + self._state()[1] * self.cfg.mm_per_degree
+        return self._height(self._state()[1])
 
     def move_to(self, z_mm: float) -> None:
         """A tacho-limited turn to `z_mm`, returning once the motor is idle there."""
@@ -208,7 +211,7 @@ class NxtZ:
                 self.off()
                 raise RunError(
                     f"the NXT z axis did not reach {z_mm:g} mm within {c.timeout_s:g} s "
-                    f"(at {c.home_mm + now * c.mm_per_degree:.2f} mm); check the build"
+                    f"(at {self._height(now):.2f} mm); check the build"
                 )
             time.sleep(0.01)
 
@@ -217,6 +220,11 @@ class NxtZ:
 
     def retract(self) -> None:
         self.move_to(self.clearance_mm)
+
+    def lift_now(self) -> None:
+        """The retract for a fault or Ctrl-C: the brick queues no moves (a new output
+        state replaces the last), so it is the retract itself."""
+        self.retract()
 
     def close(self) -> None:
         try:

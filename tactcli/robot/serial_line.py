@@ -294,6 +294,10 @@ class LineDevice:
             time.sleep(0.02)
         self._buffer = b""
         self._start_up()  # the soft reset, and its banner
+        self.set_up()
+
+    def set_up(self) -> None:
+        """The dialect's set-up commands (units, absolute positions, servo on)."""
         for cmd in self.dialect.init_commands():
             self.request(cmd)
 
@@ -363,8 +367,7 @@ class CartesianRobot:
         self.device = device
         self.limits = limits
         self.speed = speed
-        for cmd in device.dialect.init_commands():
-            device.request(cmd)
+        device.set_up()
 
     def move_to(self, x_mm: float, y_mm: float) -> None:
         xmin, xmax, ymin, ymax = self.limits

@@ -189,6 +189,13 @@ class CanSensor:
         self.logger(msg)
         self._last_ts = msg.timestamp
 
+    def _reading(self, msg: Any) -> skin_can.Reading | None:
+        """The reading a frame completes, if it is this fingertip's."""
+        r = self.reassembler.feed(msg.arbitration_id, msg.data, msg.timestamp, msg.is_extended_id)
+        if r is not None and r.board == self.cfg.board and r.triangle == self.cfg.triangle:
+            return r
+        return None
+
     @property
     def _what(self) -> str:
         return f"board {self.cfg.board} triangle {self.cfg.triangle}"
@@ -213,15 +220,11 @@ class CanSensor:
             msg = receive(self.bus, max(left, 0.0), self._what) if left > 0 else None
             if msg is None:
                 raise RunError(
-                    f"CAN bus stalled: no reading from board {self.cfg.board} triangle "
-                    f"{self.cfg.triangle} for {self.stall_s:.2f} s; check the cable, bitrate "
-                    "and that the board transmits (--can-configure)"
+                    f"CAN bus stalled: no reading from {self._what} for {self.stall_s:.2f} s; "
+                    "check the cable, bitrate and that the board transmits (--can-configure)"
                 )
             self._log(msg)
-            r = self.reassembler.feed(
-                msg.arbitration_id, msg.data, msg.timestamp, msg.is_extended_id
-            )
-            if r is not None and r.board == self.cfg.board and r.triangle == self.cfg.triangle:
+            if (r := self._reading(msg)) is not None:
                 _refuse_if_faulted(r)
                 return r
 
@@ -259,12 +262,8 @@ class CanSensor:
         with drift compensation on, the unloaded ones update the baseline first."""
         while (msg := receive(self.bus, 0.0, self._what)) is not None:
             self._log(msg)
-            if self.cfg.drift_rate > 0.0:
-                r = self.reassembler.feed(
-                    msg.arbitration_id, msg.data, msg.timestamp, msg.is_extended_id
-                )
-                if r is not None and r.board == self.cfg.board and r.triangle == self.cfg.triangle:
-                    self.track_drift(np.asarray(r.raw, dtype=np.float64), r.error_bits)
+            if self.cfg.drift_rate > 0.0 and (r := self._reading(msg)) is not None:
+                self.track_drift(np.asarray(r.raw, dtype=np.float64), r.error_bits)
         self.reassembler.pending.clear()
 
     def track_drift(self, raw: np.ndarray, error_bits: int = 0) -> bool:
@@ -299,7 +298,7 @@ class CanSensor:
         got, want = float(np.median(steps)), self.cfg.period_s
         if not abs(got - want) <= PERIOD_TOLERANCE * want:
             raise RunError(
-                f"board {self.cfg.board} triangle {self.cfg.triangle} sends a reading every "
+                f"{self._what} sends a reading every "
                 f"{1e3 * got:.1f} ms, but the data would record {1 / want:g} Hz "
                 f"({1e3 * want:g} ms); set the board's period (--can-configure)"
             )
