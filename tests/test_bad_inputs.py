@@ -381,6 +381,10 @@ CASES: list[tuple[list[str], str]] = [
     ([*COL, "--robot", "rcx", "--port", "{d}/none", "--drift-rate", "2"], "--drift-rate"),
     (["explore", *M, "--live", "rcx", "--drift-rate", "nan", "--out", "{d}/o.h5"], "--drift-rate"),
     ([*COL, "--robot", "rcx", "--port", "{d}/none", "--nxt-mm-per-degree", "2"], "--nxt-mm"),
+    ([*COL, "--robot", "rcx", "--port", "{d}/none", "--reflex-counts", "250"], "--reflex-counts"),
+    ([*COL, "--robot", "grbl", "--port", "{d}/none", "--reflex-counts", "0"], "--reflex-counts"),
+    ([*COL, "--robot", "grbl", "--port", "{d}/none", "--reflex-taxels", "13"], "--reflex-taxels"),
+    (["explore", *M, "--live", "grbl", "--reflex-taxels", "0", "--out", "{d}/o.h5"], "--reflex-t"),
     # -- sim
     (["sim", "calibrate", "{d}/missing.toml", "--out", "{d}/out.toml"], ""),
     (["sim", "calibrate", "{d}/binary.toml", "--out", "{d}/out.toml"], ""),

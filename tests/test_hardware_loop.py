@@ -213,18 +213,39 @@ def _rig(world: EmulatedRig, channel: str, **kw: object):  # type: ignore[no-unt
 def test_reflex_lifts_the_finger_and_drops_the_tap() -> None:
     from tactcli.collect.run import tap_generators
     from tactcli.errors import RunError
+    from tactcli.robot.reflex import Reflex
 
     ch = f"hil-{next(_channels)}"
     circle = Circle(PAPER_CIRCLE_RADIUS_MM)
     with EmulatedRig(circle, run_seed=4, channel=ch, sim=FINGER) as world:
-        rig = _rig(world, ch, reflex_counts=100)  # full contact presses ~180 counts
+        rig = _rig(world, ch, reflex=Reflex(100, 1))  # full contact presses ~180 counts
         try:
             inside = circle.edge_point(0.0) + np.array([[0.0, 5.0]])  # over the object
-            with pytest.raises(RunError, match="reflex limit 100"):
+            with pytest.raises(RunError, match=r"reflex fired: .* reached 100 counts"):
                 rig.taps_at(inside, tap_generators(4, 0, 1))
             assert world.z.position[2] > 0  # lifted
         finally:
             rig.close()
+
+
+def test_the_reflex_stops_an_over_press_and_not_the_nominal_press(tmp_path: Path) -> None:
+    """At the default limits (5 taxels at 230 counts) a collect at the nominal 2 mm takes
+    every tap, and one pressing 4 mm (the z limit) is stopped by the reflex: one line,
+    the finger lifted, the grid kept for --resume."""
+    ch = f"hil-{next(_channels)}"
+    with EmulatedRig(Circle(PAPER_CIRCLE_RADIUS_MM), run_seed=4, channel=ch, sim=FINGER) as world:
+        res = _collect_hil(world, tmp_path / "ok.h5", ch)
+        assert res.exit_code == 0, res.output
+    ch = f"hil-{next(_channels)}"
+    out = tmp_path / "deep.h5"
+    with EmulatedRig(Circle(PAPER_CIRCLE_RADIUS_MM), run_seed=4, channel=ch, sim=FINGER) as world:
+        res = _collect_hil(world, out, ch, "--press-depth", "4")
+        assert res.exit_code == 1
+        assert "the reflex fired" in res.stderr and "reduce --press-depth" in res.stderr
+        assert len(res.stderr.strip().splitlines()) == 1
+        assert world.z.position[2] > 0  # lifted
+        assert 0 < world.taps < 90  # stopped within the first row
+    assert out.with_name(out.name + ".partial").exists() and not out.exists()
 
 
 def test_safe_stop_lifts_then_stops_the_axes() -> None:

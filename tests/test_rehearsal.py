@@ -72,6 +72,34 @@ def test_the_simulated_skin_reads_no_load_while_the_finger_is_up() -> None:
         grbl.close()
 
 
+def test_the_simulated_skin_presses_harder_when_z_presses_deeper() -> None:
+    """`--sensor sim` rehearses the reflex: the simulated finger follows the depth the z
+    axis reports, so a 4 mm press over the object fires it and the finger lifts."""
+    from tactcli.errors import RunError
+
+    grbl = FakeGrbl()
+    taps = {}
+    try:
+        for depth in (1.0, 2.0, 4.0):
+            rig = hardware_rig(
+                GrblConfig(port=grbl.port, sensor=SensorKind.sim, press_depth_mm=depth),
+                SimSkinConfig(Circle(10.0), run_seed=1),
+            )
+            try:
+                inside = np.array([[0.0, 4.0]])  # 6 mm inside the edge: full contact
+                if depth == 4.0:
+                    with pytest.raises(RunError, match="the reflex fired"):
+                        rig.taps_at(inside, [np.random.default_rng(0)])
+                    assert grbl.position[2] > 0  # lifted at once
+                else:
+                    taps[depth] = rig.taps_at(inside, [np.random.default_rng(0)])[0]
+            finally:
+                rig.close()
+    finally:
+        grbl.close()
+    assert taps[1.0].sum() < taps[2.0].sum()
+
+
 def test_the_simulated_skin_refuses_a_finger_left_pressed() -> None:
     from tactcli.sensor.sim_skin import SimSkin
 

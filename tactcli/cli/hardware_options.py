@@ -20,6 +20,7 @@ import typer
 
 from tactcli.robot.hardware import HardwareConfig, SensorKind, ZAxisKind
 from tactcli.robot.nxt import NxtConfig
+from tactcli.robot.reflex import REFLEX_COUNTS, REFLEX_TAXELS, Reflex
 from tactcli.robot.rig import Robot, config_type
 from tactcli.sensor import skin_can
 from tactcli.sensor.can_sensor import CanConfig
@@ -129,6 +130,20 @@ class RigArgs(CanArgs, AxesArgs):
             "does: each unloaded reading moves it this fraction of the way (0: off; e.g. 0.05)."
         ),
     ] = 0.0
+    reflex_counts: Annotated[
+        int,
+        typer.Option(
+            help="The protective reflex lifts the finger at once when --reflex-taxels taxels "
+            "read this many counts or more in one reading (the skin decodes to at most 240)."
+        ),
+    ] = REFLEX_COUNTS
+    reflex_taxels: Annotated[
+        int,
+        typer.Option(
+            help="How many taxels at --reflex-counts fire the reflex (an edge tap presses up "
+            "to 4 to the ceiling; an over-press, more)."
+        ),
+    ] = REFLEX_TAXELS
     sensor: Annotated[
         SensorKind,
         typer.Option(
@@ -151,6 +166,7 @@ class RigArgs(CanArgs, AxesArgs):
             press_depth_mm=2.0 if press_depth is None else press_depth,
             can=replace(self.config(log), drift_rate=self.drift_rate),
             sensor=self.sensor,
+            reflex=Reflex(self.reflex_counts, self.reflex_taxels),
         )
 
 

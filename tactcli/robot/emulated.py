@@ -3,7 +3,8 @@
 The world behind them is the tap simulator. When the z axis presses, the board
 publishes the simulated tap at the robot's current pose, keyed as a simulated
 collection run keys its taps, so hardware-in-the-loop runs reproduce the plain
-simulator exactly for the same seed (the robot moves at its 1 um resolution).
+simulator exactly for the same seed (the robot moves at its 1 um resolution). A press
+deeper than the nominal 2 mm loads the skin harder (`sim_skin.PressedFinger`).
 """
 
 from __future__ import annotations
@@ -12,7 +13,7 @@ import numpy as np
 
 from tactcli.robot.emulators import FakeGrbl, FakeRCX
 from tactcli.sensor.can_sensor import VirtualMTB
-from tactcli.sensor.profiles import make_simulator
+from tactcli.sensor.sim_skin import PressedFinger
 from tactcli.sensor.simulator import SimConfig
 from tactcli.shapes.outline import Outline
 
@@ -35,8 +36,7 @@ class EmulatedRig:
         self.outline = outline
         self.seed = run_seed
         self.object_xy = np.asarray(object_xy, dtype=np.float64)
-        self.simulator = make_simulator(sim)
-        self.run = self.simulator.run_effects(run_seed)
+        self.finger = PressedFinger(sim, run_seed)
         self.idle_readings = idle_readings
         self.taps = 0
         self.mtb = VirtualMTB(channel)
@@ -53,7 +53,7 @@ class EmulatedRig:
         if new[2] < 0:  # pressed onto the object: the board sends the tap's readings
             xy = np.array(self.xy.position[:2]) - self.object_xy
             rng = np.random.default_rng([self.seed, 2, self.taps])
-            tap = self.simulator.simulate(self.outline, xy[None], [rng], self.run)[0]
+            tap = self.finger.tap(self.outline, xy, -new[2], rng)
             self.taps += 1
             self.mtb.publish(tap.astype(np.int64))
         else:  # lifted: readings at no load

@@ -17,6 +17,7 @@ import numpy as np
 
 from tactcli.errors import RunError, UsageError
 from tactcli.robot.nxt import NxtConfig, NxtLink, NxtZ
+from tactcli.robot.reflex import Reflex
 from tactcli.robot.rig import Rig, Robot
 from tactcli.robot.serial_line import CartesianRobot, GrblDialect, LineDevice
 from tactcli.sensor.can_sensor import CanConfig, CanSensor
@@ -101,6 +102,8 @@ class HardwareConfig:
     #: The deepest press z may make below the contact height, mm: twice the fingertip's
     #: ~2 mm foam dielectric (docs/hardware.md); deeper would crush the pad.
     max_press_mm: float = 4.0
+    #: The protective reflex: a press that loads this many taxels this hard lifts at once.
+    reflex: Reflex = field(default_factory=Reflex)
 
     def check(self) -> None:
         """One line naming a missing port or a press past the z limit, before any device
@@ -122,6 +125,7 @@ class HardwareConfig:
                 f"{self.max_press_mm:g} mm below contact; press less (the simulator's nominal "
                 "press is 2 mm)"
             )
+        self.reflex.check(self.can.noload)
 
 
 @dataclass(frozen=True)
@@ -162,10 +166,10 @@ class HardwareRig(Rig):
         object_xy: tuple[float, float] = (300.0, 150.0),
         name: str = "rcx",
         calibrate_readings: int = 50,
-        reflex_counts: int = 250,
+        reflex: Reflex | None = None,
     ) -> None:
         self.name = name
-        self.reflex_counts = reflex_counts  # lift at once if a taxel presses this hard
+        self.reflex = reflex if reflex is not None else Reflex()  # lift at once if pressed hard
         self.xy, self.z, self.sensor = xy, z, sensor
         self.object_xy = np.asarray(object_xy, dtype=np.float64)
         xmin, xmax, ymin, ymax = xy.limits
@@ -184,11 +188,12 @@ class HardwareRig(Rig):
             try:
                 self.z.press()
                 for p in self.sensor.pressures(self.n_samples):
-                    if p.max() >= self.reflex_counts:  # the reflex: lift at once
+                    if self.reflex.fires(p):  # the reflex: lift at once
+                        r = self.reflex
                         raise RunError(
-                            f"a taxel reached {int(p.max())} counts (reflex limit "
-                            f"{self.reflex_counts}) at ({x:.2f}, {y:.2f}) mm; the finger was "
-                            "lifted and the tap dropped: reduce --press-depth and --resume"
+                            f"the reflex fired: {r.loaded(p)} taxels reached {r.counts} counts "
+                            f"(limit {r.taxels} taxels) at ({x:.2f}, {y:.2f}) mm; the finger "
+                            "was lifted and the tap dropped: reduce --press-depth and --resume"
                         )
                     tap.append(p)
             except BaseException:  # the reflex, a fault, Ctrl-C mid-press: lift at once
@@ -203,6 +208,7 @@ class HardwareRig(Rig):
             "robot": self.name,
             "object_xy_mm": self.object_xy.tolist(),
             "press_depth_mm": self.z.depth_mm,
+            **self.reflex.describe(),
             **self.sensor.describe(),
         }
 
@@ -261,7 +267,7 @@ def hardware_rig(opts: HardwareConfig, skin: SimSkinConfig | None = None) -> Har
         else:
             sensor = CanSensor(opts.can)
         undo.callback(sensor.close)
-        rig = HardwareRig(xy, z, sensor, opts.object_xy, name=opts.robot.value)
+        rig = HardwareRig(xy, z, sensor, opts.object_xy, name=opts.robot.value, reflex=opts.reflex)
         undo.pop_all()  # opened whole: the rig's own close() takes over
     return rig
 

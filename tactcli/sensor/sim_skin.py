@@ -6,23 +6,69 @@ is up. A gantry can so run a whole `collect` or `explore --live` with no fingert
 it: the motion, limits, retracts and resumes are the real ones, and the taps are the
 simulator's, keyed by the run seed and tap index as a simulated run keys them, so a
 run on an emulated controller reproduces `--robot sim` exactly.
+
+The press follows the z axis: the simulator's taps stand for the rig's nominal press
+(2 mm below contact), and a press deeper or shallower scales the simulator's own press
+in proportion (`pressed`), so an over-press loads more taxels harder and the
+protective reflex can be rehearsed (robot/reflex.py).
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable, Iterator
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
 from tactcli.errors import RunError
 from tactcli.sensor.fingertip import N_TAXELS
 from tactcli.sensor.profiles import make_simulator
-from tactcli.sensor.simulator import SimConfig
+from tactcli.sensor.simulator import SimConfig, TapSimulator
 from tactcli.shapes.outline import Outline
 
 #: The pose a robot reports, object frame: x, y (mm) and z (mm, negative when pressed).
 Pose = Callable[[], tuple[float, float, float]]
+
+#: The press (mm below contact) the simulator's taps stand for: the rig's --press-depth default.
+NOMINAL_PRESS_MM = 2.0
+#: A reported depth this close to the nominal is the nominal press: the simulator models the
+#: z axis's repeatability itself (0.06 mm), and an NXT axis stops within a few degrees.
+PRESS_TOLERANCE_MM = 0.1
+
+
+def pressed(cfg: SimConfig, depth_mm: float) -> SimConfig:
+    """The simulator pressed `depth_mm` below contact: its press depth (with force control,
+    the depth of the flat press its force target is) and its deepest press scaled by
+    depth / NOMINAL_PRESS_MM; the nominal press is `cfg` itself."""
+    if abs(depth_mm - NOMINAL_PRESS_MM) <= PRESS_TOLERANCE_MM:
+        return cfg
+    k = depth_mm / NOMINAL_PRESS_MM
+    return replace(cfg, press_depth_mm=cfg.press_depth_mm * k, max_depth_mm=cfg.max_depth_mm * k)
+
+
+class PressedFinger:
+    """The simulated finger at any press depth: one simulator per depth met, all with the
+    nominal simulator's run effects (a run's offsets do not depend on the press)."""
+
+    def __init__(self, sim: SimConfig | None, run_seed: int) -> None:
+        self.nominal = make_simulator(sim)
+        self.run = self.nominal.run_effects(run_seed)
+        self._at: dict[float, TapSimulator] = {}
+
+    def at(self, depth_mm: float) -> TapSimulator:
+        cfg = pressed(self.nominal.cfg, depth_mm)
+        if cfg is self.nominal.cfg:
+            return self.nominal
+        if depth_mm not in self._at:
+            self._at[depth_mm] = make_simulator(cfg)
+        return self._at[depth_mm]
+
+    def tap(
+        self, outline: Outline, xy: np.ndarray, depth_mm: float, rng: np.random.Generator
+    ) -> np.ndarray:
+        """One tap (n_samples, 12) at xy (2,), `depth_mm` below contact."""
+        taps = self.at(depth_mm).simulate(outline, np.asarray(xy)[None], [rng], self.run)
+        return np.asarray(taps[0])
 
 
 @dataclass(frozen=True)
@@ -41,8 +87,8 @@ class SimSkin:
     def __init__(self, cfg: SimSkinConfig, pose: Pose) -> None:
         self.cfg = cfg
         self.pose = pose
-        self.simulator = make_simulator(cfg.sim)
-        self.run = self.simulator.run_effects(cfg.run_seed)
+        self.finger = PressedFinger(cfg.sim, cfg.run_seed)
+        self.simulator = self.finger.nominal
         self.period_s = 1.0 / self.simulator.cfg.sample_rate_hz
         self.n_samples = self.simulator.cfg.n_samples
         self.baseline = np.zeros(N_TAXELS)
@@ -69,7 +115,7 @@ class SimSkin:
         x, y, z = self.pose()
         if z < 0.0:
             rng = self._rng if self._rng is not None else np.random.default_rng()
-            tap = self.simulator.simulate(self.cfg.outline, np.array([[x, y]]), [rng], self.run)[0]
+            tap = self.finger.tap(self.cfg.outline, np.array([x, y]), -z, rng)
         else:
             tap = np.zeros((self.n_samples, N_TAXELS), dtype=np.uint8)
         self._rng = None
@@ -79,7 +125,7 @@ class SimSkin:
         return {
             "sensor": "sim",
             "simulator": self.simulator.cfg.to_dict(),
-            "run_effects": self.run.to_dict(),
+            "run_effects": self.finger.run.to_dict(),
         }
 
     def close(self) -> None:
