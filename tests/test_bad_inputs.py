@@ -382,6 +382,7 @@ CASES: list[tuple[list[str], str]] = [
     (["explore", *M, "--live", "rcx", "--drift-rate", "nan", "--out", "{d}/o.h5"], "--drift-rate"),
     ([*COL, "--robot", "rcx", "--port", "{d}/none", "--nxt-mm-per-degree", "2"], "--nxt-mm"),
     ([*COL, "--robot", "rcx", "--port", "{d}/none", "--reflex-counts", "250"], "--reflex-counts"),
+    ([*COL, "--robot", "rcx", "--port", "{d}/none", "--out-of-range", "drop"], "--out-of-range"),
     ([*COL, "--robot", "grbl", "--port", "{d}/none", "--reflex-counts", "0"], "--reflex-counts"),
     ([*COL, "--robot", "grbl", "--port", "{d}/none", "--reflex-taxels", "13"], "--reflex-taxels"),
     (["explore", *M, "--live", "grbl", "--reflex-taxels", "0", "--out", "{d}/o.h5"], "--reflex-t"),

@@ -18,7 +18,7 @@ from typer.testing import CliRunner
 from tactcli.cli import app
 from tactcli.errors import RunError
 from tactcli.sensor import skin_can
-from tactcli.sensor.can_sensor import CanConfig, CanSensor, VirtualMTB
+from tactcli.sensor.can_sensor import CanConfig, CanSensor, OutOfRange, VirtualMTB
 
 runner = CliRunner()
 _channels = itertools.count()
@@ -168,6 +168,47 @@ def test_a_triangle_the_board_reports_faulty_refuses_the_tap(rig, bits: int, wor
     assert all(r.error_bits == 0 for r in got)
     with pytest.raises(RunError, match=f"board 14 triangle 0 {words}"):
         sensor.read_reading()
+
+
+def test_a_taxel_out_of_range_below_its_window_refuses_the_tap_and_full_scale_is_kept(
+    rig,
+) -> None:
+    """The out-of-range rule: a taxel flagged at the top of the scale (raw 0) is a full
+    press and kept; one flagged below its window (raw 255: its capacitance under the
+    CDC offset) cannot sense a press, so the tap is refused naming it."""
+    board, sensor = rig
+    full = np.zeros((2, 12))
+    full[:, 4] = 240  # pressed past the 8-bit range: raw 0, bit set
+    board.publish(full)
+    got = [sensor.read_reading() for _ in range(2)]
+    assert all(r.out_of_range == 1 << 4 and r.raw[4] == 0 for r in got)
+    assert sensor.saturated_readings == 2
+    board.publish(np.zeros((1, 12)), below_window={3, 9})
+    with pytest.raises(RunError, match=r"board 14 triangle 0 taxels 3, 9 read out of range "):
+        sensor.read_reading()
+
+
+def test_the_keep_rule_keeps_and_counts_taps_with_a_dead_taxel() -> None:
+    from dataclasses import replace
+
+    ch = f"tactcli-test-{next(_channels)}"
+    board = VirtualMTB(ch)
+    cfg = CanConfig(channel=ch, stall_s=0.05, out_of_range=OutOfRange.keep)
+    sensor = CanSensor(cfg, bus=can.Bus(interface="virtual", channel=ch))
+    try:
+        board.publish(np.full((5, 12), 30.0), below_window={0})
+        tap = sensor.read_tap(5)
+        assert tap[:, 0].tolist() == [0] * 5 and (tap[:, 1:] == 30).all()
+        assert sensor.out_of_range_readings == 5
+        assert sensor.describe()["out_of_range"] == "keep"
+        # and drift tracking never takes a flagged reading for the baseline
+        sensor.cfg = replace(cfg, drift_rate=0.5)
+        board.publish(np.zeros((5, 12)), below_window={0})
+        sensor.flush()
+        assert sensor.drift_updates == 0
+    finally:
+        sensor.close()
+        board.close()
 
 
 def test_a_board_at_another_period_is_refused_at_calibration(rig) -> None:

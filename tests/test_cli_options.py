@@ -26,7 +26,7 @@ def test_collect_and_explore_take_one_set_of_rig_options_and_monitor_its_can_par
     rig = {f for f in hw.RigArgs.__dataclass_fields__}
     can = {f for f in hw.CanArgs.__dataclass_fields__}
     robot = {"port", "z_port", "z_axis", "nxt_mm_per_degree", "nxt_home_height"}
-    skin = {"can_log", "sensor", "drift_rate", "reflex_counts", "reflex_taxels"}
+    skin = {"can_log", "sensor", "drift_rate", "reflex_counts", "reflex_taxels", "out_of_range"}
     assert can < rig and {*robot, *skin, "object_x", "object_y"} == rig - can
     collect, explore, monitor = (
         _options("collect"),

@@ -248,6 +248,32 @@ def test_the_reflex_stops_an_over_press_and_not_the_nominal_press(tmp_path: Path
     assert out.with_name(out.name + ".partial").exists() and not out.exists()
 
 
+def test_a_dead_taxel_refuses_the_collect_unless_kept(tmp_path: Path) -> None:
+    """A taxel the board flags below its window stops a collect at calibration with one
+    line naming it; `--out-of-range keep` collects, and the file counts the readings."""
+    import json
+
+    for rule in ("refuse", "keep"):
+        ch = f"hil-{next(_channels)}"
+        out = tmp_path / f"{rule}.h5"
+        with EmulatedRig(
+            Circle(PAPER_CIRCLE_RADIUS_MM), run_seed=4, channel=ch, sim=FINGER
+        ) as world:
+            world.mtb.below_window = {7}
+            res = _collect_hil(world, out, ch, "--out-of-range", rule, "--n-angles", "1")
+        if rule == "refuse":
+            assert res.exit_code == 1
+            assert "taxel 7 read out of range below the window" in res.stderr
+            assert "--out-of-range keep" in res.stderr
+            assert world.taps == 0  # refused at calibration, before any press
+        else:
+            assert res.exit_code == 0, res.output
+            d = dataset.read(out)
+            assert (d.taps[:, :, 7] == 0).all() and d.taps.max() > 100
+            end = json.loads(str(d.attrs["rig_end_json"]))
+            assert end["out_of_range"] == "keep" and end["out_of_range_readings"] >= 90 * 100
+
+
 def test_safe_stop_lifts_then_stops_the_axes() -> None:
     ch = f"hil-{next(_channels)}"
     with EmulatedRig(Circle(PAPER_CIRCLE_RADIUS_MM), run_seed=4, channel=ch, sim=FINGER) as world:

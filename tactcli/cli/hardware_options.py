@@ -23,7 +23,7 @@ from tactcli.robot.nxt import NxtConfig
 from tactcli.robot.reflex import REFLEX_COUNTS, REFLEX_TAXELS, Reflex
 from tactcli.robot.rig import Robot, config_type
 from tactcli.sensor import skin_can
-from tactcli.sensor.can_sensor import CanConfig
+from tactcli.sensor.can_sensor import CanConfig, OutOfRange
 
 F = TypeVar("F", bound=Callable[..., Any])
 
@@ -130,6 +130,14 @@ class RigArgs(CanArgs, AxesArgs):
             "does: each unloaded reading moves it this fraction of the way (0: off; e.g. 0.05)."
         ),
     ] = 0.0
+    out_of_range: Annotated[
+        OutOfRange,
+        typer.Option(
+            help="A taxel the board flags out of range below its window (it cannot sense a "
+            "press): refuse the tap, naming the taxel, or keep it (a known dead taxel). "
+            "Full-scale taxels are always kept."
+        ),
+    ] = OutOfRange.refuse
     reflex_counts: Annotated[
         int,
         typer.Option(
@@ -164,7 +172,9 @@ class RigArgs(CanArgs, AxesArgs):
             axes,
             object_xy=(self.object_x, self.object_y),
             press_depth_mm=2.0 if press_depth is None else press_depth,
-            can=replace(self.config(log), drift_rate=self.drift_rate),
+            can=replace(
+                self.config(log), drift_rate=self.drift_rate, out_of_range=self.out_of_range
+            ),
             sensor=self.sensor,
             reflex=Reflex(self.reflex_counts, self.reflex_taxels),
         )

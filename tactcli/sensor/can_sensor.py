@@ -11,6 +11,7 @@ import itertools
 import time
 from collections.abc import Iterator
 from dataclasses import dataclass
+from enum import StrEnum
 from pathlib import Path
 from typing import Any
 
@@ -21,6 +22,15 @@ from tactcli.sensor import skin_can
 
 #: Below this pressure (counts) on every taxel a reading is taken as no load.
 DRIFT_TOUCH_COUNTS = 6
+
+
+class OutOfRange(StrEnum):
+    """What a taxel flagged out of range below its window does to a tap (`--out-of-range`).
+    A taxel flagged at the top of the scale (raw 0: pressed past the 8-bit range) is a
+    full-scale reading and always kept; the reflex watches those (robot/reflex.py)."""
+
+    refuse = "refuse"  # refuse the tap, naming the triangle and taxels (the default)
+    keep = "keep"  # keep the tap (a fingertip with a known dead taxel), count it in the file
 
 
 @dataclass(frozen=True)
@@ -43,6 +53,7 @@ class CanConfig:
     drift_rate: float = 0.0
     #: A reading is unloaded when no taxel reads above this pressure (counts).
     drift_touch_counts: int = DRIFT_TOUCH_COUNTS
+    out_of_range: OutOfRange = OutOfRange.refuse
 
 
 #: How far the board's measured period may stray from the configured one (a fraction).
@@ -171,6 +182,8 @@ class CanSensor:
         self.reassembler = skin_can.Reassembler()
         self.baseline = np.full(skin_can.N_TAXELS, 255.0 - cfg.noload)
         self.drift_updates = 0  # unloaded readings the baseline has tracked
+        self.saturated_readings = 0  # readings with a taxel at the top of the scale
+        self.out_of_range_readings = 0  # readings kept with a taxel below its window
         self.logger: Any = None
         self._last_ts: float | None = None  # the last logged frame's time (markers take it)
         if cfg.log is not None:
@@ -226,7 +239,29 @@ class CanSensor:
             self._log(msg)
             if (r := self._reading(msg)) is not None:
                 _refuse_if_faulted(r)
+                self._check_range(r)
                 return r
+
+    def _check_range(self, r: skin_can.Reading) -> None:
+        """The out-of-range rule (OutOfRange): full-scale taxels are counted; a taxel below
+        its window refuses the tap unless the rule keeps it."""
+        if not r.out_of_range:
+            return
+        full, below = out_of_range_taxels(r)
+        self.saturated_readings += bool(full)
+        if not below:
+            return
+        if self.cfg.out_of_range is OutOfRange.keep:
+            self.out_of_range_readings += 1
+            return
+        raw = ", ".join(str(r.raw[k]) for k in below)
+        raise RunError(
+            f"{self._what} taxel{'s' if len(below) > 1 else ''} "
+            f"{', '.join(map(str, below))} read out of range below the window (raw {raw}): "
+            "it cannot sense a press, so the tap was refused; check the taxel and the "
+            "board's CDC offset (--can-configure sets the fingertip's own), or keep such "
+            "taps with --out-of-range keep, then --resume"
+        )
 
     @property
     def period_s(self) -> float:
@@ -255,6 +290,9 @@ class CanSensor:
             "can_log": str(c.log) if c.log else None,
             "drift_rate": c.drift_rate,
             "drift_touch_counts": c.drift_touch_counts,
+            "out_of_range": c.out_of_range.value,
+            "saturated_readings": self.saturated_readings,
+            "out_of_range_readings": self.out_of_range_readings,
         }
 
     def flush(self) -> None:
@@ -263,14 +301,16 @@ class CanSensor:
         while (msg := receive(self.bus, 0.0, self._what)) is not None:
             self._log(msg)
             if self.cfg.drift_rate > 0.0 and (r := self._reading(msg)) is not None:
-                self.track_drift(np.asarray(r.raw, dtype=np.float64), r.error_bits)
+                faulted = r.error_bits or r.out_of_range  # a flag says the value is not a level
+                self.track_drift(np.asarray(r.raw, dtype=np.float64), faulted)
         self.reassembler.pending.clear()
 
-    def track_drift(self, raw: np.ndarray, error_bits: int = 0) -> bool:
+    def track_drift(self, raw: np.ndarray, faulted: int = 0) -> bool:
         """Move the baseline toward an unloaded reading's own (255 - raw) by `drift_rate`;
-        a loaded or faulted reading is left out. Returns whether it was used."""
+        a loaded or faulted reading (error or out-of-range bits) is left out. Returns
+        whether it was used."""
         if (
-            error_bits
+            faulted
             or skin_can.pressure_from_raw(raw, self.baseline).max() > self.cfg.drift_touch_counts
         ):
             return False
@@ -330,6 +370,14 @@ def _refuse_if_faulted(r: skin_can.Reading) -> None:
         )
 
 
+def out_of_range_taxels(r: skin_can.Reading) -> tuple[list[int], list[int]]:
+    """The taxels a reading flags out of range: (at the top of the pressure scale, raw 0:
+    pressed past the 8-bit range; below the window, raw above 0: the capacitance under
+    the board's CDC offset, so the taxel reads no press whatever it is pressed)."""
+    flagged = [k for k in range(skin_can.N_TAXELS) if (r.out_of_range >> k) & 1]
+    return [k for k in flagged if r.raw[k] == 0], [k for k in flagged if r.raw[k] != 0]
+
+
 class VirtualMTB:
     """An emulated MTB board on python-can's in-process `virtual` bus.
 
@@ -358,6 +406,8 @@ class VirtualMTB:
         # reads this many counts more pressure than the last (0: no drift).
         self.drift_per_reading = 0.0
         self.drift = 0.0
+        #: Taxels whose capacitance sits under the CDC offset in every reading (dead taxels).
+        self.below_window: set[int] = set()
 
     def poll_commands(self) -> None:
         """Apply polling commands sent to this board (SET_BRD_CFG sets the no-load level)."""
@@ -380,9 +430,12 @@ class VirtualMTB:
         stop_after: int | None = None,
         error_bits: int = 0,
         b_first: set[int] | None = None,
+        below_window: set[int] | None = None,
     ) -> None:
         """Send readings for pressures (n, 12) in counts; faults by reading index, and
-        frame B sent before A for the readings in `b_first` (the board's stack order)."""
+        frame B sent before A for the readings in `b_first` (the board's stack order).
+        The taxels in `below_window` read as a capacitance under the CDC offset does:
+        raw 255 with their out-of-range bit (the board saturates both ends, 0 and 255)."""
         import can
 
         self.poll_commands()
@@ -393,10 +446,13 @@ class VirtualMTB:
             self.drift = float(steps[-1]) if len(p) else self.drift
             p = np.rint(p + steps[:, None])
         raw = skin_can.raw_from_pressure(p, self.noload)
+        below = self.below_window | (below_window or set())
+        if below:
+            raw[:, sorted(below)] = 255
         for i, r in enumerate(raw):
             if stop_after is not None and i >= stop_after:
                 return
-            oor = sum(1 << k for k, v in enumerate(r) if v == 0)
+            oor = sum(1 << k for k, v in enumerate(r) if v in (0, 255))
             a, b = skin_can.encode_reading(r, oor, error_bits)
             if garble and i in garble:
                 a = bytes([0x13]) + a[1:]
