@@ -153,3 +153,44 @@ def test_a_soft_reset_while_moving_locks_grbl() -> None:
         dev.close()
     finally:
         grbl.close()
+
+
+def test_grbl_positions_are_work_coordinates_whatever_the_report_gives() -> None:
+    """Grbl reports MPos or WPos (its $10), and the work offset (WCO) only now and then;
+    tactcli's heights are work coordinates (what G1 moves to), MPos - the last WCO."""
+    d = GrblDialect()
+    assert d.parse_position(["<Idle|MPos:10.000,5.000,-3.000|FS:0,0>"]) is None  # no WCO yet
+    assert d.parse_position(["<Idle|MPos:10.000,5.000,-3.000|FS:0,0|WCO:1.000,0.000,-12.500>"]) == (
+        pytest.approx((9.0, 5.0, 9.5))
+    )
+    assert d.parse_position(["<Run|MPos:10.000,5.000,-14.500|FS:0,0>"]) == pytest.approx(
+        (9.0, 5.0, -2.0)  # the WCO kept from the last report that had it
+    )
+    assert d.parse_position(["<Idle|WPos:1.000,2.000,3.000|FS:0,0>"]) == (1.0, 2.0, 3.0)
+    with pytest.raises(RunError, match="no MPos or WPos"):
+        d.parse_position(["ok"])
+
+
+@pytest.mark.parametrize("wpos", [False, True])
+def test_a_work_zero_at_the_contact_height_is_honoured(wpos: bool) -> None:
+    """A user who set z = 0 at the object's top with G10 L20 (as a G-code sender does):
+    the press goes 2 mm below it in machine terms, and the driver reports heights above
+    contact, whether Grbl reports MPos (with WCO every 10th report) or WPos."""
+    from tactcli.robot.hardware import GrblZ
+
+    grbl = FakeGrbl()
+    grbl.report_wpos = wpos
+    try:
+        dev = LineDevice(grbl.port, GrblDialect())
+        z = GrblZ(dev, depth_mm=2.0)
+        z.move_to(-12.5)  # jogged down onto the object
+        dev.request("G10 L20 P1 Z0")  # z = 0 here
+        for _ in range(12):  # past the reports that carry no WCO
+            assert z.height() == pytest.approx(0.0)
+        z.press()
+        assert grbl.position[2] == pytest.approx(-14.5) and z.height() == pytest.approx(-2.0)
+        z.retract()
+        assert grbl.position[2] == pytest.approx(-7.5) and z.height() == pytest.approx(5.0)
+        dev.close()
+    finally:
+        grbl.close()

@@ -164,6 +164,12 @@ class FakeGrbl(FakeController):
         self.holds = 0
         self._held = False  # a feed hold has stopped the axes; a soft reset clears it
         self._timers: list[threading.Timer] = []
+        # The work offset (one coordinate system, G54): moves are given in work
+        # coordinates, machine = work + offset, and `position` is the machine's.
+        self.wco = [0.0, 0.0, 0.0]
+        self.report_wpos = False  # $10=0: reports give WPos, not MPos
+        self._wco_due = True  # as Grbl: WCO in the first report, after a change, every 10th
+        self._reports = 0
         super().__init__(faults)
 
     def _finish(self, old: list[float], new: list[float]) -> None:
@@ -200,6 +206,7 @@ class FakeGrbl(FakeController):
         self.resets += 1
         self._drop_planned()
         self._held = False
+        self._wco_due = True
         self.reply("")
         self.reply("Grbl 1.1h ['$' for help]")
         if self.faults.locked_at_start or lost:
@@ -207,9 +214,15 @@ class FakeGrbl(FakeController):
 
     def handle(self, line: str) -> None:
         if line == "?":  # Run while a planned move has not ended, as Grbl reports it
-            x, y, z = self.position
             state = "Hold:0" if self._held else "Run" if self._moving else "Idle"
-            status = f"<{state}|MPos:{x:.3f},{y:.3f},{z:.3f}|FS:0,0>"
+            work = [m - o for m, o in zip(self.position, self.wco, strict=True)]
+            kind, (x, y, z) = ("WPos", work) if self.report_wpos else ("MPos", self.position)
+            status = f"<{state}|{kind}:{x:.3f},{y:.3f},{z:.3f}|FS:0,0"
+            self._reports += 1
+            if self._wco_due or self._reports % 10 == 0:
+                status += "|WCO:" + ",".join(f"{o:.3f}" for o in self.wco)
+                self._wco_due = False
+            status += ">"
             for text in ("ok", status) if self.ok_before_status else (status, "ok"):
                 self.reply(text)
             return
@@ -223,12 +236,20 @@ class FakeGrbl(FakeController):
                 self._still.wait_for(lambda: self._moving == 0)
             self.reply("ok")
             return
+        if (g10 := re.match(r"G10 ?L(2|20) ?P1", line)) is not None:  # set the work offset
+            for axis, i in (("X", 0), ("Y", 1), ("Z", 2)):
+                if m := re.search(axis + r"([-\d.]+)", line[g10.end() :]):
+                    v = float(m.group(1))  # L2: the offset itself; L20: here is v
+                    self.wco[i] = v if g10.group(1) == "2" else self.position[i] - v
+            self._wco_due = True
+            self.reply("ok")
+            return
         if line.startswith(("G0", "G1")):
             old = list(self._goal)
             for axis, i in (("X", 0), ("Y", 1), ("Z", 2)):
                 m = re.search(axis + r"([-\d.]+)", line)
                 if m:
-                    self._goal[i] = float(m.group(1))
+                    self._goal[i] = float(m.group(1)) + self.wco[i]  # work to machine
             new = list(self._goal)
             self.moves += 1
             dist = sum((a - b) ** 2 for a, b in zip(old, new, strict=True)) ** 0.5

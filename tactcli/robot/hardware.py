@@ -64,9 +64,7 @@ class GrblZ:
 
     def height(self) -> float:
         """Where z reports itself, mm (negative: pressed below the contact height)."""
-        return self.dialect.parse_position(
-            self.device.request(self.dialect.position_query(), query=True)
-        )[2]
+        return self.device.position()[2]
 
 
 class ZAxisKind(StrEnum):

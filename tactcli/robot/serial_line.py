@@ -50,7 +50,9 @@ class Dialect(ABC):
     def position_query(self) -> str: ...
 
     @abstractmethod
-    def parse_position(self, lines: list[str]) -> tuple[float, float, float]: ...
+    def parse_position(self, lines: list[str]) -> tuple[float, float, float] | None:
+        """The position a query's reply gives, in the coordinates moves are sent in; None
+        when the reply cannot give it yet (ask again)."""
 
     @abstractmethod
     def stop_commands(self) -> list[str]:
@@ -147,13 +149,33 @@ class GrblDialect(Dialect):
     def position_query(self) -> str:
         return "?"
 
-    def parse_position(self, lines: list[str]) -> tuple[float, float, float]:
+    def __init__(self) -> None:
+        #: The last work coordinate offset Grbl reported (WCO: G54..G59 + G92 + tool
+        #: length), kept as Grbl's interface documents, since not every report carries it.
+        self.wco: tuple[float, float, float] | None = None
+
+    def parse_position(self, lines: list[str]) -> tuple[float, float, float] | None:
+        """The work position (what G1 moves to): WPos as reported, or MPos - WCO with
+        the last WCO seen; None for an MPos report before any WCO (ask again)."""
         for line in lines:
-            if "MPos:" in line:
-                vals = line.split("MPos:")[1].split("|")[0].rstrip(">").split(",")
-                x, y, z = (float(v) for v in vals[:3])
-                return x, y, z
-        raise RunError(f"the Grbl status reply {lines!r} has no MPos")
+            if not line.startswith("<"):
+                continue
+            fields = dict(f.split(":", 1) for f in line.strip("<>").split("|")[1:] if ":" in f)
+            if "WCO" in fields:
+                self.wco = _xyz(fields["WCO"], line)
+            if "WPos" in fields:
+                return _xyz(fields["WPos"], line)
+            if "MPos" in fields:
+                if self.wco is None:
+                    return None
+                m = _xyz(fields["MPos"], line)
+                return m[0] - self.wco[0], m[1] - self.wco[1], m[2] - self.wco[2]
+        raise RunError(f"the Grbl status reply {lines!r} has no MPos or WPos")
+
+    def zero_z_here(self) -> str:
+        """Make the current z the work zero of the active coordinate system (G54 unless
+        the controller was told otherwise), as a touch-off does; Grbl keeps it."""
+        return "G10 L20 P1 Z0"
 
     def stop_commands(self) -> list[str]:
         return ["!"]  # feed hold
@@ -172,7 +194,9 @@ class GrblDialect(Dialect):
 
     def reset(self) -> tuple[bytes, str] | None:
         # Opening the port resets many Grbl boards; a soft reset (Ctrl-X) makes every
-        # start the same, and the banner says the firmware is listening.
+        # start the same, and the banner says the firmware is listening. The first status
+        # report after a reset carries the work offset again.
+        self.wco = None
         return b"\x18", "Grbl "
 
     def locked(self, line: str) -> bool:
@@ -193,7 +217,18 @@ class GrblDialect(Dialect):
         return line.strip() if line.strip().startswith("ALARM:") else None
 
 
+def _xyz(text: str, line: str) -> tuple[float, float, float]:
+    try:
+        x, y, z = (float(v) for v in text.split(",")[:3])
+    except ValueError as e:
+        raise RunError(f"the Grbl status report {line!r} has no x, y, z here: {text!r}") from e
+    return x, y, z
+
+
 DIALECTS: dict[str, type[Dialect]] = {"rcx": RCXDialect, "grbl": GrblDialect}
+
+#: Grbl sends its work offset (WCO) at least once in this many status reports.
+POSITION_QUERIES = 31
 
 
 #: How long after the banner a controller's start-up messages are read (s).
@@ -351,6 +386,18 @@ class LineDevice:
                 )
         raise AssertionError("unreachable")
 
+    def position(self) -> tuple[float, float, float]:
+        """Where the axes are, in the coordinates moves are sent in (a Grbl MPos report
+        waits for the work offset, which Grbl sends at least every 30 reports)."""
+        for _ in range(POSITION_QUERIES):
+            lines = self.request(self.dialect.position_query(), query=True)
+            if (pos := self.dialect.parse_position(lines)) is not None:
+                return pos
+        raise RunError(
+            f"the {self.dialect.name} controller sent no work offset (WCO) in "
+            f"{POSITION_QUERIES} status reports; check its firmware version (Grbl 1.1)"
+        )
+
     def close(self) -> None:
         self.port.close()
 
@@ -380,8 +427,7 @@ class CartesianRobot:
         self.device.wait_until_still()
 
     def position(self) -> tuple[float, float, float]:
-        d = self.device.dialect
-        return d.parse_position(self.device.request(d.position_query(), query=True))
+        return self.device.position()
 
     def stop(self) -> None:
         """Safe stop (Ctrl-C): servo off or feed hold; errors here are not raised."""
