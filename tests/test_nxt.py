@@ -133,3 +133,34 @@ def test_collect_on_an_rcx_with_the_nxt_z_axis_taps_what_the_simulator_taps(
     assert hw.taps.shape == (180, 100, 12)
     np.testing.assert_array_equal(hw.taps, sim.taps)
     assert brick.log.count(nxt.SET_OUTPUT_STATE) >= 2 * 180  # a press and a retract a tap
+
+
+def test_the_nxt_axis_on_the_emulated_can_skin_taps_what_the_simulator_taps(
+    tmp_path: Path,
+) -> None:
+    """The whole paper rig emulated: RCX x-y, the NXT z axis (its switch 5 mm above the
+    object) and the MTB on CAN, which sends a tap when the NXT stops below the object's
+    top. Through the real drivers, the taps are the simulator's, bit for bit."""
+    from tactcli.paper import CIRCLE_RADIUS_MM
+    from tactcli.robot.emulated import EmulatedRig
+    from tactcli.sensor import profiles
+    from tactcli.shapes import Circle
+
+    ch = "nxt-can"
+    grid = ["--seed", "4", "--angle-step", "90", "--n-angles", "1"]
+    finger = profiles.PROFILES[profiles.DEFAULT_PROFILE]
+    with EmulatedRig(Circle(CIRCLE_RADIUS_MM), 4, ch, sim=finger, nxt_home_mm=5.0) as world:
+        res = runner.invoke(
+            app,
+            ["collect", "--out", str(tmp_path / "hw.h5"), *grid, "--robot", "rcx",
+             "--port", world.port, "--z-axis", "nxt", "--z-port", str(world.z_port),
+             "--nxt-mm-per-degree", "0.02", "--nxt-home-height", "5",
+             "--can-interface", "virtual", "--can-channel", ch],
+        )  # fmt: skip
+        assert res.exit_code == 0, res.output
+        assert world.taps == 90 and not world.z.powered
+    res = runner.invoke(app, ["collect", "--out", str(tmp_path / "sim.h5"), *grid])
+    assert res.exit_code == 0
+    hw, sim = dataset.read(tmp_path / "hw.h5"), dataset.read(tmp_path / "sim.h5")
+    assert hw.taps.max() > 100
+    np.testing.assert_array_equal(hw.taps, sim.taps)

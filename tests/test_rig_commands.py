@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import numpy as np
 import pytest
 from typer.testing import CliRunner
 
@@ -94,3 +95,105 @@ def test_collect_dry_run_prints_every_command_and_opens_nothing(tmp_path: Path) 
         ]
     assert lines[-1] == rcx + "@SERVO OFF"  # the run ends with the servo off
     assert not any(tmp_path.iterdir())  # no output written, no port created
+
+
+def test_touch_off_finds_the_object_top_and_a_collect_then_taps_what_the_simulator_taps(
+    tmp_path: Path,
+) -> None:
+    """The object's top sits 12.3 mm below the gantry's zero. A collect pressing 2 mm
+    below z = 0 would tap air (every tap zero); `rig touch-off` lowers the fingertip
+    until the skin reads a touch and makes that z = 0 (Grbl's G54 offset), and the same
+    collect then gives the simulator's taps, bit for bit."""
+    from tactcli.formats import dataset
+    from tactcli.paper import CIRCLE_RADIUS_MM
+    from tactcli.robot.emulated import EmulatedRig
+    from tactcli.sensor import profiles
+    from tactcli.shapes import Circle
+
+    finger = profiles.PROFILES[profiles.DEFAULT_PROFILE]
+    ch = "touch-off-grbl"
+    grid = ["--seed", "4", "--angle-step", "90", "--n-angles", "1"]
+    can = ["--can-interface", "virtual", "--can-channel", ch]
+    with EmulatedRig(
+        Circle(CIRCLE_RADIUS_MM), 4, ch, robot="grbl", sim=finger, contact_z=-12.3,
+        idle_readings=120,
+    ) as world:  # fmt: skip
+        port = ["--robot", "grbl", "--port", world.port]
+        res = runner.invoke(app, ["rig", "jog", *port, "--dx", "300", "--dy", "150"])
+        assert res.exit_code == 0, res.output  # over the object's centre
+        res = runner.invoke(app, ["collect", "--out", str(tmp_path / "air.h5"), *grid, *port, *can])
+        assert res.exit_code == 0, res.output
+        assert dataset.read(tmp_path / "air.h5").taps.max() == 0  # pressed into air
+        res = runner.invoke(app, ["rig", "jog", *port])  # where the collect left it
+        x, y = (float(v) for v in res.stdout.split()[2:5:2])
+        res = runner.invoke(app, ["rig", "jog", *port, "--dx", f"{300 - x}", "--dy", f"{150 - y}"])
+        assert res.exit_code == 0, res.output  # back over the centre, the flat top
+        res = runner.invoke(app, ["rig", "touch-off", *port, *can, "--travel", "30"])
+        assert res.exit_code == 0, res.output
+        assert "touch at z -12.350 mm" in res.stdout
+        # z = 0 one fine step (0.05 mm) below the true top, and the finger 5 mm above it
+        assert -12.3 - 0.05 - 1e-9 <= world.z.wco[2] < -12.3
+        assert world.z.position[2] == pytest.approx(world.z.wco[2] + 5.0)
+        world.taps = 0  # the emulated skin keys each tap's noise by its count
+        res = runner.invoke(app, ["collect", "--out", str(tmp_path / "hw.h5"), *grid, *port, *can])
+        assert res.exit_code == 0, res.output
+    res = runner.invoke(app, ["collect", "--out", str(tmp_path / "sim.h5"), *grid])
+    assert res.exit_code == 0, res.output
+    hw, sim = dataset.read(tmp_path / "hw.h5"), dataset.read(tmp_path / "sim.h5")
+    assert hw.taps.max() > 100
+    np.testing.assert_array_equal(hw.taps, sim.taps)
+
+
+def test_touch_off_with_no_object_below_gives_up_lifted() -> None:
+    from tactcli.robot.emulated import EmulatedRig
+    from tactcli.shapes import Circle
+
+    ch = "touch-off-none"
+    with EmulatedRig(Circle(20.0), 4, ch, robot="grbl", contact_z=-50.0, idle_readings=120) as w:
+        args = ["rig", "touch-off", "--robot", "grbl", "--port", w.port, "--travel", "3"]
+        res = runner.invoke(app, [*args, "--can-interface", "virtual", "--can-channel", ch])
+        assert res.exit_code == 1
+        assert "no touch within 3 mm below the start" in res.stderr
+        assert w.z.position[2] == pytest.approx(5.0) and w.z.wco == [0.0, 0.0, 0.0]
+
+
+def test_touch_off_on_the_nxt_axis_measures_its_home_height_and_collect_uses_it(
+    tmp_path: Path,
+) -> None:
+    """The paper's NXT z axis, joined to the emulated skin: its switch is 5 mm above the
+    object's top, the user guessed 8. Touch-off measures it (to within a fine step and
+    the motor's stopping tolerance) and names the option to give; a collect with the
+    measured height taps the object."""
+    from tactcli.formats import dataset
+    from tactcli.paper import CIRCLE_RADIUS_MM
+    from tactcli.robot.emulated import EmulatedRig
+    from tactcli.sensor import profiles
+    from tactcli.shapes import Circle
+
+    finger = profiles.PROFILES[profiles.DEFAULT_PROFILE]
+    ch = "touch-off-nxt"
+    with EmulatedRig(
+        Circle(CIRCLE_RADIUS_MM), 4, ch, sim=finger, nxt_home_mm=5.0, idle_readings=120
+    ) as world:
+        axes = ["--robot", "rcx", "--port", world.port, "--z-axis", "nxt",
+                "--z-port", str(world.z_port), "--nxt-mm-per-degree", "0.02"]  # fmt: skip
+        can = ["--can-interface", "virtual", "--can-channel", ch]
+        res = runner.invoke(app, ["rig", "jog", *axes, "--nxt-home-height", "8", "--dx", "300",
+                                  "--dy", "150"])  # fmt: skip
+        assert res.exit_code == 0, res.output
+        args = ["rig", "touch-off", *axes, "--nxt-home-height", "8", *can]
+        res = runner.invoke(app, [*args, "--step", "0.05"])
+        assert res.exit_code == 2 and "stopping tolerance" in res.stderr
+        res = runner.invoke(app, [*args, "--step", "0.1"])
+        assert res.exit_code == 0, res.output
+        home = float(res.stdout.split("--nxt-home-height ")[1].split()[0])
+        assert 5.0 < home <= 5.2  # z = 0 where the first touch reads, a little below the top
+        assert not world.z.powered  # motor off
+        world.taps = 0
+        grid = ["--seed", "4", "--angle-step", "90", "--n-angles", "1"]
+        res = runner.invoke(
+            app, ["collect", "--out", str(tmp_path / "hw.h5"), *grid, *axes, *can,
+                  "--nxt-home-height", f"{home}"],
+        )  # fmt: skip
+        assert res.exit_code == 0, res.output
+    assert dataset.read(tmp_path / "hw.h5").taps.max() > 100

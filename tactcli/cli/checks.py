@@ -77,6 +77,8 @@ BOUNDS: dict[str, Bound] = {
     "drift_rate": Bound(0, 1, hint="0 is off; 0.05 tracks a slow drift"),
     "reflex_counts": Bound(1, 240, hint="the skin decodes to at most 240 counts; default 230"),
     "reflex_taxels": Bound(1, 12, hint="of the fingertip's 12 taxels; default 5"),
+    "seek": Bound(0, 100, above=True, hint="mm; the default seeks 0.5 mm a step"),
+    "travel": Bound(0, 500, above=True, hint="mm below the start"),
     "dx": Bound(-1000, 1000, hint="mm"),
     "dy": Bound(-1000, 1000, hint="mm"),
     "dz": Bound(-100, 100, hint="mm"),

@@ -161,13 +161,17 @@ class RigArgs(CanArgs, AxesArgs):
     ] = SensorKind.can
 
     def hardware(
-        self, robot: Robot | str, out: Path, press_depth: float | None
+        self, robot: Robot | str, out: Path | None, press_depth: float | None
     ) -> HardwareConfig | None:
-        """The config registered with a real robot's backend, or None for the simulator."""
+        """The config registered with a real robot's backend, or None for the simulator;
+        the CAN log goes beside `out` unless --can-log names one (no `out`: no log unless
+        it does)."""
         axes = self.axes(robot)
         if axes is None:
             return None
-        log = self.can_log if self.can_log is not None else out.with_suffix(".blf")
+        log = self.can_log
+        if log is None and out is not None:
+            log = out.with_suffix(".blf")
         return replace(
             axes,
             object_xy=(self.object_x, self.object_y),

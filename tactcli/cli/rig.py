@@ -1,4 +1,5 @@
-"""`tactcli rig`: set a real rig up before a run: home its axes, jog them.
+"""`tactcli rig`: set a real rig up before a run: home its axes, jog them, find the
+object's top with the fingertip (touch-off).
 
 The same drivers and checks as `collect` (robot/hardware.py): limits are checked
 before a command is sent, a move completes before the command returns, and a failure
@@ -17,11 +18,15 @@ from tactcli.cli import hardware_options as hw
 from tactcli.cli.checks import CheckedCommand
 from tactcli.cli.common import handle_errors, out
 from tactcli.errors import UsageError
-from tactcli.robot.hardware import HardwareConfig, ZAxisKind, open_axes, release
+from tactcli.robot.hardware import HardwareConfig, ZAxisKind, open_axes, open_skin, release
 from tactcli.robot.nxt import NxtLink, NxtZ
 from tactcli.robot.rig import Robot
+from tactcli.robot.touch_off import TouchOff, find_contact
 
-app = typer.Typer(help="Set a real rig up: home its axes, jog them.", no_args_is_help=True)
+app = typer.Typer(
+    help="Set a real rig up: home its axes, jog them, find the contact height.",
+    no_args_is_help=True,
+)
 
 #: What each controller calls its homing cycle.
 HOME_COMMANDS = {Robot.grbl: "$H", Robot.rcx: "@ORIGIN"}
@@ -105,3 +110,72 @@ def jog(
         xy.close()
         release(z, xy)  # an NXT's motor off
     out.print(f"at x {x:.3f} y {y:.3f} mm, z {height:.3f} mm above contact")
+
+
+@app.command("touch-off", cls=CheckedCommand)
+@handle_errors
+@hw.rig_options
+def touch_off(
+    robot: Annotated[Robot, typer.Option(help="The robot: rcx or grbl.")] = Robot.grbl,
+    step: Annotated[
+        float, typer.Option(help="Fine step, mm: the resolution of the contact height.")
+    ] = TouchOff.step_mm,
+    seek: Annotated[float, typer.Option(help="Coarse step while seeking contact, mm.")] = (
+        TouchOff.seek_mm
+    ),
+    travel: Annotated[
+        float, typer.Option(help="The farthest below the start the search goes, mm.")
+    ] = TouchOff.travel_mm,
+    rig: hw.RigArgs = hw.RigArgs(),  # the shared rig options, added by @hw.rig_options
+) -> None:
+    """Find the object's top with the fingertip and make it z = 0 (Grbl: the G54 work
+    offset, kept by Grbl; an NXT axis: prints its --nxt-home-height). Start with the
+    finger clear of the object, over its flat top: z steps down until the skin reads a
+    touch, then rises to 5 mm above it.
+
+    Example: tactcli rig touch-off --robot grbl --port /dev/ttyACM0 --can-channel can0
+    """
+    from tactcli.paper import CIRCLE_RADIUS_MM
+    from tactcli.sensor.sim_skin import SimSkinConfig
+    from tactcli.shapes.outline import Circle
+
+    cfg = rig.hardware(robot, None, None)
+    if cfg is None:
+        raise UsageError("the sim robot has no axes to set up; give --robot rcx or grbl")
+    cfg.check()
+    # An NXT axis starts homed, at the top of its travel: clear of the object already.
+    lift = 0.0 if cfg.nxt is not None else TouchOff.lift_mm
+    search = TouchOff(step_mm=step, seek_mm=seek, travel_mm=travel, lift_mm=lift)
+    search.check()
+    if cfg.nxt is not None and cfg.z_axis is ZAxisKind.nxt:
+        finest = (cfg.nxt.tolerance_deg + 1) * abs(cfg.nxt.mm_per_degree)
+        if step < finest:
+            raise UsageError(
+                f"--step {step:g} mm is within the NXT axis's stopping tolerance "
+                f"({cfg.nxt.tolerance_deg} degrees of {abs(cfg.nxt.mm_per_degree):g} mm); "
+                f"give --step {finest:.2f} or more"
+            )
+    skin = SimSkinConfig(Circle(CIRCLE_RADIUS_MM), run_seed=0)  # for --sensor sim
+    with contextlib.ExitStack() as undo:  # a failure lifts the finger and stops the axes
+        xy, z = open_axes(cfg, undo)
+        sensor = open_skin(cfg, xy, z, skin, undo)
+        contact = find_contact(z, sensor, search, cfg.reflex)
+        z.zero_here()
+        z.retract()
+        undo.pop_all()  # found: the axes stay up, over the object
+        sensor.close()
+        xy.stop()
+        xy.close()
+        release(z, xy)  # an NXT's motor off
+    out.print(
+        f"touch at z {contact.height_mm:.3f} mm ({contact.start_mm - contact.height_mm:.3f} "
+        f"mm below the start, {contact.steps} steps); z = 0 there now, the finger "
+        f"{z.clearance_mm:g} mm above it"
+    )
+    if isinstance(z, NxtZ):
+        out.print(
+            f"the NXT's touch switch is {z.cfg.home_mm:.3f} mm above contact: give "
+            f"--nxt-home-height {z.cfg.home_mm:.3f} to collect and explore"
+        )
+    else:
+        out.print("Grbl keeps it as the G54 work offset: collect and explore press from it")

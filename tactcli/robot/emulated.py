@@ -11,7 +11,13 @@ from __future__ import annotations
 
 import numpy as np
 
-from tactcli.robot.emulators import FakeGrbl, FakeRCX
+from tactcli.robot.emulators import (
+    NXT_MM_PER_DEGREE,
+    NXT_SWITCH_DEG,
+    FakeGrbl,
+    FakeNxt,
+    FakeRCX,
+)
 from tactcli.sensor.can_sensor import VirtualMTB
 from tactcli.sensor.sim_skin import PressedFinger
 from tactcli.sensor.simulator import SimConfig
@@ -32,28 +38,48 @@ class EmulatedRig:
         idle_readings: int = 50,
         seconds_per_mm: float = 0.0,
         drift_per_reading: float = 0.0,
+        contact_z: float = 0.0,
+        nxt_home_mm: float | None = None,
     ) -> None:
         self.outline = outline
         self.seed = run_seed
         self.object_xy = np.asarray(object_xy, dtype=np.float64)
         self.finger = PressedFinger(sim, run_seed)
         self.idle_readings = idle_readings
+        self.contact_z = contact_z  # the object's top, in the z axis's machine coordinates
         self.taps = 0
         self.mtb = VirtualMTB(channel)
         self.mtb.drift_per_reading = drift_per_reading  # the skin's baseline drifting
         # the Grbl axes take this long per mm (0: at once), answering G4 P0 only when done
-        self.z = FakeGrbl(on_move=self._z_moved, seconds_per_mm=seconds_per_mm)
-        self.xy = self.z if robot == "grbl" else FakeRCX()
+        self.z: FakeGrbl | FakeNxt
+        if nxt_home_mm is None:
+            self.z = FakeGrbl(on_move=self._z_moved, seconds_per_mm=seconds_per_mm)
+        else:  # the paper's NXT z axis: its touch switch nxt_home_mm above the object's top
+            self.nxt_home_mm = nxt_home_mm
+            self.z = FakeNxt(NXT_SWITCH_DEG, 2000.0, on_stop=self._nxt_stopped)
+            self._nxt_z = self._nxt_height(0.0)
+        self.xy = self.z if robot == "grbl" and isinstance(self.z, FakeGrbl) else FakeRCX()
         self.port = self.xy.port
-        self.z_port = None if robot == "grbl" else self.z.port
+        self.z_port = None if self.z is self.xy else self.z.port
+
+    def _nxt_height(self, angle: float) -> float:
+        """The NXT axis's z in the world (the object's top at `contact_z`)."""
+        return self.contact_z + self.nxt_home_mm + (angle - NXT_SWITCH_DEG) * NXT_MM_PER_DEGREE
+
+    def _nxt_stopped(self, angle: float) -> None:
+        z = self._nxt_height(angle)
+        self._z_moved([0.0, 0.0, self._nxt_z], [0.0, 0.0, z])
+        self._nxt_z = z
 
     def _z_moved(self, old: list[float], new: list[float]) -> None:
-        if new[2] == old[2]:
-            return
-        if new[2] < 0:  # pressed onto the object: the board sends the tap's readings
+        """A move has ended: the board streams what the skin now feels. (A real board
+        streams all the time; here each move that ends publishes the next readings.)"""
+        if new[2] == old[2] and new[2] < self.contact_z:
+            return  # an x-y move with the finger down: no new tap
+        if new[2] < self.contact_z:  # pressed onto the object: the board sends the tap
             xy = np.array(self.xy.position[:2]) - self.object_xy
             rng = np.random.default_rng([self.seed, 2, self.taps])
-            tap = self.finger.tap(self.outline, xy, -new[2], rng)
+            tap = self.finger.tap(self.outline, xy, self.contact_z - new[2], rng)
             self.taps += 1
             self.mtb.publish(tap.astype(np.int64))
         else:  # lifted: readings at no load

@@ -293,7 +293,8 @@ class FakeNxt(threading.Thread):
 
     The motor turns `deg_per_s_per_power` degrees a second per unit of power and stops
     `overshoot_deg` past a tacho limit, as the firmware brakes; the switch closes once
-    the motor has turned `switch_deg` up from where the brick started.
+    the motor has turned `switch_deg` up from where the brick started, and sits at the
+    top of the travel: the carriage stops against it.
     """
 
     def __init__(
@@ -302,8 +303,13 @@ class FakeNxt(threading.Thread):
         deg_per_s_per_power: float = 10.0,
         overshoot_deg: int = 1,
         silent: bool = False,
+        on_stop: Callable[[float], None] | None = None,
     ) -> None:
         super().__init__(daemon=True)
+        # called with the motor's angle when a poll first finds a turn ended (before the
+        # poll is answered), as a world behind the axis needs to know where it stopped
+        self.on_stop = on_stop
+        self._stop_seen = True
         self.master, self._slave = os.openpty()
         import tty
 
@@ -329,7 +335,7 @@ class FakeNxt(threading.Thread):
             turned = self._speed * (time.monotonic() - self._t0)
             if self._limit and abs(turned) >= self._limit:
                 turned = (self._limit + self.overshoot) * (1 if self._speed > 0 else -1)
-            return self._from + turned
+            return min(self._from + turned, self.switch_deg)
 
     def _running(self) -> bool:
         with self._lock:
@@ -347,6 +353,7 @@ class FakeNxt(threading.Thread):
             self._limit = float(limit)
         self.powered = power != 0 and run == 0x20
         self.moves += self.powered
+        self._stop_seen = False
 
     def _answer(self, telegram: bytes) -> bytes:
         import struct
@@ -364,7 +371,12 @@ class FakeNxt(threading.Thread):
             self._set(power, run, limit)
             return b""
         if opcode == 0x06:  # GETOUTPUTSTATE
-            run = 0x20 if self._running() else 0x00
+            running = self._running()
+            run = 0x20 if running else 0x00
+            if not running and not self._stop_seen:
+                self._stop_seen = True
+                if self.on_stop is not None:
+                    self.on_stop(self.angle())
             rot = round(self.angle() - self._zero)
             return struct.pack("<BbBBbBIiii", 0, 0, 0, 0, 0, run, 0, rot, rot, rot)
         if opcode == 0x07:  # GETINPUTVALUES: the switch, as a boolean

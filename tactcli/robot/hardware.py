@@ -66,6 +66,11 @@ class GrblZ:
         """Where z reports itself, mm (negative: pressed below the contact height)."""
         return self.device.position()[2]
 
+    def zero_here(self) -> None:
+        """Make the current height the contact height (z = 0): Grbl's work offset, which
+        it keeps across resets and power cycles."""
+        self.device.request(self.dialect.zero_z_here())
+
 
 class ZAxisKind(StrEnum):
     """The z axis that taps (`--z-axis`)."""
@@ -258,16 +263,30 @@ def hardware_rig(opts: HardwareConfig, skin: SimSkinConfig | None = None) -> Har
         raise UsageError("--sensor sim needs a simulated object; use it with collect or explore")
     with contextlib.ExitStack() as undo:
         xy, z = open_axes(opts, undo)
-        sensor: Skin
-        if opts.sensor is SensorKind.sim:
-            assert skin is not None
-            sensor = SimSkin(skin, _pose(xy, z, opts.object_xy))
-        else:
-            sensor = CanSensor(opts.can)
-        undo.callback(sensor.close)
+        sensor = open_skin(opts, xy, z, skin, undo)
         rig = HardwareRig(xy, z, sensor, opts.object_xy, name=opts.robot.value, reflex=opts.reflex)
         undo.pop_all()  # opened whole: the rig's own close() takes over
     return rig
+
+
+def open_skin(
+    opts: HardwareConfig,
+    xy: CartesianRobot,
+    z: ZAxis,
+    skin: SimSkinConfig | None,
+    undo: contextlib.ExitStack,
+) -> Skin:
+    """The skin the options name (`skin`: the simulated object for `--sensor sim`), its
+    close registered with `undo`."""
+    sensor: Skin
+    if opts.sensor is SensorKind.sim:
+        if skin is None:
+            raise UsageError("--sensor sim needs a simulated object")
+        sensor = SimSkin(skin, _pose(xy, z, opts.object_xy))
+    else:
+        sensor = CanSensor(opts.can)
+    undo.callback(sensor.close)
+    return sensor
 
 
 def _lift(z: ZAxis) -> None:

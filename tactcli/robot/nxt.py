@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import struct
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 from tactcli.errors import RunError, UsageError
 from tactcli.robot.serial_line import TermiosError
@@ -214,6 +214,11 @@ class NxtZ:
                     f"(at {self._height(now):.2f} mm); check the build"
                 )
             time.sleep(0.01)
+
+    def zero_here(self) -> None:
+        """Make the current height the contact height (z = 0): the touch switch's height
+        above contact (`home_mm`) becomes what this position says it is."""
+        self.cfg = replace(self.cfg, home_mm=self.cfg.home_mm - self.height())
 
     def press(self) -> None:
         self.move_to(-self.depth_mm)
