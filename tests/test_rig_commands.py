@@ -95,6 +95,15 @@ def test_collect_dry_run_prints_every_command_and_opens_nothing(tmp_path: Path) 
         ]
     assert lines[-1] == rcx + "@SERVO OFF"  # the run ends with the servo off
     assert not any(tmp_path.iterdir())  # no output written, no port created
+    # `rig dry-run` is the same listing, with --out optional
+    res = runner.invoke(
+        app,
+        ["rig", "dry-run", "--robot", "rcx", "--port", str(tmp_path / "ttyUSB0"),
+         "--z-port", str(tmp_path / "ttyACM0"), "--n-angles", "1", "--taps-per-class", "1"],
+    )  # fmt: skip
+    assert res.exit_code == 0, res.output
+    assert res.stdout.splitlines() == lines
+    assert not any(tmp_path.iterdir())
 
 
 def test_touch_off_finds_the_object_top_and_a_collect_then_taps_what_the_simulator_taps(

@@ -2,9 +2,12 @@
 
 from __future__ import annotations
 
+import functools
+import inspect
+from collections.abc import Callable
 from dataclasses import replace
 from pathlib import Path
-from typing import Annotated
+from typing import Annotated, Any
 
 import typer
 
@@ -44,7 +47,12 @@ def collect(
         ),
     ] = paper.CIRCLE_RADIUS_MM,
     press_depth: Annotated[
-        float | None, typer.Option(help="Simulator: indentation of the pad, mm.")
+        float | None,
+        typer.Option(
+            help="Press depth, mm: the simulator's indentation of the pad (--robot sim), or "
+            "the z axis's press below the contact height (a real robot; default 2, limit "
+            "4; --sensor sim then presses in proportion)."
+        ),
     ] = None,
     sim_profile: Annotated[
         str,
@@ -80,7 +88,7 @@ def collect(
         angle_start, angle_step, n_angles, position_step, position_range, taps_per_class
     )
     sim = replace(profiles.load(sim_profile), sensor_seed=sensor_seed)
-    if press_depth is not None:
+    if press_depth is not None and robot is Robot.sim:  # a real robot's z presses instead
         sim = replace(sim, press_depth_mm=press_depth)
     cfg = CollectConfig(
         out=out_path,
@@ -110,3 +118,27 @@ def collect(
         f"{grid.taps_per_row} taps, {grid.n_positions} position classes) "
         f"in {result.seconds:.1f} s{resumed}"
     )
+
+
+def dry_run_command(fn: Callable[..., Any]) -> Callable[..., None]:
+    """`collect` as `rig dry-run`: the same options, less --dry-run (always on), and
+    --out optional (nothing is written)."""
+    sig = inspect.signature(fn)
+    params = [
+        p.replace(default=Path("dry-run.h5")) if p.name == "out_path" else p
+        for p in sig.parameters.values()
+        if p.name != "dry_run"
+    ]
+
+    @functools.wraps(fn)
+    def dry_run(**kwargs: Any) -> None:
+        fn(**kwargs, dry_run=True)
+
+    dry_run.__signature__ = sig.replace(parameters=params)  # type: ignore[attr-defined]
+    dry_run.__doc__ = """Print every command a collect with these options would send, port by
+    port and in order, from the real drivers run against emulated controllers: no port
+    is opened and nothing is written (the same as `collect --dry-run`).
+
+    Example: tactcli rig dry-run --robot rcx --port /dev/ttyUSB0 --z-port /dev/ttyACM0
+    """
+    return dry_run

@@ -1,5 +1,5 @@
 """`tactcli rig`: set a real rig up before a run: home its axes, jog them, find the
-object's top with the fingertip (touch-off).
+object's top with the fingertip (touch-off), print a collect's commands (dry-run).
 
 The same drivers and checks as `collect` (robot/hardware.py): limits are checked
 before a command is sent, a move completes before the command returns, and a failure
@@ -16,6 +16,7 @@ import typer
 
 from tactcli.cli import hardware_options as hw
 from tactcli.cli.checks import CheckedCommand
+from tactcli.cli.collect import collect, dry_run_command
 from tactcli.cli.common import handle_errors, out
 from tactcli.errors import UsageError
 from tactcli.robot.hardware import HardwareConfig, ZAxisKind, open_axes, open_skin, release
@@ -24,7 +25,8 @@ from tactcli.robot.rig import Robot
 from tactcli.robot.touch_off import TouchOff, find_contact
 
 app = typer.Typer(
-    help="Set a real rig up: home its axes, jog them, find the contact height.",
+    help="Set a real rig up: home its axes, jog them, find the contact height, rehearse a "
+    "collect's commands.",
     no_args_is_help=True,
 )
 
@@ -179,3 +181,6 @@ def touch_off(
         )
     else:
         out.print("Grbl keeps it as the G54 work offset: collect and explore press from it")
+
+
+app.command("dry-run", cls=CheckedCommand)(dry_run_command(collect))
