@@ -376,6 +376,7 @@ CASES: list[tuple[list[str], str]] = [
     (["sensor", "record", "--out", "{d}/r.blf", "--frames", "-5"], "--frames"),
     (["sensor", "record", "--out", "{d}/r.blf", "--can-interface", "nope"], ""),
     (["emulate", "grbl", "--seconds-per-mm", "11"], "--seconds-per-mm"),
+    (["emulate", "grbl", "--can-skin", "--seed", "-1"], "--seed"),
     ([*COL, "--robot", "rcx", "--port", "{d}/none", "--nxt-home-height", "0"], "--nxt-home-height"),
     ([*COL, "--robot", "rcx", "--port", "{d}/none", "--drift-rate", "-0.1"], "--drift-rate"),
     ([*COL, "--robot", "rcx", "--port", "{d}/none", "--drift-rate", "2"], "--drift-rate"),

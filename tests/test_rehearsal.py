@@ -158,7 +158,7 @@ def _hint(proc: subprocess.Popen[str]) -> list[str]:
             break
         if line.startswith("rehearse with: tactcli collect "):
             words = line.split()[4:]  # after 'rehearse with: tactcli collect'
-            return words[: words.index("--sensor")]
+            return words[: words.index("--sensor" if "--sensor" in words else "--seed")]
     raise AssertionError("the emulator printed no ports")
 
 
@@ -201,3 +201,42 @@ def test_the_shell_rehearses_a_hardware_collect_and_live_explore(
         if emu.poll() is None:
             emu.kill()
         emu.communicate()  # reaps it and closes its pipes
+
+
+def test_the_shell_rehearses_the_can_skin_through_an_slcan_adapter(tmp_path: Path) -> None:
+    """`tactcli emulate grbl --can-skin` serves the gantry and the MTB behind an SLCAN
+    adapter on a pty, streaming at 50 Hz in real time. From another process, python-can's
+    slcan interface reads it: `sensor monitor` sees no load, and a collect's taps are the
+    simulator's (a window may open a reading or two early, as on a real board)."""
+    emu = subprocess.Popen(
+        [sys.executable, "-m", "tactcli", "emulate", "grbl", "--can-skin", "--seed", "3"],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    try:
+        rig = _hint(emu)
+        assert rig[rig.index("--can-interface") + 1] == "slcan"
+        can = rig[rig.index("--can-interface") :]
+        res = _tactcli("sensor", "monitor", *can, "--count", "3")
+        assert res.returncode == 0, res.stderr
+        assert res.stdout.split() == ["pressure"] + ["0"] * 12  # at rest: no load
+        grid = ["--seed", "3", "--n-angles", "1", "--position-range", "0.4",
+                "--position-step", "0.2", "--taps-per-class", "1"]  # fmt: skip
+        res = _tactcli("collect", "--out", str(tmp_path / "hw.h5"), *grid, *rig)
+        assert res.returncode == 0, res.stderr
+        res = _tactcli("collect", "--out", str(tmp_path / "sim.h5"), *grid)
+        assert res.returncode == 0, res.stderr
+        hw, sim = dataset.read(tmp_path / "hw.h5"), dataset.read(tmp_path / "sim.h5")
+        assert hw.taps.shape == (2, 100, 12) and hw.taps.max() > 100
+        for got, want in zip(hw.taps, sim.taps, strict=True):
+            early = [k for k in range(3) if (got[k:] == want[: 100 - k]).all()]
+            assert early, "a tap is not the simulator's"
+        emu.send_signal(signal.SIGTERM)
+        rest, err = emu.communicate(timeout=30)
+        assert emu.returncode == 0, err
+        assert "stopped after 2 taps" in rest
+    finally:
+        if emu.poll() is None:
+            emu.kill()
+        emu.communicate()

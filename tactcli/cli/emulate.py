@@ -48,27 +48,36 @@ def emulate(
             help="The z axis: grbl, or nxt (an NXT brick on its own port, homed on a switch)."
         ),
     ] = ZAxisKind.grbl,
+    can_skin: Annotated[
+        bool,
+        typer.Option(
+            help="Emulate the skin too: the MTB board on an SLCAN USB-CAN adapter (a pty "
+            "python-can's slcan interface opens), streaming at 50 Hz in real time what the "
+            "fingertip feels on the simulated object (the paper's circle at 300, 150 mm)."
+        ),
+    ] = False,
+    seed: Annotated[
+        int, typer.Option(help="With --can-skin: the simulated run's seed (collect's --seed).")
+    ] = 1,
 ) -> None:
     """Run an emulated controller on a pseudo-terminal until Ctrl-C, printing its port.
 
     Example: tactcli emulate grbl, then in another shell:
     tactcli collect --robot grbl --port PORT --sensor sim --out rehearsal.h5
     """
+    if can_skin:
+        _emulate_rig(controller, seconds_per_mm, locked, z_axis, seed)
+        return
     emu = controllers(
         controller.value, z_axis is ZAxisKind.nxt, seconds_per_mm=seconds_per_mm, locked=locked
     )
     try:
         out.print(f"{controller} on {emu.xy.port}")
-        hint = f"--robot {controller} --port {emu.xy.port}"
+        hint = _hint(controller, emu.xy.port, emu.z.port if emu.z is not None else None, z_axis)
         if isinstance(emu.z, FakeNxt):
             out.print(f"nxt z axis on {emu.z.port}")
-            hint += (
-                f" --z-axis nxt --z-port {emu.z.port} --nxt-mm-per-degree {NXT_MM_PER_DEGREE}"
-                f" --nxt-home-height {NXT_HOME_MM}"
-            )
         elif emu.z is not None:
             out.print(f"grbl z axis on {emu.z.port}")
-            hint += f" --z-port {emu.z.port}"
         out.print(f"rehearse with: tactcli collect {hint} --sensor sim --out rehearsal.h5")
         out.print("Ctrl-C stops the emulator")
         _wait_for_stop()
@@ -76,6 +85,58 @@ def emulate(
         moves = sum(c.moves for c in emu.all())
         emu.close()
     out.print(f"stopped after {moves} moves")
+
+
+def _hint(controller: Controller, port: str, z_port: str | None, z_axis: ZAxisKind) -> str:
+    """The robot options that reach the emulated controllers."""
+    hint = f"--robot {controller} --port {port}"
+    if z_axis is ZAxisKind.nxt:
+        hint += (
+            f" --z-axis nxt --z-port {z_port} --nxt-mm-per-degree {NXT_MM_PER_DEGREE}"
+            f" --nxt-home-height {NXT_HOME_MM}"
+        )
+    elif z_port is not None:
+        hint += f" --z-port {z_port}"
+    return hint
+
+
+def _emulate_rig(
+    controller: Controller, seconds_per_mm: float, locked: bool, z_axis: ZAxisKind, seed: int
+) -> None:
+    """The whole rig: the controllers, and the skin on an SLCAN adapter, joined to the
+    simulated object as the tests' emulated rig joins them (robot/emulated.py)."""
+    import os
+
+    from tactcli.paper import CIRCLE_RADIUS_MM
+    from tactcli.robot.emulated import EmulatedRig
+    from tactcli.robot.emulators import FakeGrbl, Faults
+    from tactcli.sensor.slcan_adapter import SlcanAdapter
+    from tactcli.shapes.outline import Circle
+
+    channel = f"tactcli-emulate-{os.getpid()}"
+    nxt = NXT_HOME_MM if z_axis is ZAxisKind.nxt else None
+    with EmulatedRig(
+        Circle(CIRCLE_RADIUS_MM), seed, channel, robot=controller.value,
+        seconds_per_mm=seconds_per_mm, nxt_home_mm=nxt,
+    ) as world:  # fmt: skip
+        if locked and isinstance(world.xy, FakeGrbl):
+            world.xy.faults = Faults(locked_at_start=True)
+        adapter = SlcanAdapter(world.mtb, period_s=0.02)
+        try:
+            out.print(f"{controller} on {world.port}")
+            if world.z_port is not None:
+                out.print(f"{'nxt' if nxt else 'grbl'} z axis on {world.z_port}")
+            out.print(f"skin (MTB board 14, fingertip 0) on the SLCAN adapter {adapter.port}")
+            hint = _hint(controller, world.port, world.z_port, z_axis)
+            can = f"--can-interface slcan --can-channel {adapter.port}"
+            out.print(
+                f"rehearse with: tactcli collect {hint} {can} --seed {seed} --out rehearsal.h5"
+            )
+            out.print("Ctrl-C stops the emulator")
+            _wait_for_stop()
+        finally:
+            adapter.close()
+        out.print(f"stopped after {world.taps} taps and {adapter.sent_readings} skin readings")
 
 
 def _wait_for_stop() -> None:

@@ -58,7 +58,13 @@ class EmulatedRig:
             self.nxt_home_mm = nxt_home_mm
             self.z = FakeNxt(NXT_SWITCH_DEG, 2000.0, on_stop=self._nxt_stopped)
             self._nxt_z = self._nxt_height(0.0)
-        self.xy = self.z if robot == "grbl" and isinstance(self.z, FakeGrbl) else FakeRCX()
+        self.xy: FakeGrbl | FakeRCX
+        if robot != "grbl":
+            self.xy = FakeRCX()
+        elif isinstance(self.z, FakeGrbl):
+            self.xy = self.z  # a gantry: x, y and z on one controller
+        else:  # a gantry's x-y, with the NXT z axis on its own port
+            self.xy = FakeGrbl(seconds_per_mm=seconds_per_mm)
         self.port = self.xy.port
         self.z_port = None if self.z is self.xy else self.z.port
 

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import itertools
 import time
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from enum import StrEnum
 from pathlib import Path
@@ -408,18 +408,25 @@ class VirtualMTB:
         self.drift = 0.0
         #: Taxels whose capacitance sits under the CDC offset in every reading (dead taxels).
         self.below_window: set[int] = set()
+        #: Called with each publish's readings (each a list of (id, data) frames), for an
+        #: adapter that streams them (sensor/slcan_adapter.py).
+        self.on_publish: Callable[[list[list[tuple[int, bytes]]]], None] | None = None
 
     def poll_commands(self) -> None:
         """Apply polling commands sent to this board (SET_BRD_CFG sets the no-load level)."""
         while (msg := self.bus.recv(timeout=0.0)) is not None:
-            if msg.arbitration_id != (skin_can.POLLING << 8) | self.board or not msg.data:
-                continue
-            cmd = msg.data[0]
-            self.config[hex(cmd)] = bytes(msg.data)
-            if cmd == skin_can.SET_BRD_CFG and len(msg.data) >= 4:
-                self.noload = msg.data[3]
-            if cmd == skin_can.SET_TXMODE:
-                self.transmitting = True
+            self.command(msg.arbitration_id, bytes(msg.data))
+
+    def command(self, arbitration_id: int, data: bytes) -> None:
+        """Apply one frame from the host, if it is a polling command to this board."""
+        if arbitration_id != (skin_can.POLLING << 8) | self.board or not data:
+            return
+        cmd = data[0]
+        self.config[hex(cmd)] = data
+        if cmd == skin_can.SET_BRD_CFG and len(data) >= 4:
+            self.noload = data[3]
+        if cmd == skin_can.SET_TXMODE:
+            self.transmitting = True
 
     def publish(
         self,
@@ -449,9 +456,10 @@ class VirtualMTB:
         below = self.below_window | (below_window or set())
         if below:
             raw[:, sorted(below)] = 255
+        burst: list[list[tuple[int, bytes]]] = []  # each reading's frames, for on_publish
         for i, r in enumerate(raw):
             if stop_after is not None and i >= stop_after:
-                return
+                break
             oor = sum(1 << k for k, v in enumerate(r) if v in (0, 255))
             a, b = skin_can.encode_reading(r, oor, error_bits)
             if garble and i in garble:
@@ -465,10 +473,19 @@ class VirtualMTB:
                         timestamp=self.time, arbitration_id=cid, data=data, is_extended_id=False
                     )
                 )
+            burst.append([(cid, data) for data in frames])
             self.time += period_s
+        if self.on_publish is not None:
+            self.on_publish(burst)
 
     def idle(self, n: int) -> None:
         self.publish(np.zeros((n, skin_can.N_TAXELS)))
+
+    def idle_frames(self) -> list[tuple[int, bytes]]:
+        """One no-load reading's frames, (id, data) each, as the board would send it."""
+        raw = skin_can.raw_from_pressure(np.zeros(skin_can.N_TAXELS), self.noload)
+        cid = skin_can.skin_id(self.board, self.triangle)
+        return [(cid, data) for data in skin_can.encode_reading(raw)]
 
     def close(self) -> None:
         self.bus.shutdown()
