@@ -56,7 +56,7 @@ def test_workspace_limits_refuse_before_moving() -> None:
 @pytest.mark.parametrize(
     ("fake", "dialect", "words"),
     [
-        (lambda: FakeRCX(Faults(refuse={"@MOVE"})), RCXDialect, "refused .*NG"),
+        (lambda: FakeRCX(Faults(refuse={"@MOVE"})), RCXDialect, r"refused .*NG \(4\.201:Soft"),
         (lambda: FakeGrbl(Faults(refuse={"G1"})), GrblDialect, "refused .*error:22"),
         (lambda: FakeGrbl(Faults(alarm_after_moves=2)), GrblDialect, "raised ALARM:1"),
         (lambda: FakeRCX(Faults(silent_after_moves=1)), RCXDialect, "no reply .* within"),

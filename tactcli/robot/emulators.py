@@ -115,10 +115,14 @@ class FakeController(threading.Thread):
 
 class FakeRCX(FakeController):
     terminator = b"\r\n"
+    #: What the emulated RCX says after NG to a refused command: an error line, as the
+    #: controller names its error (code and message; the text here is the emulator's).
+    refusal_line = "4.201:Soft limit over (emulated)"
 
     def handle(self, line: str) -> None:
         if any(line.startswith(p) for p in self.faults.refuse):
             self.reply("NG")
+            self.reply(self.refusal_line)
             return
         if line.startswith("@MOVE"):
             m = re.match(r"@MOVE P,\s*([-\d.]+)\s+([-\d.]+)", line)

@@ -368,9 +368,14 @@ class LineDevice:
                         f"{command!r}; clear the alarm and home the axes"
                     )
                 if (refusal := self.dialect.refusal(line)) is not None:
+                    # the error's own line (an RCX names its error after NG) comes with it
+                    soon = time.monotonic() + START_UP_LINES_S
+                    while (more := self._read_line(soon)) is not None:
+                        lines += [more] if more else []
+                    why = f" ({'; '.join(lines)})" if lines else ""
                     raise RunError(
                         f"the {self.dialect.name} controller refused {command!r}: "
-                        f"{refusal}; check the workspace and the controller state"
+                        f"{refusal}{why}; check the workspace and the controller state"
                     )
                 if self.dialect.is_ok(line):
                     acked = True
