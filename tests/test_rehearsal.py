@@ -240,3 +240,38 @@ def test_the_shell_rehearses_the_can_skin_through_an_slcan_adapter(tmp_path: Pat
         if emu.poll() is None:
             emu.kill()
         emu.communicate()
+
+
+def test_ctrl_c_mid_press_lifts_the_finger_first_then_stops_the_axes(tmp_path: Path) -> None:
+    """Ctrl-C (SIGINT) to a hardware collect while its axes move: the press under way is
+    dropped (feed hold, soft reset after the hold), the finger rises and the retract is
+    awaited, and only then is the RCX servo switched off; the grid is kept for --resume."""
+    rcx, z = FakeRCX(), FakeGrbl(seconds_per_mm=0.02)  # a 7 mm press-and-lift: 0.14 s
+    out = tmp_path / "x.h5"
+    try:
+        proc = subprocess.Popen(
+            [sys.executable, "-m", "tactcli", "collect", "--out", str(out), "--n-angles", "1",
+             "--robot", "rcx", "--port", rcx.port, "--z-port", z.port, "--sensor", "sim"],
+            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+        )  # fmt: skip
+        deadline = time.monotonic() + 60
+        while z.moves < 12 and time.monotonic() < deadline:  # a few taps in
+            time.sleep(0.005)
+        while z.position[2] > 0 and time.monotonic() < deadline:  # the finger going down
+            time.sleep(0.001)
+        proc.send_signal(signal.SIGINT)
+        stdout, stderr = proc.communicate(timeout=60)
+        assert proc.returncode == 130, stderr
+        assert "interrupted" in stderr + stdout and "--resume" in stderr + stdout
+        time.sleep(0.2)
+        assert z.position[2] == pytest.approx(5.0)  # up, at the clearance
+        heard = [line for _, line in z.heard]
+        hold = heard.index("! (feed hold)")  # the first: the lift's, before any retract
+        reset = heard.index("Ctrl-X (soft reset)", hold)
+        assert "G1 Z5.000 F600" in heard[reset:]  # the retract came after hold and reset
+        assert "G1 Z-2.000 F600" not in heard[hold:]  # no press after the interrupt
+        assert rcx.log[-1] == "@SERVO OFF"  # the axes stopped last
+        assert out.with_name(out.name + ".partial").exists()
+    finally:
+        rcx.close()
+        z.close()
