@@ -274,6 +274,22 @@ def test_a_dead_taxel_refuses_the_collect_unless_kept(tmp_path: Path) -> None:
             assert end["out_of_range"] == "keep" and end["out_of_range_readings"] >= 90 * 100
 
 
+def test_a_finger_left_pressed_is_lifted_before_the_baseline_is_read() -> None:
+    """A run left the finger down: the rig lifts it before it calibrates, so the
+    baseline is the skin's at no load (255 - the board's no-load level), not the press."""
+    from tactcli.sensor import skin_can
+
+    ch = f"hil-{next(_channels)}"
+    with EmulatedRig(Circle(PAPER_CIRCLE_RADIUS_MM), run_seed=4, channel=ch, sim=FINGER) as world:
+        world.z.position[2] = world.z._goal[2] = -2.0  # pressed into the object
+        rig = _rig(world, ch)
+        try:
+            assert world.z.position[2] == 5.0  # lifted first
+            np.testing.assert_allclose(rig.sensor.baseline, 255.0 - skin_can.NOLOAD)
+        finally:
+            rig.close()
+
+
 def test_safe_stop_lifts_then_stops_the_axes() -> None:
     ch = f"hil-{next(_channels)}"
     with EmulatedRig(Circle(PAPER_CIRCLE_RADIUS_MM), run_seed=4, channel=ch, sim=FINGER) as world:
