@@ -132,8 +132,9 @@ def touch_off(
 ) -> None:
     """Find the object's top with the fingertip and make it z = 0 (Grbl: the G54 work
     offset, kept by Grbl; an NXT axis: prints its --nxt-home-height). Start with the
-    finger clear of the object, over its flat top: z steps down until the skin reads a
-    touch, then rises to 5 mm above it.
+    finger over the object's flat top, a few mm above it: z rises 5 mm (an NXT starts
+    from its switch), steps down until the skin reads a touch, then rises to 5 mm
+    above it.
 
     Example: tactcli rig touch-off --robot grbl --port /dev/ttyACM0 --can-channel can0
     """
@@ -146,17 +147,10 @@ def touch_off(
         raise UsageError("the sim robot has no axes to set up; give --robot rcx or grbl")
     cfg.check()
     # An NXT axis starts homed, at the top of its travel: clear of the object already.
-    lift = 0.0 if cfg.nxt is not None else TouchOff.lift_mm
+    nxt = cfg.nxt if cfg.z_axis is ZAxisKind.nxt else None
+    lift = 0.0 if nxt is not None else TouchOff.lift_mm
     search = TouchOff(step_mm=step, seek_mm=seek, travel_mm=travel, lift_mm=lift)
-    search.check()
-    if cfg.nxt is not None and cfg.z_axis is ZAxisKind.nxt:
-        finest = (cfg.nxt.tolerance_deg + 1) * abs(cfg.nxt.mm_per_degree)
-        if step < finest:
-            raise UsageError(
-                f"--step {step:g} mm is within the NXT axis's stopping tolerance "
-                f"({cfg.nxt.tolerance_deg} degrees of {abs(cfg.nxt.mm_per_degree):g} mm); "
-                f"give --step {finest:.2f} or more"
-            )
+    search.check(nxt)
     skin = SimSkinConfig(Circle(CIRCLE_RADIUS_MM), run_seed=0)  # for --sensor sim
     with contextlib.ExitStack() as undo:  # a failure lifts the finger and stops the axes
         xy, z = open_axes(cfg, undo)

@@ -21,6 +21,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from tactcli.errors import RunError, UsageError
+from tactcli.robot.nxt import NxtConfig
 from tactcli.robot.reflex import Reflex
 
 if TYPE_CHECKING:
@@ -41,7 +42,9 @@ class TouchOff:
     readings: int = 25  # read per step: 0.5 s at 50 Hz, for the pad to settle
     noise_readings: int = 50  # at no load, for the touch threshold
 
-    def check(self) -> None:
+    def check(self, nxt: NxtConfig | None = None) -> None:
+        """Steps that can be made: a fine step within the coarse one and the travel, and
+        on an NXT axis (`nxt`) longer than the motor's stopping tolerance."""
         if not 0.0 < self.step_mm <= self.seek_mm:
             raise UsageError(
                 f"--step {self.step_mm:g} mm must be above 0 and at most --seek "
@@ -52,6 +55,14 @@ class TouchOff:
                 f"--seek {self.seek_mm:g} mm is more than --travel {self.travel_mm:g} mm; "
                 "seek in smaller steps or travel further"
             )
+        if nxt is not None:
+            finest = (nxt.tolerance_deg + 1) * abs(nxt.mm_per_degree)
+            if self.step_mm < finest:
+                raise UsageError(
+                    f"--step {self.step_mm:g} mm is within the NXT axis's stopping tolerance "
+                    f"({nxt.tolerance_deg} degrees of {abs(nxt.mm_per_degree):g} mm); give "
+                    f"--step {finest:.2f} or more"
+                )
 
 
 def touch_threshold(noise: np.ndarray, margin: float = TOUCH_MARGIN_COUNTS) -> np.ndarray:
