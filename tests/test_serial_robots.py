@@ -194,3 +194,15 @@ def test_a_work_zero_at_the_contact_height_is_honoured(wpos: bool) -> None:
         dev.close()
     finally:
         grbl.close()
+
+
+def test_a_grbl_that_never_reports_its_work_offset_is_one_line() -> None:
+    grbl = FakeGrbl()
+    grbl.sends_wco = False
+    try:
+        dev = LineDevice(grbl.port, GrblDialect())
+        with pytest.raises(RunError, match=r"no work offset \(WCO\) in 31 status reports"):
+            dev.position()
+        dev.close()
+    finally:
+        grbl.close()

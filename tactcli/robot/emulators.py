@@ -174,6 +174,7 @@ class FakeGrbl(FakeController):
         self.report_wpos = False  # $10=0: reports give WPos, not MPos
         self._wco_due = True  # as Grbl: WCO in the first report, after a change, every 10th
         self._reports = 0
+        self.sends_wco = True  # False: a firmware that never reports its work offset
         super().__init__(faults)
 
     def _finish(self, old: list[float], new: list[float]) -> None:
@@ -223,7 +224,7 @@ class FakeGrbl(FakeController):
             kind, (x, y, z) = ("WPos", work) if self.report_wpos else ("MPos", self.position)
             status = f"<{state}|{kind}:{x:.3f},{y:.3f},{z:.3f}|FS:0,0"
             self._reports += 1
-            if self._wco_due or self._reports % 10 == 0:
+            if self.sends_wco and (self._wco_due or self._reports % 10 == 0):
                 status += "|WCO:" + ",".join(f"{o:.3f}" for o in self.wco)
                 self._wco_due = False
             status += ">"
