@@ -111,7 +111,7 @@ def test_touch_off_finds_the_object_top_and_a_collect_then_taps_what_the_simulat
 ) -> None:
     """The object's top sits 12.3 mm below the gantry's zero. A collect pressing 2 mm
     below z = 0 would tap air (every tap zero); `rig touch-off` lowers the fingertip
-    until the skin reads a touch and makes that z = 0 (Grbl's G54 offset), and the same
+    until the skin reads a touch and makes that z = 0 (Grbl's active work offset), and the same
     collect then gives the simulator's taps, bit for bit."""
     from tactcli.formats import dataset
     from tactcli.paper import CIRCLE_RADIUS_MM
@@ -140,6 +140,7 @@ def test_touch_off_finds_the_object_top_and_a_collect_then_taps_what_the_simulat
         res = runner.invoke(app, ["rig", "touch-off", *port, *can, "--travel", "30"])
         assert res.exit_code == 0, res.output
         assert "touch at z -12.350 mm" in res.stdout
+        assert world.z.log.count("G10 L20 P0 Z0") == 1  # the active system's offset, once
         # z = 0 one fine step (0.05 mm) below the true top, and the finger 5 mm above it
         assert -12.3 - 0.05 - 1e-9 <= world.z.wco[2] < -12.3
         assert world.z.position[2] == pytest.approx(world.z.wco[2] + 5.0)

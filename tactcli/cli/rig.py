@@ -130,8 +130,9 @@ def touch_off(
     ] = TouchOff.travel_mm,
     rig: hw.RigArgs = hw.RigArgs(),  # the shared rig options, added by @hw.rig_options
 ) -> None:
-    """Find the object's top with the fingertip and make it z = 0 (Grbl: the G54 work
-    offset, kept by Grbl; an NXT axis: prints its --nxt-home-height). Start with the
+    """Find the object's top with the fingertip and make it z = 0 (Grbl: the work offset
+    of its active coordinate system, G54 unless set otherwise, which Grbl keeps; an NXT
+    axis: prints its --nxt-home-height). Start with the
     finger over the object's flat top, a few mm above it: z rises 5 mm (an NXT starts
     from its switch), steps down until the skin reads a touch, then rises to 5 mm
     above it.
@@ -174,7 +175,10 @@ def touch_off(
             f"--nxt-home-height {z.cfg.home_mm:.3f} to collect and explore"
         )
     else:
-        out.print("Grbl keeps it as the G54 work offset: collect and explore press from it")
+        out.print(
+            "Grbl keeps it as its active work offset (G54 unless set otherwise): collect "
+            "and explore press from it"
+        )
 
 
 app.command("dry-run", cls=CheckedCommand)(dry_run_command(collect))

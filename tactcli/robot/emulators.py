@@ -241,7 +241,8 @@ class FakeGrbl(FakeController):
                 self._still.wait_for(lambda: self._moving == 0)
             self.reply("ok")
             return
-        if (g10 := re.match(r"G10 ?L(2|20) ?P1", line)) is not None:  # set the work offset
+        # set the work offset: of G54 (P1), the only system here, which is also the active (P0)
+        if (g10 := re.match(r"G10 ?L(2|20) ?P[01]", line)) is not None:
             for axis, i in (("X", 0), ("Y", 1), ("Z", 2)):
                 if m := re.search(axis + r"([-\d.]+)", line[g10.end() :]):
                     v = float(m.group(1))  # L2: the offset itself; L20: here is v

@@ -173,9 +173,9 @@ class GrblDialect(Dialect):
         raise RunError(f"the Grbl status reply {lines!r} has no MPos or WPos")
 
     def zero_z_here(self) -> str:
-        """Make the current z the work zero of the active coordinate system (G54 unless
-        the controller was told otherwise), as a touch-off does; Grbl keeps it."""
-        return "G10 L20 P1 Z0"
+        """Make the current z the work zero of the active coordinate system (P0: G54
+        unless the controller was told otherwise), as a touch-off does; Grbl keeps it."""
+        return "G10 L20 P0 Z0"
 
     def stop_commands(self) -> list[str]:
         return ["!"]  # feed hold
