@@ -175,7 +175,7 @@ class RigArgs(CanArgs, AxesArgs):
         return replace(
             axes,
             object_xy=(self.object_x, self.object_y),
-            press_depth_mm=2.0 if press_depth is None else press_depth,
+            press_depth_mm=axes.press_depth_mm if press_depth is None else press_depth,
             can=replace(
                 self.config(log), drift_rate=self.drift_rate, out_of_range=self.out_of_range
             ),

@@ -17,6 +17,7 @@ from tactcli.robot.emulators import (
     FakeGrbl,
     FakeNxt,
     FakeRCX,
+    emulated_nxt,
 )
 from tactcli.sensor.can_sensor import VirtualMTB
 from tactcli.sensor.sim_skin import PressedFinger
@@ -56,7 +57,7 @@ class EmulatedRig:
             self.z = FakeGrbl(on_move=self._z_moved, seconds_per_mm=seconds_per_mm)
         else:  # the paper's NXT z axis: its touch switch nxt_home_mm above the object's top
             self.nxt_home_mm = nxt_home_mm
-            self.z = FakeNxt(NXT_SWITCH_DEG, 2000.0, on_stop=self._nxt_stopped)
+            self.z = emulated_nxt(seconds_per_mm, on_stop=self._nxt_stopped)
             self._nxt_z = self._nxt_height(0.0)
         self.xy: FakeGrbl | FakeRCX
         if robot != "grbl":

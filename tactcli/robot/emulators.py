@@ -429,6 +429,15 @@ NXT_HOME_MM = 5.0
 NXT_SWITCH_DEG = 400.0
 
 
+def emulated_nxt(
+    seconds_per_mm: float = 0.0, on_stop: Callable[[float], None] | None = None
+) -> FakeNxt:
+    """The emulated NXT build, its motor taking `seconds_per_mm` per mm at the driver's
+    30 % power (0: near at once)."""
+    rate = 1.0 / (seconds_per_mm * NXT_MM_PER_DEGREE * 30) if seconds_per_mm else 2000.0
+    return FakeNxt(switch_deg=NXT_SWITCH_DEG, deg_per_s_per_power=rate, on_stop=on_stop)
+
+
 @dataclass
 class Controllers:
     """A robot's emulated controllers: its x-y (or gantry) controller, and its z axis
@@ -462,8 +471,7 @@ def controllers(
     xy: FakeController = grbl() if robot == "grbl" else FakeRCX()
     z: FakeController | FakeNxt | None = None
     if nxt:
-        rate = 1.0 / (seconds_per_mm * NXT_MM_PER_DEGREE * 30) if seconds_per_mm else 2000.0
-        z = FakeNxt(switch_deg=NXT_SWITCH_DEG, deg_per_s_per_power=rate)
+        z = emulated_nxt(seconds_per_mm)
     elif robot == "rcx" or own_z_port:
         z = grbl()
     return Controllers(xy, z)

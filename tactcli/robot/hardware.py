@@ -21,7 +21,7 @@ from tactcli.robot.reflex import Reflex
 from tactcli.robot.rig import Rig, Robot
 from tactcli.robot.serial_line import CartesianRobot, GrblDialect, LineDevice
 from tactcli.sensor.can_sensor import CanConfig, CanSensor
-from tactcli.sensor.sim_skin import Pose, SimSkin, SimSkinConfig
+from tactcli.sensor.sim_skin import NOMINAL_PRESS_MM, Pose, SimSkin, SimSkinConfig
 
 
 class GrblZ:
@@ -95,7 +95,7 @@ class HardwareConfig:
     port: str = ""
     z_port: str | None = None  # the z axis's port: a second Grbl board, or the NXT brick
     object_xy: tuple[float, float] = (300.0, 150.0)
-    press_depth_mm: float = 2.0
+    press_depth_mm: float = NOMINAL_PRESS_MM
     can: CanConfig = field(default_factory=CanConfig)
     #: The simulated skin rehearses a rig with no fingertip on it.
     sensor: SensorKind = SensorKind.can
@@ -280,8 +280,7 @@ def open_skin(
     close registered with `undo`."""
     sensor: Skin
     if opts.sensor is SensorKind.sim:
-        if skin is None:
-            raise UsageError("--sensor sim needs a simulated object")
+        assert skin is not None  # the callers check it before any port opens
         sensor = SimSkin(skin, _pose(xy, z, opts.object_xy))
     else:
         sensor = CanSensor(opts.can)

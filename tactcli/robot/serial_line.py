@@ -231,8 +231,9 @@ DIALECTS: dict[str, type[Dialect]] = {"rcx": RCXDialect, "grbl": GrblDialect}
 POSITION_QUERIES = 31
 
 
-#: How long after the banner a controller's start-up messages are read (s).
-START_UP_LINES_S = 0.05
+#: How long the lines that follow a banner (start-up messages) or a refusal (its error
+#: line) are read, s.
+FOLLOWING_LINES_S = 0.05
 
 
 class LineDevice:
@@ -286,7 +287,7 @@ class LineDevice:
                 f"{self.timeout_s:g} s of a reset; check --port and the baud rate "
                 f"({self.dialect.settings.baudrate})"
             )
-        soon = time.monotonic() + START_UP_LINES_S  # the lines that follow the banner
+        soon = time.monotonic() + FOLLOWING_LINES_S  # the lines that follow the banner
         while (line := self._read_line(soon)) is not None:
             if self.dialect.locked(line):
                 raise RunError(
@@ -369,7 +370,7 @@ class LineDevice:
                     )
                 if (refusal := self.dialect.refusal(line)) is not None:
                     # the error's own line (an RCX names its error after NG) comes with it
-                    soon = time.monotonic() + START_UP_LINES_S
+                    soon = time.monotonic() + FOLLOWING_LINES_S
                     while (more := self._read_line(soon)) is not None:
                         lines += [more] if more else []
                     why = f" ({'; '.join(lines)})" if lines else ""

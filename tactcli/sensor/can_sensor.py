@@ -452,16 +452,12 @@ class VirtualMTB:
             steps = self.drift + self.drift_per_reading * np.arange(1, len(p) + 1)
             self.drift = float(steps[-1]) if len(p) else self.drift
             p = np.rint(p + steps[:, None])
-        raw = skin_can.raw_from_pressure(p, self.noload)
-        below = self.below_window | (below_window or set())
-        if below:
-            raw[:, sorted(below)] = 255
+        raw = self._raw(p, self.below_window | (below_window or set()))
         burst: list[list[tuple[int, bytes]]] = []  # each reading's frames, for on_publish
         for i, r in enumerate(raw):
             if stop_after is not None and i >= stop_after:
                 break
-            oor = sum(1 << k for k, v in enumerate(r) if v in (0, 255))
-            a, b = skin_can.encode_reading(r, oor, error_bits)
+            a, b = self._encoded(r, error_bits)
             if garble and i in garble:
                 a = bytes([0x13]) + a[1:]
             frames = [a] if drop_frame_b and i in drop_frame_b else [a, b]
@@ -483,9 +479,23 @@ class VirtualMTB:
 
     def idle_frames(self) -> list[tuple[int, bytes]]:
         """One no-load reading's frames, (id, data) each, as the board would send it."""
-        raw = skin_can.raw_from_pressure(np.zeros(skin_can.N_TAXELS), self.noload)
+        raw = self._raw(np.zeros((1, skin_can.N_TAXELS)), self.below_window)[0]
         cid = skin_can.skin_id(self.board, self.triangle)
-        return [(cid, data) for data in skin_can.encode_reading(raw)]
+        return [(cid, data) for data in self._encoded(raw, 0)]
+
+    def _raw(self, pressure: np.ndarray, below_window: set[int]) -> np.ndarray:
+        """The raw readings (n, 12) for pressures, the taxels `below_window` at 255."""
+        raw = skin_can.raw_from_pressure(pressure, self.noload)
+        if below_window:
+            raw[:, sorted(below_window)] = 255
+        return raw
+
+    @staticmethod
+    def _encoded(raw: np.ndarray, error_bits: int) -> tuple[bytes, bytes]:
+        """A reading's two frames, the taxels the board saturated (0, 255) flagged out of
+        range."""
+        oor = sum(1 << k for k, v in enumerate(raw) if v in (0, 255))
+        return skin_can.encode_reading(raw, oor, error_bits)
 
     def close(self) -> None:
         self.bus.shutdown()

@@ -62,7 +62,6 @@ class SlcanAdapter(threading.Thread):
         self.port = os.ttyname(self._slave)
         self.opened = False  # the host sent O (open): frames flow
         self.sent_readings = 0
-        self.heard: list[str] = []  # the host's command and frame lines
         self._feed: deque[Frames] = deque()
         self._lock = threading.Lock()
         self._halt = threading.Event()
@@ -80,7 +79,6 @@ class SlcanAdapter(threading.Thread):
 
     def _host(self, line: str) -> bytes:
         """Answer a host line: frames go to the board (z: sent), commands are taken."""
-        self.heard.append(line)
         frame = decode(line)
         if frame is not None:
             cid, data, _ = frame
