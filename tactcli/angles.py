@@ -4,12 +4,13 @@ from __future__ import annotations
 
 from typing import Any
 
-import numba as nb
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from tactcli import jit
 
-@nb.njit(cache=True, inline="always")
+
+@jit.njit(cache=True, inline="always")
 def wrap(a: Any) -> Any:
     """An angle or angle difference brought into [-180, 180): compiled for the loops'
     scalars; `wrap_deg` is its numpy form."""

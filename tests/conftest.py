@@ -2,9 +2,14 @@
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 import pytest
+
+# The suite checks stderr line by line: the one-time compile notice stays off here (its
+# own test turns it on), in this process and the CLI subprocesses it starts.
+os.environ["TACTCLI_COMPILE_NOTICE"] = "0"
 
 from tactcli.collect.grid import GridConfig
 from tactcli.collect.run import CollectConfig

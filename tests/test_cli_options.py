@@ -18,7 +18,7 @@ def _options(*path: str) -> dict[str, Any]:
     """A command's options by parameter name, as the real CLI builds them."""
     cmd: Any = typer.main.get_command(app)
     for name in path:
-        cmd = cmd.commands[name]
+        cmd = cmd.get_command(None, name)  # the root group loads a subcommand on demand
     return {p.name: p for p in cmd.params if p.param_type_name == "option"}
 
 

@@ -8,23 +8,17 @@ import sys
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import Any, TypeVar
+from typing import TYPE_CHECKING, Any, TypeVar
 
 import typer
 from rich.console import Console
-from rich.progress import (
-    BarColumn,
-    MofNCompleteColumn,
-    Progress,
-    ProgressColumn,
-    TextColumn,
-    TimeElapsedColumn,
-    TimeRemainingColumn,
-)
 from typer.core import TyperGroup
 
 from tactcli.errors import TactcliError, UsageError
 from tactcli.pipeline import progress as progress_lines
+
+if TYPE_CHECKING:  # rich.progress loads with the first bar, not with --help
+    from rich.progress import Progress, ProgressColumn
 
 F = TypeVar("F", bound=Callable[..., Any])
 
@@ -35,8 +29,9 @@ class _State:
 
 
 state = _State()
-# No markup: file names and attributes print as they are, brackets and all.
-console = Console(stderr=True, highlight=False, markup=False)
+# No markup: file names and attributes print as they are, brackets and all; no wrapping,
+# so a path in a message stays one piece to copy.
+console = Console(stderr=True, highlight=False, soft_wrap=True, markup=False)
 out = Console(highlight=False, soft_wrap=True, markup=False)
 
 
@@ -141,6 +136,14 @@ class OneLineGroup(TyperGroup):
 
 def bar_columns() -> tuple[ProgressColumn, ...]:
     """A progress bar's columns: what, the bar, done of total, elapsed and ETA."""
+    from rich.progress import (
+        BarColumn,
+        MofNCompleteColumn,
+        TextColumn,
+        TimeElapsedColumn,
+        TimeRemainingColumn,
+    )
+
     return (
         TextColumn("{task.description}", markup=False),
         BarColumn(),
@@ -173,6 +176,8 @@ class LazyBar:
                 self._last = now
             return
         if self._progress is None:
+            from rich.progress import Progress
+
             self._progress = Progress(*bar_columns(), console=console)
             self._progress.start()
             self._task = self._progress.add_task(self.description, total=total)

@@ -10,9 +10,9 @@ from __future__ import annotations
 
 from typing import NamedTuple
 
-import numba as nb
 import numpy as np
 
+from tactcli import jit
 from tactcli.evidence import draws
 from tactcli.evidence.bank import BankArrays, EvidenceBank, bank_arrays
 from tactcli.perception import decision, kernel
@@ -29,7 +29,7 @@ class TrialsOut(NamedTuple):
     true_class: np.ndarray  # int64, (n,) the trial's first class
 
 
-@nb.njit(cache=True, fastmath=True)  # the kernel inlined here keeps its fast reductions
+@jit.njit(cache=True, fastmath=True)  # the kernel inlined here keeps its fast reductions
 def _trials(
     bank: BankArrays,
     present: np.ndarray,

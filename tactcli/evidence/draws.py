@@ -8,8 +8,9 @@ on arrays of trials.
 
 from __future__ import annotations
 
-import numba as nb
 import numpy as np
+
+from tactcli import jit
 
 _C1 = np.uint64(0x9E3779B97F4A7C15)
 _C2 = np.uint64(0xD1B54A32D192ED03)
@@ -24,7 +25,7 @@ def key(*parts: int) -> int:
     return int(np.random.SeedSequence([int(p) for p in parts]).generate_state(1, np.uint64)[0])
 
 
-@nb.njit(cache=True, inline="always")
+@jit.njit(cache=True, inline="always")
 def _mix(z: np.uint64) -> np.uint64:
     """splitmix64's finaliser (wrapping uint64 arithmetic)."""
     z = (z ^ (z >> np.uint64(30))) * _M1
@@ -32,7 +33,7 @@ def _mix(z: np.uint64) -> np.uint64:
     return z ^ (z >> np.uint64(31))
 
 
-@nb.njit(cache=True)
+@jit.njit(cache=True)
 def uniform_one(k: np.uint64, trial: int, step: int, stream: int) -> float:
     """A uniform [0, 1) draw for one trial at one step of one stream."""
     z = np.uint64(trial) * _C1 + np.uint64(step) * _C2 + np.uint64(stream) * _C3
@@ -40,13 +41,13 @@ def uniform_one(k: np.uint64, trial: int, step: int, stream: int) -> float:
     return float(z >> np.uint64(11)) * _TO_UNIT
 
 
-@nb.njit(cache=True)
+@jit.njit(cache=True)
 def index_one(k: np.uint64, trial: int, step: int, stream: int, n: int) -> int:
     """An integer in [0, n) for one trial: which of n recorded taps it draws."""
     return min(int(uniform_one(k, trial, step, stream) * n), n - 1)
 
 
-@nb.njit(cache=True)
+@jit.njit(cache=True)
 def _uniform_many(k: np.uint64, trial: np.ndarray, step: int, stream: int) -> np.ndarray:
     out = np.empty(trial.shape[0], np.float64)
     for i in range(trial.shape[0]):

@@ -12,9 +12,9 @@ from __future__ import annotations
 
 from typing import NamedTuple
 
-import numba as nb
 import numpy as np
 
+from tactcli import jit
 from tactcli.evidence import draws
 from tactcli.evidence.bank import BankArrays, bank_arrays
 from tactcli.explore import control
@@ -37,7 +37,7 @@ from tactcli.shapes.outline import (
 CIRCLE, POLYGON = 0, 1
 
 
-@nb.njit(cache=True, fastmath=True)  # fast-math named: numba keeps it whoever calls first
+@jit.njit(cache=True, fastmath=True)  # fast-math named: numba keeps it whoever calls first
 def _geometry(
     kind: int, circle: np.ndarray, polygon: PolygonArrays, x: float, y: float
 ) -> tuple[float, float, float]:
@@ -95,7 +95,7 @@ class TraceArrays(NamedTuple):
     lost: np.ndarray
 
 
-@nb.njit(cache=True, fastmath=True)
+@jit.njit(cache=True, fastmath=True)
 def follow_replay(
     outline: OutlineArrays,
     bank: BankArrays,

@@ -13,10 +13,10 @@ from __future__ import annotations
 from enum import StrEnum
 from typing import Any
 
-import numba as nb
 import numpy as np
 from numpy.typing import NDArray
 
+from tactcli import jit
 from tactcli.perception import bayes
 from tactcli.perception.active import normal_step
 
@@ -63,14 +63,14 @@ def prediction_source(
     return np.asarray(np.broadcast_to(angle, joint_shape).reshape(posterior.shape))
 
 
-@nb.njit(cache=True, fastmath=True, inline="always")
+@jit.njit(cache=True, fastmath=True, inline="always")
 def step(angle_deg: Any, d_mm: Any) -> tuple[Any, Any]:
     """Eq. 10: MOVE = (d cos w_dec, d sin w_dec), along the perceived edge."""
     w = np.radians(angle_deg)
     return d_mm * np.cos(w), d_mm * np.sin(w)
 
 
-@nb.njit(cache=True, fastmath=True, inline="always")
+@jit.njit(cache=True, fastmath=True, inline="always")
 def prior_mix(alpha: Any, beta: Any, p_fwd: Any, n: int) -> Any:
     """Eq. 11: alpha P_fwd + (1 - alpha) P_flat over n classes, with beta = 1 - alpha
     (taken once per contour, in the belief's float type). The same weights give the
@@ -78,14 +78,14 @@ def prior_mix(alpha: Any, beta: Any, p_fwd: Any, n: int) -> Any:
     return alpha * p_fwd + beta / n
 
 
-@nb.njit(cache=True, fastmath=True, inline="always")
+@jit.njit(cache=True, fastmath=True, inline="always")
 def posterior_mix(alpha: Any, beta: Any, p_fwd: Any, posterior: Any) -> Any:
     """Eq. 13: alpha P_fwd + (1 - alpha) P(c|z_t), with beta = 1 - alpha; the same
     weights mix the marginals (eq. 14 decides on them)."""
     return alpha * p_fwd + beta * posterior
 
 
-@nb.njit(cache=True, fastmath=True, inline="always")
+@jit.njit(cache=True, fastmath=True, inline="always")
 def shift_blocks(src: np.ndarray, scale: Any, shift: int, block: int, dst: np.ndarray) -> None:
     """Eq. 12's shift: within each run of `block` entries, dst[m + shift] = src[m] * scale,
     cyclically (dst is not src). Position-major beliefs shift in blocks of n_angles; an

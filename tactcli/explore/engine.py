@@ -18,7 +18,7 @@ from collections.abc import Callable
 import numpy as np
 
 from tactcli.angles import wrap_deg
-from tactcli.explore import compiled, control, forward
+from tactcli.explore import control, forward
 from tactcli.explore.control import Strategy
 from tactcli.explore.forward import ForwardModel
 from tactcli.explore.sources import ReplaySource, TapSource
@@ -245,6 +245,8 @@ def follow(
         and not params.record_taps
         and on_decision is None
     ):
+        from tactcli.explore import compiled  # numba's intrinsics load with it
+
         arrays = compiled.outline_arrays(source.outline)
         if arrays is not None:
             return compiled.follow(source, start, params, ids, arrays)

@@ -5,9 +5,10 @@ from __future__ import annotations
 from enum import StrEnum
 from typing import Any
 
-import numba as nb
 import numpy as np
 from numpy.typing import NDArray
+
+from tactcli import jit
 
 
 class Mode(StrEnum):
@@ -17,7 +18,7 @@ class Mode(StrEnum):
     active = "active"
 
 
-@nb.njit(cache=True, fastmath=True, inline="always")
+@jit.njit(cache=True, fastmath=True, inline="always")
 def reposition(x: Any, x_fix: Any, x_loc: Any, lo: Any, hi: Any) -> Any:
     """Eq. 9: x <- x + pi(x_loc) with pi(x_loc) = x_fix - x_loc, kept within [lo, hi]
     (a rig's sensing range, or the class grid). Scalars compiled (the compiled loops),
@@ -25,7 +26,7 @@ def reposition(x: Any, x_fix: Any, x_loc: Any, lo: Any, hi: Any) -> Any:
     return np.minimum(np.maximum(x + (x_fix - x_loc), lo), hi)
 
 
-@nb.njit(cache=True, fastmath=True, inline="always")
+@jit.njit(cache=True, fastmath=True, inline="always")
 def normal_step(angle_deg: Any, distance_mm: Any) -> tuple[Any, Any]:
     """Eq. 9's move as (dx, dy): `distance_mm` along the outward normal of an edge at
     `angle_deg` (the edge angle less 90 degrees)."""

@@ -7,13 +7,13 @@ c = angle_class * n_positions + position_class, as in bayes.py.
 
 from __future__ import annotations
 
-import numba as nb
 import numpy as np
 
+from tactcli import jit
 from tactcli.perception.kernel import angle_distance
 
 
-@nb.njit(cache=True, inline="always")  # each caller its own copy (shapes/outline.py)
+@jit.njit(cache=True, inline="always")  # each caller its own copy (shapes/outline.py)
 def nearest_class(
     angle: float, sd: float, class_angle: np.ndarray, class_pos: np.ndarray, uniform: bool
 ) -> int:
@@ -40,7 +40,7 @@ def nearest_class(
     return int(a * n_p + p)
 
 
-@nb.njit(cache=True)
+@jit.njit(cache=True)
 def _nearest_many(
     angle: np.ndarray, sd: np.ndarray, class_angle: np.ndarray, class_pos: np.ndarray
 ) -> np.ndarray:

@@ -8,14 +8,14 @@ from __future__ import annotations
 
 from typing import Any
 
-import numba as nb
 import numpy as np
 from numpy.typing import NDArray
 
+from tactcli import jit
 from tactcli.angles import wrap_deg
 
 
-@nb.njit(cache=True, fastmath=True, inline="always")
+@jit.njit(cache=True, fastmath=True, inline="always")
 def exceeds(best: Any, threshold: Any) -> Any:
     """Eq. 7 (eq. 14 on eq. 13's mixture): decide once the largest angle belief is
     above the threshold. Scalars compiled, arrays through `.py_func`."""

@@ -16,13 +16,13 @@ from __future__ import annotations
 
 from typing import Any
 
-import numba as nb
 import numpy as np
 
+from tactcli import jit
 from tactcli.angles import wrap
 
 
-@nb.njit(cache=True, fastmath=True, inline="always")
+@jit.njit(cache=True, fastmath=True, inline="always")
 def vmax(v: np.ndarray) -> float:
     """The largest entry (eq. 7's test reads the angle marginal's)."""
     best: float = v[0]
@@ -31,7 +31,7 @@ def vmax(v: np.ndarray) -> float:
     return best
 
 
-@nb.njit(cache=True)
+@jit.njit(cache=True)
 def argmax(v: np.ndarray) -> int:
     """The first index of the largest entry: the MAP class (eqs. 7-8)."""
     k, best = 0, v[0]
@@ -41,7 +41,7 @@ def argmax(v: np.ndarray) -> int:
     return k
 
 
-@nb.njit(cache=True, fastmath=True, inline="always")
+@jit.njit(cache=True, fastmath=True, inline="always")
 def tap_update(
     post: np.ndarray, r: np.ndarray, inv: Any, ab: np.ndarray, pb: np.ndarray, n_a: int
 ) -> Any:  # float64 or float32, as the belief
@@ -64,7 +64,7 @@ def tap_update(
     return total
 
 
-@nb.njit(cache=True, fastmath=True, inline="always")
+@jit.njit(cache=True, fastmath=True, inline="always")
 def tap_update_or_restart(
     post: np.ndarray,
     r: np.ndarray,
@@ -85,7 +85,7 @@ def tap_update_or_restart(
     return total
 
 
-@nb.njit(cache=True, fastmath=True)
+@jit.njit(cache=True, fastmath=True)
 def update_rows(
     post: np.ndarray, r: np.ndarray, flat: float, ab: np.ndarray, pb: np.ndarray, n_a: int
 ) -> None:
@@ -98,7 +98,7 @@ def update_rows(
         pb[i] *= inv
 
 
-@nb.njit(cache=True, inline="always")
+@jit.njit(cache=True, inline="always")
 def angle_distance(a: float, b: float) -> float:
     """|a - b| on the circle, degrees in [0, 180] (as decision.circular_error_deg)."""
     d: float = abs(wrap(a - b))

@@ -1,0 +1,123 @@
+"""Compiled functions that cost nothing until one runs.
+
+`njit` is numba's decorator, deferred: a module that defines compiled functions imports
+no numba (0.5 s and scipy with it), so `tactcli --help`, `--version`, the option checks
+and every command that does not compute start at once. The first call of any compiled
+function imports numba and turns every deferred function into its dispatcher, in its own
+module and wherever it was imported by name, so a compiled caller finds compiled
+callees as numba requires. `.py_func` is the plain function, without numba.
+"""
+
+from __future__ import annotations
+
+import sys
+import threading
+from collections.abc import Callable
+from typing import Any, Generic, ParamSpec, Protocol, TypeVar
+
+P = ParamSpec("P")
+R = TypeVar("R")
+T = TypeVar("T")
+
+
+class Compiled(Protocol, Generic[P, R]):
+    """What `njit` gives: the function, callable as before, and its plain form."""
+
+    py_func: Callable[P, R]
+
+    def __call__(self, *args: P.args, **kwargs: P.kwargs) -> R: ...
+
+
+_pending: list[Deferred] = []
+_lock = threading.Lock()
+_ready = False
+
+
+class Deferred:
+    """A function numba compiles once anything compiled is first called."""
+
+    def __init__(self, fn: Callable[..., Any], options: dict[str, Any]) -> None:
+        self.py_func = fn
+        self.options = options
+        self.dispatcher: Any = None
+        self.__name__ = fn.__name__
+        self.__qualname__ = fn.__qualname__
+        self.__doc__ = fn.__doc__
+        self.__module__ = fn.__module__
+        self.__wrapped__ = fn
+
+    def __call__(self, *args: Any, **kwargs: Any) -> Any:
+        return ready(self)(*args, **kwargs)
+
+    def __getattr__(self, name: str) -> Any:  # the dispatcher's own attributes
+        if name.startswith("__"):
+            raise AttributeError(name)
+        return getattr(ready(self), name)
+
+    def __repr__(self) -> str:
+        return f"<deferred compiled function {self.__module__}.{self.__qualname__}>"
+
+    def __reduce__(self) -> tuple[Any, tuple[str, str]]:  # pickled by name, as a function
+        return _by_name, (self.__module__, self.__qualname__)
+
+
+def _by_name(module: str, qualname: str) -> Any:
+    """The module's own object of that name (its dispatcher once numba has loaded)."""
+    import importlib
+
+    obj: Any = importlib.import_module(module)
+    for part in qualname.split("."):
+        obj = getattr(obj, part)
+    return obj
+
+
+def njit(**options: Any) -> Callable[[Callable[P, T]], Compiled[P, T]]:
+    """`numba.njit(**options)`, deferred until a compiled function first runs."""
+
+    def wrap(fn: Callable[P, T]) -> Compiled[P, T]:
+        if _ready:
+            import numba
+
+            return numba.njit(**options)(fn)  # type: ignore[no-any-return]
+        d = Deferred(fn, options)
+        _pending.append(d)
+        return d
+
+    return wrap
+
+
+def ready(d: Deferred) -> Any:
+    """The dispatcher of `d`, compiling every deferred function's dispatcher first."""
+    if d.dispatcher is None:
+        load()
+    if d.dispatcher is None:  # made after the swap (a copy): compiled on its own
+        import numba
+
+        d.dispatcher = numba.njit(**d.options)(d.py_func)
+    return d.dispatcher
+
+
+def load() -> None:
+    """Import numba and put the dispatchers in place of every deferred function."""
+    global _ready
+    with _lock:
+        if _ready:
+            return
+        from tactcli import numba_cache
+
+        numba_cache.prepare()  # before numba reads its configuration
+        import numba
+
+        numba_cache.announce()
+        for d in _pending:
+            d.dispatcher = numba.njit(**d.options)(d.py_func)
+        swap = {id(d): d.dispatcher for d in _pending}
+        for name, mod in list(sys.modules.items()):
+            if not name.startswith("tactcli") or mod is None:
+                continue
+            space = vars(mod)
+            for key, value in list(space.items()):
+                if isinstance(value, Deferred) and id(value) in swap:
+                    space[key] = swap[id(value)]
+        _pending.clear()
+        _ready = True
