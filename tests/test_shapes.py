@@ -203,3 +203,31 @@ def test_polygon_point_geometry_against_independent_references(seed: int, n: int
     out = np.where(inside, -1.0, 1.0)[:, None] * (pts - near) / np.abs(sd)[:, None]
     cos = np.sum(np.column_stack([np.cos(normal), np.sin(normal)]) * out, axis=1)
     np.testing.assert_allclose(cos[corner], 1.0, atol=1e-9)
+
+
+def test_the_candidate_grid_gives_the_full_scans_distances_inside_and_beyond_it() -> None:
+    """Points in the grid (every cell's candidates) and beyond its margin (the chunk
+    search) get the minimum over every segment and shapely's side; an outline too large
+    for a grid searches every point."""
+    import shapely
+
+    from tactcli.shapes import outline as ol
+
+    poly = load_shape("tape-holder")
+    rng = np.random.default_rng(5)
+    near = poly.boundary(60)[:, None, :] + rng.uniform(-9, 9, (60, 40, 2))
+    far = rng.uniform(-80, 80, (400, 2))
+    pts = np.vstack([near.reshape(-1, 2), far])
+    g = poly.grid()
+    inside_grid = (pts[:, 0] - g.x0 < g.nx * g.cell) & (pts[:, 1] - g.y0 < g.ny * g.cell)
+    assert inside_grid.sum() > 2000 and (~inside_grid).sum() > 50
+    ref = poly._project(pts)[0].min(axis=1)
+    over = shapely.contains_xy(shapely.Polygon(poly.vertices), pts[:, 0], pts[:, 1])
+    np.testing.assert_allclose(poly.signed_distance(pts), np.where(over, -ref, ref), atol=1e-12)
+    huge = Polygon(poly.vertices * 40.0)  # 1.6 m across: no grid
+    assert huge.grid().nx == 0
+    big = pts * 40.0
+    ref = huge._project(big)[0].min(axis=1)
+    over = shapely.contains_xy(shapely.Polygon(huge.vertices), big[:, 0], big[:, 1])
+    np.testing.assert_allclose(huge.signed_distance(big), np.where(over, -ref, ref), atol=1e-9)
+    assert ol.GRID_MAX_CELLS >= 1_000_000

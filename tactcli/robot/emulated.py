@@ -46,6 +46,10 @@ class EmulatedRig:
         self.seed = run_seed
         self.object_xy = np.asarray(object_xy, dtype=np.float64)
         self.finger = PressedFinger(sim, run_seed)
+        # One throwaway tap loads the simulator's compiled kernels now: a board answers in
+        # real time, and a first press that waited on them would stream no-load readings
+        # through the tap's window.
+        self.finger.tap(outline, outline.edge_point(0.0), 2.0, np.random.default_rng(0))
         self.idle_readings = idle_readings
         self.contact_z = contact_z  # the object's top, in the z axis's machine coordinates
         self.taps = 0

@@ -29,7 +29,7 @@ from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
-from tactcli.sensor import fingertip
+from tactcli.sensor import contact, fingertip
 from tactcli.shapes.outline import Outline
 
 SAMPLE_RATE_HZ = 50.0
@@ -255,54 +255,73 @@ class TapSimulator:
         yaw_deg: np.ndarray | None = None,
     ) -> np.ndarray:
         """Noise-free taxel stress (n, n_samples, K) in counts for taps at xy (n, 2)."""
+        load, inside = self.loads(outline, xy, run, yaw_deg)
+        depth_mm = self.reached_depth(load, inside, depth_mm)
+        return np.asarray(self.stress(load, inside, depth_mm) * self.cfg.stiffness_counts_per_mm)
+
+    def stress(self, load: np.ndarray, inside: np.ndarray, depth_mm: np.ndarray) -> np.ndarray:
+        """Step 4's stress per unit stiffness (n, n_samples, K) of taps whose skin points
+        carry `load` (n, G) pressed to `depth_mm` (n,) (compiled: `contact.taxel_stress`)."""
+        return np.asarray(
+            contact.taxel_stress(
+                load,
+                np.ascontiguousarray(depth_mm, dtype=np.float64),
+                self._height_order,
+                self.height,
+                self.weights,
+                self.profile[self.active_samples],
+                self.active_samples,
+                self.cfg.n_samples,
+            )
+        )
+
+    def reached_depth(
+        self, load: np.ndarray, inside: np.ndarray, depth_mm: np.ndarray
+    ) -> np.ndarray:
+        """The depth (n,) each tap reaches: the commanded one, or under force control that
+        less the nominal press plus the depth its load reaches the force target at."""
+        c = self.cfg
+        if c.press_control != "force":
+            return depth_mm
+        return np.asarray(
+            np.maximum(depth_mm + self.force_depth(load, inside) - c.press_depth_mm, 0.0)
+        )
+
+    def loads(
+        self, outline: Outline, xy: np.ndarray, run: RunEffects, yaw_deg: np.ndarray | None
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Each footprint point's surface load per mm of indentation (n, G), step 2, and
+        whether it lies over the object."""
         c = self.cfg
         sd = self.signed_distances(outline, xy, run, yaw_deg)
-        inside = sd < 0.0
-        load = np.where(
-            inside, 1.0 + c.edge_gain * np.exp(np.minimum(sd, 0.0) / c.edge_length_mm), 0
-        )
-        out = np.zeros((len(xy), c.n_samples, fingertip.N_TAXELS))
-        prof = self.profile[self.active_samples]
-        if c.press_control == "force":
-            depth_mm = depth_mm + self.force_depth(load, inside) - c.press_depth_mm
-            depth_mm = np.maximum(depth_mm, 0.0)
-        for i in range(len(xy)):
-            touching = np.flatnonzero(inside[i] & (self.height < depth_mm[i]))
-            if touching.size == 0:
-                continue
-            indent = np.maximum(depth_mm[i] * prof[:, None] - self.height[touching][None], 0.0)
-            wk = self.weights[touching] * load[i, touching, None]
-            out[i, self.active_samples] = indent @ wk
-        return out * c.stiffness_counts_per_mm
+        return contact.loads(sd, c.edge_gain, c.edge_length_mm), sd < 0.0
 
     def signed_distances(
         self, outline: Outline, xy: np.ndarray, run: RunEffects, yaw_deg: np.ndarray | None
     ) -> np.ndarray:
         """Signed distance (n, G) of each footprint point from the outline, for taps at xy."""
-        pts = place(xy, self.footprint, np.asarray(run.object_offset_mm), yaw_deg)
+        off = np.asarray(run.object_offset_mm, dtype=np.float64)
+        if yaw_deg is None:
+            pts = np.asarray(xy[:, None, :] + self.footprint[None] - off)
+        else:
+            w = np.radians(yaw_deg)
+            pts = contact.place(xy, self.footprint, off, np.cos(w), np.sin(w))
         return np.asarray(outline.signed_distance(pts))
 
     def force_depth(self, load: np.ndarray, inside: np.ndarray) -> np.ndarray:
         """Depth (n,) at which each tap's load reaches the flat press's force, capped at
-        `max_depth_mm`: F(delta) = sum_u w_u max(0, delta - h_u) is piecewise linear, so
-        the crossing is found exactly on the sorted heights."""
-        c = self.cfg
-        out = np.full(len(load), c.max_depth_mm)
-        order = self._height_order
-        h = self.height[order]
-        w = np.where(inside[:, order], load[:, order] * self.area[order], 0.0)  # (n, G)
-        cw = np.cumsum(w, axis=1)
-        cwh = np.cumsum(w * h, axis=1)
-        # force at each breakpoint delta = h[j + 1]: sum over u <= j of w_u (h[j + 1] - h_u),
-        # non-decreasing in j, so the first j reaching the target is a count
-        f_at = cw * np.append(h[1:], h[-1] + 1e6) - cwh
-        j = np.sum(f_at < self.target_force, axis=1)
-        rows = np.flatnonzero(j < len(h))
-        jj = j[rows]
-        hit = cw[rows, jj] > 0
-        rows, jj = rows[hit], jj[hit]
-        out[rows] = np.minimum((self.target_force + cwh[rows, jj]) / cw[rows, jj], c.max_depth_mm)
-        return out
+        `max_depth_mm` (compiled: `contact.force_depths`)."""
+        return np.asarray(
+            contact.force_depths(
+                np.ascontiguousarray(load, dtype=np.float64),
+                np.ascontiguousarray(inside),
+                self._height_order,
+                self.height,
+                self.area,
+                self.target_force,
+                self.cfg.max_depth_mm,
+            )
+        )
 
     def simulate(
         self,
@@ -345,12 +364,12 @@ class TapSimulator:
         if run.yaw_deg != 0.0 or c.yaw_repeatability_deg > 0:
             yaw = run.yaw_deg + c.yaw_repeatability_deg * yaw_noise
         stress = self.pressure(outline, actual, np.maximum(depth, 0.0), run, yaw)
-        counts = self.offset + run.offset + self.gain * run.gain * stress
-        counts = counts + c.sample_noise_counts * noise
+        base, scale = self.offset + run.offset, self.gain * run.gain
+        counts = contact.readings(stress, base, scale, noise, float(c.sample_noise_counts))
         for i, start, taxels, amp in jerks:
             counts[i, start : start + 3, taxels] += amp * np.array([1.0, 0.6, 0.3])[None, :]
         top = min(float(OUTPUT_MAX), c.output_max_counts)
-        return np.asarray(np.clip(np.rint(counts), 0, top).astype(np.uint8))
+        return np.asarray(contact.quantise(counts, top))
 
 
 class IdealTapSimulator(TapSimulator):

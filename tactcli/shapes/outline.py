@@ -15,9 +15,9 @@ from abc import ABC, abstractmethod
 from dataclasses import dataclass
 from typing import Any, NamedTuple
 
-import numba as nb
 import numpy as np
 
+from tactcli import jit
 from tactcli.angles import wrap_deg
 
 
@@ -68,7 +68,11 @@ class Circle(Outline):
         return circle_point.py_func(cx, cy, self.radius_mm, p[..., 0], p[..., 1])
 
     def signed_distance(self, points: np.ndarray) -> np.ndarray:
-        return np.asarray(self._point(points)[1])
+        """`circle_point`'s signed distance alone (what a tap's footprint needs)."""
+        p = np.asarray(points, dtype=np.float64)
+        flat = np.ascontiguousarray(p.reshape(-1, 2))
+        d = _circle_distances(flat, self.centre[0], self.centre[1], self.radius_mm)
+        return np.asarray(d.reshape(p.shape[:-1]))
 
     def nearest(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         d = np.asarray(points, dtype=np.float64) - np.asarray(self.centre)
@@ -110,13 +114,22 @@ MAX_COORD_MM = 10_000.0
 # would take the sweep's fast-math in one process and not in another.
 
 
-@nb.njit(cache=True, inline="always")
+@jit.njit(cache=True, inline="always")
 def circle_point(cx: float, cy: float, r: float, x: Any, y: Any) -> tuple[Any, Any, Any]:
     """Edge angle (deg), signed distance (mm) and arc position (mm) of (x, y) about the
     circle of radius r at (cx, cy). Scalars compiled; arrays through `.py_func`."""
     dx, dy = x - cx, y - cy
     phi = np.arctan2(dy, dx)
     return (np.degrees(phi) + 90.0) % 360.0, np.hypot(dx, dy) - r, (phi % (2 * np.pi)) * r
+
+
+@jit.njit(cache=True)
+def _circle_distances(p: np.ndarray, cx: float, cy: float, r: float) -> np.ndarray:
+    """`circle_point`'s signed distance of each point (n, 2)."""
+    out = np.empty(p.shape[0])
+    for i in range(p.shape[0]):
+        out[i] = np.hypot(p[i, 0] - cx, p[i, 1] - cy) - r
+    return out
 
 
 class PolygonArrays(NamedTuple):
@@ -131,7 +144,7 @@ class PolygonArrays(NamedTuple):
     length: np.ndarray  # (m,) their lengths, mm
 
 
-@nb.njit(cache=True, inline="always")
+@jit.njit(cache=True, inline="always")
 def _segment_projection(
     x: float, y: float, a: np.ndarray, seg: np.ndarray, len2: np.ndarray, k: int
 ) -> tuple[float, float, float]:
@@ -141,7 +154,7 @@ def _segment_projection(
     return x - (a[k, 0] + t * seg[k, 0]), y - (a[k, 1] + t * seg[k, 1]), t
 
 
-@nb.njit(cache=True, inline="always")
+@jit.njit(cache=True, inline="always")
 def _polygon_nearest(
     p: PolygonArrays, x: float, y: float
 ) -> tuple[int, float, float, bool, float, float]:
@@ -162,13 +175,13 @@ def _polygon_nearest(
     return k, t, best, inside, a[k, 0] + t * seg[k, 0], a[k, 1] + t * seg[k, 1]
 
 
-@nb.njit(cache=True, inline="always")
+@jit.njit(cache=True, inline="always")
 def _off_vertex(t: float, d: float) -> bool:
     """The nearest outline point is a vertex and the point is not on it."""
     return (t <= 0.0 or t >= 1.0) and d > VERTEX_TOL_MM
 
 
-@nb.njit(cache=True, inline="always")
+@jit.njit(cache=True, inline="always")
 def level_angle(ox: Any, oy: Any) -> Any:
     """The edge angle (deg) off a vertex: the distance field's level line, perpendicular
     to the outward vertex-to-point offset (ox, oy), so the angle turns smoothly round a
@@ -176,7 +189,7 @@ def level_angle(ox: Any, oy: Any) -> Any:
     return (np.degrees(np.arctan2(oy, ox)) + 90.0) % 360.0
 
 
-@nb.njit(cache=True, inline="always")
+@jit.njit(cache=True, inline="always")
 def polygon_point(p: PolygonArrays, x: float, y: float) -> tuple[float, float, float]:
     """Edge angle (deg), signed distance (mm) and arc position (mm) of (x, y): the
     segment's angle, or off a vertex (a convex corner, or inside a concave one) the
@@ -189,7 +202,7 @@ def polygon_point(p: PolygonArrays, x: float, y: float) -> tuple[float, float, f
     return angle, -d if inside else d, p.arc0[k] + t * p.length[k]
 
 
-@nb.njit(cache=True)
+@jit.njit(cache=True)
 def _polygon_points(
     p: PolygonArrays, pts: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -233,7 +246,7 @@ class Polygon(Outline):
         length = np.sqrt(self._len2)
         arc0 = np.concatenate([[0.0], np.cumsum(length)[:-1]])
         self.arrays = PolygonArrays(self._a, self._seg, self._len2, self._angle, arc0, length)
-        self._shape: object = None  # a prepared shapely polygon, built on first use
+        self._grid: SegmentGrid | None = None
 
     def _project(self, p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Distances (n, m) and segment parameters t (n, m) for flat points p (n, 2), every
@@ -245,26 +258,39 @@ class Polygon(Outline):
         closest = a[None] + t[..., None] * seg[None]
         return np.hypot(p[:, None, 0] - closest[..., 0], p[:, None, 1] - closest[..., 1]), t
 
-    def _distance(self, flat: np.ndarray) -> np.ndarray:
-        """Exact unsigned distances to the outline (compiled; see `_cluster_distances`)."""
-        return _cluster_distances(
-            np.ascontiguousarray(flat), self._a, self._seg, self._len2, self._chunks, 64
-        )
-
-    def _inside(self, flat: np.ndarray) -> np.ndarray:
-        """Whether each point (n, 2) lies over the object (a prepared shapely polygon)."""
-        import shapely
-
-        if self._shape is None:
-            self._shape = shapely.Polygon(self.vertices)
-            shapely.prepare(self._shape)
-        return np.asarray(shapely.contains_xy(self._shape, flat[:, 0], flat[:, 1]))
-
     def signed_distance(self, points: np.ndarray) -> np.ndarray:
+        """Exact distances to the outline, negative over the object (compiled), as the tap
+        simulator needs them a footprint at a time: points within `GRID_MARGIN_MM` of the
+        outline's box look up their cell's candidate segments (`SegmentGrid`), the rest
+        search the segment chunks (`_cluster_signed_distances`)."""
         pts = np.asarray(points, dtype=np.float64)
-        flat = pts.reshape(-1, 2)
-        d = self._distance(flat)
-        return np.asarray(np.where(self._inside(flat), -d, d).reshape(pts.shape[:-1]))
+        flat = np.ascontiguousarray(pts.reshape(-1, 2))
+        g = self.grid()
+        d, missed = _grid_signed_distances(
+            flat, self.arrays, g.offsets, g.segments, g.x0, g.y0, g.cell, g.nx, g.ny
+        )
+        if missed.any():
+            far = np.flatnonzero(missed)
+            d[far] = _cluster_signed_distances(
+                np.ascontiguousarray(flat[far]), self.arrays, self._chunks, 64
+            )
+        return np.asarray(d.reshape(pts.shape[:-1]))
+
+    def grid(self) -> SegmentGrid:
+        """The outline's `SegmentGrid`, built on first use."""
+        if self._grid is None:
+            lo = self.vertices.min(axis=0) - GRID_MARGIN_MM
+            n = np.ceil((self.vertices.max(axis=0) + GRID_MARGIN_MM - lo) / GRID_CELL_MM)
+            nx, ny = int(n[0]), int(n[1])
+            if nx * ny > GRID_MAX_CELLS:  # an outline metres across: every point searches
+                nx = ny = 0
+            offsets, segments = _grid_candidates(
+                self.arrays, self._chunks, float(lo[0]), float(lo[1]), GRID_CELL_MM, nx, ny
+            )
+            self._grid = SegmentGrid(
+                offsets, segments, float(lo[0]), float(lo[1]), GRID_CELL_MM, nx, ny
+            )
+        return self._grid
 
     def _points(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """`polygon_point` on points (..., 2): edge angles, arc positions, nearest points.
@@ -300,12 +326,125 @@ class Polygon(Outline):
         return np.asarray(self._a[k] + t[:, None] * self._seg[k])
 
 
-CHUNK = 4  # consecutive segments per bounding circle in `_cluster_distances`
+#: The candidate grid of a polygon: its cells' size and how far beyond the outline's box
+#: it reaches (a tap's footprint lies within 10 mm of the fingertip, and a contour is
+#: abandoned 10 mm off the edge); points beyond search the chunks instead.
+GRID_CELL_MM = 0.5
+GRID_MARGIN_MM = 25.0
+GRID_MAX_CELLS = 4_000_000  # 0.5 m square with its margin; larger outlines go without
+
+
+class SegmentGrid(NamedTuple):
+    """Square cells over an outline, each with the segments that can be nearest to a
+    point in it: every segment within d(c) + 2 r of the cell's centre c, r its half
+    diagonal (any point of the cell is within d(c) + r of the outline, and a segment
+    farther than that from all of it is farther than d(c) + 2 r from c)."""
+
+    offsets: np.ndarray  # (nx * ny + 1,) where each cell's candidates start in `segments`
+    segments: np.ndarray  # (total,) int32 segment indices
+    x0: float  # the grid's lower-left corner, mm
+    y0: float
+    cell: float  # the cells' side, mm
+    nx: int
+    ny: int
+
+
+@jit.njit(cache=True)
+def _grid_candidates(
+    p: PolygonArrays, chunks: np.ndarray, x0: float, y0: float, h: float, nx: int, ny: int
+) -> tuple[np.ndarray, np.ndarray]:
+    """Each cell's candidate segments (`SegmentGrid`), as CSR arrays."""
+    a, seg, len2 = p.a, p.seg, p.len2
+    m, m_c = a.shape[0], chunks.shape[0]
+    r = 0.5 * h * np.sqrt(2.0)
+    counts = np.zeros(nx * ny + 1, np.int64)
+    reach_of = np.empty(nx * ny)
+    lb = np.empty(m_c)
+    seed = 0
+    for pass_ in range(2):
+        if pass_ == 1:
+            for c in range(nx * ny):
+                counts[c + 1] += counts[c]
+            out = np.empty(counts[-1], np.int32)
+            fill = counts[:-1].copy()
+        for iy in range(ny):
+            for ix in range(nx):
+                c = iy * nx + ix
+                x, y = x0 + (ix + 0.5) * h, y0 + (iy + 0.5) * h
+                for j in range(m_c):
+                    lb[j] = (
+                        np.sqrt((x - chunks[j, 0]) ** 2 + (y - chunks[j, 1]) ** 2) - chunks[j, 2]
+                    )
+                if pass_ == 0:  # the centre's distance, from a close first bound
+                    dx, dy, _ = _segment_projection(x, y, a, seg, len2, seed)
+                    d = np.sqrt(dx * dx + dy * dy)
+                    for j in range(m_c):
+                        if lb[j] <= d:
+                            for k in range(j * CHUNK, min((j + 1) * CHUNK, m)):
+                                dx, dy, _ = _segment_projection(x, y, a, seg, len2, k)
+                                dk = np.sqrt(dx * dx + dy * dy)
+                                if dk < d:
+                                    d, seed = dk, k
+                    reach_of[c] = d + 2.0 * r + 1e-9
+                reach = reach_of[c]
+                for j in range(m_c):
+                    if lb[j] <= reach:
+                        for k in range(j * CHUNK, min((j + 1) * CHUNK, m)):
+                            dx, dy, _ = _segment_projection(x, y, a, seg, len2, k)
+                            if dx * dx + dy * dy <= reach * reach:
+                                if pass_ == 0:
+                                    counts[c + 1] += 1
+                                else:
+                                    out[fill[c]] = k
+                                    fill[c] += 1
+    return counts, out
+
+
+@jit.njit(cache=True)
+def _grid_signed_distances(
+    pts: np.ndarray,
+    p: PolygonArrays,
+    offsets: np.ndarray,
+    segments: np.ndarray,
+    x0: float,
+    y0: float,
+    h: float,
+    nx: int,
+    ny: int,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Signed distances of points (n, 2) from their cells' candidates, and which points
+    lay outside the grid (their distance left to the caller)."""
+    n = pts.shape[0]
+    out = np.zeros(n)
+    missed = np.zeros(n, np.bool_)
+    a, seg, len2 = p.a, p.seg, p.len2  # once: each take counts a reference
+    for i in range(n):
+        x, y = pts[i, 0], pts[i, 1]
+        fx, fy = (x - x0) / h, (y - y0) / h
+        if not (0.0 <= fx < nx and 0.0 <= fy < ny):
+            missed[i] = True
+            continue
+        c = int(fy) * nx + int(fx)
+        d2, k, t = np.inf, 0, 0.0
+        for q in range(offsets[c], offsets[c + 1]):
+            s = segments[q]
+            dx, dy, ts = _segment_projection(x, y, a, seg, len2, s)
+            dd = float(dx * dx + dy * dy)
+            if dd < d2:
+                d2, k, t = dd, s, ts
+        d = np.sqrt(d2)
+        if d > 0.0 and _over_object(a, seg, len2, x, y, k, t):
+            d = -d
+        out[i] = d
+    return out, missed
+
+
+CHUNK = 4  # consecutive segments per bounding circle in `_cluster_nearest`
 
 
 def segment_chunks(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Bounding circles (k, 3: centre x, y, radius) of runs of CHUNK consecutive
-    segments a -> b (the runs `_chunk_distance2` scans): a chunk's segments lie inside
+    segments a -> b (the runs `_chunk_nearest` scans): a chunk's segments lie inside
     its circle, so a point's distance to any of them is at least |p - centre| - radius."""
     m = len(a)
     out = np.empty(((m + CHUNK - 1) // CHUNK, 3))
@@ -317,27 +456,39 @@ def segment_chunks(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return out
 
 
-@nb.njit(cache=True)
-def _chunk_distance2(
-    x: float, y: float, a: np.ndarray, seg: np.ndarray, len2: np.ndarray, j: int, d2: float
-) -> float:
-    """min(d2, squared distance of (x, y) to the segments of chunk j)."""
-    for k in range(j * CHUNK, min((j + 1) * CHUNK, a.shape[0])):
-        dx, dy, _ = _segment_projection(x, y, a, seg, len2, k)
-        d2 = min(d2, float(dx * dx + dy * dy))
-    return d2
+@jit.njit(cache=True, inline="always")  # a call would count references on every array
+def _chunk_nearest(
+    x: float,
+    y: float,
+    a: np.ndarray,
+    seg: np.ndarray,
+    len2: np.ndarray,
+    j: int,
+    d2: float,
+    k: int,
+    t: float,
+) -> tuple[float, int, float]:
+    """The nearer of (d2, segment k at parameter t) and chunk j's nearest segment to (x, y):
+    squared distance, segment and parameter."""
+    for s in range(j * CHUNK, min((j + 1) * CHUNK, a.shape[0])):
+        dx, dy, ts = _segment_projection(x, y, a, seg, len2, s)
+        dd = float(dx * dx + dy * dy)
+        if dd < d2:
+            d2, k, t = dd, s, ts
+    return d2, k, t
 
 
-@nb.njit(cache=True)
-def _cluster_distances(
+@jit.njit(cache=True)
+def _cluster_nearest(
     p: np.ndarray,
     a: np.ndarray,
     seg: np.ndarray,
     len2: np.ndarray,
     chunks: np.ndarray,
     block: int,
-) -> np.ndarray:
-    """Distance of each point (n, 2) to the nearest segment, exactly.
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Distance of each point (n, 2) to the nearest segment, exactly, with that segment
+    and the parameter of the nearest point along it.
 
     Points come in spatial clusters (a tap's footprint) and segments in runs along the
     outline (`segment_chunks`). Each block of points keeps the chunks that can hold its
@@ -349,6 +500,8 @@ def _cluster_distances(
     """
     n, m_c = p.shape[0], chunks.shape[0]
     out = np.empty(n)
+    seg_of = np.zeros(n, np.int64)
+    t_of = np.zeros(n)
     lb = np.empty(m_c)
     for s in range(0, n, block):
         e = min(s + block, n)
@@ -362,23 +515,82 @@ def _cluster_distances(
             dj = np.sqrt((cx - chunks[j, 0]) ** 2 + (cy - chunks[j, 1]) ** 2)
             lb[j] = max(dj - chunks[j, 2], 0.0)
         order = np.argsort(lb)
-        d2 = np.inf  # the block centre's own distance, from its nearest chunks
+        d2, kc, tc = np.inf, 0, 0.0  # the block centre's own distance, from its nearest chunks
         for j in order:
             if lb[j] ** 2 > d2:
                 break
-            d2 = _chunk_distance2(cx, cy, a, seg, len2, j, d2)
+            d2, kc, tc = _chunk_nearest(cx, cy, a, seg, len2, j, d2, kc, tc)
         reach = np.sqrt(d2) + 2.0 * rho + 1e-9
         keep = order[: np.searchsorted(lb[order], reach, side="right")]
         for i in range(s, e):
             x, y = p[i, 0], p[i, 1]
             r_i = np.sqrt((x - cx) ** 2 + (y - cy) ** 2)
-            d2, d = np.inf, np.inf
+            d2, d, k, t = np.inf, np.inf, 0, 0.0
             for j in keep:
                 if lb[j] - r_i > d + 1e-9:
                     break  # every later chunk is at least this far (sorted bounds)
                 dj = np.sqrt((x - chunks[j, 0]) ** 2 + (y - chunks[j, 1]) ** 2)
                 if dj - chunks[j, 2] <= d + 1e-9:
-                    d2 = _chunk_distance2(x, y, a, seg, len2, j, d2)
+                    d2, k, t = _chunk_nearest(x, y, a, seg, len2, j, d2, k, t)
                     d = np.sqrt(d2)
-            out[i] = d
-    return out
+            out[i], seg_of[i], t_of[i] = d, k, t
+    return out, seg_of, t_of
+
+
+@jit.njit(cache=True)
+def _even_odd(a: np.ndarray, seg: np.ndarray, x: float, y: float) -> bool:
+    """Whether (x, y) lies over the object by the even-odd ray cast of every segment (as
+    `_polygon_nearest` casts it)."""
+    n = a.shape[0]
+    inside = False
+    for j in range(n):
+        ay, by = a[j, 1], a[(j + 1) % n, 1]
+        if (ay > y) != (by > y) and x < a[j, 0] + (y - ay) * seg[j, 0] / seg[j, 1]:
+            inside = not inside
+    return inside
+
+
+# Inlined, and given arrays rather than a PolygonArrays: numba counts a reference on each
+# array a tuple of them brings into a function, once per point.
+@jit.njit(cache=True, inline="always")
+def _over_object(
+    a: np.ndarray,
+    seg: np.ndarray,
+    len2: np.ndarray,
+    x: float,
+    y: float,
+    k: int,
+    t: float,
+) -> bool:
+    """Whether (x, y) lies over the object, from its nearest outline point (segment k at
+    parameter t): the side of that segment, or at a vertex the vertex's kind (the points
+    nearest a convex vertex lie off the object, those nearest a concave one over it).
+    The straight line to a nearest point crosses no edge, so the local test is exact; a
+    vertex whose kind cannot be told (a zero-length or straight joint) takes the
+    even-odd ray cast of the whole outline. `a`, `seg`, `len2` are a `PolygonArrays`'
+    own."""
+    m = a.shape[0]
+    if 0.0 < t < 1.0:
+        left: float = seg[k, 0] * (y - a[k, 1]) - seg[k, 1] * (x - a[k, 0])
+        return left > 0.0
+    v = k if t <= 0.0 else (k + 1 if k + 1 < m else 0)
+    before = v - 1 if v > 0 else m - 1  # the segment that ends at vertex v
+    turn: float = seg[before, 0] * seg[v, 1] - seg[before, 1] * seg[v, 0]
+    scale = np.sqrt(len2[before] * len2[v])
+    if abs(turn) > 1e-12 * scale and scale > 1e-24:
+        return turn < 0.0
+    return _even_odd(a, seg, x, y)
+
+
+@jit.njit(cache=True)
+def _cluster_signed_distances(
+    pts: np.ndarray, p: PolygonArrays, chunks: np.ndarray, block: int
+) -> np.ndarray:
+    """Signed distances of points (n, 2), negative over the object (`_cluster_nearest`,
+    signed by `_over_object`)."""
+    a, seg, len2 = p.a, p.seg, p.len2
+    d, k, t = _cluster_nearest(pts, a, seg, len2, chunks, block)
+    for i in range(pts.shape[0]):
+        if d[i] > 0.0 and _over_object(a, seg, len2, pts[i, 0], pts[i, 1], k[i], t[i]):
+            d[i] = -d[i]
+    return d
