@@ -12,9 +12,10 @@ from __future__ import annotations
 
 from enum import StrEnum
 
-import numba as nb
 import numpy as np
 from numpy.typing import NDArray
+
+from tactcli import jit
 
 F64 = NDArray[np.float64]
 I64 = NDArray[np.int64]
@@ -65,7 +66,7 @@ def tap_bin_counts(taps: NDArray[np.generic], edges: F64) -> I64:
     return np.asarray(_count_bins(bin_index(taps, edges), len(edges) - 1))
 
 
-@nb.njit(cache=True)
+@jit.njit(cache=True)
 def _count_bins(b: np.ndarray, n_bins: int) -> np.ndarray:
     """Counts of each tap's bins (n, S, K) -> (n, K, n_bins); integers, so exact."""
     n, n_s, k = b.shape
@@ -122,18 +123,41 @@ def log_likelihood(
 def log_likelihood_few(
     taps: NDArray[np.generic], table_t: F64, edges: F64, evidence: Evidence = Evidence.mean
 ) -> F64:
-    """Eq. 2 for a few taps (live perception), from the transposed log table
-    (n_taxels * n_bins, n_classes): a tap fills at most n_samples of its taxel-bins, so
-    only those rows are summed. Equals `log_likelihood`."""
-    n, s, k = taps.shape
-    counts = tap_bin_counts(taps, edges).reshape(n, -1)
-    if table_t.shape[0] != counts.shape[1]:
+    """Eq. 2 on the bins the taps occupy, from the transposed log table
+    (n_taxels * n_bins, n_classes): a tap fills at most n_samples of its taxel-bins, and
+    a hold-phase taxel only a handful, so only those rows are summed (compiled:
+    `_occupied_rows`). Equals `log_likelihood` to rounding."""
+    _, s, k = taps.shape
+    n_bins = len(edges) - 1
+    if table_t.shape[0] != k * n_bins:
         raise ValueError(
-            f"taps give {k} taxels x {len(edges) - 1} bins but the model has "
-            f"{table_t.shape[0]} taxel-bins"
+            f"taps give {k} taxels x {n_bins} bins but the model has {table_t.shape[0]} taxel-bins"
         )
-    out = np.empty((n, table_t.shape[1]))
-    for i in range(n):
-        nz = np.flatnonzero(counts[i])
-        out[i] = counts[i, nz].astype(np.float64) @ table_t[nz]
+    bins = np.ascontiguousarray(bin_index(taps, edges))
+    out = _occupied_rows(bins, table_t, n_bins)
     return np.asarray(out / evidence_divisor(evidence, s, k))
+
+
+@jit.njit(cache=True)
+def _occupied_rows(bins: I64, table_t: F64, n_bins: int) -> F64:
+    """Per tap (n, S, K bins): the sum over its occupied taxel-bins of the bin's sample
+    count times that row of the log table (n, n_classes)."""
+    n, n_s, k = bins.shape
+    n_c = table_t.shape[1]
+    out = np.zeros((n, n_c))
+    counts = np.zeros(k * n_bins, np.int64)
+    for i in range(n):
+        for j in range(n_s):
+            for t in range(k):
+                counts[t * n_bins + bins[i, j, t]] += 1
+        for j in range(n_s):
+            for t in range(k):
+                row = t * n_bins + bins[i, j, t]
+                c = counts[row]
+                if c == 0:
+                    continue  # this taxel-bin is summed already
+                counts[row] = 0
+                w = float(c)
+                for q in range(n_c):
+                    out[i, q] += w * table_t[row, q]
+    return out

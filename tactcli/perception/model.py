@@ -13,7 +13,6 @@ from tactcli.perception import likelihood as lk
 DEFAULT_BINS = 100
 DEFAULT_EPSILON = 0.01
 DEFAULT_EVIDENCE = lk.Evidence.taxel_sum  # what Sec. 4.1 supports: docs/evidence.md
-FEW_TAPS = 16  # up to this many taps at once, eq. 2 sums only the bins they fill
 
 
 @dataclass
@@ -29,7 +28,7 @@ class HistogramModel:
     evidence: lk.Evidence = DEFAULT_EVIDENCE  # eq. 2's normalisation
     #: the model file's provenance attributes (empty for a model fitted in memory)
     attrs: dict[str, Any] = field(default_factory=dict, repr=False, compare=False)
-    #: log_p as (n_taxels * n_bins, n_classes), built on the first live tap
+    #: log_p as (n_taxels * n_bins, n_classes), built on the first call of log_likelihood
     _table_t: NDArray[np.float64] | None = field(default=None, repr=False, compare=False)
 
     @property
@@ -84,14 +83,9 @@ class HistogramModel:
         )
 
     def log_likelihood(self, taps: NDArray[np.generic]) -> NDArray[np.float64]:
-        """Eq. 2 for a batch of taps (n, n_samples, n_taxels): (n, n_classes)."""
-        if len(taps) <= FEW_TAPS:
-            if self._table_t is None:
-                self._table_t = np.ascontiguousarray(self.log_p.reshape(self.n_classes, -1).T)
-            return lk.log_likelihood_few(taps, self._table_t, self.edges, self.evidence)
-        return lk.log_likelihood(
-            taps,
-            self.log_p.reshape(self.n_classes, *self.log_p.shape[2:]),
-            self.edges,
-            self.evidence,
-        )
+        """Eq. 2 for a batch of taps (n, n_samples, n_taxels): (n, n_classes), summed over
+        the bins each tap occupies (`likelihood.log_likelihood_few`; `log_likelihood` is
+        the dense reference the tests hold it to)."""
+        if self._table_t is None:
+            self._table_t = np.ascontiguousarray(self.log_p.reshape(self.n_classes, -1).T)
+        return lk.log_likelihood_few(taps, self._table_t, self.edges, self.evidence)
