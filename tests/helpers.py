@@ -93,12 +93,18 @@ def kill_at_random(
     times: int,
     rng: np.random.Generator,
     delay_s: tuple[float, float],
+    working: Callable[[], bool] | None = None,
 ) -> int:
     """Start a run and kill -9 it after a random delay, up to `times` times (fewer if a
-    run finishes first); returns how many runs were killed."""
+    run finishes first); returns how many runs were killed. With `working`, the delay
+    counts from when the run is seen at work (a state, such as its output file existing),
+    so a slow start on a busy machine does not put every kill before any work."""
     kills = 0
     for _ in range(times):
         proc = start()
+        if working is not None:
+            while proc.poll() is None and not working():
+                time.sleep(0.01)
         time.sleep(float(rng.uniform(*delay_s)))
         if proc.poll() is not None:
             break

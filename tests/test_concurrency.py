@@ -65,14 +65,17 @@ def test_collect_killed_at_random_points_resumes_bit_exact(tmp_path: Path) -> No
     out = tmp_path / "k.h5"
     part = partial_path(out)
     rng = np.random.default_rng(7)
+    journal = Path(str(out) + ".journal")
     kills = kill_at_random(
         lambda: _collect(out, *(["--resume"] if part.exists() else []), pace="0.002"),
         8,
         rng,
-        (0.2, 1.2),
+        (0.0, 1.0),
+        working=lambda: part.exists() or journal.exists(),  # the run has begun writing
     )
     if not out.exists():
-        res = runner.invoke(app, ["collect", "--out", str(out), "--seed", "5", *GRID, "--resume"])
+        again = ["--resume"] if part.exists() else []
+        res = runner.invoke(app, ["collect", "--out", str(out), "--seed", "5", *GRID, *again])
         assert res.exit_code == 0, res.output
     assert kills >= 2
     whole = tmp_path / "w.h5"

@@ -6,6 +6,7 @@ from __future__ import annotations
 import signal
 import subprocess
 import sys
+import threading
 import time
 from pathlib import Path
 
@@ -246,25 +247,37 @@ def test_ctrl_c_mid_press_lifts_the_finger_first_then_stops_the_axes(tmp_path: P
     """Ctrl-C (SIGINT) to a hardware collect while its axes move: the press under way is
     dropped (feed hold, soft reset after the hold), the finger rises and the retract is
     awaited, and only then is the RCX servo switched off; the grid is kept for --resume."""
-    rcx, z = FakeRCX(), FakeGrbl(seconds_per_mm=0.02)  # a 7 mm press-and-lift: 0.14 s
+    sent = threading.Event()
+    taps = [0]
+    running: list[subprocess.Popen[str]] = []
+
+    def on_move(old: list[float], new: list[float]) -> None:
+        """The sixth press has reached its depth: Ctrl-C now, from the controller's own
+        thread, before it acknowledges the move (the collect is then waiting on it, the
+        finger down) - one defined moment however slowly either process is scheduled."""
+        if new[2] < 0:
+            taps[0] += 1
+            if taps[0] == 6 and running:
+                running[0].send_signal(signal.SIGINT)
+                sent.set()
+
+    rcx = FakeRCX()
+    z = FakeGrbl(seconds_per_mm=0.02, on_move=on_move)  # a 7 mm press-and-lift: 0.14 s
     out = tmp_path / "x.h5"
     try:
+        # The whole grid (6,480 taps, 15 min of presses): the run cannot end before the
+        # interrupt.
         proc = subprocess.Popen(
-            [sys.executable, "-m", "tactcli", "collect", "--out", str(out), "--n-angles", "1",
+            [sys.executable, "-m", "tactcli", "collect", "--out", str(out),
              "--robot", "rcx", "--port", rcx.port, "--z-port", z.port, "--sensor", "sim"],
             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
         )  # fmt: skip
-        deadline = time.monotonic() + 60
-        while z.moves < 12 and time.monotonic() < deadline:  # a few taps in
-            time.sleep(0.005)
-        while z.position[2] > 0 and time.monotonic() < deadline:  # the finger going down
-            time.sleep(0.001)
-        proc.send_signal(signal.SIGINT)
-        stdout, stderr = proc.communicate(timeout=60)
+        running.append(proc)
+        assert sent.wait(timeout=300), "the collect never pressed"
+        stdout, stderr = proc.communicate(timeout=300)
         assert proc.returncode == 130, stderr
         assert "interrupted" in stderr + stdout and "--resume" in stderr + stdout
-        time.sleep(0.2)
-        assert z.position[2] == pytest.approx(5.0)  # up, at the clearance
+        assert z.position[2] == pytest.approx(5.0)  # up, at the clearance (awaited)
         heard = [line for _, line in z.heard]
         hold = heard.index("! (feed hold)")  # the first: the lift's, before any retract
         reset = heard.index("Ctrl-X (soft reset)", hold)
@@ -273,5 +286,9 @@ def test_ctrl_c_mid_press_lifts_the_finger_first_then_stops_the_axes(tmp_path: P
         assert rcx.log[-1] == "@SERVO OFF"  # the axes stopped last
         assert out.with_name(out.name + ".partial").exists()
     finally:
+        for p in running:  # a failed check leaves no collect running behind it
+            if p.poll() is None:
+                p.kill()
+                p.communicate()
         rcx.close()
         z.close()
