@@ -34,14 +34,16 @@ $(STAMP): pyproject.toml
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip
 	$(PY) -m pip install --quiet -e '.[dev]'
+	$(PY) -m tactcli.warm
 	rm -f $(VENV)/.installed*
 	touch $@
 
 install: $(STAMP)
 
-# The tests run after the lint, so CI (.ci/run: make test) checks both.
+# The tests run after the lint, so CI (.ci/run: make test) checks both; two workers
+# (pytest-xdist), one a core.
 test: lint
-	$(PY) -m pytest -q
+	$(PY) -m pytest -q -n 2
 
 lint: $(STAMP)
 	$(VENV)/bin/ruff check tactcli tests benchmarks
@@ -55,6 +57,7 @@ reproduce: $(STAMP)
 
 benchmark: $(STAMP)
 	$(PY) benchmarks/bench_simulator.py
+	$(PY) benchmarks/bench_calibrate.py
 	$(PY) benchmarks/bench_train.py
 	$(PY) benchmarks/bench_evaluate.py
 	$(PY) benchmarks/bench_explore.py
