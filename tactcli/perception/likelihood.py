@@ -56,7 +56,7 @@ def bin_index(samples: NDArray[np.generic], edges: F64) -> I64:
     samples = np.asarray(samples)
     if samples.dtype == np.uint8:
         table = bin_index(np.arange(256, dtype=np.int64), edges)
-        return np.asarray(table[samples])
+        return np.asarray(table[samples.view(np.uint8)])
     idx = np.searchsorted(edges, samples, side="right") - 1
     return np.clip(idx, 0, n_bins - 1).astype(np.int64)
 

@@ -326,7 +326,7 @@ class CanSensor:
         readings = [self.read_reading() for _ in range(n)]
         self.check_period([r.timestamp for r in readings])
         raw = np.array([r.raw for r in readings], dtype=np.float64)
-        self.baseline = 255.0 - raw.mean(axis=0)
+        self.baseline = np.asarray(255.0 - raw.mean(axis=0))
         return self.baseline
 
     def check_period(self, timestamps: list[float]) -> None:

@@ -84,8 +84,8 @@ class Circle(Outline):
 
     def boundary(self, n: int = 720) -> np.ndarray:
         phi = np.linspace(0.0, 2 * np.pi, n, endpoint=False)
-        return np.asarray(self.centre) + self.radius_mm * np.column_stack(
-            [np.cos(phi), np.sin(phi)]
+        return np.asarray(
+            np.asarray(self.centre) + self.radius_mm * np.column_stack([np.cos(phi), np.sin(phi)])
         )
 
     @property
@@ -97,7 +97,9 @@ class Circle(Outline):
 
     def edge_point(self, angle_deg: float) -> np.ndarray:
         phi = np.radians(angle_deg - 90.0)
-        return np.asarray(self.centre) + self.radius_mm * np.array([np.cos(phi), np.sin(phi)])
+        return np.asarray(
+            np.asarray(self.centre) + self.radius_mm * np.array([np.cos(phi), np.sin(phi)])
+        )
 
 
 VERTEX_TOL_MM = 1e-9  # nearer a vertex than this, a point takes its segment's angle
