@@ -216,6 +216,7 @@ CASES: list[tuple[list[str], str]] = [
     (["evaluate", "{d}/test.h5", "--model", "{d}/corrupt.h5", "--out", "{d}/out.h5"], ""),
     (["evaluate", "{d}/test.h5", "--model", "{d}/folder", "--out", "{d}/out.h5"], ""),
     ([*EVAL, "--thresholds", ""], "--thresholds"),
+    ([*EVAL, "--belief-on-move", "nope"], "not one of"),
     ([*EVAL, "--thresholds", "a,b"], "--thresholds"),
     ([*EVAL, "--thresholds", "1.5"], "--thresholds"),
     ([*EVAL, "--thresholds", "nan"], "--thresholds"),
@@ -263,6 +264,8 @@ CASES: list[tuple[list[str], str]] = [
     ([*EXP, "--shape", "{d}/missing.svg"], ""),
     # -- explore: numbers
     ([*EXP, "--strategy", "nope"], "not one of"),
+    ([*EXP, "--belief-on-move", "nope"], "not one of"),
+    ([*SWEEP, "--belief-on-move", "shifted"], "not one of"),
     ([*EXP, "--alpha", "nan"], "--alpha"),
     ([*EXP, "--alpha", "1.5"], "--alpha"),
     ([*EXP, "--alpha", "-0.1"], "--alpha"),

@@ -12,6 +12,7 @@ from rich.table import Table
 from tactcli import paper
 from tactcli.cli.common import LazyBar, handle_errors, out, parse_floats
 from tactcli.evaluate.run import EvaluateConfig, run
+from tactcli.perception.active import BeliefOnMove
 
 
 @handle_errors
@@ -28,6 +29,13 @@ def evaluate(
         float | None,
         typer.Option(help="Fixation position, mm (default: the best passive position class)."),
     ] = None,
+    belief_on_move: Annotated[
+        BeliefOnMove,
+        typer.Option(
+            help="After a repositioning move: shift the belief with the fingertip (the "
+            "motion step) or keep it where it was."
+        ),
+    ] = BeliefOnMove.shift,
     seed: Annotated[int, typer.Option(help="Monte Carlo seed.")] = 0,
     independent_thresholds: Annotated[
         bool, typer.Option(help="Draw separate trials for each threshold instead of sharing them.")
@@ -51,6 +59,7 @@ def evaluate(
         trials,
         max_taps,
         fixation,
+        belief_on_move,
         seed,
         independent_thresholds=independent_thresholds,
         csv=csv,

@@ -20,6 +20,7 @@ from tactcli.explore.run import ExploreConfig, check_unit_range, run, validate
 from tactcli.explore.sweep import SweepConfig, partial_path
 from tactcli.explore.sweep import run as sweep_run
 from tactcli.explore.trace import Trace
+from tactcli.perception.active import BeliefOnMove
 from tactcli.robot.rig import Robot
 
 DEFAULT_ALPHAS = ",".join(f"{a:g}" for a in paper.ALPHAS)
@@ -102,6 +103,13 @@ def explore(
             "positions flat (angle); docs/exploration.md."
         ),
     ] = DEFAULT_PREDICTION,
+    belief_on_move: Annotated[
+        BeliefOnMove,
+        typer.Option(
+            help="After a repositioning move: shift the belief with the fingertip (the "
+            "motion step) or keep it where it was; docs/exploration.md."
+        ),
+    ] = BeliefOnMove.shift,
     sim_profile: Annotated[
         str | None,
         typer.Option(
@@ -136,6 +144,7 @@ def explore(
         forward=forward,
         sim_profile=sim_profile,
         prediction=prediction,
+        belief_on_move=belief_on_move,
         hardware=rig.hardware(live or Robot.sim, out_path, None),
     )
     alpha_grid = parse_floats(alphas, "--alphas")

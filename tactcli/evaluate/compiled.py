@@ -16,7 +16,7 @@ from tactcli import jit
 from tactcli.evidence import draws
 from tactcli.evidence.bank import BankArrays, EvidenceBank, bank_arrays
 from tactcli.perception import decision, kernel
-from tactcli.perception.active import reposition
+from tactcli.perception.active import BeliefOnMove, reposition
 
 
 class TrialsOut(NamedTuple):
@@ -36,6 +36,7 @@ def _trials(
     ids: np.ndarray,
     th: np.ndarray,
     active: bool,
+    shift: bool,
     max_taps: int,
     fix: int,
     out: TrialsOut,
@@ -81,7 +82,10 @@ def _trials(
             if left == 0:
                 break
             if active:  # eqs. 8-9 on the class grid, clipped to it
-                pos = reposition(pos, fix, kernel.argmax(pb), 0, n_p - 1)
+                x_loc = kernel.argmax(pb)
+                pos = reposition(pos, fix, x_loc, 0, n_p - 1)
+                if shift:  # the motion step: the belief moves with the fingertip
+                    kernel.shift_positions(post, fix - x_loc, n_a)
 
 
 def run_trials(
@@ -92,9 +96,11 @@ def run_trials(
     max_taps: int,
     fix_class: int,
     k: int,
+    on_move: str = BeliefOnMove.shift,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Trials to their decision at every threshold: (true class, angle error, position
-    error, decision taps, capped), as `montecarlo.run_trials` returns them."""
+    error, decision taps, capped), as `montecarlo.run_trials` returns them. `on_move`:
+    whether each repositioning shifts the belief with the fingertip."""
     n, m = len(trial_ids), len(thresholds)
     out_a = np.zeros((n, m))
     out_p = np.zeros((n, m))
@@ -115,6 +121,7 @@ def run_trials(
         np.asarray(trial_ids, dtype=np.int64),
         np.asarray(thresholds, dtype=np.float64),
         mode == "active",
+        BeliefOnMove(on_move) is BeliefOnMove.shift,
         int(max_taps),
         int(fix_class),
         TrialsOut(out_a, out_p, out_t, capped, true0),

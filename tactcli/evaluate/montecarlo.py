@@ -4,7 +4,8 @@ A trial draws its true class uniformly from the classes present, starts from the
 flat prior and, for t = 1, 2, ..., draws one test tap of its current class with
 replacement, updates (eqs. 3-4) and stops when the largest angle belief exceeds
 the threshold (eq. 7) or t reaches the cap. In active mode a tap that does not
-stop the trial moves the current position class by fix - x_loc (eqs. 8-9).
+stop the trial moves the current position class by fix - x_loc (eqs. 8-9), and the
+belief moves with it (the motion step, `--belief-on-move shift`) unless told to keep.
 """
 
 from __future__ import annotations
@@ -15,7 +16,7 @@ import numpy as np
 
 from tactcli.evaluate import compiled
 from tactcli.evidence.bank import EvidenceBank
-from tactcli.perception.active import Mode
+from tactcli.perception.active import BeliefOnMove, Mode
 
 MODES = tuple(Mode)
 
@@ -55,13 +56,14 @@ def run_batched(
     fix_class: int,
     k: int,
     batch: int = 1024,
+    on_move: str = BeliefOnMove.shift,
 ) -> TrialResults:
     """The given trials in batches, on the compiled kernel (compiled.py); the result
     does not depend on `batch`, and equals the numpy reference (reference.py)."""
     parts = [
         TrialResults(
             *compiled.run_trials(
-                bank, trial_ids[s : s + batch], thresholds, mode, max_taps, fix_class, k
+                bank, trial_ids[s : s + batch], thresholds, mode, max_taps, fix_class, k, on_move
             )
         )
         for s in range(0, len(trial_ids), batch)

@@ -14,7 +14,7 @@ from tactcli.evaluate.montecarlo import TrialResults
 from tactcli.evidence import draws
 from tactcli.evidence.bank import EvidenceBank
 from tactcli.perception import active, bayes, decision
-from tactcli.perception.active import Mode
+from tactcli.perception.active import BeliefOnMove, Mode
 
 
 def run_trials(
@@ -25,8 +25,10 @@ def run_trials(
     max_taps: int,
     fix_class: int,
     k: int,
+    on_move: str = BeliefOnMove.shift,
 ) -> TrialResults:
-    """Run trials to their decision at every threshold. `k` keys the draws.
+    """Run trials to their decision at every threshold. `k` keys the draws; `on_move`
+    says whether a repositioning move shifts the belief with the fingertip.
 
     A trial's taps and moves up to its stop do not depend on the threshold, so one
     run records the first crossing of each threshold: every threshold sees the
@@ -75,6 +77,8 @@ def run_trials(
         if mode == Mode.active and alive_next.size:
             x_loc = decision.map_class(pb[keep])  # eq. 8
             pos[alive_next] = active.reposition_class(pos[alive_next], x_loc, fix_class, p_n)
+            if BeliefOnMove(on_move) is BeliefOnMove.shift:  # the motion step
+                lp[keep] = active.shift_log_positions(lp[keep], fix_class - x_loc, a_n, p_n)
         log_post[alive_next] = lp[keep]
         alive = alive_next
         if alive.size == 0:
@@ -90,6 +94,7 @@ def run_plain(
     max_taps: int,
     fix_class: int,
     k: int,
+    on_move: str = BeliefOnMove.shift,
 ) -> tuple[float, float, int, bool]:
     """One trial written straight from the definition, tap by tap (reference and benchmark).
 
@@ -115,5 +120,13 @@ def run_plain(
             dp = abs(bank.class_position_mm[pb.argmax()] - bank.class_position_mm[pos])
             return float(da), float(dp), t, not ab.max() > threshold
         if mode == "active":
-            pos = min(max(pos + fix_class - int(pb.argmax()), 0), p_n - 1)
+            move = fix_class - int(pb.argmax())  # eq. 9, in classes
+            pos = min(max(pos + move, 0), p_n - 1)
+            if on_move == BeliefOnMove.shift:  # the fingertip moved; so does its belief
+                p = np.exp(log_post).reshape(a_n, p_n)
+                moved = np.zeros_like(p)
+                for q in range(p_n):
+                    moved[:, min(max(q + move, 0), p_n - 1)] += p[:, q]
+                with np.errstate(divide="ignore"):
+                    log_post = np.log(moved.ravel())
     raise AssertionError("unreachable")

@@ -18,6 +18,7 @@ from tactcli.evidence.bank import EvidenceBank, build_bank, check_compatible, fi
 from tactcli.formats import dataset, evaluation
 from tactcli.formats import model as model_file
 from tactcli.formats.common import atomic_path, check_output, provenance_attrs
+from tactcli.perception.active import BeliefOnMove
 from tactcli.scale.executor import Executor, LocalExecutor
 from tactcli.scale.executor import parse as executor_from
 
@@ -33,6 +34,8 @@ class EvaluateConfig:
     trials: int = paper.TRIALS
     max_taps: int = paper.MAX_TAPS
     fixation_mm: float | None = None
+    #: the motion step after each repositioning move (docs/evaluation.md)
+    belief_on_move: BeliefOnMove = BeliefOnMove.shift
     seed: int = 0
     batch: int = 1024
     chunk: int = 1024  # trials per executor task (recorded in the results)
@@ -47,6 +50,7 @@ class EvaluateConfig:
             "trials": self.trials,
             "max_taps": self.max_taps,
             "fixation_mm": self.fixation_mm,
+            "belief_on_move": self.belief_on_move.value,
             "seed": self.seed,
             "batch": self.batch,
             "chunk": self.chunk,
@@ -88,12 +92,21 @@ class TrialTask:
     fix: int
     key: int
     batch: int
+    on_move: str = BeliefOnMove.shift
 
 
 def _trial_chunk(bank: EvidenceBank, task: TrialTask) -> TrialResults:
     """Run one task (module level, so it pickles)."""
     return run_batched(
-        bank, task.ids, task.thresholds, task.mode, task.max_taps, task.fix, task.key, task.batch
+        bank,
+        task.ids,
+        task.thresholds,
+        task.mode,
+        task.max_taps,
+        task.fix,
+        task.key,
+        task.batch,
+        task.on_move,
     )
 
 
@@ -114,7 +127,9 @@ def run_mode(
         else [(th[i : i + 1], draws.key(cfg.seed, MODE_LABEL[mode], i + 1)) for i in range(len(th))]
     )
     chunks = [
-        TrialTask(ids[s : s + cfg.chunk], t, mode, cfg.max_taps, fix, k, cfg.batch)
+        TrialTask(
+            ids[s : s + cfg.chunk], t, mode, cfg.max_taps, fix, k, cfg.batch, cfg.belief_on_move
+        )
         for t, k in groups
         for s in range(0, cfg.trials, cfg.chunk)
     ]

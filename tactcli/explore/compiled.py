@@ -23,7 +23,7 @@ from tactcli.explore.fpu import FTZ_DAZ, get_csr, set_csr
 from tactcli.explore.sources import ReplaySource
 from tactcli.explore.trace import CLOSE_TOL_MM, FollowParams, Trace
 from tactcli.perception import decision, kernel
-from tactcli.perception.active import normal_step, reposition, sensing_reach
+from tactcli.perception.active import BeliefOnMove, normal_step, reposition, sensing_reach
 from tactcli.perception.classes import is_uniform, nearest_class
 from tactcli.shapes.outline import (
     Circle,
@@ -76,6 +76,8 @@ class Policy(NamedTuple):
     lost_mm: float  # negative: never lost
     close_tol: float  # mm short of the perimeter that counts as closed
     uniform: bool  # the class grid is uniform (classes.nearest_class)
+    on_move: bool  # the motion step: a repositioning move shifts the belief
+    class_step: float  # mm between position classes (the motion step's unit)
 
 
 class TraceArrays(NamedTuple):
@@ -112,7 +114,7 @@ def follow_replay(
     kind, circle, polygon, perimeter = outline
     ratios, order, starts, counts, class_angle, class_pos, key = bank
     strategy, alpha, theta, active, x_fix, reach, d_mm, shift = policy[:8]
-    prediction, max_taps, lost_mm, close_tol, uniform = policy[8:]
+    prediction, max_taps, lost_mm, close_tol, uniform, on_move, class_step = policy[8:]
     angle_dec, position_dec, angle_true, position_true, taps, belief_out = out[:6]
     position_out, n_decisions, moves, progress, closed, lost = out[6:]
     f32 = np.float32
@@ -196,6 +198,13 @@ def follow_replay(
                     dist = new - offset
                     moves[i] += 1
                     if dist != 0.0:
+                        if on_move:  # the motion step, in whole classes (eq. 9's moves)
+                            d_cls = int(np.rint(dist / class_step))
+                            kernel.shift_positions(post, d_cls, n_a)
+                            if mix and prediction != 2:  # eq. 13's P_fwd, where it
+                                # holds positions (the angle prediction's are flat)
+                                kernel.shift_positions(p_fwd, d_cls, n_a)
+                                kernel.shift_positions(fwd_pb, d_cls, 1)
                         dx, dy = normal_step(ang, dist)
                         x += dx
                         y += dy
@@ -314,6 +323,8 @@ def follow(
         -1.0 if params.lost_mm is None else float(params.lost_mm),
         CLOSE_TOL_MM,
         is_uniform(source.class_angle_deg, 360.0) and is_uniform(cp, None),
+        BeliefOnMove(params.belief_on_move) is BeliefOnMove.shift,
+        float(np.median(np.diff(cp))),
     )
     bank = bank_arrays(
         source.ratios, source.order, source.starts, source.class_angle_deg, cp, source.key

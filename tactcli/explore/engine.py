@@ -24,6 +24,7 @@ from tactcli.explore.forward import ForwardModel
 from tactcli.explore.sources import ReplaySource, TapSource
 from tactcli.explore.trace import CLOSE_TOL_MM, LOST_FAR, LOST_NONE, LOST_STEPS, FollowParams, Trace
 from tactcli.perception import active, bayes, decision, kernel
+from tactcli.perception.active import BeliefOnMove
 
 
 def _decide(
@@ -162,8 +163,15 @@ def _tap(run: _Run, d: _Decision, k: int, t: int) -> bool:
         w_ref = source.geometry(pos[gs])[0] if source.reposition == "true" else d.ref_angle[rs]
         x_loc = source.class_position_mm[decision.map_class(pb[stay])]
         new = active.reposition_mm(d.offset[rs], run.x_fix, x_loc, run.reach)  # eqs. 8-9
-        pos[gs] += control.normal_move(w_ref, new - d.offset[rs])
+        move = new - d.offset[rs]
+        pos[gs] += control.normal_move(w_ref, move)
         d.offset[rs] = new
+        if params.belief_on_move is BeliefOnMove.shift:  # the motion step
+            moved = active.classes_moved(move, source.class_position_mm)
+            d.post[rs] = active.shift_positions(d.post[rs], moved, run.a_n, run.p_n)
+            carried = params.prediction is not control.Prediction.angle  # else flat
+            if params.strategy is Strategy.weighted_posterior and carried:  # eq. 13's P_fwd
+                run.p_fwd[gs] = active.shift_positions(run.p_fwd[gs], moved, run.a_n, run.p_n)
         tr.moves[gs] += 1
     return True
 

@@ -25,6 +25,7 @@ from tactcli.explore.trace import LOST_REASONS, FollowParams, Trace
 from tactcli.formats import dataset, exploration
 from tactcli.formats import model as model_file
 from tactcli.formats.common import check_output, provenance_attrs
+from tactcli.perception.active import BeliefOnMove
 from tactcli.perception.model import HistogramModel
 from tactcli.robot.hardware import HardwareConfig
 from tactcli.robot.rig import Robot
@@ -60,6 +61,8 @@ class ExploreConfig:
     sim_profile: str | None = None
     #: what eq. 12 shifts into P_fwd: the decided belief, or the posterior (docs/exploration.md)
     prediction: Prediction = DEFAULT_PREDICTION
+    #: the motion step: a repositioning move shifts the belief with the fingertip
+    belief_on_move: BeliefOnMove = BeliefOnMove.shift
 
     def options(self) -> dict[str, Any]:
         d = {
@@ -76,6 +79,7 @@ class ExploreConfig:
             }
         d["strategy"] = self.strategy.value
         d["prediction"] = self.prediction.value
+        d["belief_on_move"] = BeliefOnMove(self.belief_on_move).value
         return d
 
 
@@ -217,6 +221,7 @@ def _params(
         forward=cfg.forward,
         adaptive=cfg.adaptive,
         prediction=cfg.prediction,
+        belief_on_move=BeliefOnMove(cfg.belief_on_move),
     )
 
 

@@ -15,6 +15,7 @@ from tactcli.explore import control
 from tactcli.explore.control import Strategy
 from tactcli.explore.forward import AdaptiveParams, ForwardModel
 from tactcli.perception import decision
+from tactcli.perception.active import BeliefOnMove
 
 LOST_NONE, LOST_FAR, LOST_STEPS = 0, 1, 2
 CLOSE_TOL_MM = 1e-6  # a loop within a nanometre of the perimeter has closed (rounding)
@@ -42,6 +43,8 @@ class FollowParams:
     adaptive: AdaptiveParams = field(default_factory=AdaptiveParams)
     compiled: bool = True  # replay with the fixed model runs the compiled loop (compiled.py)
     prediction: control.Prediction = control.DEFAULT_PREDICTION  # eq. 12's source
+    #: the motion step: each repositioning move shifts the belief with the fingertip
+    belief_on_move: BeliefOnMove = BeliefOnMove.shift
 
 
 @dataclass

@@ -11,6 +11,13 @@ from numpy.typing import NDArray
 from tactcli import jit
 
 
+class BeliefOnMove(StrEnum):
+    """What a repositioning move does to the belief (`--belief-on-move`)."""
+
+    shift = "shift"  # the motion step: the belief moves with the fingertip
+    keep = "keep"  # the belief stays where the fingertip was (tactcli 0.1.0)
+
+
 class Mode(StrEnum):
     """Perception without (passive) or with (active) eqs. 8-9's repositioning."""
 
@@ -68,3 +75,34 @@ def sensing_reach(class_position_mm: np.ndarray) -> float:
     recorded position range plus half a class (as `evaluate` clips to the grid)."""
     cp = class_position_mm
     return 0.5 * float(np.ptp(cp) + np.median(np.diff(cp)))
+
+
+def shift_positions(
+    belief: NDArray[np.float64], d: Any, n_angles: int, n_positions: int
+) -> NDArray[np.float64]:
+    """The motion step (`kernel.shift_positions`) in numpy, the reference: angle-major
+    beliefs (..., n_angles * n_positions) as probabilities, each row moved by its `d`
+    position classes, the grid's ends absorbing what is carried past them."""
+    b = np.asarray(belief).reshape(*np.shape(belief)[:-1], n_angles, n_positions)
+    moves = np.broadcast_to(np.asarray(d, dtype=np.int64), b.shape[:-2])
+    dest = np.clip(np.arange(n_positions) + moves[..., None], 0, n_positions - 1)
+    onto = (dest[..., :, None] == np.arange(n_positions)).astype(b.dtype)  # (.., from, to)
+    return np.asarray(np.einsum("...aq,...qr->...ar", b, onto)).reshape(np.shape(belief))
+
+
+def shift_log_positions(
+    log_belief: NDArray[np.float64], d: Any, n_angles: int, n_positions: int
+) -> NDArray[np.float64]:
+    """`shift_positions` for log beliefs (the numpy reference's): an emptied class is
+    log 0 = -inf, which the next update keeps at -inf."""
+    moved = shift_positions(np.exp(log_belief), d, n_angles, n_positions)
+    with np.errstate(divide="ignore"):
+        return np.log(moved)
+
+
+def classes_moved(move_mm: Any, class_position_mm: np.ndarray) -> NDArray[np.int64]:
+    """A move along the edge normal in position classes, for the motion step: eq. 9's
+    moves are whole classes (x_fix - x_loc between class centres), so rounding to the
+    nearest acts only where the sensing reach cut a move short."""
+    step = float(np.median(np.diff(class_position_mm)))
+    return np.asarray(np.rint(np.asarray(move_mm) / step), dtype=np.int64)

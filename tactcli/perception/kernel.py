@@ -103,3 +103,37 @@ def angle_distance(a: float, b: float) -> float:
     """|a - b| on the circle, degrees in [0, 180] (as decision.circular_error_deg)."""
     d: float = abs(wrap(a - b))
     return d
+
+
+@jit.njit(cache=True, inline="always")
+def shift_positions(v: np.ndarray, d: int, n_a: int) -> None:
+    """Active perception's motion step, in place: a position-major belief (or its
+    position marginal, n_a = 1) moved `d` position classes with the fingertip's
+    repositioning move (eqs. 8-9), a Bayes filter's prediction with a known move.
+
+    The grid's ends absorb: mass carried past an end stays in the end class, as the
+    fingertip's position is kept within the grid (evaluate clips it, a rig's reach
+    bounds the move); the classes uncovered at the other end start empty, since no
+    position on the grid can reach them. Mass is kept, so the normaliser holds; an
+    in-range shift is an exact permutation. docs/evaluation.md, "The motion step"."""
+    n_p = v.shape[0] // n_a
+    if d == 0:
+        return
+    if d > 0:
+        lo = max(n_p - 1 - d, 0)  # these all land in the last class
+        for m in range(n_a):
+            acc = v[lo * n_a + m]
+            for q in range(lo + 1, n_p):
+                acc += v[q * n_a + m]
+            v[(n_p - 1) * n_a + m] = acc
+            for q in range(n_p - 2, -1, -1):
+                v[q * n_a + m] = v[(q - d) * n_a + m] if q - d >= 0 else 0.0
+    else:
+        hi = min(-d, n_p - 1)  # these all land in the first class
+        for m in range(n_a):
+            acc = v[hi * n_a + m]
+            for q in range(hi - 1, -1, -1):
+                acc += v[q * n_a + m]
+            v[m] = acc
+            for q in range(1, n_p):
+                v[q * n_a + m] = v[(q - d) * n_a + m] if q - d < n_p else 0.0

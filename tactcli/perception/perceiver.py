@@ -25,7 +25,8 @@ class Step:
     position_mm: float  # MAP position class centre (x_loc)
     angle_belief: NDArray[np.float64]  # P(w_i|z_1:t), eq. 6
     position_belief: NDArray[np.float64]  # P(x_l|z_1:t), eq. 5
-    move_mm: float  # eq. 9's move along the edge normal; 0 when decided or passive
+    move_mm: float  # eq. 9's move along the edge normal (then `Perceiver.moved`); 0 when
+    # decided or passive
 
 
 class Perceiver:
@@ -52,6 +53,13 @@ class Perceiver:
     @property
     def posterior(self) -> NDArray[np.float64]:
         return np.asarray(np.exp(self.log_post))
+
+    def moved(self, move_mm: float) -> None:
+        """The motion step, once the caller has made a step's repositioning move (eq.
+        9): the belief shifts along position with the fingertip, in whole classes."""
+        d = active.classes_moved(move_mm, self.model.class_position_mm)
+        n_a, n_p = self.model.n_angles, self.model.n_positions
+        self.log_post = active.shift_log_positions(self.log_post, d, n_a, n_p)
 
     def observe(self, tap: NDArray[np.generic]) -> Step:
         """Accumulate one tap (n_samples, n_taxels) and report the belief."""
