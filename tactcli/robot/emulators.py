@@ -62,8 +62,8 @@ class FakeController(threading.Thread):
         buf = b""
         while not self._halt.is_set():
             r, _, _ = select.select([self.master], [], [], 0.02)
+            self._forget_parity()  # as soon as a client has spoken, not only when idle
             if not r:
-                self._forget_parity()
                 continue
             try:
                 buf += os.read(self.master, 1024)
@@ -97,8 +97,9 @@ class FakeController(threading.Thread):
 
     def _forget_parity(self) -> None:
         """A pty keeps no parity: it drops PARENB but keeps the PARODD an RCX client set
-        (8O1), and the next client's open is then refused (EINVAL). Between requests the
-        emulated port forgets it, so a user can run one command after another on it."""
+        (8O1), and the next client's open is then refused (EINVAL). The emulated port
+        forgets it whenever it wakes (a client's bytes or an idle 20 ms), so a client that
+        opens the port the moment the previous one closed it is not refused."""
         with contextlib.suppress(OSError, termios.error):
             attrs = termios.tcgetattr(self._slave)
             if attrs[2] & termios.PARODD and not attrs[2] & termios.PARENB:
