@@ -20,6 +20,7 @@ from tactcli.explore.run import random_starts
 from tactcli.explore.sources import ReplaySource
 from tactcli.explore.trace import FollowParams
 from tactcli.paper import CIRCLE_RADIUS_MM as PAPER_CIRCLE_RADIUS_MM
+from tactcli.perception.active import BeliefOnMove
 from tactcli.shapes.library import load_shape
 
 from .helpers import follow_circle, noisy_bank, perfect_bank
@@ -99,36 +100,54 @@ def test_weighted_prior_alpha_one_decides_from_the_prior_after_the_first_decisio
 
 def test_both_strategies_beat_none_with_an_exact_forward_model() -> None:
     """On the paper's circle the forward model is exact, so past decisions help (Sec. 4.2):
-    with weak taps, the weighted prior under every reading of eq. 12, the weighted
-    posterior when the decided mixture is carried forward."""
+    with weak taps, the weighted prior and the weighted posterior carrying a joint belief
+    (`mixture`, `posterior`) halve `none`'s angle error. The `angle` reading spreads the
+    positions flat at each decision, so it gives up the position belief that `none` carries
+    through the moves (the motion step) and gains less."""
     bank = noisy_bank(3)
     none = contour_metrics(follow_circle(bank, Strategy.none, 0.0, 0.6, n=10))
     cases = [(Strategy.weighted_posterior, 0.7, Prediction.mixture)]
     cases += [(Strategy.weighted_prior, 0.5, p) for p in Prediction]
     for strategy, alpha, prediction in cases:
         m = contour_metrics(follow_circle(bank, strategy, alpha, 0.6, n=10, prediction=prediction))
-        assert m.angle_error_deg.mean() < 0.5 * none.angle_error_deg.mean(), prediction
+        bound = 1.0 if prediction is Prediction.angle else 0.5
+        assert m.angle_error_deg.mean() < bound * none.angle_error_deg.mean(), prediction
 
 
-def test_a_carried_mixture_locks_in_a_wrong_prediction_and_the_posterior_does_not() -> None:
-    """With decisive taps, eq. 13's mixture carried forward (`mixture`) keeps its own
-    prediction however the taps disagree: the true class reaches at most (1 - alpha) +
-    alpha P_fwd(true). The posterior carried forward (`posterior`, the default) follows
-    the taps, as `none` does (docs/exploration.md, the readings of eqs. 11-14)."""
+def test_a_carried_mixture_follows_the_moves_only_with_the_motion_step() -> None:
+    """With decisive taps, eq. 13's mixture carried forward (`mixture`) weighs its own
+    prediction against the taps: the true class reaches at most (1 - alpha) + alpha
+    P_fwd(true). Without the motion step (`keep`, tactcli 0.1.0) that prediction stays at
+    the position class the fingertip has left, so it locks in 15-20 deg off; with it
+    (`shift`) the prediction is where the fingertip is and the mixture follows, if
+    less closely than the posterior carried forward (`posterior`, the default), which
+    follows the taps as `none` does (docs/exploration.md, the readings of eqs. 11-14)."""
     bank = noisy_bank(3)
     rows = np.arange(len(bank.log_lik))
     bank.log_lik[rows, rows // 2] += 8.0  # +12 nats for a tap's own class: decisive
-    none = contour_metrics(follow_circle(bank, Strategy.none, 0.0, 0.6, n=10))
-    carried = {
-        p: contour_metrics(
-            follow_circle(bank, Strategy.weighted_posterior, 0.9, 0.6, n=10, prediction=p)
+
+    def error(strategy: Strategy, alpha: float, p: Prediction, on_move: BeliefOnMove) -> float:
+        circle = load_shape("circle")
+        src = ReplaySource(circle, bank, draws.key(5))
+        params = FollowParams(
+            strategy=strategy,
+            alpha=np.full(10, alpha),
+            threshold=np.full(10, 0.6),
+            fixation_class=9,
+            max_decisions=120,
+            prediction=p,
+            belief_on_move=on_move,
         )
-        for p in Prediction
-    }
-    assert none.angle_error_deg.mean() < 0.5
-    assert carried[Prediction.mixture].angle_error_deg.mean() > 10.0
+        tr = follow(src, random_starts(circle, 10, 1, (-8.5, 8.5)), params)
+        return float(contour_metrics(tr).angle_error_deg.mean())
+
+    wp = Strategy.weighted_posterior
+    assert error(Strategy.none, 0.0, Prediction.posterior, BeliefOnMove.shift) < 0.5
+    assert error(wp, 0.9, Prediction.mixture, BeliefOnMove.keep) > 10.0
+    mixture = error(wp, 0.9, Prediction.mixture, BeliefOnMove.shift)
     for p in (Prediction.posterior, Prediction.angle):
-        assert carried[p].angle_error_deg.mean() < 1.5, p
+        assert error(wp, 0.9, p, BeliefOnMove.shift) < min(1.5, mixture), p
+    assert mixture < 2.0
 
 
 def test_live_sim_on_the_square_reports_its_corners(
