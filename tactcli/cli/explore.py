@@ -206,6 +206,8 @@ def explore(
         ("moves", "moves"),
         ("closed", "fraction"),
         ("hausdorff_mm", "mm"),
+        ("offset_error_mm", "mm"),
+        ("clamped_fraction", "fraction"),
     ):
         t.add_row(k, f"{s[k]:.3g} {unit}")
     out.print(t)

@@ -268,7 +268,7 @@ def trace_runs(
         tr = follow(src, start, params, on_decision=on_decision)
     finally:
         src.close()  # a live rig lifts the finger and closes its ports
-    m = contour_metrics(tr, outline)
+    m = contour_metrics(tr, outline, model.class_position_mm)
     groups: dict[str, dict[str, np.ndarray]] = {
         "metrics": {k: getattr(m, k) for k in exploration.METRICS},
         "runs": trace_arrays(tr),

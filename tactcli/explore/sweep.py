@@ -105,7 +105,13 @@ def _run(cfg: SweepConfig, out: Path, progress: Callable[[int, int], None] | Non
     return ExploreResult(out, time.perf_counter() - t0, summary)
 
 
-SWEEP_MEANS = ("angle_error_deg", "position_error_mm", "taps_per_decision")
+SWEEP_MEANS = (
+    "angle_error_deg",
+    "position_error_mm",
+    "taps_per_decision",
+    "offset_error_mm",
+    "clamped_fraction",
+)
 CHECKPOINT_SECONDS = 30.0  # the longest a stopped sweep can lose
 
 
@@ -181,7 +187,8 @@ def _sweep_chunk(src: TapSource, task: SweepTask) -> dict[str, np.ndarray]:
     """Follow every contour of a task; per-cell means (module level, so it pickles).
     Draws depend only on the contour ids, never on the chunk."""
     cell_of, n_cells = task.cell_of, task.n_cells
-    m = contour_metrics(follow(src, task.start, task.params, ids=task.ids))
+    tr = follow(src, task.start, task.params, ids=task.ids)
+    m = contour_metrics(tr, src.outline, src.class_position_mm, fidelity=False)
     out = {}
     for k in SWEEP_MEANS:
         v = getattr(m, k)

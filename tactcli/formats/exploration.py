@@ -27,6 +27,8 @@ METRICS = {
     "moves": "moves",
     "closed": "",
     "hausdorff_mm": "mm",
+    "offset_error_mm": "mm",
+    "clamped_fraction": "",
 }
 
 

@@ -274,6 +274,20 @@ def _sweep_rows(
             f"({s['taps_per_decision'][i, j]:.1f} taps; α {s['alphas'][i]:g}, "
             f"θ {s['thresholds'][j]:g})"
         )
+    drift = []
+    for mode in ("passive", "active"):
+        s = g[f"sweep/{mode}"]
+        if "offset_error_mm" not in s:
+            continue  # a sweep written before tactcli recorded the drift
+        j = int(np.nanargmin(s["position_error_mm"][0]))
+        drift.append(
+            f"{mode} {s['position_error_mm'][0, j]:.2f} mm against the classes, "
+            f"{s['offset_error_mm'][0, j]:.2f} mm against the true offset, "
+            f"{s['clamped_fraction'][0, j]:.0%} of decisions beyond the data range "
+            f"(θ {s['thresholds'][j]:g})"
+        )
+    if drift:
+        rows["drift"] = "; ".join(drift)
     n_a = len(g["sweep/weighted-prior"]["alphas"])
     n_t = len(g["sweep/passive"]["thresholds"])
     rows["sweep_grid"] = f"{n_a} α x {n_t} θ x {contours} contours per cell"
@@ -455,6 +469,18 @@ def write(study: Study, results: list[StageResult], seconds: float) -> Path:
         f"Contour sweep: {measured.get('sweep_grid', '?')} (the paper: 21 α x 21 θ x "
         "5,000 contours; its time here is measured by benchmarks/bench_explore.py and "
         "discussed in docs/exploration.md).",
+        *(
+            [
+                "",
+                "Drift in the replayed sweep, at P5's and P6's best position: "
+                f"{measured['drift']}. Replay clamps a fingertip beyond the recorded range "
+                "to the end class and scores it there, as the paper's off-line validation "
+                "does; the paper's ~6 mm (P5) is that class error, bounded by the range, "
+                "and the true offset says how far the passive fingertip actually drifted.",
+            ]
+            if "drift" in measured
+            else []
+        ),
         "",
         "Pipeline parameters: "
         + (", ".join(f"{k} = {v}" for k, v in study.params.items()) or "none")
