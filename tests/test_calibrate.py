@@ -4,8 +4,10 @@ resumes an interrupted search to the same result, and refuses bad objective file
 from __future__ import annotations
 
 import json
+from dataclasses import replace
 from pathlib import Path
 
+import numpy as np
 import pytest
 from typer.testing import CliRunner
 
@@ -117,6 +119,16 @@ def test_an_interrupted_search_resumes_to_the_same_profile(recorded: Path, tmp_p
         ('[search]\n"centre_mm[2]" = [-18, -8]\n', "centre_mm[2] is not a real-valued"),
         ('[search]\n"edge_gain[0]" = [1, 2]\n', "edge_gain[0] is not a real-valued"),
         ("[objective]\nseeds = [1, 1]\n[search]\nedge_gain = [1, 2]\n", "must differ"),
+        (
+            "[objective]\nseed_pairs = [[1, 2], [2, 3]]\n[search]\nedge_gain = [1, 2]\n",
+            "no seed in two pairs",
+        ),
+        ("[objective]\nseed_pairs = []\n[search]\nedge_gain = [1, 2]\n", "list of [train"),
+        (
+            "[objective]\nseeds = [1, 2]\nseed_pairs = [[3, 4]]\n[search]\nedge_gain = [1, 2]\n",
+            "not both",
+        ),
+        ("[objective]\nratio_weight = -1\n[search]\nedge_gain = [1, 2]\n", "ratio_weight"),
         ("[simulator]\nwarp = 1.0\n[search]\nedge_gain = [1, 2]\n", "'warp' is not a simulator"),
         ("[objective]\nkind = 'dataset'\n[search]\nedge_gain = [1, 2]\n", "needs dataset"),
         ("[optimiser]\nmethod = 'grid'\n[search]\nedge_gain = [1, 2]\n", "method 'grid'"),
@@ -207,3 +219,30 @@ def test_the_default_profile_is_the_shipped_objectives_result() -> None:
     for name, (lo, hi) in obj.bounds.items():
         assert lo <= getattr(cal, name) <= hi, name
         assert getattr(cal, name) == fitted["simulator"][name]
+
+
+def test_a_fit_over_seed_pairs_takes_the_mean_and_reports_the_spread() -> None:
+    """Each figure is averaged over the pairs and its spread is the pairs' standard
+    deviation; one pair is the pair itself, bit for bit (the shipped objective's fit)."""
+    a = sec41.Sec41(3.0, 0.5, 12.0, 0.8, 3.0, 0.2, 5.0, 0.9, 4.0)
+    b = sec41.Sec41(4.0, 1.5, 14.0, 0.6, 4.0, 0.4, 7.0, 0.7, 1.5)
+    mean, sd = sec41.mean_and_spread([a, b])
+    assert mean.p2_position_mm == pytest.approx(0.7) and mean.position_ratio == pytest.approx(2.75)
+    assert sd["p3_position_mm"] == pytest.approx(np.std([0.2, 0.4], ddof=1))
+    one, sd1 = sec41.mean_and_spread([b])
+    assert one == b and all(v == 0.0 for v in sd1.values())
+    # The ratio target: met at 2.5 and above, and its loss term is 1 at 2.5, 0 at 4.
+    assert sec41.verdicts(a)["position_ratio"] and not sec41.verdicts(b)["position_ratio"]
+    at = sec41.loss(replace(a, position_ratio=2.5), ratio_weight=1.0)
+    assert at - sec41.loss(a, ratio_weight=1.0) == pytest.approx(1.0)
+    assert sec41.loss(a, ratio_weight=0.0) == sec41.loss(replace(a, position_ratio=1.0))
+
+
+def test_the_seed_pairs_objective_loads_three_independent_pairs() -> None:
+    from tactcli.calibrate import objective
+
+    obj = objective.load(Path(sec41.__file__).with_name("objectives") / "paper-sec41-pairs.toml")
+    assert obj.seed_pairs == ((1, 2), (3, 4), (5, 6)) and obj.ratio_weight == 1.0
+    # every run-to-run and repeatability term has a physical bound: the robot's ~20 um
+    assert obj.bounds["run_object_offset_mm"][1] <= 0.03
+    assert obj.bounds["xy_repeatability_mm"][1] <= 0.03

@@ -675,3 +675,27 @@ def test_jobs_run_independent_stages_side_by_side_and_wait_for_inputs(tmp_path: 
         pipeline_runner.run(study, log=lambda m: None, jobs=2)
     assert (tmp_path / "d" / "a.h5").exists()
     assert "m" in pipeline_runner.read_lock(study)  # only from the first run
+
+
+def test_the_report_sets_each_seed_pair_beside_the_mean_and_spread(
+    small_data: dict[str, Path], tmp_path: Path
+) -> None:
+    """Two evaluations of the same pair: every figure's spread is 0, the mean is the
+    pair's, and the verdicts are taken at it; one pair alone gives no section."""
+    from tactcli.calibrate import sec41
+    from tactcli.evaluate.run import EvaluateConfig
+    from tactcli.evaluate.run import run as evaluate
+    from tactcli.formats import evaluation
+    from tactcli.pipeline.report import seed_pairs_section
+
+    ev = tmp_path / "ev.h5"
+    evaluate(EvaluateConfig(small_data["test"], small_data["model"], ev, trials=200))
+    pairs = [{"label": "1 / 2", "evaluation": str(ev)}, {"label": "again", "evaluation": str(ev)}]
+    lines = seed_pairs_section(pairs)
+    assert seed_pairs_section(pairs[:1]) == []
+    got = sec41.statistics(evaluation.read(ev))
+    row = next(x for x in lines if x.startswith("| P3 position (mm)"))
+    assert f"{got.p3_position_mm:.2f} ± 0.00" in row
+    ratio = next(x for x in lines if x.startswith("| P2 / P3 position"))
+    assert ("**not met**" in ratio) == (got.position_ratio < sec41.RATIO_AT_LEAST)
+    assert f"{sum(sec41.verdicts(got).values())} of 8 targets met at the mean." in lines

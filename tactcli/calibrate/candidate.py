@@ -79,24 +79,38 @@ def dataset_loss(sim: SimConfig, obj: Objective, work: Path) -> Measured:
 
 
 def paper_loss(sim: SimConfig, obj: Objective, work: Path) -> Measured:
-    """Sec. 4.1 on two simulated runs: collect train and test, train, evaluate."""
+    """Sec. 4.1 on simulated runs: for each (train, test) seed pair, collect both,
+    train and evaluate; the loss is taken at the pairs' mean, and the statistics carry
+    each figure's spread across the pairs (`NAME_sd`)."""
     from tactcli.evaluate.run import EvaluateConfig
     from tactcli.evaluate.run import run as evaluate
     from tactcli.train.run import TrainConfig
     from tactcli.train.run import run as train
 
-    for name, seed in zip(("train", "test"), obj.seeds, strict=True):
-        collect(CollectConfig(out=work / f"{name}.h5", seed=seed, sim=sim))
-    train(
-        TrainConfig(
-            work / "train.h5", work / "model.h5", epsilon=obj.epsilon, evidence=obj.evidence
+    runs = []
+    for train_seed, test_seed in obj.seed_pairs:
+        for name, seed in (("train", train_seed), ("test", test_seed)):
+            collect(CollectConfig(out=work / f"{name}.h5", seed=seed, sim=sim, force=True))
+        train(
+            TrainConfig(
+                work / "train.h5",
+                work / "model.h5",
+                epsilon=obj.epsilon,
+                evidence=obj.evidence,
+                force=True,
+            )
         )
-    )
-    ev = evaluate(
-        EvaluateConfig(work / "test.h5", work / "model.h5", work / "ev.h5", trials=obj.trials)
-    ).file
-    got = sec41.statistics(ev)
-    return Measured(sec41.loss(got, obj.targets), got.to_dict())
+        ev = evaluate(
+            EvaluateConfig(
+                work / "test.h5", work / "model.h5", work / "ev.h5", trials=obj.trials, force=True
+            )
+        ).file
+        runs.append(sec41.statistics(ev))
+    got, spread = sec41.mean_and_spread(runs)
+    stats = got.to_dict()
+    if len(runs) > 1:
+        stats.update({f"{k}_sd": v for k, v in spread.items()})
+    return Measured(sec41.loss(got, obj.targets, obj.ratio_weight), stats)
 
 
 def measure(obj: Objective, values: dict[str, float]) -> Measured:

@@ -37,6 +37,9 @@ class Objective:
     bounds: dict[str, tuple[float, float]]  # searched parameter -> (low, high)
     optimiser: Optimiser
     seeds: tuple[int, int] = (1, 2)  # the two collection runs: train and test
+    #: every (train, test) pair a candidate is measured on; the fit takes their mean
+    seed_pairs: tuple[tuple[int, int], ...] = ((1, 2),)
+    ratio_weight: float = 0.0  # weight of the P2/P3 position-ratio term in the loss
     trials: int = 2000
     evidence: Evidence = Evidence.taxel_sum
     epsilon: float = 0.01
@@ -147,11 +150,23 @@ def load(path: str | Path) -> Objective:
         raise FormatError(f"{p}: optimiser method {o.method!r} is not one of {', '.join(METHODS)}")
     if o.maxiter < 1 or o.popsize < 1 or o.workers < 1:
         raise FormatError(f"{p}: [optimiser] maxiter, popsize and workers must be at least 1")
-    seeds = obj.get("seeds", [1, 2])
-    if not (isinstance(seeds, list) and len(seeds) == 2 and all(isinstance(s, int) for s in seeds)):
-        raise FormatError(f"{p}: seeds must be two run seeds, [train, test]")
-    if seeds[0] == seeds[1]:
-        raise FormatError(f"{p}: the train and test seeds must differ, as two collection runs")
+    if "seeds" in obj and "seed_pairs" in obj:
+        raise FormatError(f"{p}: give seeds (one pair) or seed_pairs, not both")
+    pairs = obj.get("seed_pairs", [obj.get("seeds", [1, 2])])
+    if not (isinstance(pairs, list) and pairs):
+        raise FormatError(f"{p}: seed_pairs must be a list of [train, test] run seeds")
+    for seeds in pairs:
+        ok = isinstance(seeds, list) and len(seeds) == 2
+        if not (ok and all(isinstance(s, int) for s in seeds)):
+            raise FormatError(f"{p}: seeds must be two run seeds, [train, test]")
+        if seeds[0] == seeds[1]:
+            raise FormatError(f"{p}: the train and test seeds must differ, as two collection runs")
+    if len({s for pair in pairs for s in pair}) < 2 * len(pairs):
+        raise FormatError(f"{p}: seed_pairs must be independent: no seed in two pairs")
+    ratio_weight = float(obj.get("ratio_weight", 0.0))
+    if ratio_weight < 0:
+        raise FormatError(f"{p}: ratio_weight must be 0 or more")
+    seeds = pairs[0]
     trials = int(obj.get("trials", 2000))
     if trials < 1:
         raise FormatError(f"{p}: trials must be at least 1")
@@ -184,6 +199,8 @@ def load(path: str | Path) -> Objective:
         bounds=bounds,
         optimiser=o,
         seeds=(int(seeds[0]), int(seeds[1])),
+        seed_pairs=tuple((int(a), int(b)) for a, b in pairs),
+        ratio_weight=ratio_weight,
         trials=trials,
         evidence=evidence,
         epsilon=epsilon,

@@ -31,6 +31,9 @@ class Sec41:
     p3_position_mm: float
     p4_taps: float
     p4_threshold: float
+    #: passive over active position error, P2 over P3 (the paper's 0.8 / 0.2 = 4): how
+    #: much active perception buys in position
+    position_ratio: float = float("nan")
 
     def to_dict(self) -> dict[str, float]:
         return asdict(self)
@@ -46,9 +49,11 @@ PAPER = Sec41(
     p3_position_mm=0.2,
     p4_taps=7.0,
     p4_threshold=float("nan"),
+    position_ratio=4.0,
 )
 TOLERANCE = 0.30  # each error within +-30 % of the paper's
 P1_CLASS_WITHIN_MM = 2.0  # the best passive class within 2 mm of the centre
+RATIO_AT_LEAST = 2.5  # active must cut passive's position error at least this much
 
 
 def statistics(ev: evaluation.EvaluationFile) -> Sec41:
@@ -68,7 +73,21 @@ def statistics(ev: evaluation.EvaluationFile) -> Sec41:
         p3_position_mm=float(s["position_error_mm"].min()),
         p4_taps=float(s["decision_taps"][i]),
         p4_threshold=float(a.thresholds[i]),
+        position_ratio=float(ps["position_error_mm"].min() / s["position_error_mm"].min()),
     )
+
+
+def mean_and_spread(runs: list[Sec41]) -> tuple[Sec41, dict[str, float]]:
+    """The figures averaged over (train, test) seed pairs, and each one's standard
+    deviation across the pairs (0 for one pair): what a fit to more than one draw of
+    the runs' placement reports."""
+    names = list(runs[0].to_dict())
+    table = np.array([[r.to_dict()[n] for n in names] for r in runs], dtype=np.float64)
+    mean = table.mean(axis=0)
+    sd = table.std(axis=0, ddof=1) if len(runs) > 1 else np.zeros(len(names))
+    return Sec41(**{n: float(v) for n, v in zip(names, mean, strict=True)}), {
+        n: float(v) for n, v in zip(names, sd, strict=True)
+    }
 
 
 def verdicts(got: Sec41, paper: Sec41 = PAPER) -> dict[str, bool]:
@@ -80,13 +99,15 @@ def verdicts(got: Sec41, paper: Sec41 = PAPER) -> dict[str, bool]:
     out["p3_position_mm"] = abs(got.p3_position_mm / paper.p3_position_mm - 1.0) <= TOLERANCE
     out["p1_class_mm"] = abs(got.p1_class_mm - paper.p1_class_mm) <= P1_CLASS_WITHIN_MM
     out["p4_taps"] = got.p4_taps <= paper.p4_taps
+    out["position_ratio"] = got.position_ratio >= RATIO_AT_LEAST
     return out
 
 
-def loss(got: Sec41, paper: Sec41 = PAPER) -> float:
+def loss(got: Sec41, paper: Sec41 = PAPER, ratio_weight: float = 0.0) -> float:
     """Distance to the targets in units of the tolerance: each error's log ratio over
-    log(1.3), squared; P4 and P1's class count only past their bounds. Below 1 for each
-    term means that target is met."""
+    log(1.3), squared; P4 and P1's class count only past their bounds; with
+    `ratio_weight`, the passive/active position ratio's log distance to the paper's.
+    Below 1 for each term means that target is met."""
     scale = np.log1p(TOLERANCE)
     total = 0.0
     for name in (
@@ -99,4 +120,7 @@ def loss(got: Sec41, paper: Sec41 = PAPER) -> float:
         total += (np.log(max(getattr(got, name), 1e-6) / getattr(paper, name)) / scale) ** 2
     total += (max(0.0, np.log(got.p4_taps / paper.p4_taps)) / scale) ** 2
     total += max(0.0, abs(got.p1_class_mm) - P1_CLASS_WITHIN_MM) ** 2
+    if ratio_weight:  # log distance to the paper's 4, 1 at RATIO_AT_LEAST
+        r = max(got.position_ratio, 1e-6) / paper.position_ratio
+        total += ratio_weight * (np.log(r) / np.log(paper.position_ratio / RATIO_AT_LEAST)) ** 2
     return float(total)

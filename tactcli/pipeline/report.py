@@ -195,6 +195,12 @@ def sec41_section(ev: evaluation.EvaluationFile, variants: list[dict[str, str]])
             f"{got.p4_taps:.1f} (θ {got.p4_threshold:g})",
             "p4_taps",
         ),
+        (
+            "P2 / P3 position: what active perception buys",
+            f"{pa.position_ratio:g} (at least {sec41.RATIO_AT_LEAST:g})",
+            f"{got.position_ratio:.2f}",
+            "position_ratio",
+        ),
     ]
     met = sum(ok.values())
     lines = [
@@ -227,7 +233,7 @@ def sec41_section(ev: evaluation.EvaluationFile, variants: list[dict[str, str]])
                 f"{g.p2_angle_deg:.1f}° / {g.p2_position_mm:.2f} mm | "
                 f"{g.p3_angle_deg:.1f}° / {g.p3_position_mm:.2f} mm | "
                 f"{g.p4_taps:.1f} ({g.p4_threshold:g}) | {taps} | "
-                f"{sum(sec41.verdicts(g).values())} of 7 |"
+                f"{sum(sec41.verdicts(g).values())} of {len(sec41.verdicts(g))} |"
             )
         lines += [
             "",
@@ -236,6 +242,49 @@ def sec41_section(ev: evaluation.EvaluationFile, variants: list[dict[str, str]])
             "sets that default's contour-following figures (P5-P11) beside these.",
             "",
         ]
+    return lines
+
+
+def seed_pairs_section(pairs: list[dict[str, str]]) -> list[str]:
+    """Sec. 4.1 on each independent (train, test) seed pair the study ran, with the
+    mean and the spread across them: how much of each figure is one draw of the runs'
+    placement (docs/simulator.md, "Seed pairs")."""
+    present = [p for p in pairs if Path(p["evaluation"]).exists()]
+    if len(present) < 2:
+        return []
+    got = [sec41.statistics(evaluation.read(Path(p["evaluation"]))) for p in present]
+    mean, sd = sec41.mean_and_spread(got)
+    ok = sec41.verdicts(mean)
+    pa = sec41.PAPER
+    rows = [
+        ("P1 angle (°)", "p1_angle_deg", f"{pa.p1_angle_deg:g}", "{:.2f}"),
+        ("P1 class (mm)", "p1_class_mm", f"within {sec41.P1_CLASS_WITHIN_MM:g}", "{:+.1f}"),
+        ("P2 angle (°)", "p2_angle_deg", f"{pa.p2_angle_deg:g}", "{:.1f}"),
+        ("P2 position (mm)", "p2_position_mm", f"{pa.p2_position_mm:g}", "{:.2f}"),
+        ("P3 angle (°)", "p3_angle_deg", f"{pa.p3_angle_deg:g}", "{:.2f}"),
+        ("P3 position (mm)", "p3_position_mm", f"{pa.p3_position_mm:g}", "{:.2f}"),
+        ("P4 taps", "p4_taps", f"<= {pa.p4_taps:g}", "{:.1f}"),
+        ("P2 / P3 position", "position_ratio", f"{pa.position_ratio:g} (>= 2.5)", "{:.2f}"),
+    ]
+    lines = [
+        "## Sec. 4.1 over independent seed pairs",
+        "",
+        "The same default simulator and evaluation on each (train, test) pair of collection "
+        "runs; the verdict is taken at the mean over the pairs.",
+        "",
+        "| figure | paper | "
+        + " | ".join(f"seeds {p['label']}" for p in present)
+        + " | mean ± SD | verdict |",
+        "|---|---|" + "---|" * len(present) + "---|---|",
+    ]
+    for name, key, paper_text, fmt in rows:
+        each = " | ".join(fmt.format(getattr(g, key)) for g in got)
+        m, d = getattr(mean, key), sd[key]
+        verdict = "met" if ok[key] else "**not met**"
+        lines.append(
+            f"| {name} | {paper_text} | {each} | {fmt.format(m)} ± {abs(d):.2f} | {verdict} |"
+        )
+    lines += ["", f"{sum(ok.values())} of {len(ok)} targets met at the mean.", ""]
     return lines
 
 
@@ -498,6 +547,7 @@ def write(study: Study, results: list[StageResult], seconds: float) -> Path:
         ]
     if ev is not None:
         lines += sec41_section(ev, list(rep.get("variants") or []))
+        lines += seed_pairs_section(list(rep.get("seed_pairs") or []))
     lines += conclusions.section(
         conclusions.check(ev, sweep[1] if sweep is not None else None, live)
     )
