@@ -134,7 +134,8 @@ def test_a_lift_mid_press_drops_the_press_and_retracts_at_once() -> None:
         dev.request(dev.dialect.move_z(-2.0, 10.0))  # planned: 0.6 s of travel to go
         _lift(z)
         assert grbl.holds == 1 and grbl.resets == 2  # at the open, and after the hold
-        assert [p[2] for p in ended] == [5.0]  # the press never ran; the retract did
+        # the press stopped where the hold caught it, a little way down; then the retract
+        assert len(ended) == 2 and -2.0 < ended[0][2] <= 0.0 and ended[1][2] == 5.0
         assert dev.request("?", query=True)[0].startswith("<Idle|MPos:0.000,0.000,5.000")
         dev.close()
     finally:

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import contextlib
 import os
+import queue
 import re
 import select
 import termios
@@ -41,59 +42,74 @@ class FakeController(threading.Thread):
         self.log: list[str] = []
         self.heard: list[tuple[float, str]] = []  # each command with when it came
         self._halt = threading.Event()
+        self._write_lock = threading.Lock()
         self.start()
 
     def reply(self, text: str) -> None:
-        os.write(self.master, text.encode() + self.terminator)
+        # whole lines, from whichever thread answers; a port closed under a late answer
+        with self._write_lock, contextlib.suppress(OSError):
+            os.write(self.master, text.encode() + self.terminator)
 
     def handle(self, line: str) -> None:  # pragma: no cover - overridden
         raise NotImplementedError
 
-    #: Whether `!` is a real-time feed hold (Grbl), not part of a line.
-    realtime_hold = False
+    #: Grbl's real-time commands: single bytes its serial interrupt picks out of the
+    #: stream wherever they come, acted on at once even while a line (a G4 dwell) blocks
+    #: the line protocol. Empty: a controller that reads lines only.
+    realtime: bytes = b""
 
-    def soft_reset(self) -> None:
-        """A real-time reset byte: controllers that do not know it ignore it."""
+    def realtime_byte(self, byte: int) -> None:
+        """One real-time command byte (a controller with `realtime` overrides this)."""
 
-    def feed_hold(self) -> None:
-        """A real-time feed hold (Grbl's `!`)."""
+    def take_line(self, line: str) -> None:
+        """A complete line: handled in the reader thread (a controller whose line
+        protocol can block, as Grbl's, queues it for a worker instead)."""
+        self.process_line(line)
+
+    def process_line(self, line: str) -> None:
+        if not line:
+            return
+        self.log.append(line)
+        self.heard.append((time.monotonic(), line))
+        f = self.faults
+        if f.silent_after_moves is not None and self.moves >= f.silent_after_moves:
+            return
+        if f.disconnect_after_moves is not None and self.moves >= f.disconnect_after_moves:
+            # the link drops as the next command comes: every answer sent before it has
+            # arrived (closing right after an answer would race its read)
+            self.disconnect()
+            return
+        self.handle(line)
+
+    def disconnect(self) -> None:
+        with contextlib.suppress(OSError):
+            os.close(self.master)
+        with contextlib.suppress(OSError):
+            os.close(self._slave)
+        self._halt.set()
 
     def run(self) -> None:
         buf = b""
         while not self._halt.is_set():
-            r, _, _ = select.select([self.master], [], [], 0.02)
+            try:
+                r, _, _ = select.select([self.master], [], [], 0.02)
+            except (OSError, ValueError):
+                return  # the port was closed (a disconnect fault)
             self._forget_parity()  # as soon as a client has spoken, not only when idle
             if not r:
                 continue
             try:
-                buf += os.read(self.master, 1024)
+                chunk = os.read(self.master, 1024)
             except OSError:
                 return
-            if self.realtime_hold and b"!" in buf:  # a feed hold: real-time, picked out
-                buf = buf.replace(b"!", b"")
-                self.heard.append((time.monotonic(), "! (feed hold)"))
-                self.feed_hold()
-            if b"\x18" in buf:  # a soft reset (Ctrl-X): a real-time byte, no line
-                buf = buf.rpartition(b"\x18")[2]  # what came before it is dropped, as Grbl does
-                self.heard.append((time.monotonic(), "Ctrl-X (soft reset)"))
-                self.soft_reset()
+            for byte in chunk:
+                if self.realtime and bytes([byte]) in self.realtime:
+                    self.realtime_byte(byte)  # at once, wherever it came in a line
+                    continue
+                buf += bytes([byte])
             while self.terminator in buf:
                 raw, buf = buf.split(self.terminator, 1)
-                line = raw.decode(errors="replace").strip()
-                if not line:
-                    continue
-                self.log.append(line)
-                self.heard.append((time.monotonic(), line))
-                f = self.faults
-                if f.silent_after_moves is not None and self.moves >= f.silent_after_moves:
-                    continue
-                if f.disconnect_after_moves is not None and self.moves >= f.disconnect_after_moves:
-                    # the link drops as the next command comes: every answer sent before
-                    # it has arrived (closing right after an answer would race its read)
-                    os.close(self.master)
-                    os.close(self._slave)
-                    return
-                self.handle(line)
+                self.take_line(raw.decode(errors="replace").strip())
 
     def _forget_parity(self) -> None:
         """A pty keeps no parity: it drops PARENB but keeps the PARODD an RCX client set
@@ -143,9 +159,47 @@ class FakeRCX(FakeController):
             self.reply("NG")
 
 
+@dataclass
+class _Segment:
+    """One planned move, machine coordinates; `start` is set when the axes begin it."""
+
+    old: list[float]
+    new: list[float]
+    duration: float
+    start: float | None = None
+    timer: threading.Timer | None = None
+
+    def at(self, t: float) -> list[float]:
+        if self.start is None or self.duration <= 0.0:
+            return list(self.old)
+        f = min(max((t - self.start) / self.duration, 0.0), 1.0)
+        return [a + f * (b - a) for a, b in zip(self.old, self.new, strict=True)]
+
+
+#: A status report queued behind the lines before it (FakeGrbl's `ok_before_status`).
+STATUS_AFTER_LINES = "\x00status"
+
+#: How long the emulated axes take to decelerate to rest after a feed hold (Hold:1).
+DECELERATE_S = 0.05
+
+
 class FakeGrbl(FakeController):
+    """Grbl 1.1 as its source behaves, at its strictest where tactcli depends on it:
+
+    - `?`, `!`, `~` and Ctrl-X are real-time bytes, acted on at once wherever they come,
+      even while a line blocks the line protocol; a status report carries no `ok` (the
+      newline a client sends after `?` is an empty line, answered `ok` in line order);
+    - `ok` to a G1 once it is planned; `G4` blocks the line protocol until the planner
+      has run empty (a held move keeps it from emptying);
+    - a feed hold decelerates (`Hold:1`), then rests (`Hold:0`) keeping the planned moves
+      (`~` resumes them); a soft reset flushes the planner and every line not yet
+      processed (a waiting `G4` is never answered); a reset while the axes move (`Run`,
+      `Hold:1`) loses the position: `ALARM:3`, and it starts locked;
+    - in alarm every G-code line is refused (`error:9`) until `$X` unlocks or `$H` homes.
+    """
+
     terminator = b"\n"
-    realtime_hold = True
+    realtime = b"?!~\x18"
 
     def __init__(
         self,
@@ -154,21 +208,20 @@ class FakeGrbl(FakeController):
         seconds_per_mm: float = 0.0,
         ok_before_status: bool = False,
     ) -> None:
-        self.on_move = on_move  # called with (old, new) position as a move ends
-        # `?` is real-time: its status report and the `ok` to the line's end may come in
-        # either order on a real Grbl.
+        self.on_move = on_move  # called with (old, new) position as a move ends (or holds)
+        # the `ok` to a `?` line's newline first, before its status (a line that came
+        # before the query in the stream is answered first)
         self.ok_before_status = ok_before_status
-        # As Grbl: `ok` to a G1 once it is planned; the axes reach the target this long per
-        # mm later, and `G4 P0` is answered only then (0: moves end at once).
-        self.seconds_per_mm = seconds_per_mm
-        self._done_at = 0.0
-        self._goal = [0.0, 0.0, 0.0]
-        self._moving = 0  # moves planned and not yet ended
-        self._still = threading.Condition()
+        self.seconds_per_mm = seconds_per_mm  # 0: moves end at once
+        self._lock = threading.RLock()
+        self._still = threading.Condition(self._lock)
+        self._plan: list[_Segment] = []  # planned and not ended; the first may be under way
+        self._goal = [0.0, 0.0, 0.0]  # where the last planned move ends (machine)
+        self.state = "Idle"  # Idle | Run | Hold:1 | Hold:0 | Alarm
+        self._epoch = 0  # bumped by every reset: a line queued or waiting before it is dropped
+        self._relative = False  # G91
         self.resets = 0
         self.holds = 0
-        self._held = False  # a feed hold has stopped the axes; a soft reset clears it
-        self._timers: list[threading.Timer] = []
         # The work offset (one coordinate system, G54): moves are given in work
         # coordinates, machine = work + offset, and `position` is the machine's.
         self.wco = [0.0, 0.0, 0.0]
@@ -176,112 +229,257 @@ class FakeGrbl(FakeController):
         self._wco_due = True  # as Grbl: WCO in the first report, after a change, every 10th
         self._reports = 0
         self.sends_wco = True  # False: a firmware that never reports its work offset
+        self._lines: queue.Queue[tuple[int, str]] = queue.Queue()
         super().__init__(faults)
+        self.state = "Alarm" if self.faults.locked_at_start else "Idle"
+        self._worker = threading.Thread(target=self._work, daemon=True)
+        self._worker.start()
 
-    def _finish(self, old: list[float], new: list[float]) -> None:
-        self.position = list(new)
-        if self.on_move is not None:
-            self.on_move(old, list(new))
-        with self._still:
-            self._moving = max(self._moving - 1, 0)  # a hold may have dropped it already
+    # -- the axes -------------------------------------------------------------------
+
+    @property
+    def moving(self) -> bool:
+        return bool(self._plan)
+
+    def live_position(self) -> list[float]:
+        """Where the axes are now (machine), part way along a move under way."""
+        with self._lock:
+            if self._plan and self._plan[0].start is not None and self.state == "Run":
+                return self._plan[0].at(time.monotonic())
+            return list(self.position)
+
+    def _begin_next(self) -> None:
+        """Start the first planned move if the axes are free to run it."""
+        if self.state not in ("Idle", "Run") or not self._plan or self._plan[0].start is not None:
+            if not self._plan and self.state == "Run":
+                self.state = "Idle"
+            return
+        seg = self._plan[0]
+        seg.start = time.monotonic()
+        self.state = "Run"
+        if seg.duration <= 0.0:
+            self._end(seg)
+            return
+        seg.timer = threading.Timer(seg.duration, self._end, (seg,))
+        seg.timer.daemon = True
+        seg.timer.start()
+
+    def _end(self, seg: _Segment) -> None:
+        with self._lock:
+            if not self._plan or self._plan[0] is not seg or self.state != "Run":
+                return  # held or flushed meanwhile
+            self._plan.pop(0)
+            self.position = list(seg.new)
+            if self.on_move is not None:
+                self.on_move(list(seg.old), list(seg.new))
+            if not self._plan:
+                self.state = "Idle"
+            self._begin_next()
             self._still.notify_all()
 
-    def _drop_planned(self) -> None:
-        """Moves planned and not yet ended stop where they stand (here: where the last
-        ended move left the axes) and leave the planner."""
-        for t in self._timers:
-            t.cancel()
-        self._timers.clear()
-        with self._still:
-            self._moving = 0
-            self._still.notify_all()
+    def _flush(self) -> None:
+        for seg in self._plan:
+            if seg.timer is not None:
+                seg.timer.cancel()
+        self._plan.clear()
         self._goal = list(self.position)
-        self._done_at = 0.0
+        self._still.notify_all()
 
-    def feed_hold(self) -> None:
-        """As Grbl: the axes decelerate to a stop and hold, keeping their position."""
-        self.holds += 1
-        self._drop_planned()
-        self._held = True
+    # -- real-time commands -------------------------------------------------------------
 
-    def soft_reset(self) -> None:
-        """As Grbl: the planner is flushed and the banner printed; a reset while the axes
-        were moving (no feed hold first) loses the position, so Grbl starts in alarm and
-        asks to be homed, as it also does when homing is enabled."""
-        lost = self._moving > 0 and not self._held
-        self.resets += 1
-        self._drop_planned()
-        self._held = False
-        self._wco_due = True
-        self.reply("")
-        self.reply("Grbl 1.1h ['$' for help]")
-        if self.faults.locked_at_start or lost:
-            self.reply("[MSG:'$H'|'$X' to unlock]")
+    def realtime_byte(self, byte: int) -> None:
+        c = bytes([byte])
+        if c == b"?" and self.ok_before_status:
+            self.take_line(STATUS_AFTER_LINES)  # reported once the lines before it are answered
+        elif c == b"?":
+            self._status()
+        elif c == b"!":
+            self.heard.append((time.monotonic(), "! (feed hold)"))
+            self.feed_hold()
+        elif c == b"~":
+            self.heard.append((time.monotonic(), "~ (cycle start)"))
+            self.cycle_start()
+        else:
+            self.heard.append((time.monotonic(), "Ctrl-X (soft reset)"))
+            self.soft_reset()
 
-    def handle(self, line: str) -> None:
-        if line == "?":  # Run while a planned move has not ended, as Grbl reports it
-            state = "Hold:0" if self._held else "Run" if self._moving else "Idle"
-            work = [m - o for m, o in zip(self.position, self.wco, strict=True)]
-            kind, (x, y, z) = ("WPos", work) if self.report_wpos else ("MPos", self.position)
-            status = f"<{state}|{kind}:{x:.3f},{y:.3f},{z:.3f}|FS:0,0"
+    def _status(self) -> None:
+        with self._lock:
+            pos = self.live_position()
+            work = [m - o for m, o in zip(pos, self.wco, strict=True)]
+            kind, (x, y, z) = ("WPos", work) if self.report_wpos else ("MPos", pos)
+            text = f"<{self.state}|{kind}:{x:.3f},{y:.3f},{z:.3f}|FS:0,0"
             self._reports += 1
             if self.sends_wco and (self._wco_due or self._reports % 10 == 0):
-                status += "|WCO:" + ",".join(f"{o:.3f}" for o in self.wco)
+                text += "|WCO:" + ",".join(f"{o:.3f}" for o in self.wco)
                 self._wco_due = False
-            status += ">"
-            for text in ("ok", status) if self.ok_before_status else (status, "ok"):
-                self.reply(text)
-            return
-        if line == "!":
-            return
+            self.reply(text + ">")
+
+    def feed_hold(self) -> None:
+        """The axes decelerate to a stop (Hold:1), then rest (Hold:0), keeping every
+        planned move; a hold with nothing moving changes nothing."""
+        with self._lock:
+            self.holds += 1
+            if self.state != "Run":
+                return
+            seg = self._plan[0]
+            if seg.timer is not None:
+                seg.timer.cancel()
+            here = seg.at(time.monotonic())
+            rest = _Segment(here, list(seg.new), seg.duration * _remaining(seg, here))
+            self._plan[0] = rest
+            self.position = here
+            if self.on_move is not None:
+                self.on_move(list(seg.old), list(here))
+            self.state = "Hold:1"
+            epoch = self._epoch
+
+        def rest_now() -> None:
+            with self._lock:
+                if self.state == "Hold:1" and self._epoch == epoch:
+                    self.state = "Hold:0"
+
+        t = threading.Timer(DECELERATE_S, rest_now)
+        t.daemon = True
+        t.start()
+
+    def cycle_start(self) -> None:
+        with self._lock:
+            if self.state.startswith("Hold"):
+                self.state = "Idle"
+                self._begin_next()
+
+    def soft_reset(self) -> None:
+        """The planner and every unprocessed line are flushed and the banner printed; a
+        reset while the axes move loses the position: ALARM:3, and Grbl starts locked,
+        as it also does when homing is enabled."""
+        with self._lock:
+            lost = self.state in ("Run", "Hold:1")
+            if lost:
+                self.position = self.live_position()
+            self.resets += 1
+            self._epoch += 1
+            self._flush()
+            self._relative = False
+            self._wco_due = True
+            while not self._lines.empty():
+                with contextlib.suppress(queue.Empty):
+                    self._lines.get_nowait()
+            locked = lost or self.faults.locked_at_start or self.state == "Alarm"
+            self.state = "Alarm" if locked else "Idle"
+            if lost:
+                self.reply("ALARM:3")
+            self.reply("")
+            self.reply("Grbl 1.1h ['$' for help]")
+            if locked:
+                self.reply("[MSG:'$H'|'$X' to unlock]")
+
+    # -- the line protocol --------------------------------------------------------------
+
+    def take_line(self, line: str) -> None:
+        with self._lock:
+            self._lines.put((self._epoch, line))
+
+    def _work(self) -> None:
+        while not self._halt.is_set():
+            try:
+                epoch, line = self._lines.get(timeout=0.05)
+            except queue.Empty:
+                continue
+            if epoch != self._epoch:
+                continue  # flushed by a reset
+            if line is STATUS_AFTER_LINES:
+                self._status()
+                continue
+            if not line:
+                self.reply("ok")  # an empty line (the newline after `?`): for syncing
+                continue
+            self.process_line(line)
+
+    def handle(self, line: str) -> None:
         if any(line.startswith(p) for p in self.faults.refuse):
             self.reply("error:22")
             return
-        if line.startswith("G4"):  # a dwell: answered once every planned move has ended
-            with self._still:
-                self._still.wait_for(lambda: self._moving == 0)
+        if line.startswith("$"):
+            self._system(line)
+            return
+        if self.state == "Alarm":
+            self.reply("error:9")  # G-code locked out during alarm or jog state
+            return
+        words = line.replace(" ", "")
+        if words.startswith("G4"):  # a dwell: once the planner has run empty
+            with self._lock:
+                epoch = self._epoch
+                self._still.wait_for(lambda: not self._plan or self._epoch != epoch)
+                if self._epoch != epoch:
+                    return  # a reset aborted it: never answered
             self.reply("ok")
             return
-        # set the work offset: of G54 (P1), the only system here, which is also the active (P0)
-        if (g10 := re.match(r"G10 ?L(2|20) ?P[01]", line)) is not None:
+        if (g10 := re.match(r"G10L(2|20)P[01]", words)) is not None:
+            # set the work offset: of G54 (P1), the only system here, also the active (P0)
             for axis, i in (("X", 0), ("Y", 1), ("Z", 2)):
-                if m := re.search(axis + r"([-\d.]+)", line[g10.end() :]):
+                if m := re.search(axis + r"([-\d.]+)", words[g10.end() :]):
                     v = float(m.group(1))  # L2: the offset itself; L20: here is v
                     self.wco[i] = v if g10.group(1) == "2" else self.position[i] - v
             self._wco_due = True
             self.reply("ok")
             return
-        if line.startswith(("G0", "G1")):
-            old = list(self._goal)
-            for axis, i in (("X", 0), ("Y", 1), ("Z", 2)):
-                m = re.search(axis + r"([-\d.]+)", line)
-                if m:
-                    self._goal[i] = float(m.group(1)) + self.wco[i]  # work to machine
-            new = list(self._goal)
-            self.moves += 1
-            dist = sum((a - b) ** 2 for a, b in zip(old, new, strict=True)) ** 0.5
-            delay = dist * self.seconds_per_mm
-            with self._still:
-                self._moving += 1
-            if delay <= 0.0:
-                self._finish(old, new)
-            else:
-                start = max(self._done_at, time.monotonic())
-                self._done_at = start + delay
-                timer = threading.Timer(self._done_at - time.monotonic(), self._finish, (old, new))
-                self._timers = [t for t in self._timers if t.is_alive()] + [timer]
-                timer.start()
-            if (
-                self.faults.alarm_after_moves is not None
-                and self.moves >= self.faults.alarm_after_moves
-            ):
-                self.reply("ALARM:1")
-                return
-            self.reply("ok")
-        elif line.startswith(("G21", "G90", "$")):
+        for mode in re.findall(r"G9[01]", words):
+            self._relative = mode == "G91"
+        if re.match(r"(G9[01])*G[01](?!\d)", words):
+            self._plan_move(words)
+            return
+        if re.fullmatch(r"(G2[01]|G9[01])+", words):
             self.reply("ok")
         else:
             self.reply("error:20")
+
+    def _plan_move(self, words: str) -> None:
+        with self._lock:
+            old = list(self._goal)
+            for axis, i in (("X", 0), ("Y", 1), ("Z", 2)):
+                m = re.search(axis + r"([-\d.]+)", words)
+                if m:
+                    v = float(m.group(1))
+                    self._goal[i] = old[i] + v if self._relative else v + self.wco[i]
+            new = list(self._goal)
+            self.moves += 1
+            dist = sum((a - b) ** 2 for a, b in zip(old, new, strict=True)) ** 0.5
+            self._plan.append(_Segment(old, new, dist * self.seconds_per_mm))
+            self._begin_next()
+        alarm_at = self.faults.alarm_after_moves
+        if alarm_at is not None and self.moves >= alarm_at:
+            with self._lock:  # a hard limit: motion killed at once, the position lost
+                self.position = self.live_position()
+                self.state = "Alarm"
+                self._flush()
+            self.reply("ALARM:1")
+            return
+        self.reply("ok")
+
+    def _system(self, line: str) -> None:
+        if line == "$X":
+            with self._lock:
+                if self.state == "Alarm":
+                    self.state = "Idle"
+                    self.reply("[MSG:Caution: Unlocked]")
+            self.reply("ok")
+        elif line == "$H":  # homing: to the machine origin, which is then known again
+            with self._lock:
+                self._flush()
+                self.position = [0.0, 0.0, 0.0]
+                self._goal = [0.0, 0.0, 0.0]
+                self.state = "Idle"
+            self.reply("ok")
+        else:
+            self.reply("ok")
+
+
+def _remaining(seg: _Segment, here: list[float]) -> float:
+    """The share of a segment still to travel from `here`."""
+    total = sum((a - b) ** 2 for a, b in zip(seg.old, seg.new, strict=True)) ** 0.5
+    left = sum((a - b) ** 2 for a, b in zip(here, seg.new, strict=True)) ** 0.5
+    return left / total if total > 0 else 0.0
 
 
 #: The direct commands a z axis sends, by opcode, as the NXT documentation names them.
@@ -334,6 +532,7 @@ class FakeNxt(threading.Thread):
         self._from, self._t0, self._speed, self._limit = 0.0, time.monotonic(), 0.0, 0.0
         self.powered = False
         self._halt = threading.Event()
+        self._write_lock = threading.Lock()
         self.start()
 
     def angle(self) -> float:

@@ -8,6 +8,7 @@ object's centre sits in the robot's frame.
 from __future__ import annotations
 
 import contextlib
+import sys
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from enum import StrEnum
@@ -22,6 +23,9 @@ from tactcli.robot.rig import Rig, Robot
 from tactcli.robot.serial_line import CartesianRobot, GrblDialect, LineDevice
 from tactcli.sensor.can_sensor import CanConfig, CanSensor
 from tactcli.sensor.sim_skin import NOMINAL_PRESS_MM, Pose, SimSkin, SimSkinConfig
+
+#: A lift that ends this close below the clearance has risen (the axis's resolution).
+LIFT_TOLERANCE_MM = 0.01
 
 
 class GrblZ:
@@ -41,11 +45,16 @@ class GrblZ:
         self.depth_mm = depth_mm
         self.clearance_mm = clearance_mm
         self.speed = speed
+        self._at: float | None = None  # where the last move ended
 
     def move_to(self, z_mm: float) -> None:
-        """z to `z_mm` above the contact height, returning once it has stopped there."""
+        """z to `z_mm` above the contact height, returning once it has stopped there
+        (waiting as long as the move takes at the speed, with a margin)."""
+        start = self.height() if self._at is None else self._at
+        self._at = None
         self.device.request(self.dialect.move_z(z_mm, self.speed))
-        self.device.wait_until_still()
+        self.device.wait_until_still(abs(z_mm - start) / self.speed)
+        self._at = z_mm
 
     def press(self) -> None:
         """Press to the depth and return once z has stopped there (the tap window opens on
@@ -58,9 +67,19 @@ class GrblZ:
 
     def lift_now(self) -> None:
         """The retract for a fault or Ctrl-C: whatever is queued (a press still under way)
-        is dropped first, then the finger lifts and the call returns once it is up."""
-        self.device.abort()
-        self.retract()
+        is dropped first, then the finger lifts (only ever up) and the call returns once
+        it is up; a finger that did not rise is an error that says where it is."""
+        self._at = None
+        how = self.device.abort()
+        here = self.height()
+        if here < self.clearance_mm:
+            self.move_to(self.clearance_mm)
+            here = self.height()
+        if here < self.clearance_mm - LIFT_TOLERANCE_MM:
+            raise RunError(
+                f"the finger did not rise to the clearance ({how}): it is at z {here:+.3f} mm "
+                "above contact; lift it by hand"
+            )
 
     def height(self) -> float:
         """Where z reports itself, mm (negative: pressed below the contact height)."""
@@ -291,9 +310,19 @@ def open_skin(
 def _lift(z: ZAxis) -> None:
     """Retract at once, whatever state the axis is in: a Grbl axis drops its queued
     moves first (feed hold, soft reset), so no press still planned runs after the lift
-    and no feed hold pauses it (clean-up must not raise)."""
-    with contextlib.suppress(Exception):
-        z.lift_now()
+    and no feed hold pauses it. Clean-up must not raise, but a lift that failed is said
+    in one line on stderr, with where the finger was left if the axis can still say.
+    Ctrl-C during the lift does not cut it short (the first two presses are refused)."""
+    from tactcli.robot.shield import shielded
+
+    with shielded("lifting the finger"):
+        try:
+            z.lift_now()
+        except Exception as e:
+            where = ""
+            with contextlib.suppress(Exception):
+                where = f"; it was last at z {z.height():+.3f} mm above contact"
+            print(f"warning: the finger could not be lifted ({e}){where}", file=sys.stderr)
 
 
 def release(z: ZAxis, xy: CartesianRobot) -> None:

@@ -15,6 +15,8 @@ from abc import ABC, abstractmethod
 from dataclasses import dataclass
 from typing import Any
 
+import numpy as np
+
 from tactcli.errors import RunError, UsageError
 
 #: What the OS raises for port settings it refuses (e.g. a parity a pty cannot keep).
@@ -71,6 +73,15 @@ class Dialect(ABC):
     def held(self, status: str) -> bool:
         """Whether a status report says the axes have come to rest after `hold`."""
         return True
+
+    def realtime_status(self) -> bytes | None:
+        """A real-time byte answered by a status report at once, outside the line
+        protocol, even while a line (a dwell) blocks it (None: none; query by line)."""
+        return None
+
+    def unlock(self) -> str | None:
+        """The command that clears an alarm after a stop (None: the controller has none)."""
+        return None
 
     def reset(self) -> tuple[bytes, str] | None:
         """What to send when the port opens and the banner the controller answers with
@@ -189,8 +200,15 @@ class GrblDialect(Dialect):
         return b"!"  # feed hold: decelerate to a stop, keeping the position
 
     def held(self, status: str) -> bool:
-        # `Hold:0` once the hold is complete; Idle if nothing was moving
-        return status.startswith(("<Hold:0", "<Idle"))
+        # `Hold:0` once the hold is complete (`Hold:1` while decelerating); Idle if
+        # nothing was moving; Alarm: the axes were stopped by the alarm itself
+        return status.startswith(("<Hold:0", "<Idle", "<Alarm"))
+
+    def realtime_status(self) -> bytes | None:
+        return b"?"
+
+    def unlock(self) -> str | None:
+        return "$X"
 
     def reset(self) -> tuple[bytes, str] | None:
         # Opening the port resets many Grbl boards; a soft reset (Ctrl-X) makes every
@@ -230,6 +248,12 @@ DIALECTS: dict[str, type[Dialect]] = {"rcx": RCXDialect, "grbl": GrblDialect}
 #: Grbl sends its work offset (WCO) at least once in this many status reports.
 POSITION_QUERIES = 31
 
+
+#: While a move is awaited, a real-time status poll this often (s) watches for a hold.
+STATUS_POLL_S = 0.2
+
+#: A move's reply may take this many times its travel time at the commanded speed.
+MOTION_MARGIN = 2.0
 
 #: How long the lines that follow a banner (start-up messages) or a refusal (its error
 #: line) are read, s.
@@ -313,41 +337,124 @@ class LineDevice:
         line, self._buffer = self._buffer.split(term, 1)
         return line.decode(errors="replace").strip()
 
-    def abort(self) -> None:
+    def abort(self) -> str:
         """Stop at once and drop every queued move, as Grbl documents for a safe stop: a
-        feed hold (real-time), a wait until the axes are at rest, then a soft reset, which
-        after a completed hold keeps the position; then the start-up again (banner, no
-        alarm) and the dialect's set-up. A controller that queues nothing needs none."""
+        feed hold (real-time), real-time status polls (no line, so none waits behind a
+        blocked dwell) until the axes rest, then a soft reset, which at rest keeps the
+        position; then the start-up again (banner), an unlock if the controller came up
+        in alarm, and the dialect's set-up. Returns what was done, for the lift's message.
+        A controller that queues nothing needs none of it."""
         hold = self.dialect.hold()
         if hold is None:
-            return
+            return "nothing queued"
         self.port.write(hold)
         deadline = time.monotonic() + self.timeout_s
-        while time.monotonic() < deadline:
-            status = self.request(self.dialect.position_query(), query=True)
-            if any(self.dialect.held(line) for line in status):
-                break
-            time.sleep(0.02)
+        rested = False
+        while not rested and time.monotonic() < deadline:
+            line = self.status(deadline, alarms=False)
+            rested = line is not None and self.dialect.held(line)
+            if not rested:
+                time.sleep(0.01)
         self._buffer = b""
-        self._start_up()  # the soft reset, and its banner
+        reset, banner = self.dialect.reset() or (b"", "")
+        self.port.reset_input_buffer()
+        self.port.write(reset)
+        locked = False
+        deadline = time.monotonic() + self.timeout_s
+        while (line := self._read_line(deadline)) is not None:
+            if line.startswith(banner):
+                break
+        else:
+            raise RunError(
+                f"no {self.dialect.name} banner within {self.timeout_s:g} s of the reset "
+                "that stops the axes; check the cable"
+            )
+        soon = time.monotonic() + FOLLOWING_LINES_S
+        while (line := self._read_line(soon)) is not None:
+            locked = locked or self.dialect.locked(line)
+        done = "held, reset at rest" if rested else "reset without coming to rest"
+        if locked and (cmd := self.dialect.unlock()) is not None:
+            self.request(cmd)  # the lift must move: the position is kept, or was never sure
+            done += ", alarm cleared"
         self.set_up()
+        return done
 
     def set_up(self) -> None:
         """The dialect's set-up commands (units, absolute positions, servo on)."""
         for cmd in self.dialect.init_commands():
             self.request(cmd)
 
-    def wait_until_still(self) -> None:
+    def wait_until_still(self, expected_s: float = 0.0) -> None:
         """Return only once every move sent has ended (a move is done before the next
-        step): the dialect's wait command, where its moves are answered when planned."""
+        step): the dialect's wait command, where its moves are answered when planned.
+        `expected_s`: how long the moves take, added to the reply timeout (a long move is
+        not a silent controller)."""
         cmd = self.dialect.wait_command()
-        if cmd is not None:
-            self.request(cmd)
+        if cmd is None:
+            return
+        timeout = self.timeout_s + MOTION_MARGIN * expected_s
+        if self.dialect.realtime_status() is None:
+            self.request(cmd, timeout_s=timeout)
+            return
+        self._wait_watching(cmd, timeout)
 
-    def request(self, command: str, *, query: bool = False) -> list[str]:
+    def _wait_watching(self, cmd: str, timeout: float) -> None:
+        """The wait command, with real-time status polls while it blocks: a hold or an
+        alarm from outside (a pendant's feed hold, a limit switch) ends the wait at once
+        with one line, instead of a timeout that blames the cable."""
+        import serial
+
+        try:
+            self.port.write(cmd.encode() + self.dialect.settings.terminator)
+        except (serial.SerialException, OSError) as e:
+            raise RunError(
+                f"the {self.dialect.name} port was disconnected ({e}); the taps "
+                "collected so far are kept: reconnect and --resume"
+            ) from e
+        query = self.dialect.realtime_status()
+        assert query is not None
+        deadline = time.monotonic() + timeout
+        while True:
+            poll = min(deadline, time.monotonic() + STATUS_POLL_S)
+            line = self._read_line(poll)
+            if line is None:
+                if time.monotonic() >= deadline:
+                    raise RunError(
+                        f"no reply from the {self.dialect.name} controller to {cmd!r} "
+                        f"within {timeout:g} s; check the cable and baud rate "
+                        f"({self.dialect.settings.baudrate})"
+                    )
+                self.port.write(query)
+                continue
+            if line.startswith("<"):
+                if line.startswith("<Hold"):
+                    raise RunError(
+                        f"the {self.dialect.name} controller was put on hold (feed hold) "
+                        "while a move was under way; the finger is lifted and the tap "
+                        "dropped: release the hold and --resume"
+                    )
+                continue
+            self._raise_alarm(line, repr(cmd))
+            if (refusal := self.dialect.refusal(line)) is not None:
+                raise RunError(
+                    f"the {self.dialect.name} controller refused {cmd!r}: {refusal}; "
+                    "check the controller state"
+                )
+            if self.dialect.is_ok(line):
+                return
+
+    def move_timeout(self, distance_mm: float, speed_mm_s: float) -> float:
+        """How long a move's reply may take: the timeout plus its travel at `speed_mm_s`
+        with MOTION_MARGIN to spare (acceleration, a feed override)."""
+        return self.timeout_s + MOTION_MARGIN * distance_mm / max(speed_mm_s, 1e-9)
+
+    def request(
+        self, command: str, *, query: bool = False, timeout_s: float | None = None
+    ) -> list[str]:
         """Send a command and return the reply lines before its acknowledgement."""
         import serial
 
+        timeout = self.timeout_s if timeout_s is None else timeout_s
         attempts = self.retries + 1 if query else 1
         for attempt in range(attempts):
             try:
@@ -357,17 +464,13 @@ class LineDevice:
                     f"the {self.dialect.name} port was disconnected ({e}); the taps "
                     "collected so far are kept: reconnect and --resume"
                 ) from e
-            deadline = time.monotonic() + self.timeout_s
+            deadline = time.monotonic() + timeout
             lines: list[str] = []
             acked = False
             while (line := self._read_line(deadline)) is not None:
                 if not line:
                     continue
-                if (alarm := self.dialect.alarm(line)) is not None:
-                    raise RunError(
-                        f"the {self.dialect.name} controller raised {alarm} during "
-                        f"{command!r}; clear the alarm and home the axes"
-                    )
+                self._raise_alarm(line, repr(command))
                 if (refusal := self.dialect.refusal(line)) is not None:
                     # the error's own line (an RCX names its error after NG) comes with it
                     soon = time.monotonic() + FOLLOWING_LINES_S
@@ -387,16 +490,57 @@ class LineDevice:
             if attempt + 1 == attempts:
                 raise RunError(
                     f"no reply from the {self.dialect.name} controller to {command!r} "
-                    f"within {self.timeout_s:g} s; check the cable and baud rate "
+                    f"within {timeout:g} s; check the cable and baud rate "
                     f"({self.dialect.settings.baudrate})"
                 )
         raise AssertionError("unreachable")
+
+    def _raise_alarm(self, line: str, during: str) -> None:
+        if (alarm := self.dialect.alarm(line)) is not None:
+            raise RunError(
+                f"the {self.dialect.name} controller raised {alarm} during "
+                f"{during}; clear the alarm and home the axes"
+            )
+
+    def status(self, deadline: float, *, alarms: bool = True) -> str | None:
+        """One real-time status report (None by the deadline): written as a byte, not a
+        line, so no `ok` belongs to it and none it would wait for can be held up behind a
+        dwell. Acknowledgements of earlier lines that arrive meanwhile are passed over;
+        an alarm raises unless `alarms` is False (a stop in progress)."""
+        import serial
+
+        query = self.dialect.realtime_status()
+        assert query is not None, "a controller with real-time status reports"
+        try:
+            self.port.write(query)
+        except (serial.SerialException, OSError) as e:
+            raise RunError(f"the {self.dialect.name} port was disconnected ({e})") from e
+        while (line := self._read_line(deadline)) is not None:
+            if line.startswith("<"):
+                return line
+            if alarms:
+                self._raise_alarm(line, "a status query")
+        return None
 
     def position(self) -> tuple[float, float, float]:
         """Where the axes are, in the coordinates moves are sent in (a Grbl MPos report
         waits for the work offset, which Grbl sends at least every 30 reports)."""
         for _ in range(POSITION_QUERIES):
-            lines = self.request(self.dialect.position_query(), query=True)
+            if self.dialect.realtime_status() is not None:
+                line = None
+                for _attempt in range(self.retries + 1):
+                    line = self.status(time.monotonic() + self.timeout_s)
+                    if line is not None:
+                        break
+                if line is None:
+                    raise RunError(
+                        f"no status report from the {self.dialect.name} controller within "
+                        f"{self.timeout_s:g} s; check the cable and baud rate "
+                        f"({self.dialect.settings.baudrate})"
+                    )
+                lines = [line]
+            else:
+                lines = self.request(self.dialect.position_query(), query=True)
             if (pos := self.dialect.parse_position(lines)) is not None:
                 return pos
         raise RunError(
@@ -420,17 +564,27 @@ class CartesianRobot:
         self.device = device
         self.limits = limits
         self.speed = speed
+        self._at: tuple[float, float] | None = None  # where the last move ended
         device.set_up()
 
     def move_to(self, x_mm: float, y_mm: float) -> None:
+        """Move and return once the axes have stopped there; the reply may take as long
+        as the move does (its length at the speed, with a margin), not a fixed timeout."""
         xmin, xmax, ymin, ymax = self.limits
         if not (xmin <= x_mm <= xmax and ymin <= y_mm <= ymax):
             raise UsageError(
                 f"pose ({x_mm:.2f}, {y_mm:.2f}) mm is outside the workspace "
                 f"x {xmin:g}..{xmax:g}, y {ymin:g}..{ymax:g}; move the object"
             )
-        self.device.request(self.device.dialect.move(x_mm, y_mm, self.speed))
-        self.device.wait_until_still()
+        if self._at is None:  # not known: as long as the workspace's diagonal takes
+            dist = float(np.hypot(xmax - xmin, ymax - ymin))
+        else:
+            dist = float(np.hypot(x_mm - self._at[0], y_mm - self._at[1]))
+        took = self.device.move_timeout(dist, self.speed)
+        self._at = None  # unknown until the move has been acknowledged and has ended
+        self.device.request(self.device.dialect.move(x_mm, y_mm, self.speed), timeout_s=took)
+        self.device.wait_until_still(dist / self.speed)
+        self._at = (x_mm, y_mm)
 
     def position(self) -> tuple[float, float, float]:
         return self.device.position()

@@ -1,0 +1,138 @@
+"""The bench's fault paths against a strict Grbl: the lift under a held move, holds and
+alarms from outside, long moves, a lift that cannot rise, Ctrl-C during the lift."""
+
+from __future__ import annotations
+
+import signal
+import threading
+
+import pytest
+
+from tactcli.errors import RunError
+from tactcli.robot.emulators import FakeGrbl, Faults
+from tactcli.robot.hardware import GrblZ, _lift
+from tactcli.robot.serial_line import GrblDialect, LineDevice
+from tactcli.robot.shield import REFUSED_PRESSES, shielded
+
+
+def _when_heard(grbl: FakeGrbl, line: str, then: object) -> threading.Thread:
+    """Call `then()` as soon as the emulated Grbl hears `line` from now on (a state, not
+    a delay)."""
+    seen = threading.Event()
+    start = len(grbl.heard)
+
+    def watch() -> None:
+        while not seen.is_set():
+            if any(h == line for _, h in list(grbl.heard)[start:]):
+                seen.set()
+                then()  # type: ignore[operator]
+                return
+            threading.Event().wait(0.005)
+
+    t = threading.Thread(target=watch, daemon=True)
+    t.start()
+    return t
+
+
+def test_the_lift_works_while_a_dwell_waits_on_the_press() -> None:
+    """A `G4 P0` blocks Grbl's line protocol until the press ends; the lift's status
+    polls are real-time bytes, so they are answered meanwhile, and the hold, the reset
+    at rest and the retract follow without waiting for the dwell."""
+    grbl = FakeGrbl(seconds_per_mm=0.3)  # a 2 mm press: 0.6 s
+    try:
+        dev = LineDevice(grbl.port, GrblDialect())
+        z = GrblZ(dev, depth_mm=2.0)
+        heard = _when_heard(grbl, "G4 P0", lambda: None)
+        dev.port.write(b"G1 Z-2.000 F600\nG4 P0\n")  # the press, and the wait on it
+        heard.join()
+        _lift(z)
+        assert grbl.state == "Idle" and grbl.holds == 1 and grbl.resets == 2
+        assert grbl.position[2] == pytest.approx(5.0) and z.height() == pytest.approx(5.0)
+        dev.close()
+    finally:
+        grbl.close()
+
+
+def test_a_feed_hold_from_outside_ends_the_wait_in_one_line_and_the_finger_lifts() -> None:
+    grbl = FakeGrbl(seconds_per_mm=0.3)
+    try:
+        dev = LineDevice(grbl.port, GrblDialect())
+        z = GrblZ(dev, depth_mm=2.0)
+        z.retract()
+        _when_heard(grbl, "G4 P0", grbl.feed_hold)  # a pendant's hold, mid-press
+        with pytest.raises(RunError, match=r"put on hold \(feed hold\).*release the hold"):
+            z.press()
+        assert grbl.state == "Hold:0" or grbl.state == "Hold:1"
+        _lift(z)
+        assert grbl.state == "Idle" and z.height() == pytest.approx(5.0)
+        dev.close()
+    finally:
+        grbl.close()
+
+
+def test_a_move_longer_than_the_reply_timeout_is_awaited() -> None:
+    """The reply timeout is for a silent controller, not a long move: a move's wait
+    allows its own travel time at the speed, with a margin."""
+    grbl = FakeGrbl(seconds_per_mm=0.1)
+    try:
+        dev = LineDevice(grbl.port, GrblDialect(), timeout_s=0.3)
+        z = GrblZ(dev, depth_mm=2.0, clearance_mm=8.0, speed=10.0)
+        z.retract()  # 8 mm: 0.8 s, longer than the 0.3 s timeout
+        assert grbl.position[2] == pytest.approx(8.0) and grbl.state == "Idle"
+        dev.close()
+    finally:
+        grbl.close()
+
+
+def test_an_alarm_mid_press_is_cleared_and_the_finger_lifts() -> None:
+    """A hard limit (ALARM:1) kills motion and locks Grbl; the lift resets, unlocks
+    ($X) and rises, and the press's failure is the alarm's one line."""
+    grbl = FakeGrbl(Faults(alarm_after_moves=2), seconds_per_mm=0.01)
+    try:
+        dev = LineDevice(grbl.port, GrblDialect())
+        z = GrblZ(dev, depth_mm=2.0)
+        z.retract()
+        with pytest.raises(RunError, match="raised ALARM:1"):
+            z.press()
+        assert grbl.state == "Alarm"
+        grbl.faults = Faults()
+        _lift(z)
+        assert "$X" in grbl.log and grbl.state == "Idle"
+        assert z.height() == pytest.approx(5.0)
+        dev.close()
+    finally:
+        grbl.close()
+
+
+def test_a_lift_that_cannot_rise_says_where_the_finger_was_left(
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    grbl = FakeGrbl()
+    try:
+        dev = LineDevice(grbl.port, GrblDialect())
+        z = GrblZ(dev, depth_mm=2.0)
+        z.press()
+        grbl.faults = Faults(refuse={"G1 Z5"})  # the retract refused (a soft limit, say)
+        _lift(z)
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and "could not be lifted" in err[0]
+        assert "last at z -2.000 mm above contact" in err[0]
+        dev.close()
+    finally:
+        grbl.close()
+
+
+def test_ctrl_c_during_the_lift_is_refused_twice_then_abandons_it(
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    finished = False
+    with shielded("lifting the finger"):
+        for _ in range(REFUSED_PRESSES):
+            signal.raise_signal(signal.SIGINT)
+        finished = True
+    assert finished and "please wait" in capsys.readouterr().err
+    with pytest.raises(KeyboardInterrupt), shielded("lifting the finger"):
+        for _ in range(REFUSED_PRESSES + 1):
+            signal.raise_signal(signal.SIGINT)
+    assert "abandoned" in capsys.readouterr().err
+    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler  # restored
