@@ -136,3 +136,64 @@ def test_ctrl_c_during_the_lift_is_refused_twice_then_abandons_it(
             signal.raise_signal(signal.SIGINT)
     assert "abandoned" in capsys.readouterr().err
     assert signal.getsignal(signal.SIGINT) is signal.default_int_handler  # restored
+
+
+def _collect(port: str, out: str) -> object:
+    from typer.testing import CliRunner
+
+    from tactcli.cli import app
+
+    grid = ["--seed", "4", "--angle-step", "90", "--n-angles", "1"]
+    return CliRunner().invoke(
+        app, ["collect", "--out", out, *grid, "--robot", "grbl", "--port", port, "--sensor", "sim"]
+    )
+
+
+def test_a_board_that_resets_when_its_port_opens_is_refused_before_anything_moves(
+    tmp_path: object,
+) -> None:
+    """An Uno-class board resets when the port opens: its machine position restarts at
+    0 wherever the axes are, so a touch-off's zero no longer marks the object. The
+    collect says so in one line and sends no move; a touch-off or homing fixes it."""
+    grbl = FakeGrbl(Faults(reset_on_open=True))
+    try:
+        dev = LineDevice(grbl.port, GrblDialect())
+        z = GrblZ(dev)
+        z.move_to(-12.0)  # jogged down onto the object's top ...
+        dev.request("G10 L20 P0 Z0")  # ... and touched off there
+        z.move_to(5.0)
+        dev.close()
+        assert grbl.hard_resets == 1
+        sent = len(grbl.log)
+        res = _collect(grbl.port, f"{tmp_path}/x.h5")
+        assert res.exit_code != 0  # type: ignore[attr-defined]
+        err = res.stderr.strip().splitlines()  # type: ignore[attr-defined]
+        assert len(err) == 1 and "has reset" in err[0] and "touch off again" in err[0]
+        assert grbl.hard_resets == 2
+        assert not [line for line in grbl.log[sent:] if line.startswith("G1")]  # nothing moved
+        assert grbl.physical()[2] == pytest.approx(-7.0)  # still where it was lifted to
+    finally:
+        grbl.close()
+
+
+def test_a_run_starts_by_rising_never_by_going_down() -> None:
+    """The opening move is up to the clearance from below, and none from above it: a
+    finger left high over the object is not driven down to the clearance first."""
+    grbl = FakeGrbl()
+    try:
+        dev = LineDevice(grbl.port, GrblDialect())
+        z = GrblZ(dev, clearance_mm=5.0)
+        z.move_to(12.0)
+        z.rise()
+        assert grbl.position[2] == pytest.approx(12.0)
+        z.move_to(-1.0)
+        z.rise()
+        assert grbl.position[2] == pytest.approx(5.0)
+        assert [line for line in grbl.log if line.startswith("G1")] == [
+            "G1 Z12.000 F600",
+            "G1 Z-1.000 F600",
+            "G1 Z5.000 F600",
+        ]
+        dev.close()
+    finally:
+        grbl.close()

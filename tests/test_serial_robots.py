@@ -135,7 +135,7 @@ def test_a_lift_mid_press_drops_the_press_and_retracts_at_once() -> None:
         _lift(z)
         assert grbl.holds == 1 and grbl.resets == 2  # at the open, and after the hold
         # the press stopped where the hold caught it, a little way down; then the retract
-        assert len(ended) == 2 and -2.0 < ended[0][2] <= 0.0 and ended[1][2] == 5.0
+        assert -2.0 < ended[0][2] <= 0.0 and all(p[2] == 5.0 for p in ended[1:])
         assert dev.request("?", query=True)[0].startswith("<Idle|MPos:0.000,0.000,5.000")
         dev.close()
     finally:

@@ -90,7 +90,7 @@ def jog(
     """
     cfg = _axes(robot, axes)
     with contextlib.ExitStack() as undo:  # a failure lifts the finger and stops the axes
-        xy, z = open_axes(cfg, undo)
+        xy, z = open_axes(cfg, undo, trust_zero=True)
         x, y, _ = xy.position()
         target = z.height() + dz
         if target < -cfg.max_press_mm:
@@ -154,7 +154,7 @@ def touch_off(
     search.check(nxt)
     skin = SimSkinConfig(Circle(CIRCLE_RADIUS_MM), run_seed=0)  # for --sensor sim
     with contextlib.ExitStack() as undo:  # a failure lifts the finger and stops the axes
-        xy, z = open_axes(cfg, undo)
+        xy, z = open_axes(cfg, undo, trust_zero=True)
         sensor = open_skin(cfg, xy, z, skin, undo)
         contact = find_contact(z, sensor, search, cfg.reflex)
         z.zero_here()

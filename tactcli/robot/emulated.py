@@ -88,7 +88,7 @@ class EmulatedRig:
         if new[2] == old[2] and new[2] < self.contact_z:
             return  # an x-y move with the finger down: no new tap
         if new[2] < self.contact_z:  # pressed onto the object: the board sends the tap
-            xy = np.array(self.xy.position[:2]) - self.object_xy
+            xy = np.array(self.xy.physical()[:2]) - self.object_xy
             rng = np.random.default_rng([self.seed, 2, self.taps])
             tap = self.finger.tap(self.outline, xy, self.contact_z - new[2], rng)
             self.taps += 1

@@ -8,6 +8,7 @@ to misbehave: refuse a command, raise an alarm, fall silent, or disconnect.
 from __future__ import annotations
 
 import contextlib
+import errno
 import os
 import queue
 import re
@@ -26,6 +27,9 @@ class Faults:
     alarm_after_moves: int | None = None  # Grbl: send ALARM:1 after this many moves
     locked_at_start: bool = False  # Grbl: homing enabled, so it starts locked in alarm
     disconnect_after_moves: int | None = None  # close the port at the command after this many moves
+    #: Grbl on an Uno-class board: opening the port resets it (DTR), so its machine
+    #: position restarts at 0 wherever the axes are, and it boots before it listens
+    reset_on_open: bool = False
 
 
 class FakeController(threading.Thread):
@@ -38,6 +42,15 @@ class FakeController(threading.Thread):
         self._slave = slave
         self.faults = faults or Faults()
         self.position = [0.0, 0.0, 0.0]
+        #: where machine 0 is in the world: a hard reset moves it to wherever the axes are
+        self.origin = [0.0, 0.0, 0.0]
+        # Seeing a client open the port: with no end of the pty open but a client's, the
+        # master reads EIO until one opens it.
+        self._client = False
+        self._booting_until = 0.0
+        if self.faults.reset_on_open:
+            os.close(slave)
+            self._slave = -1
         self.moves = 0
         self.log: list[str] = []
         self.heard: list[tuple[float, str]] = []  # each command with when it came
@@ -81,6 +94,13 @@ class FakeController(threading.Thread):
             return
         self.handle(line)
 
+    def physical(self) -> list[float]:
+        """Where the axes are in the world (machine position plus the machine origin)."""
+        return [p + o for p, o in zip(self.position, self.origin, strict=True)]
+
+    def port_opened(self) -> None:
+        """A client has opened the port (seen only with `Faults.reset_on_open`)."""
+
     def disconnect(self) -> None:
         with contextlib.suppress(OSError):
             os.close(self.master)
@@ -97,11 +117,23 @@ class FakeController(threading.Thread):
                 return  # the port was closed (a disconnect fault)
             self._forget_parity()  # as soon as a client has spoken, not only when idle
             if not r:
+                if self.faults.reset_on_open and not self._client:
+                    self._client = True  # opened, and nothing said yet
+                    self.port_opened()
                 continue
             try:
                 chunk = os.read(self.master, 1024)
-            except OSError:
+            except OSError as e:
+                if e.errno == errno.EIO and self.faults.reset_on_open:
+                    self._client = False  # no client has the port open
+                    time.sleep(0.005)
+                    continue
                 return
+            if self.faults.reset_on_open and not self._client:
+                self._client = True
+                self.port_opened()
+            if time.monotonic() < self._booting_until:
+                continue  # a board still booting (its bootloader) hears nothing
             for byte in chunk:
                 if self.realtime and bytes([byte]) in self.realtime:
                     self.realtime_byte(byte)  # at once, wherever it came in a line
@@ -116,6 +148,8 @@ class FakeController(threading.Thread):
         (8O1), and the next client's open is then refused (EINVAL). The emulated port
         forgets it whenever it wakes (a client's bytes or an idle 20 ms), so a client that
         opens the port the moment the previous one closed it is not refused."""
+        if self._slave < 0:
+            return  # the port is the client's alone (Faults.reset_on_open): 8N1 needs none
         with contextlib.suppress(OSError, termios.error):
             attrs = termios.tcgetattr(self._slave)
             if attrs[2] & termios.PARODD and not attrs[2] & termios.PARENB:
@@ -127,7 +161,8 @@ class FakeController(threading.Thread):
         self.join(timeout=1)
         for fd in (self.master, self._slave):
             with contextlib.suppress(OSError):  # already closed by a disconnect fault
-                os.close(fd)
+                if fd >= 0:
+                    os.close(fd)
 
 
 class FakeRCX(FakeController):
@@ -179,6 +214,11 @@ class _Segment:
 #: A status report queued behind the lines before it (FakeGrbl's `ok_before_status`).
 STATUS_AFTER_LINES = "\x00status"
 
+#: A board that resets when its port opens boots for this long before it listens, s.
+BOOT_S = 0.1
+#: Where homing leaves the machine position: pulled off each switch by $27 = 1 mm.
+HOMED_MPOS = (-1.0, -1.0, -1.0)
+
 #: How long the emulated axes take to decelerate to rest after a feed hold (Hold:1).
 DECELERATE_S = 0.05
 
@@ -221,6 +261,7 @@ class FakeGrbl(FakeController):
         self._epoch = 0  # bumped by every reset: a line queued or waiting before it is dropped
         self._relative = False  # G91
         self.resets = 0
+        self.hard_resets = 0
         self.holds = 0
         # The work offset (one coordinate system, G54): moves are given in work
         # coordinates, machine = work + offset, and `position` is the machine's.
@@ -271,7 +312,7 @@ class FakeGrbl(FakeController):
             self._plan.pop(0)
             self.position = list(seg.new)
             if self.on_move is not None:
-                self.on_move(list(seg.old), list(seg.new))
+                self.on_move(self._world(seg.old), self._world(seg.new))
             if not self._plan:
                 self.state = "Idle"
             self._begin_next()
@@ -284,6 +325,35 @@ class FakeGrbl(FakeController):
         self._plan.clear()
         self._goal = list(self.position)
         self._still.notify_all()
+
+    def _world(self, machine: list[float]) -> list[float]:
+        return [p + o for p, o in zip(machine, self.origin, strict=True)]
+
+    def port_opened(self) -> None:
+        """A hard reset (the board's DTR line): machine position 0 wherever the axes
+        are, the planner and G92 gone, G54 (EEPROM) kept; the banner once it has booted;
+        locked if homing is enabled."""
+        with self._lock:
+            self.origin = self.physical()
+            self.position = [0.0, 0.0, 0.0]
+            self.resets += 1
+            self.hard_resets += 1
+            self._epoch += 1
+            self._flush()
+            self._relative = False
+            self._wco_due = True
+            self.state = "Alarm" if self.faults.locked_at_start else "Idle"
+            self._booting_until = time.monotonic() + BOOT_S
+
+        def banner() -> None:
+            self.reply("")
+            self.reply("Grbl 1.1h ['$' for help]")
+            if self.faults.locked_at_start:
+                self.reply("[MSG:'$H'|'$X' to unlock]")
+
+        t = threading.Timer(BOOT_S, banner)
+        t.daemon = True
+        t.start()
 
     # -- real-time commands -------------------------------------------------------------
 
@@ -330,7 +400,7 @@ class FakeGrbl(FakeController):
             self._plan[0] = rest
             self.position = here
             if self.on_move is not None:
-                self.on_move(list(seg.old), list(here))
+                self.on_move(self._world(seg.old), self._world(here))
             self.state = "Hold:1"
             epoch = self._epoch
 
@@ -413,6 +483,9 @@ class FakeGrbl(FakeController):
                 self._still.wait_for(lambda: not self._plan or self._epoch != epoch)
                 if self._epoch != epoch:
                     return  # a reset aborted it: never answered
+                here = self._world(self.position)
+            if self.on_move is not None:  # at rest: the world's skin streams what it feels
+                self.on_move(here, list(here))
             self.reply("ok")
             return
         if (g10 := re.match(r"G10L(2|20)P[01]", words)) is not None:
@@ -464,11 +537,12 @@ class FakeGrbl(FakeController):
                     self.state = "Idle"
                     self.reply("[MSG:Caution: Unlocked]")
             self.reply("ok")
-        elif line == "$H":  # homing: to the machine origin, which is then known again
+        elif line == "$H":  # homing: to the switches, which fix the machine frame again
             with self._lock:
                 self._flush()
-                self.position = [0.0, 0.0, 0.0]
-                self._goal = [0.0, 0.0, 0.0]
+                self.origin = [0.0, 0.0, 0.0]
+                self.position = list(HOMED_MPOS)  # pulled off the switches (Grbl's $27)
+                self._goal = list(HOMED_MPOS)
                 self.state = "Idle"
             self.reply("ok")
         else:

@@ -65,6 +65,15 @@ class GrblZ:
         """Lift to the clearance and return once z is up (no XY move drags the finger)."""
         self.move_to(self.clearance_mm)
 
+    def rise(self) -> None:
+        """Up to the clearance if below it, never down: the opening move of a run, when
+        the finger may be anywhere (pressed, or high above the object). Returns with the
+        axes at rest, so the skin's no-load baseline is read on a finger that is still."""
+        if self.height() < self.clearance_mm:
+            self.move_to(self.clearance_mm)
+        else:  # nothing to move, but nothing may still be moving either
+            self.device.wait_until_still()
+
     def lift_now(self) -> None:
         """The retract for a fault or Ctrl-C: whatever is queued (a press still under way)
         is dropped first, then the finger lifts (only ever up) and the call returns once
@@ -198,7 +207,8 @@ class HardwareRig(Rig):
         ox, oy = self.object_xy
         self.limits = (xmin - ox, xmax - ox, ymin - oy, ymax - oy)
         self.sample_rate_hz = 1.0 / sensor.period_s
-        self.z.retract()
+        # up first, never down: an NXT axis has just homed on its switch above the object
+        self.z.rise() if isinstance(self.z, GrblZ) else self.z.retract()
         self.sensor.calibrate(calibrate_readings)  # no load: the fingertip is up
 
     def _taps_at(self, xy: np.ndarray, rngs: Sequence[np.random.Generator]) -> np.ndarray:
@@ -242,14 +252,20 @@ class HardwareRig(Rig):
         self.sensor.close()
 
 
-def open_axes(opts: HardwareConfig, undo: contextlib.ExitStack) -> tuple[CartesianRobot, ZAxis]:
+def open_axes(
+    opts: HardwareConfig, undo: contextlib.ExitStack, trust_zero: bool = False
+) -> tuple[CartesianRobot, ZAxis]:
     """Open the robot and its z axis (an NXT axis homes), registering with `undo` what
     puts them safe again: the finger lifted, the axes stopped (servo off, feed hold),
-    the NXT's motor off, the ports closed, in that order."""
+    the NXT's motor off, the ports closed, in that order. A Grbl board that has reset
+    since its zero was set is refused before anything moves, unless `trust_zero` (the
+    set-up commands that make the zero again: jog, touch-off)."""
     from tactcli.robot.serial_line import DIALECTS
 
     dev = LineDevice(opts.port, DIALECTS[opts.robot.value](), timeout_s=opts.timeout_s)
     undo.callback(dev.close)
+    if not trust_zero:
+        dev.check_not_reset()  # before anything moves, and before a lift is registered
     xy = CartesianRobot(dev)
     undo.callback(xy.stop)  # runs before the port closes (last in, first out)
     z: ZAxis
@@ -265,6 +281,8 @@ def open_axes(opts: HardwareConfig, undo: contextlib.ExitStack) -> tuple[Cartesi
         else:
             zdev = LineDevice(opts.z_port, GrblDialect(), timeout_s=opts.timeout_s)
             undo.callback(zdev.close)
+            if not trust_zero:
+                zdev.check_not_reset()
             zdev.set_up()
         z = GrblZ(zdev, opts.press_depth_mm)
         undo.callback(_lift, z)

@@ -142,6 +142,9 @@ class RCXDialect(Dialect):
         return line.strip() if line.strip().upper().startswith("NG") else None
 
 
+XYZ = tuple[float, float, float]
+
+
 class GrblDialect(Dialect):
     """Grbl G-code gantries: one line per command, `ok` / `error:N`, `ALARM:N` unasked."""
 
@@ -182,6 +185,22 @@ class GrblDialect(Dialect):
                 m = _xyz(fields["MPos"], line)
                 return m[0] - self.wco[0], m[1] - self.wco[1], m[2] - self.wco[2]
         raise RunError(f"the Grbl status reply {lines!r} has no MPos or WPos")
+
+    def machine_frame(self, line: str) -> tuple[XYZ, XYZ] | None:
+        """A status report's machine position and work offset (MPos, WCO), or None when
+        the report carries no WCO (ask again)."""
+        if not line.startswith("<"):
+            return None
+        fields = dict(f.split(":", 1) for f in line.strip("<>").split("|")[1:] if ":" in f)
+        if "WCO" not in fields:
+            return None
+        wco = _xyz(fields["WCO"], line)
+        if "MPos" in fields:
+            return _xyz(fields["MPos"], line), wco
+        if "WPos" in fields:
+            w = _xyz(fields["WPos"], line)
+            return (w[0] + wco[0], w[1] + wco[1], w[2] + wco[2]), wco
+        return None
 
     def zero_z_here(self) -> str:
         """Make the current z the work zero of the active coordinate system (P0: G54
@@ -547,6 +566,29 @@ class LineDevice:
             f"the {self.dialect.name} controller sent no work offset (WCO) in "
             f"{POSITION_QUERIES} status reports; check its firmware version (Grbl 1.1)"
         )
+
+    def check_not_reset(self) -> None:
+        """Refuse a Grbl board whose machine position is back at 0 while a work zero is
+        set: an Uno-class board resets when its port opens, restarting its machine
+        position wherever the axes stand, so a zero (a touch-off's G54 offset, kept in
+        EEPROM) set before it no longer marks the object's top. Homing, or a touch-off
+        after the reset, makes the heights known again."""
+        if not isinstance(self.dialect, GrblDialect):
+            return
+        for _ in range(POSITION_QUERIES):
+            line = self.status(time.monotonic() + self.timeout_s)
+            frame = None if line is None else self.dialect.machine_frame(line)
+            if frame is None:
+                continue
+            mpos, wco = frame
+            if all(abs(v) < 5e-4 for v in mpos) and any(abs(v) >= 5e-4 for v in wco):
+                raise RunError(
+                    f"the grbl board has reset (its machine position is back at 0 while a "
+                    f"work zero is set, WCO {wco[0]:g}, {wco[1]:g}, {wco[2]:g}): the zero no "
+                    "longer marks the object's top and nothing was moved; home the axes "
+                    "(tactcli rig home) or touch off again (tactcli rig touch-off)"
+                )
+            return
 
     def close(self) -> None:
         self.port.close()
