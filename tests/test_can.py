@@ -331,6 +331,17 @@ def test_monitor_reads_a_virtual_board() -> None:
         assert res.stdout.strip() == AT_BASELINE
 
 
+def test_monitor_as_documented_runs_until_stopped_and_count_0_is_refused() -> None:
+    """`sensor monitor` with no --count reads until Ctrl-C: its default passes the
+    checks (here the silent bus then stalls it, exit 1); --count 0 is one line, exit 2."""
+    ch = f"tactcli-silent-{next(_channels)}"
+    args = ["sensor", "monitor", "--can-interface", "virtual", "--can-channel", ch]
+    res = runner.invoke(app, args)
+    assert res.exit_code == 1 and "stalled" in res.stderr, res.output
+    res = runner.invoke(app, [*args, "--count", "0"])
+    assert res.exit_code == 2 and "--count must be at least 1" in res.stderr
+
+
 def test_python_cans_own_configuration_is_used_when_no_can_flag_is_given(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:

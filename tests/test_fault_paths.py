@@ -197,3 +197,50 @@ def test_a_run_starts_by_rising_never_by_going_down() -> None:
         dev.close()
     finally:
         grbl.close()
+
+
+def test_sigterm_to_a_live_exploration_lifts_the_finger_and_says_so(
+    small_data: dict[str, object], tmp_path: object
+) -> None:
+    """SIGTERM (a kill, a batch system's stop) mid-press in `explore --live`: handled as
+    Ctrl-C in every command, so the finger is lifted and the axes stopped, one line says
+    so, and the exit code is 130."""
+    import subprocess
+    import sys
+
+    from tactcli.robot.emulators import FakeRCX
+
+    sent = threading.Event()
+    presses = [0]
+    running: list[subprocess.Popen[str]] = []
+
+    def on_move(old: list[float], new: list[float]) -> None:
+        if new[2] < 0 and old[2] >= 0:  # a press has reached its depth
+            presses[0] += 1
+            if presses[0] == 3 and running:
+                running[0].send_signal(signal.SIGTERM)
+                sent.set()
+
+    rcx = FakeRCX()
+    z = FakeGrbl(seconds_per_mm=0.02, on_move=on_move)
+    try:
+        proc = subprocess.Popen(
+            [sys.executable, "-m", "tactcli", "explore", "--model", str(small_data["model"]),
+             "--live", "rcx", "--port", rcx.port, "--z-port", z.port, "--sensor", "sim",
+             "--contours", "1", "--out", f"{tmp_path}/live.h5"],
+            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+        )  # fmt: skip
+        running.append(proc)
+        assert sent.wait(timeout=300), "the exploration never pressed three times"
+        _, stderr = proc.communicate(timeout=300)
+        assert proc.returncode == 130, stderr
+        assert "interrupted" in stderr and "lifted" in stderr
+        assert z.position[2] == pytest.approx(5.0)  # up at the clearance
+        assert rcx.log[-1] == "@SERVO OFF"
+    finally:
+        for p in running:
+            if p.poll() is None:
+                p.kill()
+                p.communicate()
+        rcx.close()
+        z.close()

@@ -47,10 +47,15 @@ def test_jog_moves_across_before_down_and_reports_where_it_is() -> None:
         moves = [line for line in grbl.log if line.startswith("G1")]
         assert moves[-2].startswith("G1 X10.000 Y5.000") and moves[-1].startswith("G1 Z-1.000")
         assert "at x 10.000 y 5.000 mm, z -1.000 mm above contact" in res.stdout
+        sent = len(grbl.log)
+        res = runner.invoke(app, [*args, "--dx", "5"])  # across while pressed: refused
+        assert res.exit_code == 2 and "would drag it" in res.stderr and "--dz 1" in res.stderr
+        moved = [line for line in grbl.log[sent:] if line.startswith("G1")]
+        assert moved == ["G1 Z5.000 F600"]  # no x-y move; the refusal's exit lifts it
         res = runner.invoke(app, [*args, "--dx", "-5", "--dz", "3"])  # up before across
         assert res.exit_code == 0, res.output
         moves = [line for line in grbl.log if line.startswith("G1")]
-        assert moves[-2].startswith("G1 Z2.000") and moves[-1].startswith("G1 X5.000")
+        assert moves[-2].startswith("G1 Z8.000") and moves[-1].startswith("G1 X5.000")
     finally:
         grbl.close()
 

@@ -67,6 +67,13 @@ def one_line(e: BaseException) -> str | None:
     return None
 
 
+#: What an interrupted command says, once its clean-up (lift, devices closed) has run.
+INTERRUPTED = (
+    "interrupted: any finger was lifted and the devices were stopped and closed; the "
+    "files already written are kept"
+)
+
+
 def handle_errors(fn: F) -> F:
     """Turn tactcli errors into one line on stderr and their exit code."""
 
@@ -79,6 +86,9 @@ def handle_errors(fn: F) -> F:
                 raise
             print(f"error: {e}", file=sys.stderr)
             raise typer.Exit(e.exit_code) from None
+        except KeyboardInterrupt:  # Ctrl-C, or SIGTERM (the root command's handler)
+            print(INTERRUPTED, file=sys.stderr)
+            raise typer.Exit(130) from None
         except Exception as e:  # one line for what `one_line` knows; a bug keeps its traceback
             line = one_line(e)
             if state.debug or line is None:
@@ -112,10 +122,15 @@ class OneLineGroup(TyperGroup):
         standalone_mode: bool = True,
         **extra: Any,
     ) -> Any:
+        from tactcli.scale.stop import interrupt_on_sigterm
+
         if not standalone_mode:
             return super().main(args, prog_name, complete_var, False, **extra)
         try:
-            rv = super().main(args, prog_name, complete_var, False, **extra)
+            # SIGTERM (a kill, a batch system) stops every command as Ctrl-C does: the
+            # finger lifted, the devices closed, what is written kept.
+            with interrupt_on_sigterm():
+                rv = super().main(args, prog_name, complete_var, False, **extra)
         except _ClickException as e:
             if type(e).__name__ == "NoArgsIsHelpError":  # a bare command: its help
                 e.show()  # type: ignore[attr-defined]
@@ -128,7 +143,10 @@ class OneLineGroup(TyperGroup):
         except TactcliError as e:  # raised before a command's own handler (cli/checks.py)
             print(f"error: {e}", file=sys.stderr)
             sys.exit(e.exit_code)
-        except typer.Abort:
+        except typer.Abort as e:
+            if isinstance(e.__cause__, KeyboardInterrupt):  # click's wrapping of Ctrl-C
+                print(INTERRUPTED, file=sys.stderr)
+                sys.exit(130)
             print("error: aborted", file=sys.stderr)
             sys.exit(1)
         sys.exit(rv if isinstance(rv, int) else 0)

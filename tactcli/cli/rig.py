@@ -83,8 +83,9 @@ def jog(
     axes: hw.AxesArgs = hw.AxesArgs(),  # the shared robot options, added by @hw.axes_options
 ) -> None:
     """Move the axes by (dx, dy, dz) mm and print where they are. Z may go no deeper than
-    the press limit below the contact height; x-y stay in the workspace. An NXT z axis
-    homes first (its heights are known only from its switch).
+    the press limit below the contact height; x-y stay in the workspace and never move
+    with the finger below the contact height (it would drag). An NXT z axis homes first
+    (its heights are known only from its switch).
 
     Example: tactcli rig jog --robot grbl --port /dev/ttyACM0 --dz -0.5
     """
@@ -97,6 +98,13 @@ def jog(
             raise UsageError(
                 f"--dz {dz:g} would take z to {target:.2f} mm, past the press limit of "
                 f"{cfg.max_press_mm:g} mm below contact; jog less"
+            )
+        across = target if dz > 0 else z.height()  # the height an x-y move would run at
+        if (dx or dy) and across < 0.0:
+            raise UsageError(
+                f"--dx/--dy with the finger at z {across:.3f} mm, below the contact height, "
+                f"would drag it across the object; lift it first (--dz {-across:g} or more "
+                "in the same jog) or jog z alone"
             )
         # Up before across, across before down: the finger never crosses lower than it was.
         if dz > 0:

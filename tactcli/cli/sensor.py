@@ -51,7 +51,10 @@ def decode(
 @hw.can_options
 def monitor(
     can: hw.CanArgs = hw.CanArgs(),  # the shared skin options, added by @hw.can_options
-    count: Annotated[int, typer.Option(help="Stop after this many readings (0: Ctrl-C).")] = 0,
+    count: Annotated[
+        int | None,
+        typer.Option(help="Stop after this many readings (default: until Ctrl-C)."),
+    ] = None,
 ) -> None:
     """Show live taxel pressures (baseline measured over the first 50 readings).
 
@@ -61,10 +64,10 @@ def monitor(
 
     s = CanSensor(can.config())
     try:
-        s.calibrate(min(50, count) if count else 50)
+        s.calibrate(min(50, count) if count is not None else 50)
         last = np.zeros(12, dtype=np.uint8)
         with Live(console=console, refresh_per_second=10, transient=True) as live:
-            for n, last in enumerate(s.pressures(count or None)):
+            for n, last in enumerate(s.pressures(count)):
                 t = Table(
                     title=f"board {can.can_board} triangle {can.can_triangle}: reading {n + 1}"
                 )
