@@ -9,7 +9,7 @@ import pytest
 from typer.testing import CliRunner
 
 from tactcli.cli import app
-from tactcli.robot.emulators import FakeGrbl, FakeNxt, FakeRCX
+from tactcli.robot.emulators import FakeGrbl, FakeNxt, FakeRCX, Faults
 
 runner = CliRunner()
 
@@ -22,6 +22,17 @@ def test_home_runs_each_controllers_homing_cycle() -> None:
         assert "$H" in grbl.log and "homed the grbl axes" in res.stdout
     finally:
         grbl.close()
+    # Homing enabled ($22=1): Grbl starts locked until homed, which is what home is for;
+    # any other command still refuses it.
+    locked = FakeGrbl(Faults(locked_at_start=True))
+    try:
+        jog = runner.invoke(app, ["rig", "jog", "--robot", "grbl", "--port", locked.port])
+        assert jog.exit_code == 1 and "starts locked" in jog.stderr
+        res = runner.invoke(app, ["rig", "home", "--robot", "grbl", "--port", locked.port])
+        assert res.exit_code == 0, res.output
+        assert "$H" in locked.log and locked.state == "Idle"
+    finally:
+        locked.close()
     rcx, brick = FakeRCX(), FakeNxt(deg_per_s_per_power=2000.0)
     try:
         res = runner.invoke(

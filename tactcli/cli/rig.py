@@ -60,7 +60,10 @@ def home(
 
     cfg = _axes(robot, axes)
     with contextlib.ExitStack() as undo:
-        dev = LineDevice(cfg.port, DIALECTS[robot.value](), timeout_s=HOME_TIMEOUT_S)
+        # a Grbl with homing enabled starts locked until it is homed: that is what this is for
+        dev = LineDevice(
+            cfg.port, DIALECTS[robot.value](), timeout_s=HOME_TIMEOUT_S, locked_ok=True
+        )
         undo.callback(dev.close)
         dev.request(HOME_COMMANDS[robot])
         dev.wait_until_still()

@@ -283,11 +283,18 @@ class LineDevice:
     """A serial controller spoken to one request at a time."""
 
     def __init__(
-        self, port: str, dialect: Dialect, timeout_s: float = 5.0, retries: int = 2
+        self,
+        port: str,
+        dialect: Dialect,
+        timeout_s: float = 5.0,
+        retries: int = 2,
+        locked_ok: bool = False,
     ) -> None:
         import serial
 
         self.dialect = dialect
+        #: a controller that starts locked is accepted (to home it: `rig home`)
+        self.locked_ok = locked_ok
         self.timeout_s = timeout_s
         self.retries = retries
         s = dialect.settings
@@ -332,7 +339,7 @@ class LineDevice:
             )
         soon = time.monotonic() + FOLLOWING_LINES_S  # the lines that follow the banner
         while (line := self._read_line(soon)) is not None:
-            if self.dialect.locked(line):
+            if self.dialect.locked(line) and not self.locked_ok:
                 raise RunError(
                     f"the {self.dialect.name} controller starts locked in alarm ({line}); "
                     "home it ($H) or unlock it ($X) from a terminal, then start again"
