@@ -298,14 +298,14 @@ def test_decode_bad_input(tmp_path: Path) -> None:
 
 @contextlib.contextmanager
 def _transmitting(channel: str) -> Iterator[None]:
-    """A board sending 42 counts on `channel` at its own pace from a thread, as a real
-    one would, until the block ends."""
+    """A board sending 12 counts (a skin at rest a little off its no-load level) on
+    `channel` at its own pace from a thread, as a real one would, until the block ends."""
     board = VirtualMTB(channel)
     stop = threading.Event()
 
     def transmit() -> None:
         while not stop.is_set():
-            board.publish(np.full((1, 12), 42))
+            board.publish(np.full((1, 12), 12))
             stop.wait(0.002)
 
     t = threading.Thread(target=transmit, daemon=True)
@@ -318,7 +318,7 @@ def _transmitting(channel: str) -> Iterator[None]:
         board.close()
 
 
-#: The board presses 42 counts from the start, so that is its baseline: 0 pressure.
+#: The board presses 12 counts from the start, so that is its baseline: 0 pressure.
 AT_BASELINE = "pressure " + " ".join(["  0"] * 12)
 
 
@@ -473,3 +473,25 @@ def test_an_adapter_that_fails_mid_read_is_one_line() -> None:
         sensor.close()
     finally:
         mtb.close()
+
+
+def test_a_calibration_that_reads_a_load_is_refused() -> None:
+    """A finger pressed at calibration would be taken for no load, blinding the reflex
+    to every press: a baseline more than 20 counts under the no-load level is refused,
+    naming the loaded taxels; one within it is the baseline."""
+    ch = f"tactcli-pressed-{next(_channels)}"
+    board = VirtualMTB(ch)
+    s = CanSensor(CanConfig(channel=ch, stall_s=0.5))
+    try:
+        pressed = np.zeros((50, 12))
+        pressed[:, [3, 4]] = 60.0  # two taxels pressed against the object
+        board.publish(pressed)
+        with pytest.raises(
+            RunError, match=r"reads a load at calibration: taxel\(s\) 3, 4 up to 60"
+        ):
+            s.calibrate(50)
+        board.publish(np.full((50, 12), 15.0))
+        np.testing.assert_allclose(s.calibrate(50), 255.0 - (skin_can.NOLOAD - 15))
+    finally:
+        s.close()
+        board.close()

@@ -33,6 +33,11 @@ class OutOfRange(StrEnum):
     keep = "keep"  # keep the tap (a fingertip with a known dead taxel), count it in the file
 
 
+#: A taxel whose no-load readings sit more than this far below the board's no-load level
+#: is loaded: a calibration that sees one is refused.
+BASELINE_TOLERANCE_COUNTS = 20
+
+
 @dataclass(frozen=True)
 class CanConfig:
     """The skin's bus. An interface, channel or bitrate left None is python-can's own
@@ -322,11 +327,23 @@ class CanSensor:
     def calibrate(self, n: int = 50) -> np.ndarray:
         """Baseline = mean of 255 - raw at no load, as the robot's skin software does.
         The readings' timestamps check the board's period against the one the files
-        record (`check_period`)."""
+        record (`check_period`), and a baseline that reads a load is refused: a finger
+        pressed at calibration would be taken for no load, blinding the reflex to every
+        press."""
         readings = [self.read_reading() for _ in range(n)]
         self.check_period([r.timestamp for r in readings])
         raw = np.array([r.raw for r in readings], dtype=np.float64)
-        self.baseline = np.asarray(255.0 - raw.mean(axis=0))
+        mean = raw.mean(axis=0)
+        loaded = np.flatnonzero(mean < self.cfg.noload - BASELINE_TOLERANCE_COUNTS)
+        if loaded.size:
+            worst = float(self.cfg.noload - mean.min())
+            raise RunError(
+                f"{self._what} reads a load at calibration: taxel(s) "
+                f"{', '.join(str(int(k)) for k in loaded)} up to {worst:.0f} counts below "
+                f"the no-load level {self.cfg.noload}; the finger may be pressed: lift it "
+                "clear of the object and start again"
+            )
+        self.baseline = np.asarray(255.0 - mean)
         return self.baseline
 
     def check_period(self, timestamps: list[float]) -> None:
