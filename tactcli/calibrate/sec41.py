@@ -73,7 +73,10 @@ def statistics(ev: evaluation.EvaluationFile) -> Sec41:
         p3_position_mm=float(s["position_error_mm"].min()),
         p4_taps=float(s["decision_taps"][i]),
         p4_threshold=float(a.thresholds[i]),
-        position_ratio=float(ps["position_error_mm"].min() / s["position_error_mm"].min()),
+        # an active error of 0 (the ideal fingertip) counts as a micrometre: a large ratio
+        position_ratio=float(
+            ps["position_error_mm"].min() / max(float(s["position_error_mm"].min()), 1e-3)
+        ),
     )
 
 
