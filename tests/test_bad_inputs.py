@@ -84,6 +84,15 @@ def _write_sandbox(d: Path, small: dict[str, Path]) -> None:
         '[[stage]]\nname = "a"\nrun = ["pipeline", "recurse.toml", "--force"]\n'
     )
     (d / "no_stages.toml").write_text('name = "x"\n')
+    for name, run in (
+        ("out_equals", '["train", "t.h5", "--out=/tmp/elsewhere/m.h5"]'),
+        ("short_o", '["train", "t.h5", "-o/tmp/elsewhere/m.h5"]'),
+        ("csv_equals", '["evaluate", "t.h5", "--csv=/tmp/elsewhere/e.csv"]'),
+        ("undeclared_equals", '["train", "t.h5", "--out=model.h5"]'),
+        ("recurse_debug", '["--debug", "pipeline", "recurse_debug.toml"]'),
+        ("empty_run", "[]"),
+    ):
+        (d / f"{name}.toml").write_text(f'[[stage]]\nname = "a"\nrun = {run}\nouts = []\n')
     (d / "bad_objective.toml").write_text("[target]\nnope = 1\n")
     (d / "m[").mkdir()  # so that a path reads m[/]x.h5: rich markup's closing tag
     (d / "m[" / "]x.h5").write_text("not hdf5\n")
@@ -237,6 +246,7 @@ CASES: list[tuple[list[str], str]] = [
     ([*EVAL, "--executor", "bogus"], "--executor"),
     ([*EVAL, "--executor", "processes:0"], "--executor"),
     ([*EVAL, "--executor", "processes:x"], "--executor"),
+    ([*EVAL, "--executor", "processes:100000"], "or fewer"),
     ([*EVAL, "--chunk", "0"], "--chunk"),
     (["evaluate", "{d}/test.h5", *M, "--out", "{d}/folder"], "folder"),
     (["evaluate", "{d}/test.h5", *M, "--out", "{d}/existing.h5"], "--force"),
@@ -306,6 +316,7 @@ CASES: list[tuple[list[str], str]] = [
     ([*SWEEP, "--thresholds", "1"], "--thresholds"),
     ([*SWEEP, "--thresholds", ""], "threshold"),
     ([*SWEEP, "--executor", "bogus"], "--executor"),
+    ([*SWEEP, "--executor", "processes:100000"], "or fewer"),
     ([*SWEEP, "--chunk-cells", "0"], "--chunk-cells"),
     ([*SWEEP, "--resume"], "no interrupted"),
     # -- benchmark
@@ -317,6 +328,7 @@ CASES: list[tuple[list[str], str]] = [
     ([*BENCH, "--threshold", "nan"], "--threshold"),
     ([*BENCH, "--max-taps", "0"], "--max-taps"),
     ([*BENCH, "--executor", "bogus"], "--executor"),
+    ([*BENCH, "--executor", "processes:100000"], "or fewer"),
     ([*BENCH, "--delta", "nan"], "--delta"),
     ([*BENCH, "--seed", "-1"], "--seed"),
     (["benchmark", "--model", "{d}/missing.h5", "--out", "{d}/out.h5"], ""),
@@ -348,6 +360,12 @@ CASES: list[tuple[list[str], str]] = [
     (["pipeline", "{d}/unknown_cmd.toml"], "frobnicate"),
     (["pipeline", "{d}/recurse.toml"], ""),
     (["pipeline", "{d}/no_stages.toml"], ""),
+    (["pipeline", "{d}/out_equals.toml"], "outside the project folder"),
+    (["pipeline", "{d}/short_o.toml"], "outside the project folder"),
+    (["pipeline", "{d}/csv_equals.toml"], "outside the project folder"),
+    (["pipeline", "{d}/undeclared_equals.toml"], "does not declare"),
+    (["pipeline", "{d}/recurse_debug.toml"], "runs a pipeline"),
+    (["pipeline", "{d}/empty_run.toml"], "runs no command"),
     (["pipeline", "{d}/escape.toml", "--set", "nonsense"], "--set"),
     (["pipeline", "{d}/no_stages.toml", "--jobs", "0"], "--jobs"),
     (["pipeline", "{d}/no_stages.toml", "--jobs", "many"], "--jobs"),

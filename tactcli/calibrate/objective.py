@@ -150,6 +150,13 @@ def load(path: str | Path) -> Objective:
         raise FormatError(f"{p}: optimiser method {o.method!r} is not one of {', '.join(METHODS)}")
     if o.maxiter < 1 or o.popsize < 1 or o.workers < 1:
         raise FormatError(f"{p}: [optimiser] maxiter, popsize and workers must be at least 1")
+    from tactcli.scale.executor import max_processes
+
+    if o.workers > max_processes():
+        raise FormatError(
+            f"{p}: [optimiser] workers = {o.workers} is more processes than this machine "
+            f"runs usefully; give {max_processes()} or fewer"
+        )
     if "seeds" in obj and "seed_pairs" in obj:
         raise FormatError(f"{p}: give seeds (one pair) or seed_pairs, not both")
     pairs = obj.get("seed_pairs", [obj.get("seeds", [1, 2])])

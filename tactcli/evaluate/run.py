@@ -19,7 +19,7 @@ from tactcli.formats import dataset, evaluation
 from tactcli.formats import model as model_file
 from tactcli.formats.common import atomic_path, check_output, provenance_attrs
 from tactcli.perception.active import BeliefOnMove
-from tactcli.scale.executor import Executor, LocalExecutor
+from tactcli.scale.executor import Executor, LocalExecutor, check_spec
 from tactcli.scale.executor import parse as executor_from
 
 MODE_LABEL = {"passive": 1, "active": 2}
@@ -79,6 +79,7 @@ def validate(cfg: EvaluateConfig) -> None:
         raise UsageError("--batch must be at least 1")
     if cfg.chunk < 1:
         raise UsageError("--chunk must be at least 1")
+    check_spec(cfg.executor)  # a bad or unbounded --executor, before any work
 
 
 @dataclass(frozen=True)

@@ -203,10 +203,12 @@ def run(
     cfg: BenchmarkConfig, progress: Callable[[int, int], None] | None = None
 ) -> BenchmarkResult:
     """Every shape x setting cell on the executor, then one file."""
+    from tactcli.scale.executor import check_spec
     from tactcli.scale.executor import parse as executor_from
 
     if cfg.contours < 2:
         raise UsageError("--contours must be at least 2 for standard errors")
+    check_spec(cfg.executor)
     out = check_output(cfg.out, cfg.force)
     # a bad shape fails before any cell runs; each shape's turns are worked out once
     turns = {shape: turn_stats(load_shape(shape), cfg.delta_deg) for shape in cfg.shapes}

@@ -74,6 +74,9 @@ def validate_sweep(cfg: SweepConfig) -> None:
         raise UsageError("--sweep needs at least one alpha and one threshold")
     if cfg.chunk_cells < 1:
         raise UsageError("--chunk-cells must be at least 1")
+    from tactcli.scale.executor import check_spec
+
+    check_spec(cfg.executor)  # a bad or unbounded --executor, before any work
 
 
 def run(cfg: SweepConfig, progress: Callable[[int, int], None] | None = None) -> ExploreResult:

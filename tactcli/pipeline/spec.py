@@ -116,12 +116,37 @@ def _confine(p: Path, root: Path, subs: dict[str, str], stages: list[Stage]) -> 
                     f"{p}: stage {st.name!r} writes {o}, outside the project folder {root}; "
                     "keep its outputs inside"
                 )
-        for flag, value in zip(st.run, st.run[1:], strict=False):
-            if flag in OUTPUT_FLAGS and value not in st.outs:
+        for flag, value in written(st.run):
+            if not _inside(value, root):
+                raise UsageError(
+                    f"{p}: stage {st.name!r} writes {value} ({flag}), outside the project "
+                    f"folder {root}; keep its outputs inside"
+                )
+            if value not in st.outs:
                 raise UsageError(
                     f"{p}: stage {st.name!r} writes {value} ({flag}) but does not declare it; "
                     "add it to the stage's outs"
                 )
+
+
+def written(run: list[str]) -> list[tuple[str, str]]:
+    """Every (flag, path) an output flag of a stage's command gives, in any of the forms
+    the command line takes: `--out PATH`, `--out=PATH`, `-o PATH` and `-oPATH`."""
+    found = []
+    for i, arg in enumerate(run):
+        for flag in OUTPUT_FLAGS:
+            if arg == flag and i + 1 < len(run):
+                found.append((flag, run[i + 1]))
+            elif flag.startswith("--") and arg.startswith(flag + "="):
+                found.append((flag, arg[len(flag) + 1 :]))
+            elif not flag.startswith("--") and arg.startswith(flag) and len(arg) > len(flag):
+                found.append((flag, arg[len(flag) :].removeprefix("=")))
+    return found
+
+
+def command_of(run: list[str]) -> str | None:
+    """The subcommand a stage runs: its first word that is not a root option (--debug)."""
+    return next((a for a in run if not a.startswith("-")), None)
 
 
 def load(
@@ -158,7 +183,13 @@ def load(
                 f"{p}: stage {s['name']!r}: run must be a list of strings, "
                 'e.g. run = ["train", "{data}/train.h5", "--out", "{data}/model.h5"]'
             )
-        if s["run"][:1] == ["pipeline"]:
+        command = command_of(s["run"])
+        if command is None:
+            raise UsageError(
+                f"{p}: stage {s['name']!r} runs no command; give one, e.g. "
+                'run = ["train", "{data}/train.h5", "--out", "{data}/model.h5"]'
+            )
+        if command == "pipeline":
             raise UsageError(f"{p}: stage {s['name']!r} runs a pipeline; a stage runs one command")
         if s["name"] in names:
             raise UsageError(f"{p}: two stages are called {s['name']!r}; rename one")

@@ -10,6 +10,7 @@ executor for the same seed and chunking.
 from __future__ import annotations
 
 import concurrent.futures as cf
+import os
 from abc import ABC, abstractmethod
 from collections.abc import Callable, Sequence
 from typing import Any
@@ -146,11 +147,31 @@ class DaskExecutor(Executor):
             self.cluster.close()
 
 
-def parse(spec: str) -> Executor:
-    """'local', 'processes[:N]' or 'dask[:ADDRESS]'."""
+#: Worker processes a run may start for each core: more only queue for the cores, and an
+#: unbounded count (processes:100000) would fork until the machine gives way.
+PROCESSES_PER_CORE = 4
+
+
+def max_processes() -> int:
+    """The most worker processes a run may start on this machine."""
+    return PROCESSES_PER_CORE * (os.cpu_count() or 1)
+
+
+def check_workers(n: int, what: str) -> None:
+    """Refuse a worker count past `max_processes()` in one line naming the bound."""
+    if n > max_processes():
+        cores = os.cpu_count() or 1
+        raise UsageError(
+            f"{what} {n} is more worker processes than this machine runs usefully "
+            f"({PROCESSES_PER_CORE} a core, {cores} cores); give {max_processes()} or fewer"
+        )
+
+
+def check_spec(spec: str) -> tuple[str, str]:
+    """Check an --executor value without starting anything: its kind and argument."""
     kind, _, arg = spec.partition(":")
     if kind == "local" and not arg:
-        return LocalExecutor()
+        return kind, arg
     if kind == "processes":
         try:
             n = int(arg) if arg else None
@@ -158,7 +179,19 @@ def parse(spec: str) -> Executor:
             raise UsageError(f"--executor {spec}: give processes:N with N a number") from None
         if n is not None and n < 1:
             raise UsageError("--executor processes:N needs N >= 1")
-        return ProcessExecutor(n)
+        if n is not None:
+            check_workers(n, "--executor processes:N: N")
+        return kind, arg
     if kind == "dask":
-        return DaskExecutor(arg or None)
+        return kind, arg
     raise UsageError(f"unknown --executor {spec!r}; use local, processes[:N] or dask[:ADDRESS]")
+
+
+def parse(spec: str) -> Executor:
+    """'local', 'processes[:N]' or 'dask[:ADDRESS]'."""
+    kind, arg = check_spec(spec)
+    if kind == "local":
+        return LocalExecutor()
+    if kind == "processes":
+        return ProcessExecutor(int(arg) if arg else None)
+    return DaskExecutor(arg or None)
