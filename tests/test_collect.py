@@ -108,6 +108,31 @@ def test_resume_with_other_options_is_refused(tmp_path: Path) -> None:
     assert "seed" in res.stderr and "differs" in res.stderr
 
 
+def test_a_refused_resume_changes_no_file_and_opens_no_device(tmp_path: Path) -> None:
+    """The option check reads the interrupted run without touching it, before the rig
+    opens: the partial file and its journal stay byte for byte, and a robot named by
+    the refused command is never spoken to."""
+    from tactcli.formats import journal
+    from tactcli.robot.emulators import FakeGrbl
+
+    out = tmp_path / "r.h5"
+    run(CollectConfig(out=out, grid=SMALL_GRID, seed=1), stop_after_rows=1)
+    part, jpath = out.with_name(out.name + ".partial"), journal.journal_path(out)
+    before = part.read_bytes(), jpath.read_bytes()
+    grbl = FakeGrbl()
+    try:
+        res = runner.invoke(
+            app,
+            ["collect", "--out", str(out), "--seed", "1", "--resume", *SMALL_GRID_ARGS,
+             "--robot", "grbl", "--port", grbl.port, "--sensor", "sim"],
+        )  # fmt: skip
+        assert res.exit_code == 2 and "differs" in res.stderr, res.output
+        assert grbl.resets == 0 and grbl.log == []  # the port was never opened
+    finally:
+        grbl.close()
+    assert (part.read_bytes(), jpath.read_bytes()) == before
+
+
 def test_cli_writes_and_info_reads(tmp_path: Path) -> None:
     out = tmp_path / "c.h5"
     res = runner.invoke(app, ["collect", "--out", str(out), "--n-angles", "3"])

@@ -187,6 +187,34 @@ def run(
         return _collect(cfg, progress, stop_after_rows)
 
 
+def _check_resume_options(cfg: CollectConfig, part: Path, options: dict[str, Any]) -> None:
+    """Refuse a --resume whose options differ from the interrupted run's, reading the
+    journal's head (or, from before journals, the partial file) without changing
+    either, and before any device opens: a refused resume moves nothing and loses
+    nothing."""
+    kept = journal.read(journal.journal_path(Path(cfg.out)))
+    if kept is not None:
+        stored_json = kept.head.attrs.get("options_json", "{}")
+    elif part.exists():
+        import h5py
+
+        try:
+            with h5py.File(part, "r") as f:
+                stored_json = f.attrs.get("options_json", "{}")
+        except OSError:
+            return  # unreadable: the recovery that follows says what it can keep
+    else:
+        return  # nothing committed: the resume starts afresh
+    if isinstance(stored_json, bytes):
+        stored_json = stored_json.decode()
+    mismatch = _diff(json.loads(str(stored_json)), json.loads(json.dumps(options, default=str)))
+    if mismatch:
+        raise UsageError(
+            f"cannot resume {part}: option {mismatch} differs; rerun with the original "
+            "options or use --force to restart"
+        )
+
+
 def _collect(
     cfg: CollectConfig,
     progress: Callable[[int, int], None] | None,
@@ -198,8 +226,10 @@ def _collect(
     out = Path(cfg.out)
     part = partial_path(out)
     t0 = time.perf_counter()
-    rig = _rig(cfg)
     options = cfg.options()
+    if cfg.resume:  # before the rig opens and before the journal rebuilds the file
+        _check_resume_options(cfg, part, options)
+    rig = _rig(cfg)
     angles = grid.angles_deg()
     positions = grid.tap_positions_mm()
     pclass = grid.tap_position_class()
