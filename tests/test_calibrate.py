@@ -247,3 +247,65 @@ def test_the_seed_pairs_objective_loads_three_independent_pairs() -> None:
     # every run-to-run and repeatability term has a physical bound: the robot's ~20 um
     assert obj.bounds["run_object_offset_mm"][1] <= 0.03
     assert obj.bounds["xy_repeatability_mm"][1] <= 0.03
+
+
+def _children(pid: int) -> list[int]:
+    """The processes whose parent is `pid` (from /proc)."""
+    out = []
+    for entry in Path("/proc").iterdir():
+        if not entry.name.isdigit():
+            continue
+        try:
+            stat = (entry / "stat").read_text()
+        except OSError:
+            continue
+        if int(stat.rpartition(")")[2].split()[1]) == pid:
+            out.append(int(entry.name))
+    return out
+
+
+def _alive(pid: int) -> bool:
+    try:
+        state = (Path("/proc") / str(pid) / "stat").read_text().rpartition(")")[2].split()[0]
+    except OSError:
+        return False
+    return state != "Z"
+
+
+def test_sigterm_stops_a_calibration_and_its_workers(tmp_path: Path) -> None:
+    """SIGTERM (timeout, systemd) to `sim calibrate`: the search stops as on Ctrl-C, its
+    pool's workers are terminated with it (none left running under init), and the log
+    keeps what was measured for --resume."""
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    obj = tmp_path / "o.toml"
+    obj.write_text(
+        "[objective]\nseeds = [1, 2]\ntrials = 50\n"
+        '[simulator]\nbase = "geometric"\n[search]\nedge_gain = [0.5, 8.0]\n'
+        "[optimiser]\nmaxiter = 3\npopsize = 4\nworkers = 2\n"
+    )
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "tactcli", "sim", "calibrate", str(obj), "--out",
+         str(tmp_path / "p.toml")],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+    )  # fmt: skip
+    try:
+        while proc.poll() is None and len(_children(proc.pid)) < 2:  # the workers are up
+            time.sleep(0.02)
+        workers = _children(proc.pid)
+        assert len(workers) >= 2, proc.communicate()
+        proc.send_signal(signal.SIGTERM)
+        _, err = proc.communicate(timeout=120)
+        assert proc.returncode == 130, err
+        gone_by = time.monotonic() + 60  # terminated, not orphaned: a state, bounded
+        while any(_alive(w) for w in workers) and time.monotonic() < gone_by:
+            time.sleep(0.02)
+        assert not [w for w in workers if _alive(w)], "workers outlived the search"
+        assert (tmp_path / "p.log.jsonl").exists() and not (tmp_path / "p.toml").exists()
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.communicate()

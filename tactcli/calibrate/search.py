@@ -9,6 +9,7 @@ uninterrupted search would.
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import time
@@ -165,6 +166,18 @@ def profile_toml(obj: Objective, best: dict[str, float], res: dict[str, Any]) ->
     return "\n".join(lines) + "\n"
 
 
+def _stop_workers(pool: ProcessPoolExecutor) -> None:
+    """Terminate the pool's workers at once (a candidate's work is lost, its log line
+    never written, so --resume measures it again) rather than wait out their tasks."""
+    processes = getattr(pool, "_processes", None) or {}
+    for proc in list(processes.values()):
+        with contextlib.suppress(Exception):
+            proc.terminate()
+    for proc in list(processes.values()):
+        with contextlib.suppress(Exception):
+            proc.join(timeout=5)
+
+
 def run(
     cfg: CalibrateConfig, progress: Callable[[int, int], None] | None = None
 ) -> CalibrateResult:
@@ -231,8 +244,11 @@ def run(
                 bounds=list(zip(lo, hi, strict=True)),
                 options={"maxfev": total, "xatol": 1e-4, "fatol": 1e-6},
             )
+    except BaseException:  # Ctrl-C, SIGTERM, a failure: no worker outlives the search
+        _stop_workers(pool)
+        raise
     finally:
-        pool.shutdown()
+        pool.shutdown(cancel_futures=True)
         log.close()
     best = min(seen, key=lambda r: float(r["loss"]))
     res = {"loss": float(best["loss"]), "candidates": len(seen), "statistics": best["statistics"]}
