@@ -9,6 +9,7 @@ New options join the table.
 from __future__ import annotations
 
 import hashlib
+import os
 import shutil
 import struct
 import subprocess
@@ -84,6 +85,7 @@ def _write_sandbox(d: Path, small: dict[str, Path]) -> None:
         '[[stage]]\nname = "a"\nrun = ["pipeline", "recurse.toml", "--force"]\n'
     )
     (d / "no_stages.toml").write_text('name = "x"\n')
+    os.mkfifo(d / "pipe")  # a named pipe: reading it blocks until a writer comes
     for name, run in (
         ("out_equals", '["train", "t.h5", "--out=/tmp/elsewhere/m.h5"]'),
         ("short_o", '["train", "t.h5", "-o/tmp/elsewhere/m.h5"]'),
@@ -372,6 +374,11 @@ CASES: list[tuple[list[str], str]] = [
     # -- info
     (["info", "{d}/missing.h5"], "does not exist"),
     (["info", "{d}/folder"], ""),
+    (["info", "{d}/pipe"], "not a regular file"),
+    (["info", "--json", "{d}/pipe"], "not a regular file"),
+    (["train", "{d}/pipe", "--out", "{d}/out.h5"], "not a regular file"),
+    (["pipeline", "{d}/pipe"], "not a regular file"),
+    (["sensor", "decode", "{d}/pipe", "--out", "{d}/out.csv"], "not a regular file"),
     (["info", "{d}/text.h5"], ""),
     (["info", "{d}/empty.h5"], ""),
     (["info", "{d}/truncated.h5"], ""),

@@ -192,6 +192,8 @@ def open_readable(path: str | Path, what: str = "a tactcli file") -> h5py.File:
         raise UsageError(f"{p} does not exist; check the path")
     if p.is_dir():
         raise UsageError(f"{p} is a folder; give {what}")
+    if not p.is_file():  # a FIFO or a device would block the read or never end it
+        raise UsageError(f"{p} is not a regular file (a pipe or a device); give {what}")
     refuse_if_written(p)
     try:
         return h5py.File(p, "r")

@@ -160,6 +160,8 @@ def load(
         raise UsageError(f"{p} does not exist; give a pipeline file such as pipelines/paper.toml")
     if p.is_dir():
         raise UsageError(f"{p} is a folder; give a pipeline file such as pipelines/paper.toml")
+    if not p.is_file():  # a FIFO would block the read forever
+        raise UsageError(f"{p} is not a regular file (a pipe or a device); give a pipeline file")
     try:
         raw = tomllib.loads(p.read_text())
     except UnicodeDecodeError as e:

@@ -103,6 +103,11 @@ def decode_log(path: str | Path) -> Decoded:
         raise UsageError(f"{p} does not exist; give a CAN log ({', '.join(_readers())})")
     if p.is_dir():
         raise UsageError(f"{p} is a folder; give a CAN log ({', '.join(_readers())})")
+    if not p.is_file():  # a FIFO would block the read forever
+        raise UsageError(
+            f"{p} is not a regular file (a pipe or a device); give a CAN log "
+            f"({', '.join(_readers())})"
+        )
     rs = skin_can.Reassembler()
     out: list[skin_can.Reading] = []
     frames = 0
