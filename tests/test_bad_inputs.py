@@ -543,3 +543,31 @@ def test_the_table_is_large_and_covers_every_subcommand() -> None:
     top = {a[0] for a, _ in CASES}
     assert {"collect", "train", "evaluate", "explore", "benchmark", "plot", "pipeline"} <= top
     assert {"info", "sensor", "sim", "emulate", "rig"} <= top
+
+
+def test_a_full_disk_is_one_line_and_leaves_no_half_file(
+    small_data: dict[str, Path], tmp_path: Path
+) -> None:
+    """A write that the system refuses part way (here the process's file-size limit,
+    as a full disk refuses it): one line and exit 2, no crash at exit, no output and no
+    temporary file left, for HDF5 results (train) and a streamed collect alike."""
+    import resource
+    import signal
+
+    def limited() -> None:  # a 64 KiB limit on every file this process writes
+        signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
+        resource.setrlimit(resource.RLIMIT_FSIZE, (64 * 1024, 64 * 1024))
+
+    for args in (
+        ["train", str(small_data["train"]), "--out", str(tmp_path / "m.h5")],
+        ["collect", "--out", str(tmp_path / "c.h5"), "--n-angles", "4"],
+    ):
+        res = subprocess.run(
+            [sys.executable, "-m", "tactcli", *args],
+            capture_output=True, text=True, preexec_fn=limited, timeout=300,
+        )  # fmt: skip
+        lines = [x for x in res.stderr.splitlines() if not x.startswith("tactcli: compiling")]
+        assert res.returncode == 2, res.stderr
+        assert len(lines) == 1 and "free some space" in lines[0], res.stderr
+    assert not (tmp_path / "m.h5").exists() and not list(tmp_path.glob(".m.h5.*"))
+    assert not (tmp_path / "c.h5").exists()

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import errno
 import functools
 import os
 import sys
@@ -46,6 +47,17 @@ def _os_line(e: OSError) -> str:
         return f"{where} does not exist; check the path"
     if isinstance(e, PermissionError):
         return f"{where}: permission denied; choose a path you may read and write"
+    if e.errno in (errno.ENOSPC, errno.EDQUOT, errno.EFBIG):
+        what = {
+            errno.ENOSPC: "no space left on the device",
+            errno.EDQUOT: "the disk quota is used up",
+            errno.EFBIG: "the file is larger than this process may write (ulimit -f)",
+        }[e.errno]
+        return (
+            f"{where + ': ' if where else ''}{what}; free some space or write the output "
+            "elsewhere (no existing file was replaced; an interrupted collect keeps its "
+            "taps for --resume)"
+        )
     why = e.strerror or " ".join(str(e).split())[:200]
     return f"{where + ': ' if where else ''}{why}; check the file (it may be damaged)"
 

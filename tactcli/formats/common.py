@@ -178,10 +178,25 @@ def fill_units(f: h5py.File | h5py.Group) -> None:
 @contextlib.contextmanager
 def atomic_h5(path: str | Path) -> Iterator[h5py.File]:
     """Write an HDF5 file beside `path` and rename it into place only when complete;
-    every numeric dataset leaves with its units (`fill_units`)."""
-    with atomic_path(path) as tmp, h5py.File(tmp, "w") as f:
-        yield f
-        fill_units(f)
+    every numeric dataset leaves with its units (`fill_units`).
+
+    The file is built in memory and its image written by Python: a disk that fills up
+    is then an ordinary OSError (one line, nothing replaced), not a failed write inside
+    HDF5, whose half-closed file crashed the process at exit."""
+    with atomic_path(path) as tmp:
+        f = h5py.File(f"{tmp}.image", "w", driver="core", backing_store=False)
+        try:
+            yield f
+            fill_units(f)
+            f.flush()
+            image = f.id.get_file_image()
+        finally:
+            f.close()
+        try:
+            with open(tmp, "wb") as out:
+                out.write(image)
+        except OSError as e:  # a full disk, say: named by the output it was for
+            raise OSError(e.errno, e.strerror, str(path)) from e
 
 
 def open_readable(path: str | Path, what: str = "a tactcli file") -> h5py.File:
