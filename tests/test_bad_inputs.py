@@ -86,6 +86,22 @@ def _write_sandbox(d: Path, small: dict[str, Path]) -> None:
     )
     (d / "no_stages.toml").write_text('name = "x"\n')
     os.mkfifo(d / "pipe")  # a named pipe: reading it blocks until a writer comes
+    for name, body in (
+        ("p_model", 'model = "wax"'),
+        ("p_press", 'press_control = "hope"'),
+        ("p_samples", "n_samples = 0"),
+        ("p_spacing", "surface_spacing_mm = 0.0"),
+        ("p_noise", "sample_noise_counts = -1.0"),
+        ("p_nan", "sample_noise_counts = nan"),
+        ("p_depth", "press_depth_mm = inf"),
+        ("p_centre", "centre_mm = [1.0, 2.0, 3.0]"),
+        ("p_rate", "sample_rate_hz = 0.0"),
+        ("p_ceiling", "output_max_counts = 1e300"),
+        ("p_jerk", "jerk_probability = 7.0"),
+        ("p_repeat", "xy_repeatability_mm = -0.1"),
+        ("p_empty", ""),
+    ):
+        (d / f"{name}.toml").write_text(body + "\n")
     for name, run in (
         ("out_equals", '["train", "t.h5", "--out=/tmp/elsewhere/m.h5"]'),
         ("short_o", '["train", "t.h5", "-o/tmp/elsewhere/m.h5"]'),
@@ -167,6 +183,19 @@ CASES: list[tuple[list[str], str]] = [
     ([*COL, "--sim-profile", "{d}/folder"], ""),
     ([*COL, "--sim-profile", "{d}/binary.toml"], ""),
     ([*COL, "--sim-profile", "{d}/bad.toml"], ""),
+    ([*COL, "--sim-profile", "{d}/p_model.toml"], "model 'wax'"),
+    ([*COL, "--sim-profile", "{d}/p_press.toml"], "press_control 'hope'"),
+    ([*COL, "--sim-profile", "{d}/p_samples.toml"], "n_samples"),
+    ([*COL, "--sim-profile", "{d}/p_spacing.toml"], "surface_spacing_mm"),
+    ([*COL, "--sim-profile", "{d}/p_noise.toml"], "sample_noise_counts must be 0 or more"),
+    ([*COL, "--sim-profile", "{d}/p_nan.toml"], "finite"),
+    ([*COL, "--sim-profile", "{d}/p_depth.toml"], "finite"),
+    ([*COL, "--sim-profile", "{d}/p_centre.toml"], "centre_mm"),
+    ([*COL, "--sim-profile", "{d}/p_rate.toml"], "sample_rate_hz"),
+    ([*COL, "--sim-profile", "{d}/p_ceiling.toml"], "output_max_counts"),
+    ([*COL, "--sim-profile", "{d}/p_jerk.toml"], "jerk_probability"),
+    ([*COL, "--sim-profile", "{d}/p_repeat.toml"], "xy_repeatability_mm"),
+    ([*COL, "--sim-profile", "{d}/p_empty.toml"], "sets no simulator parameter"),
     (["collect", "--out", "{d}/folder"], "folder"),
     (["collect", "--out", "{d}/folder", "--force"], "folder"),
     (["collect", "--out", "{d}/afile/x.h5"], ""),

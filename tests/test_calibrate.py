@@ -130,6 +130,8 @@ def test_an_interrupted_search_resumes_to_the_same_profile(recorded: Path, tmp_p
         ),
         ("[objective]\nratio_weight = -1\n[search]\nedge_gain = [1, 2]\n", "ratio_weight"),
         ("[optimiser]\nworkers = 100000\n[search]\nedge_gain = [1, 2]\n", "or fewer"),
+        ("[search]\nsample_noise_counts = [-1.0, 2.0]\n", "every low bound"),
+        ("[search]\nedge_gain = [1.0, inf]\n", "finite"),
         ("[simulator]\nwarp = 1.0\n[search]\nedge_gain = [1, 2]\n", "'warp' is not a simulator"),
         ("[objective]\nkind = 'dataset'\n[search]\nedge_gain = [1, 2]\n", "needs dataset"),
         ("[optimiser]\nmethod = 'grid'\n[search]\nedge_gain = [1, 2]\n", "method 'grid'"),

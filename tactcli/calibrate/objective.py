@@ -198,7 +198,7 @@ def load(path: str | Path) -> Objective:
         dataset = (p.parent / str(obj["dataset"])).resolve()
         if not dataset.is_file():
             raise UsageError(f"{p}: dataset {dataset} does not exist")
-    return Objective(
+    objective = Objective(
         path=p,
         kind=kind,
         base_name=base_name,
@@ -215,3 +215,10 @@ def load(path: str | Path) -> Objective:
         dataset=dataset,
         sha256=hashlib.sha256(raw).hexdigest(),
     )
+    for end, pick in (("low", 0), ("high", 1)):  # both corners of the search simulate
+        corner = {k: b[pick] for k, b in bounds.items()}
+        try:
+            profiles.check(objective.candidate(corner), f"{p} [search], every {end} bound")
+        except UsageError as e:
+            raise FormatError(str(e)) from None
+    return objective

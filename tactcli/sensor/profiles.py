@@ -57,7 +57,90 @@ def with_values(base: SimConfig, values: dict[str, Any], where: str) -> SimConfi
         if not isinstance(v, want):
             raise UsageError(f"{where}: {k} must be a {want.__name__}, not {v!r}")
         typed[k] = v
-    return replace(base, **typed)
+    cfg = replace(base, **typed)
+    check(cfg, where)
+    return cfg
+
+
+MODELS = ("contact", "ideal")
+PRESS_CONTROLS = ("depth", "force")
+#: Fields that must be above 0: sizes, rates, stiffness, the press and its limit.
+POSITIVE = (
+    "surface_spacing_mm",
+    "sample_rate_hz",
+    "press_depth_mm",
+    "max_depth_mm",
+    "stiffness_counts_per_mm",
+    "dielectric_mm",
+    "skin_spread_mm",
+    "taxel_diameter_mm",
+    "ideal_scale_mm",
+    "edge_length_mm",
+)
+#: Fields that may be 0 but not below: spreads, noise, repeatabilities, durations.
+NON_NEGATIVE = (
+    "descend_s",
+    "press_s",
+    "hold_s",
+    "release_s",
+    "edge_gain",
+    "gain_spread",
+    "offset_counts",
+    "offset_spread_counts",
+    "sample_noise_counts",
+    "xy_repeatability_mm",
+    "z_repeatability_mm",
+    "jerk_counts",
+    "run_object_offset_mm",
+    "run_depth_offset_mm",
+    "run_gain_drift",
+    "run_offset_drift_counts",
+    "run_yaw_deg",
+    "yaw_repeatability_deg",
+    "ideal_amplitude_counts",
+)
+
+
+def check(cfg: SimConfig, where: str) -> None:
+    """One line for the first value a tap could not be simulated with, naming the field
+    and its range: a NaN noise gave garbage taps, a negative one ran silently."""
+    import math
+
+    if cfg.model not in MODELS:
+        raise UsageError(f"{where}: model {cfg.model!r} is not one of {', '.join(MODELS)}")
+    if cfg.press_control not in PRESS_CONTROLS:
+        raise UsageError(
+            f"{where}: press_control {cfg.press_control!r} is not one of "
+            f"{', '.join(PRESS_CONTROLS)}"
+        )
+    for f in fields(SimConfig):
+        v = getattr(cfg, f.name)
+        values = v if isinstance(v, tuple) else (v,)
+        if any(isinstance(x, float) and not math.isfinite(x) for x in values):
+            raise UsageError(f"{where}: {f.name} must be a finite number, not {v!r}")
+    for name in POSITIVE:
+        if not getattr(cfg, name) > 0:
+            raise UsageError(f"{where}: {name} must be above 0, not {getattr(cfg, name)!r}")
+    for name in NON_NEGATIVE:
+        if getattr(cfg, name) < 0:
+            raise UsageError(f"{where}: {name} must be 0 or more, not {getattr(cfg, name)!r}")
+    for name in ("jerk_probability", "skin_share"):
+        if not 0.0 <= getattr(cfg, name) <= 1.0:
+            raise UsageError(f"{where}: {name} must be in [0, 1], not {getattr(cfg, name)!r}")
+    if not 0.0 < cfg.output_max_counts <= 255.0:
+        raise UsageError(
+            f"{where}: output_max_counts must be in (0, 255] (the 8-bit scale), "
+            f"not {cfg.output_max_counts!r}"
+        )
+    if cfg.n_samples < 1:
+        raise UsageError(f"{where}: n_samples must be at least 1, not {cfg.n_samples}")
+    if len(cfg.centre_mm) != 2:
+        raise UsageError(f"{where}: centre_mm must be two numbers (x, z), not {cfg.centre_mm}")
+    if cfg.press_control == "force" and cfg.max_depth_mm < cfg.press_depth_mm:
+        raise UsageError(
+            f"{where}: max_depth_mm {cfg.max_depth_mm:g} is below press_depth_mm "
+            f"{cfg.press_depth_mm:g}; a force-limited press needs room to go deeper"
+        )
 
 
 def differences(cfg: SimConfig, ref: SimConfig) -> dict[str, Any]:
@@ -95,6 +178,8 @@ def load(name_or_path: str) -> SimConfig:
     if not isinstance(data, dict):
         raise FormatError(f"{p}: a profile file holds one table of simulator parameters")
     values = dict(data.get("simulator", data))
+    if not values:
+        raise FormatError(f"{p}: the profile file sets no simulator parameter; add some")
     base_name = str(values.pop("base", DEFAULT_PROFILE))
     if base_name not in PROFILES:
         raise FormatError(f"{p}: base {base_name!r} is not a profile ({', '.join(PROFILES)})")
