@@ -93,6 +93,22 @@ def _real_valued(base: SimConfig, key: str) -> bool:
     return isinstance(v, tuple) and 0 <= i < len(v) and isinstance(v[i], float)
 
 
+def _whole(t: dict[str, Any], key: str, default: int, p: Path, where: str = "") -> int:
+    v = t.get(key, default)
+    if isinstance(v, bool) or not isinstance(v, int):
+        raise FormatError(f"{p}: {where}{key} must be a whole number, not {v!r}")
+    return v
+
+
+def _number(t: dict[str, Any], key: str, default: float, p: Path, where: str = "") -> float:
+    import math
+
+    v = t.get(key, default)
+    if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v):
+        raise FormatError(f"{p}: {where}{key} must be a finite number, not {v!r}")
+    return float(v)
+
+
 def _table(data: dict[str, Any], name: str, p: Path) -> dict[str, Any]:
     t = data.get(name, {})
     if not isinstance(t, dict):
@@ -141,11 +157,13 @@ def load(path: str | Path) -> Objective:
     d = Optimiser()
     o = Optimiser(
         method=str(opt.get("method", d.method)),
-        seed=int(opt.get("seed", d.seed)),
-        maxiter=int(opt.get("maxiter", d.maxiter)),
-        popsize=int(opt.get("popsize", d.popsize)),
-        workers=int(opt.get("workers", d.workers)),
+        seed=_whole(opt, "seed", d.seed, p, "[optimiser] "),
+        maxiter=_whole(opt, "maxiter", d.maxiter, p, "[optimiser] "),
+        popsize=_whole(opt, "popsize", d.popsize, p, "[optimiser] "),
+        workers=_whole(opt, "workers", d.workers, p, "[optimiser] "),
     )
+    if o.seed < 0:
+        raise FormatError(f"{p}: [optimiser] seed must be 0 or more")
     if o.method not in METHODS:
         raise FormatError(f"{p}: optimiser method {o.method!r} is not one of {', '.join(METHODS)}")
     if o.maxiter < 1 or o.popsize < 1 or o.workers < 1:
@@ -170,27 +188,31 @@ def load(path: str | Path) -> Objective:
             raise FormatError(f"{p}: the train and test seeds must differ, as two collection runs")
     if len({s for pair in pairs for s in pair}) < 2 * len(pairs):
         raise FormatError(f"{p}: seed_pairs must be independent: no seed in two pairs")
-    ratio_weight = float(obj.get("ratio_weight", 0.0))
+    ratio_weight = _number(obj, "ratio_weight", 0.0, p)
     if ratio_weight < 0:
         raise FormatError(f"{p}: ratio_weight must be 0 or more")
     seeds = pairs[0]
-    trials = int(obj.get("trials", 2000))
+    if any(s < 0 for pair in pairs for s in pair):
+        raise FormatError(f"{p}: run seeds must be 0 or more")
+    trials = _whole(obj, "trials", 2000, p)
     if trials < 1:
         raise FormatError(f"{p}: trials must be at least 1")
     try:
         evidence = Evidence(str(obj.get("evidence", Evidence.taxel_sum.value)))
     except ValueError as e:
         raise FormatError(f"{p}: evidence must be one of mean, taxel-sum, sum") from e
-    epsilon = float(obj.get("epsilon", 0.01))
-    if not epsilon > 0:
-        raise FormatError(f"{p}: epsilon must be positive")
+    epsilon = _number(obj, "epsilon", 0.01, p)
+    if not 0 < epsilon < 1:
+        raise FormatError(f"{p}: epsilon must be in (0, 1), the histogram's additive floor")
     targets = sec41.PAPER
     t = _table(data, "targets", p)
     if t:
         unknown = sorted(set(t) - set(sec41.PAPER.to_dict()))
         if unknown:
             raise FormatError(f"{p}: [targets] has no field {unknown[0]!r}")
-        targets = replace(sec41.PAPER, **{k: float(v) for k, v in t.items()})
+        targets = replace(sec41.PAPER, **{k: _number(t, k, 0.0, p, "[targets] ") for k in t})
+        if any(not v > 0 for k, v in targets.to_dict().items() if k in t and k != "p1_class_mm"):
+            raise FormatError(f"{p}: [targets] must be positive numbers")
     dataset = None
     if kind == "dataset":
         if "dataset" not in obj:
