@@ -111,6 +111,10 @@ def _write_sandbox(d: Path, small: dict[str, Path]) -> None:
         ("empty_run", "[]"),
     ):
         (d / f"{name}.toml").write_text(f'[[stage]]\nname = "a"\nrun = {run}\nouts = []\n')
+    (d / "outs_int.toml").write_text('[[stage]]\nname = "a"\nrun = ["info", "x.h5"]\nouts = [5]\n')
+    (d / "deps_int.toml").write_text('[[stage]]\nname = "a"\nrun = ["info", "x.h5"]\ndeps = [5]\n')
+    (d / "study_str.toml").write_text('study = "oops"\n[[stage]]\nname = "a"\nrun = ["info"]\n')
+    (d / "data_int.toml").write_text('[study]\ndata = 5\n[[stage]]\nname = "a"\nrun = ["info"]\n')
     (d / "bad_objective.toml").write_text("[target]\nnope = 1\n")
     (d / "m[").mkdir()  # so that a path reads m[/]x.h5: rich markup's closing tag
     (d / "m[" / "]x.h5").write_text("not hdf5\n")
@@ -397,6 +401,10 @@ CASES: list[tuple[list[str], str]] = [
     (["pipeline", "{d}/undeclared_equals.toml"], "does not declare"),
     (["pipeline", "{d}/recurse_debug.toml"], "runs a pipeline"),
     (["pipeline", "{d}/empty_run.toml"], "runs no command"),
+    (["pipeline", "{d}/outs_int.toml"], "outs must be a list of paths"),
+    (["pipeline", "{d}/deps_int.toml"], "deps must be a list of paths"),
+    (["pipeline", "{d}/study_str.toml"], "[study] must be a table"),
+    (["pipeline", "{d}/data_int.toml"], "data must be a string"),
     (["pipeline", "{d}/escape.toml", "--set", "nonsense"], "--set"),
     (["pipeline", "{d}/no_stages.toml", "--jobs", "0"], "--jobs"),
     (["pipeline", "{d}/no_stages.toml", "--jobs", "many"], "--jobs"),

@@ -699,3 +699,25 @@ def test_the_report_sets_each_seed_pair_beside_the_mean_and_spread(
     ratio = next(x for x in lines if x.startswith("| P2 / P3 position"))
     assert ("**not met**" in ratio) == (got.position_ratio < sec41.RATIO_AT_LEAST)
     assert f"{sum(sec41.verdicts(got).values())} of 8 targets met at the mean." in lines
+
+
+def test_a_damaged_lock_file_counts_as_never_run(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """A lock holding a JSON list, or an entry that is not a table, is no reason to
+    fail: those stages simply count as never run and are run again."""
+    import json as _json
+
+    from tactcli.pipeline import runner, spec
+
+    (tmp_path / "p.toml").write_text(
+        '[study]\ndata = "d"\nreports = "r"\n[[stage]]\nname = "a"\nrun = ["info", "x.h5"]\n'
+    )
+    monkeypatch.chdir(tmp_path)
+    study = spec.load(tmp_path / "p.toml")
+    lock = runner.lock_path(study)
+    lock.parent.mkdir(parents=True)
+    lock.write_text(_json.dumps([1, 2]))
+    assert runner.read_lock(study) == {}
+    lock.write_text(_json.dumps({"a": 5, "b": {"cmd": "x"}}))
+    assert runner.read_lock(study) == {"b": {"cmd": "x"}}

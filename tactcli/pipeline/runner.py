@@ -43,9 +43,13 @@ def read_lock(study: Study) -> dict[str, Any]:
     if not p.exists():
         return {}
     try:
-        return dict(json.loads(p.read_text()))
-    except ValueError:
+        data = json.loads(p.read_text())
+    except (ValueError, OSError):
+        return {}  # unreadable: every stage is run again and the lock rewritten
+    if not isinstance(data, dict):
         return {}
+    # an entry that is not a table (a hand-edited or damaged lock) counts as never run
+    return {k: v for k, v in data.items() if isinstance(v, dict)}
 
 
 def _write_lock(study: Study, lock: dict[str, Any]) -> None:

@@ -168,6 +168,11 @@ def load(
         raise UsageError(f"{p} is not a text file; give a pipeline file (TOML)") from e
     except tomllib.TOMLDecodeError as e:
         raise UsageError(f"{p} is not valid TOML ({e}); fix the file") from e
+    if not isinstance(raw.get("study", {}), dict):
+        raise UsageError(f"{p}: [study] must be a table (name, data, reports); fix the file")
+    for key in ("data", "reports", "name"):
+        if key in raw.get("study", {}) and not isinstance(raw["study"][key], str):
+            raise UsageError(f"{p}: [study] {key} must be a string (a folder or a name)")
     derived = "extends" in raw.get("study", {})
     if derived:
         raw = _derive(p, raw)
@@ -185,6 +190,13 @@ def load(
                 f"{p}: stage {s['name']!r}: run must be a list of strings, "
                 'e.g. run = ["train", "{data}/train.h5", "--out", "{data}/model.h5"]'
             )
+        for key in ("deps", "outs"):
+            paths = s.get(key, [])
+            if not isinstance(paths, list) or not all(isinstance(x, str) for x in paths):
+                raise UsageError(
+                    f"{p}: stage {s['name']!r}: {key} must be a list of paths (strings), "
+                    f'e.g. {key} = ["{{data}}/model.h5"]'
+                )
         command = command_of(s["run"])
         if command is None:
             raise UsageError(
