@@ -35,8 +35,10 @@ class Bound:
     def text(self) -> str:
         if self.above and self.high == math.inf:
             rng = f"above {self.low:g}"
-        elif self.high == math.inf or self.high >= BIG:
+        elif self.high == math.inf:
             rng = f"at least {self.low:g}"
+        elif self.high >= BIG:
+            rng = f"from {self.low:g} to 2**63 - 1"
         else:
             rng = f"from {self.low:g} to {self.high:g}"
         return rng + (f" ({self.hint})" if self.hint else "")

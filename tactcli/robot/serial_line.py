@@ -622,8 +622,9 @@ class CartesianRobot:
         xmin, xmax, ymin, ymax = self.limits
         if not (xmin <= x_mm <= xmax and ymin <= y_mm <= ymax):
             raise UsageError(
-                f"pose ({x_mm:.2f}, {y_mm:.2f}) mm is outside the workspace "
-                f"x {xmin:g}..{xmax:g}, y {ymin:g}..{ymax:g}; move the object"
+                f"the move to ({x_mm:.2f}, {y_mm:.2f}) mm (robot frame) is outside the "
+                f"workspace x {xmin:g}..{xmax:g}, y {ymin:g}..{ymax:g} mm; jog less, or "
+                "place the object (--object-x, --object-y) so its grid fits"
             )
         if self._at is None:  # not known: as long as the workspace's diagonal takes
             dist = float(np.hypot(xmax - xmin, ymax - ymin))
