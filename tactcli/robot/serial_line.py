@@ -321,10 +321,25 @@ class LineDevice:
     def _start_up(self) -> None:
         """Reset the controller and wait for its banner before any command, then refuse
         one that starts locked in alarm (it must be homed first)."""
+        following = self._reset("of a reset; check --port and the baud rate")
+        if following is None:
+            return
+        for line in following:
+            if self.dialect.locked(line) and not self.locked_ok:
+                raise RunError(
+                    f"the {self.dialect.name} controller starts locked in alarm ({line}); "
+                    "home it ($H) or unlock it ($X) from a terminal, then start again"
+                )
+
+    def _reset(self, when_silent: str) -> list[str] | None:
+        """The dialect's reset, its banner awaited: the lines that follow the banner
+        (None: the controller needs no reset). No banner is one line, `when_silent`
+        saying what the reset was for and what to check."""
         plan = self.dialect.reset()
         if plan is None:
-            return
+            return None
         wake, banner = plan
+        self._buffer = b""
         self.port.reset_input_buffer()  # whatever it said before the reset
         self.port.write(wake)
         deadline = time.monotonic() + self.timeout_s
@@ -334,16 +349,10 @@ class LineDevice:
         else:
             raise RunError(
                 f"no {self.dialect.name} banner ({banner.strip()!r}) within "
-                f"{self.timeout_s:g} s of a reset; check --port and the baud rate "
-                f"({self.dialect.settings.baudrate})"
+                f"{self.timeout_s:g} s {when_silent} ({self.dialect.settings.baudrate})"
             )
         soon = time.monotonic() + FOLLOWING_LINES_S  # the lines that follow the banner
-        while (line := self._read_line(soon)) is not None:
-            if self.dialect.locked(line) and not self.locked_ok:
-                raise RunError(
-                    f"the {self.dialect.name} controller starts locked in alarm ({line}); "
-                    "home it ($H) or unlock it ($X) from a terminal, then start again"
-                )
+        return [line for line in iter(lambda: self._read_line(soon), None) if line]
 
     def _read_line(self, deadline: float) -> str | None:
         import serial
@@ -381,23 +390,8 @@ class LineDevice:
             rested = line is not None and self.dialect.held(line)
             if not rested:
                 time.sleep(0.01)
-        self._buffer = b""
-        reset, banner = self.dialect.reset() or (b"", "")
-        self.port.reset_input_buffer()
-        self.port.write(reset)
-        locked = False
-        deadline = time.monotonic() + self.timeout_s
-        while (line := self._read_line(deadline)) is not None:
-            if line.startswith(banner):
-                break
-        else:
-            raise RunError(
-                f"no {self.dialect.name} banner within {self.timeout_s:g} s of the reset "
-                "that stops the axes; check the cable"
-            )
-        soon = time.monotonic() + FOLLOWING_LINES_S
-        while (line := self._read_line(soon)) is not None:
-            locked = locked or self.dialect.locked(line)
+        following = self._reset("of the reset that stops the axes; check the cable") or []
+        locked = any(self.dialect.locked(line) for line in following)
         done = "held, reset at rest" if rested else "reset without coming to rest"
         if locked and (cmd := self.dialect.unlock()) is not None:
             self.request(cmd)  # the lift must move: the position is kept, or was never sure
