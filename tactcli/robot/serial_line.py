@@ -422,15 +422,7 @@ class LineDevice:
         """The wait command, with real-time status polls while it blocks: a hold or an
         alarm from outside (a pendant's feed hold, a limit switch) ends the wait at once
         with one line, instead of a timeout that blames the cable."""
-        import serial
-
-        try:
-            self.port.write(cmd.encode() + self.dialect.settings.terminator)
-        except (serial.SerialException, OSError) as e:
-            raise RunError(
-                f"the {self.dialect.name} port was disconnected ({e}); the taps "
-                "collected so far are kept: reconnect and --resume"
-            ) from e
+        self._send_line(cmd)
         query = self.dialect.realtime_status()
         assert query is not None
         deadline = time.monotonic() + timeout
@@ -472,18 +464,11 @@ class LineDevice:
         self, command: str, *, query: bool = False, timeout_s: float | None = None
     ) -> list[str]:
         """Send a command and return the reply lines before its acknowledgement."""
-        import serial
 
         timeout = self.timeout_s if timeout_s is None else timeout_s
         attempts = self.retries + 1 if query else 1
         for attempt in range(attempts):
-            try:
-                self.port.write(command.encode() + self.dialect.settings.terminator)
-            except (serial.SerialException, OSError) as e:
-                raise RunError(
-                    f"the {self.dialect.name} port was disconnected ({e}); the taps "
-                    "collected so far are kept: reconnect and --resume"
-                ) from e
+            self._send_line(command)
             deadline = time.monotonic() + timeout
             lines: list[str] = []
             acked = False
@@ -514,6 +499,18 @@ class LineDevice:
                     f"({self.dialect.settings.baudrate})"
                 )
         raise AssertionError("unreachable")
+
+    def _send_line(self, command: str) -> None:
+        """Write one command line; a lost port is one line that says what is kept."""
+        import serial
+
+        try:
+            self.port.write(command.encode() + self.dialect.settings.terminator)
+        except (serial.SerialException, OSError) as e:
+            raise RunError(
+                f"the {self.dialect.name} port was disconnected ({e}); the taps "
+                "collected so far are kept: reconnect and --resume"
+            ) from e
 
     def _raise_alarm(self, line: str, during: str) -> None:
         if (alarm := self.dialect.alarm(line)) is not None:
