@@ -14,6 +14,7 @@ import shutil
 import struct
 import subprocess
 import sys
+from collections.abc import Iterator
 from pathlib import Path
 
 import h5py
@@ -123,6 +124,98 @@ def _write_sandbox(d: Path, small: dict[str, Path]) -> None:
         f.attrs["tactcli_format"] = "dataset"
 
 
+#: Plug-ins that are wrong in each way a plug-in can be (docs/extending.md).
+BAD_PLUGINS = """
+import numpy as np
+from tactcli.robot.sim import SimRig
+
+
+class Fine:
+    name = "fine"
+    decides_on_prior = False
+    reads_forward_while_tapping = False
+
+    def __init__(self, after=10**9):
+        self.after, self.calls = after, 0
+
+    def params(self):
+        return {"after": self.after}
+
+    def prior(self, p_fwd, has_fwd, alpha, flat):
+        return np.full(p_fwd.shape, flat)
+
+    def belief(self, posterior, p_fwd, has_fwd, alpha):
+        self.calls += 1
+        if self.calls > self.after:
+            raise ZeroDivisionError("tap budget spent")
+        return posterior
+
+
+class NoBelief:
+    name = "no-belief"
+    decides_on_prior = False
+    reads_forward_while_tapping = False
+
+    def params(self):
+        return {}
+
+    def prior(self, p_fwd, has_fwd, alpha, flat):
+        return p_fwd
+
+
+class WrongShape(Fine):
+    name = "wrong-shape"
+
+    def prior(self, p_fwd, has_fwd, alpha, flat):
+        return p_fwd[:, :1]
+
+
+class Builtin(Fine):
+    name = "weighted-prior"
+
+
+class BadParams(Fine):
+    name = "bad-params"
+
+    def params(self):
+        return {"f": object()}
+
+
+class Starts:
+    def __init__(self):
+        raise OSError("no licence server")
+
+
+class Forward:
+    name = "fwd"
+
+    def __init__(self, bad=False):
+        self.bad = bad
+
+    def params(self):
+        return {}
+
+    def start(self, n, n_angles, n_positions, step, shift):
+        self.n = n
+
+    def predict(self, rows, belief, decided, seen):
+        return belief[:, :-1] if self.bad and seen.all() and len(rows) < 2 else belief
+
+
+class NotARig:
+    def __init__(self, **kw):
+        pass
+
+
+class RigStarts(SimRig):
+    def __init__(self, **kw):
+        raise OSError("the sensor's firmware is missing")
+
+
+class DeadRig(SimRig):
+    def __init__(self, taxel=0, **kw):
+        super().__init__(**kw)
+"""
 M = ["--model", "{d}/model.h5"]
 R = ["--replay", "{d}/test.h5"]
 EXP = ["explore", *M, *R, "--out", "{d}/out.h5"]
@@ -308,7 +401,7 @@ CASES: list[tuple[list[str], str]] = [
     ([*EXP, "--shape", "{d}/trace.xyz"], ""),
     ([*EXP, "--shape", "{d}/missing.svg"], ""),
     # -- explore: numbers
-    ([*EXP, "--strategy", "nope"], "not one of"),
+    ([*EXP, "--strategy", "nope"], "choose one of none, weighted-prior"),
     ([*EXP, "--belief-on-move", "nope"], "not one of"),
     ([*SWEEP, "--belief-on-move", "shifted"], "not one of"),
     ([*EXP, "--alpha", "nan"], "--alpha"),
@@ -324,7 +417,7 @@ CASES: list[tuple[list[str], str]] = [
     ([*EXP, "--step", "-2"], "--step"),
     ([*EXP, "--delta", "nan"], "--delta"),
     ([*EXP, "--delta", "inf"], "--delta"),
-    ([*EXP, "--forward", "nope"], "not one of"),
+    ([*EXP, "--forward", "nope"], "choose one of fixed, adaptive, oracle"),
     ([*EXP, "--max-taps", "0"], "--max-taps"),
     ([*EXP, "--max-taps", "-1"], "--max-taps"),
     ([*EXP, "--max-decisions", "-1"], "--max-decisions"),
@@ -523,16 +616,57 @@ CASES: list[tuple[list[str], str]] = [
     (["emulate", "grbl", "--seconds-per-mm", "nan"], "--seconds-per-mm"),
     (["emulate", "rcx", "--seconds-per-mm", "1e9"], "--seconds-per-mm"),
     (["emulate", "rcx", "--z-axis", "nope"], "not one of"),
+    # -- plug-ins: strategies, forward models, rigs (docs/extending.md)
+    ([*EXP, "--strategy", "tactcli_nosuchplug:X"], "cannot import"),
+    ([*EXP, "--strategy", "tactcli_brokenplug:X"], "importing 'tactcli_brokenplug' failed"),
+    ([*EXP, "--strategy", "tactcli_badplug:Nope"], "has no 'Nope'"),
+    ([*EXP, "--strategy", "tactcli_badplug:NoBelief"], "lacks belief"),
+    ([*EXP, "--strategy", "tactcli_badplug:WrongShape"], "prior() must return"),
+    ([*EXP, "--strategy", "tactcli_badplug:Builtin"], "not a built-in's"),
+    ([*EXP, "--strategy", "tactcli_badplug:BadParams"], "JSON values"),
+    ([*EXP, "--strategy", "tactcli_badplug:Starts"], "failed to start (OSError"),
+    ([*EXP, "--strategy", "tactcli_badplug:Fine", "--strategy-option", "colour=1"], "do not fit"),
+    ([*EXP, "--strategy", "tactcli_badplug:Fine", "--strategy-option", "after"], "KEY=VALUE"),
+    ([*EXP, "--strategy", "weighted-prior", "--strategy-option", "after=1"], "takes no"),
+    ([*EXP, "--strategy", "tactcli_badplug:Fine", "--strategy-option", "after=3"], "ZeroDivision"),
+    ([*LIVE, "--strategy", "tactcli_badplug:Fine", "--strategy-option", "after=3"], "raised"),
+    ([*EXP, "--forward", "tactcli_badplug:Fine"], "lacks start, predict"),
+    ([*EXP, "--forward", "tactcli_badplug:Forward", "--forward-option", "x=1"], "do not fit"),
+    ([*EXP, "--forward", "fixed", "--forward-option", "x=1"], "takes no"),
+    ([*EXP, "--forward", "tactcli_badplug:Forward", "--forward-option", "bad=true"], "predicted"),
+    ([*COL, "--rig-plugin", "tactcli_badplug:NotARig"], "not a tactcli Rig"),
+    ([*COL, "--rig-plugin", "tactcli_badplug:DeadRig", "--rig-option", "colour=1"], "--rig-option"),
+    ([*COL, "--rig-plugin", "nope"], "no such plug-in"),
+    ([*COL, "--rig-option", "taxel=1"], "add --rig-plugin"),
+    (
+        [*COL, "--rig-plugin", "tactcli_badplug:DeadRig", "--robot", "grbl", "--port", "{d}/x"],
+        "simulator's place",
+    ),
+    ([*EXP, "--rig-plugin", "tactcli_badplug:DeadRig"], "--live sim"),
+    ([*LIVE, "--rig-plugin", "tactcli_badplug:RigStarts"], "failed to start (OSError"),
+    ([*BENCH, "--strategy", "weighted-prior"], "benchmarked already"),
+    ([*BENCH, "--forward", "adaptive"], "benchmarked already"),
+    ([*BENCH, "--strategy-option", "a=1"], "add --strategy"),
+    ([*BENCH, "--forward-option", "a=1"], "add --forward"),
+    ([*BENCH, "--alpha", "0.5"], "--alpha"),
+    ([*BENCH, "--strategy", "tactcli_badplug:Fine", "--alpha", "2"], "--alpha"),
 ]
 #: Run as real processes through the installed entry point, not in-process.
 SUBPROCESS = {0, 5, 60, 120, 200}
 
 
 @pytest.fixture(scope="module")
-def sandbox(small_data: dict[str, Path], tmp_path_factory: pytest.TempPathFactory) -> Path:
+def sandbox(
+    small_data: dict[str, Path], tmp_path_factory: pytest.TempPathFactory
+) -> Iterator[Path]:
     d = tmp_path_factory.mktemp("bad")
     _write_sandbox(d, small_data)
-    return d
+    plug = tmp_path_factory.mktemp("bad_plugins")  # beside it: imports leave .pyc files
+    (plug / "tactcli_badplug.py").write_text(BAD_PLUGINS)
+    (plug / "tactcli_brokenplug.py").write_text("raise RuntimeError('half-written module')\n")
+    sys.path.insert(0, str(plug))  # the plug-ins import as module:Class
+    yield d
+    sys.path.remove(str(plug))
 
 
 def _snapshot(d: Path) -> dict[str, str]:

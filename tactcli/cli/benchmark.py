@@ -11,7 +11,11 @@ from rich.table import Table
 
 from tactcli.cli.common import LazyBar, handle_errors, out
 from tactcli.errors import UsageError
-from tactcli.explore.benchmark import BenchmarkConfig, run
+from tactcli.explore import forward_models, strategies
+from tactcli.explore.benchmark import BenchmarkConfig, plugin_settings, run
+from tactcli.explore.forward_models import from_cli as forward_from_cli
+from tactcli.explore.run import check_unit_range
+from tactcli.plugins import parse_options as plugin_options
 
 #: The defaults the options show are the config's own.
 DEFAULTS = BenchmarkConfig(model=Path(), out=Path())
@@ -47,6 +51,29 @@ def benchmark(
     executor: Annotated[
         str, typer.Option(help="Where cells run: local, processes[:N], dask[:ADDRESS].")
     ] = DEFAULTS.executor,
+    strategy: Annotated[
+        str | None,
+        typer.Option(
+            help="A plug-in strategy (installed name or module:Class) to add beside the "
+            "built-ins, under each forward model (docs/extending.md)."
+        ),
+    ] = None,
+    strategy_option: Annotated[
+        list[str] | None,
+        typer.Option(help="The plug-in's parameter, KEY=VALUE; repeat for more."),
+    ] = None,
+    forward: Annotated[
+        str | None,
+        typer.Option(
+            help="A plug-in forward model (installed name or module:Class) to add beside "
+            "fixed, adaptive and oracle, under both strategies (docs/extending.md)."
+        ),
+    ] = None,
+    forward_option: Annotated[
+        list[str] | None,
+        typer.Option(help="The forward plug-in's parameter, KEY=VALUE; repeat for more."),
+    ] = None,
+    alpha: Annotated[float, typer.Option(help="The plug-ins' weight alpha (0-1).")] = 0.7,
     force: Annotated[bool, typer.Option(help="Overwrite an existing output.")] = False,
 ) -> None:
     """Follow every shape under none and both strategies (alpha 0.7) with the fixed,
@@ -59,8 +86,33 @@ def benchmark(
     names = tuple(x.strip() for x in shapes.split(",") if x.strip())
     if not names:
         raise UsageError("--shapes is empty: give built-in names or outline files, comma separated")
+    settings = DEFAULTS.settings
+    if strategy is None and strategy_option:
+        raise UsageError("--strategy-option sets a plug-in; add --strategy or drop it")
+    if forward is None and forward_option:
+        raise UsageError("--forward-option sets a plug-in; add --forward or drop it")
+    if strategy is None and forward is None and alpha != 0.7:
+        raise UsageError("--alpha weighs a plug-in; add --strategy or --forward, or drop it")
+    plugin = fwd = None
+    if strategy is not None:
+        plugin = strategies.load(strategy, strategies.parse_options(strategy_option or []))
+        if strategies.is_builtin(plugin):
+            raise UsageError(
+                f"--strategy {strategy} is a built-in, benchmarked already; give a plug-in"
+            )
+    if forward is not None:
+        made = forward_from_cli(forward, plugin_options(forward_option or [], "--forward-option"))
+        if not forward_models.is_plugin(made):
+            raise UsageError(
+                f"--forward {forward} is a built-in, benchmarked already; give a plug-in"
+            )
+        fwd = made
+    if plugin is not None or fwd is not None:
+        check_unit_range("--alpha", (alpha,), closed=True)
+        settings = (*settings, *plugin_settings(plugin, fwd, alpha))  # type: ignore[arg-type]
     cfg = BenchmarkConfig(
         model=model,
+        settings=settings,
         out=out_path,
         shapes=names,
         contours=contours,

@@ -16,6 +16,7 @@ from tactcli.cli import hardware_options as hw
 from tactcli.cli.common import handle_errors, out, run_resumable
 from tactcli.collect.grid import GridConfig
 from tactcli.collect.run import CollectConfig, partial_path, run
+from tactcli.robot.plugins import rig_plugin_of
 from tactcli.robot.rig import Robot
 from tactcli.sensor import profiles
 from tactcli.sensor.profiles import DEFAULT_PROFILE
@@ -65,6 +66,17 @@ def collect(
     sim_tap_seconds: Annotated[
         float, typer.Option(help="Simulator: pace each tap like a real rig, s (0 = flat out).")
     ] = 0.0,
+    rig_plugin: Annotated[
+        str | None,
+        typer.Option(
+            help="A rig or sensor plug-in (installed name or module:Callable) in the "
+            "simulator's place (docs/extending.md)."
+        ),
+    ] = None,
+    rig_option: Annotated[
+        list[str] | None,
+        typer.Option(help="The rig plug-in's parameter, KEY=VALUE (JSON, else text); repeat."),
+    ] = None,
     force: Annotated[bool, typer.Option(help="Overwrite an existing output.")] = False,
     resume: Annotated[bool, typer.Option(help="Continue an interrupted run.")] = False,
     yes: Annotated[
@@ -102,6 +114,7 @@ def collect(
         sim_tap_seconds=sim_tap_seconds,
         yes=yes,
         hardware=rig.hardware(robot, out_path, press_depth),
+        rig_plugin=rig_plugin_of(rig_plugin, rig_option),
     )
     if dry_run:
         from tactcli.robot.dry_run import collect_commands

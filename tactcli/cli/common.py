@@ -215,6 +215,8 @@ class LazyBar:
 
     def __exit__(self, *exc: object) -> None:
         if self._progress is not None:
+            if exc[0] is not None:  # a failure's one line stands alone: the bar goes
+                self._progress.live.transient = True
             self._progress.stop()
 
 

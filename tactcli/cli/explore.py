@@ -16,11 +16,16 @@ from tactcli.cli.common import console, handle_errors, out, parse_floats, run_re
 from tactcli.errors import UsageError
 from tactcli.explore.control import DEFAULT_PREDICTION, Prediction, Strategy
 from tactcli.explore.forward import ForwardModel
+from tactcli.explore.forward_models import from_cli as forward_from_cli
 from tactcli.explore.run import ExploreConfig, check_unit_range, run, validate
+from tactcli.explore.strategies import from_cli as load_strategy
+from tactcli.explore.strategies import parse_options
 from tactcli.explore.sweep import SweepConfig, partial_path
 from tactcli.explore.sweep import run as sweep_run
 from tactcli.explore.trace import Trace
 from tactcli.perception.active import BeliefOnMove
+from tactcli.plugins import parse_options as plugin_options
+from tactcli.robot.plugins import rig_plugin_of
 from tactcli.robot.rig import Robot
 
 DEFAULT_ALPHAS = ",".join(f"{a:g}" for a in paper.ALPHAS)
@@ -60,7 +65,21 @@ def explore(
     shape: Annotated[
         str, typer.Option(help="Built-in shape or a .json/.csv/.svg outline.")
     ] = "circle",
-    strategy: Annotated[Strategy, typer.Option(help="Sensorimotor strategy.")] = Strategy.none,
+    strategy: Annotated[
+        str,
+        typer.Option(
+            help="Sensorimotor strategy: none, weighted-prior, weighted-posterior, an "
+            "installed plug-in's name or module:Class (docs/extending.md). With --sweep, a "
+            "plug-in adds its own rows beside the built-ins'."
+        ),
+    ] = Strategy.none.value,
+    strategy_option: Annotated[
+        list[str] | None,
+        typer.Option(
+            help="A plug-in strategy's parameter, KEY=VALUE (VALUE read as JSON, else text); "
+            "repeat for more."
+        ),
+    ] = None,
     alpha: Annotated[float, typer.Option(help="Weight of the forward model (0-1).")] = 0.0,
     threshold: Annotated[
         float, typer.Option(help="Belief threshold for a decision.")
@@ -72,12 +91,17 @@ def explore(
         float, typer.Option(help="Forward-model shift per step, deg.")
     ] = paper.DELTA_DEG,
     forward: Annotated[
-        ForwardModel,
+        str,
         typer.Option(
-            help="Forward model: fixed (shift by --delta), adaptive, or oracle (the true "
-            "turn from the outline: a bound for any model, replay and sim only)."
+            help="Forward model: fixed (shift by --delta), adaptive, oracle (the true "
+            "turn from the outline: a bound for any model, replay and sim only), an "
+            "installed plug-in's name or module:Class (docs/extending.md)."
         ),
-    ] = ForwardModel.fixed,
+    ] = ForwardModel.fixed.value,
+    forward_option: Annotated[
+        list[str] | None,
+        typer.Option(help="A plug-in forward model's parameter, KEY=VALUE; repeat for more."),
+    ] = None,
     max_taps: Annotated[int, typer.Option(help="Cap on taps per decision.")] = paper.MAX_TAPS,
     max_decisions: Annotated[int | None, typer.Option(help="Cap on decisions per contour.")] = None,
     contours: Annotated[int, typer.Option(help="Contours from random starts.")] = 1,
@@ -117,6 +141,17 @@ def explore(
             "file; default: the simulator the model was trained on."
         ),
     ] = None,
+    rig_plugin: Annotated[
+        str | None,
+        typer.Option(
+            help="--live sim: a rig or sensor plug-in (installed name or module:Callable) "
+            "in the simulator's place (docs/extending.md)."
+        ),
+    ] = None,
+    rig_option: Annotated[
+        list[str] | None,
+        typer.Option(help="The rig plug-in's parameter, KEY=VALUE (JSON, else text); repeat."),
+    ] = None,
     rig: hw.RigArgs = hw.RigArgs(),  # the shared rig options, added by @hw.rig_options
 ) -> None:
     """Follow an object's contour, 2 mm per decision, with a sensorimotor strategy.
@@ -129,7 +164,7 @@ def explore(
         replay=replay,
         live=live,
         shape=shape,
-        strategy=strategy,
+        strategy=load_strategy(strategy, parse_options(strategy_option or [])),
         alpha=alpha,
         threshold=threshold,
         fixation_mm=fixation,
@@ -141,11 +176,12 @@ def explore(
         contours=contours,
         seed=seed,
         force=force,
-        forward=forward,
+        forward=forward_from_cli(forward, plugin_options(forward_option or [], "--forward-option")),
         sim_profile=sim_profile,
         prediction=prediction,
         belief_on_move=belief_on_move,
         hardware=rig.hardware(live or Robot.sim, out_path, None),
+        rig_plugin=rig_plugin_of(rig_plugin, rig_option),
     )
     alpha_grid = parse_floats(alphas, "--alphas")
     threshold_grid = parse_floats(thresholds, "--thresholds")
@@ -193,7 +229,7 @@ def explore(
         r = run(cfg, on_decision=lambda k, tr: display.update(_status(k, tr)))
     s = r.summary
     t = Table(
-        title=f"{out_path}: {strategy.value}, alpha {alpha:g}, threshold {threshold:g}, "
+        title=f"{out_path}: {strategy}, alpha {alpha:g}, threshold {threshold:g}, "
         f"{'passive' if passive else 'active'}, {shape}"
     )
     t.add_column("metric")

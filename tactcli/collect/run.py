@@ -17,7 +17,9 @@ from tactcli.errors import OutputExistsError, UsageError
 from tactcli.formats import dataset, journal
 from tactcli.formats.common import check_output, provenance_attrs, utc_now
 from tactcli.formats.lock import refuse_if_written, writing
+from tactcli.robot import plugins
 from tactcli.robot.hardware import HardwareConfig
+from tactcli.robot.plugins import RigPlugin
 from tactcli.robot.rig import Rig, Robot, make_rig, robot_named
 from tactcli.scale.stop import interrupt_on_sigterm
 from tactcli.sensor import fingertip, profiles
@@ -41,6 +43,7 @@ class CollectConfig:
     sim_tap_seconds: float = 0.0
     yes: bool = False  # collect a grid larger than LARGE_GRID_TAPS
     hardware: HardwareConfig | None = None  # for --robot rcx | grbl
+    rig_plugin: RigPlugin | None = None  # a rig or sensor plug-in in the simulator's place
 
     def options(self) -> dict[str, Any]:
         """What must match for `--resume` to continue a file (ports may change)."""
@@ -60,6 +63,11 @@ class CollectConfig:
             "object_radius_mm": self.object_radius_mm,
             "sim": self.sim.to_dict() if self.robot == "sim" else None,
             "hardware": hw,
+            **(
+                {"rig_plugin": {"spec": self.rig_plugin.spec, "options": self.rig_plugin.options}}
+                if self.rig_plugin is not None
+                else {}
+            ),
         }
 
 
@@ -85,6 +93,10 @@ def partial_path(out: Path) -> Path:
 
 
 def _rig(cfg: CollectConfig) -> Rig:
+    if cfg.rig_plugin is not None:  # a plug-in taps the simulator's circle, with its keywords
+        return cfg.rig_plugin.make(
+            outline=Circle(cfg.object_radius_mm), run_seed=cfg.seed, sim=cfg.sim
+        )
     if cfg.robot == "sim":
         return make_rig(
             "sim",
@@ -99,8 +111,18 @@ def _rig(cfg: CollectConfig) -> Rig:
     return make_rig(cfg.robot, opts=cfg.hardware, skin=skin)
 
 
-def _rig_json(rig: Rig) -> str:
-    return json.dumps(rig.describe(), default=str)
+def _rig_json(rig: Rig, plugin: RigPlugin | None = None) -> str:
+    d = rig.describe()
+    if plugin is not None:
+        d = {**d, "plugin": plugin.describe(rig)}
+    return json.dumps(d, default=str)
+
+
+def _sensor(cfg: CollectConfig, rig: Rig) -> str:
+    """The dataset's `sensor`: the simulated or real iCub fingertip, or a plug-in's own."""
+    if cfg.rig_plugin is not None:
+        return plugins.sensor_name(rig)
+    return "icub-fingertip-sim" if cfg.robot == "sim" else "icub-fingertip"
 
 
 def _diff(stored: dict[str, Any], wanted: dict[str, Any], prefix: str = "") -> str | None:
@@ -134,10 +156,22 @@ def next_free(path: Path) -> Path:
     return candidate
 
 
+def _source_name(cfg: CollectConfig, rig: Rig) -> str:
+    if cfg.rig_plugin is not None:
+        return f"plugin:{cfg.rig_plugin.spec}"
+    return "simulator" if cfg.robot == "sim" else f"robot:{cfg.robot}"
+
+
 def check(cfg: CollectConfig) -> None:
     """Everything that can be said about the options before any tap is made."""
     cfg.grid.validate()
     robot_named(str(cfg.robot))
+    if cfg.rig_plugin is not None:
+        if cfg.robot != "sim":
+            raise UsageError(
+                f"--rig-plugin takes the simulator's place; drop --robot {cfg.robot} or the plug-in"
+            )
+        plugins.find(cfg.rig_plugin.spec)
     n = cfg.grid.n_taps
     if n > LARGE_GRID_TAPS and not cfg.yes:
         days = n * paper.SECONDS_PER_TAP / 86_400
@@ -269,13 +303,13 @@ def _collect(
         else:
             attrs = {
                 "sample_rate_hz": rig.sample_rate_hz,
-                "sensor": "icub-fingertip-sim" if cfg.robot == "sim" else "icub-fingertip",
+                "sensor": _sensor(cfg, rig),
                 "can_log": str(cfg.hardware.can.log)
                 if cfg.hardware is not None and cfg.hardware.can.log is not None
                 else "",
-                "source": "simulator" if cfg.robot == "sim" else f"robot:{cfg.robot}",
+                "source": _source_name(cfg, rig),
                 "seed": cfg.seed,
-                "rig_json": _rig_json(rig),
+                "rig_json": _rig_json(rig, cfg.rig_plugin),
                 "started_utc": utc_now(),
                 "object": f"circle radius {cfg.object_radius_mm:.4f} mm",
                 "position_convention": "signed distance of the fingertip centre from the edge "
@@ -336,7 +370,9 @@ def _collect(
                 if progress:
                     progress(row + 1, grid.n_angles)
             # the rig as the run left it (a drift-tracked skin's last baseline)
-            writer.finish({"finished_utc": utc_now(), "rig_end_json": _rig_json(rig)})
+            writer.finish(
+                {"finished_utc": utc_now(), "rig_end_json": _rig_json(rig, cfg.rig_plugin)}
+            )
             n_taps = writer.n_taps
         finally:
             writer.close()

@@ -21,12 +21,16 @@ import numpy as np
 from tactcli import paper
 from tactcli.angles import wrap_deg
 from tactcli.errors import UsageError
+from tactcli.explore import forward_models, strategies
 from tactcli.explore.control import Strategy
 from tactcli.explore.forward import ForwardModel
+from tactcli.explore.forward_models import ForwardPlugin
+from tactcli.explore.strategies import StrategyPlugin
 from tactcli.explore.trace import LOST_FAR, LOST_STEPS
 from tactcli.formats import exploration
 from tactcli.formats import model as model_file
 from tactcli.formats.common import check_output, provenance_attrs
+from tactcli.plugins import describe as describe_plugin
 from tactcli.robot.rig import Robot
 from tactcli.shapes.library import BUILT_IN, load_shape
 from tactcli.shapes.outline import Outline, Polygon
@@ -37,17 +41,32 @@ ON_EDGE_MM = 3.0  # a decision this close to the outline is still on the edge
 
 @dataclass(frozen=True)
 class Setting:
-    strategy: Strategy
+    strategy: Strategy | StrategyPlugin  # a built-in, or a plug-in's object
     alpha: float
-    forward: ForwardModel
+    forward: ForwardModel | ForwardPlugin  # a built-in, or a plug-in's object
 
     @property
     def label(self) -> str:
-        """Short and unique: 'none', 'prior 0.7 fixed', 'posterior 0.7 adaptive'."""
+        """Short and unique: 'none', 'prior 0.7 fixed', 'posterior 0.7 adaptive', and a
+        plug-in by its name: 'gated-prior 0.7 fixed'."""
         if self.strategy is Strategy.none:
             return "none"
-        short = self.strategy.value.removeprefix("weighted-")
-        return f"{short} {self.alpha:g} {self.forward.value}"
+        name = strategies.resolve(self.strategy).name
+        short = name.removeprefix("weighted-") if name in strategies.BUILTINS else name
+        return f"{short} {self.alpha:g} {forward_models.label(self.forward)}"
+
+
+def plugin_settings(
+    plugin: StrategyPlugin | None, forward: ForwardPlugin | None, alpha: float
+) -> tuple[Setting, ...]:
+    """A plug-in strategy's cells under each forward model, as the built-ins have, and a
+    plug-in forward model's under each strategy (and the plug-in strategy)."""
+    forwards: list[ForwardModel | ForwardPlugin] = [*ForwardModel, *([forward] if forward else [])]
+    cells = [Setting(plugin, alpha, f) for f in forwards] if plugin is not None else []
+    if forward is not None:
+        for s in (Strategy.weighted_prior, Strategy.weighted_posterior):
+            cells.append(Setting(s, alpha, forward))
+    return tuple(cells)
 
 
 DEFAULT_SETTINGS = (
@@ -83,9 +102,27 @@ class BenchmarkConfig:
     force: bool = False
 
     def options(self) -> dict[str, Any]:
+        plugins = {
+            s.label: {
+                **(
+                    {"strategy": strategies.describe(strategies.resolve(s.strategy))}
+                    if not strategies.is_builtin(strategies.resolve(s.strategy))
+                    else {}
+                ),
+                **(
+                    {"forward": describe_plugin(s.forward)}
+                    if forward_models.is_plugin(s.forward)
+                    else {}
+                ),
+            }
+            for s in self.settings
+            if not strategies.is_builtin(strategies.resolve(s.strategy))
+            or forward_models.is_plugin(s.forward)
+        }
         return {
             "shapes": list(self.shapes),
             "settings": [s.label for s in self.settings],
+            **({"strategy_plugins": plugins} if plugins else {}),
             "contours": self.contours,
             "threshold": self.threshold,
             "seed": self.seed,
@@ -227,7 +264,8 @@ def run(
     for cell, r in zip(chunks, results, strict=True):
         shape, s = cell.shape, cell.setting
         name = Path(shape).stem if Path(shape).suffix else shape
-        rows.append({"shape": name, "setting": s.label, "forward": s.forward, **r, **turns[shape]})
+        fwd = forward_models.label(s.forward)
+        rows.append({"shape": name, "setting": s.label, "forward": fwd, **r, **turns[shape]})
     write(out, cfg, rows)
     return BenchmarkResult(out, time.perf_counter() - t0, rows)
 

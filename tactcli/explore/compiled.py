@@ -17,8 +17,8 @@ import numpy as np
 from tactcli import jit
 from tactcli.evidence import draws
 from tactcli.evidence.bank import BankArrays, bank_arrays
-from tactcli.explore import control
-from tactcli.explore.control import PREDICTION_CODES, STRATEGY_CODES
+from tactcli.explore import control, strategies
+from tactcli.explore.control import PREDICTION_CODES
 from tactcli.explore.fpu import FTZ_DAZ, get_csr, set_csr
 from tactcli.explore.sources import ReplaySource
 from tactcli.explore.trace import CLOSE_TOL_MM, FollowParams, Trace
@@ -310,7 +310,7 @@ def follow(
     tr = Trace.empty(start, params.max_decisions)
     cp = source.class_position_mm
     policy = Policy(
-        STRATEGY_CODES[params.strategy.value],
+        strategies.resolve(params.strategy).code,  # type: ignore[attr-defined]
         np.broadcast_to(np.asarray(params.alpha, dtype=np.float64), (n,)).copy(),
         np.broadcast_to(np.asarray(params.threshold, dtype=np.float64), (n,)).copy(),
         bool(params.active),

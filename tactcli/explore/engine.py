@@ -17,9 +17,9 @@ from collections.abc import Callable
 
 import numpy as np
 
+from tactcli import plugins
 from tactcli.angles import wrap_deg
-from tactcli.explore import control, forward
-from tactcli.explore.control import Strategy
+from tactcli.explore import control, forward, forward_models, strategies
 from tactcli.explore.forward import ForwardModel
 from tactcli.explore.sources import ReplaySource, TapSource
 from tactcli.explore.trace import CLOSE_TOL_MM, LOST_FAR, LOST_NONE, LOST_STEPS, FollowParams, Trace
@@ -58,6 +58,8 @@ class _Run:
         self.n_cls = self.a_n * self.p_n
         self.flat = 1.0 / self.n_cls
         self.ids = np.asarray(ids)
+        self.strategy = strategies.resolve(params.strategy)
+        strategies.bind(self.strategy, self.a_n, self.p_n)
         self.alpha = np.broadcast_to(np.asarray(params.alpha, dtype=np.float64), (n,)).copy()
         self.theta = np.broadcast_to(np.asarray(params.threshold, dtype=np.float64), (n,)).copy()
         self.x_fix = float(source.class_position_mm[params.fixation_class])
@@ -74,6 +76,16 @@ class _Run:
             r0 = params.shift_classes * source.angle_step  # start as the fixed model
         self.rate = np.full(n, float(r0))  # adaptive forward model: turn per step
         self.rate_var = np.full(n, params.adaptive.p0_deg2)
+        if forward_models.is_plugin(params.forward):  # a plug-in sizes its own state
+            plugins.call(
+                params.forward,
+                "start",
+                n,
+                self.a_n,
+                self.p_n,
+                source.angle_step,
+                params.shift_classes,
+            )
 
 
 def _update(run: _Run, prior: np.ndarray, lik: np.ndarray) -> np.ndarray:
@@ -95,14 +107,11 @@ class _Decision:
     def __init__(self, run: _Run, idx: np.ndarray) -> None:
         m = len(idx)
         self.idx = idx
-        if run.params.strategy is Strategy.weighted_prior:  # eq. 11, once there is a P_fwd
-            self.post = np.where(
-                run.has_fwd[idx, None],
-                control.weighted_prior(run.p_fwd[idx], run.alpha[idx]),
-                run.flat,
-            )
-        else:
-            self.post = np.full((m, run.n_cls), run.flat)
+        # The strategy's start belief: the flat prior, or eq. 11's once there is a P_fwd.
+        s = run.strategy
+        self.post = strategies.call(
+            s, "prior", run.p_fwd[idx], run.has_fwd[idx], run.alpha[idx], run.flat
+        )
         self.belief = np.zeros((m, run.n_cls))  # the belief decided on
         self.posterior = np.zeros((m, run.n_cls))  # the active posterior at the decision
         self.ref_angle = np.zeros(m)
@@ -139,12 +148,8 @@ def _tap(run: _Run, d: _Decision, k: int, t: int) -> bool:
     e = source.evidence(pos[g], run.ids[g], k * (params.max_taps + 1) + t)
     p = _update(run, d.post[rows], e)  # eqs. 3-4
     d.post[rows] = p
-    if params.strategy is Strategy.weighted_posterior:
-        belief = np.where(
-            run.has_fwd[g, None], control.weighted_posterior(run.p_fwd[g], p, run.alpha[g]), p
-        )
-    else:
-        belief = p
+    # The belief decided on: the posterior, or eq. 13's mixture once there is a P_fwd.
+    belief = strategies.call(run.strategy, "belief", p, run.p_fwd[g], run.has_fwd[g], run.alpha[g])
     ab, pb = bayes.marginals(belief, run.a_n, run.p_n)
     cross = decision.crossed(ab, run.theta[g]) | (t == params.max_taps)  # eq. 7
     if cross.any():
@@ -170,7 +175,7 @@ def _tap(run: _Run, d: _Decision, k: int, t: int) -> bool:
             moved = active.classes_moved(move, source.class_position_mm)
             d.post[rs] = active.shift_positions(d.post[rs], moved, run.a_n, run.p_n)
             carried = params.prediction is not control.Prediction.angle  # else flat
-            if params.strategy is Strategy.weighted_posterior and carried:  # eq. 13's P_fwd
+            if run.strategy.reads_forward_while_tapping and carried:  # eq. 13's P_fwd
                 run.p_fwd[gs] = active.shift_positions(run.p_fwd[gs], moved, run.a_n, run.p_n)
         tr.moves[gs] += 1
     return True
@@ -181,7 +186,11 @@ def _predict(run: _Run, d: _Decision, k: int, move: np.ndarray) -> None:
     params, source, idx = run.params, run.source, d.idx
     a_n, p_n = run.a_n, run.p_n
     shifted = control.prediction_source(d.belief, d.posterior, a_n, p_n, params.prediction)
-    if params.forward == ForwardModel.adaptive:
+    if forward_models.is_plugin(params.forward):
+        decided = run.tr.angle_dec[idx, k]
+        p_fwd = plugins.call(params.forward, "predict", idx, shifted, decided, run.has_fwd[idx])
+        run.p_fwd[idx] = _checked_prediction(params.forward, p_fwd, (len(idx), run.n_cls))
+    elif params.forward == ForwardModel.adaptive:
         seen = run.has_fwd[idx]  # contours with an earlier decision to measure a turn from
         turn = wrap_deg(run.tr.angle_dec[idx, k] - run.last_angle[idx])
         r_new, p_new, nu = forward.kalman_turn(
@@ -208,6 +217,17 @@ def _predict(run: _Run, d: _Decision, k: int, move: np.ndarray) -> None:
     else:
         run.p_fwd[idx] = control.forward_shift(shifted, a_n, p_n, params.shift_classes)
     run.has_fwd[idx] = True
+
+
+def _checked_prediction(model: object, p_fwd: object, shape: tuple[int, int]) -> np.ndarray:
+    """A plug-in's P_fwd, or one line on what is wrong with it."""
+    p = np.asarray(p_fwd, dtype=np.float64)
+    if p.shape != shape or not np.all(np.isfinite(p)) or np.any(p < 0):
+        raise plugins.PluginError(
+            f"forward model {getattr(model, 'name', model)!r} predicted shape {p.shape} "
+            f"(wanted {shape}, finite and non-negative); fix the plug-in"
+        )
+    return p
 
 
 def _advance(run: _Run, idx: np.ndarray, k: int, move: np.ndarray) -> np.ndarray:
@@ -248,6 +268,7 @@ def follow(
         ids = np.arange(n)
     if (
         params.compiled
+        and strategies.is_builtin(strategies.resolve(params.strategy))
         and isinstance(source, ReplaySource)
         and params.forward == ForwardModel.fixed
         and not params.record_taps
@@ -264,7 +285,7 @@ def follow(
         if running.size == 0:
             break
         d = _Decision(run, running)
-        if params.strategy is Strategy.weighted_prior:
+        if run.strategy.decides_on_prior:
             _prior_decisions(run, d, k)
         for t in range(1, params.max_taps + 1):
             if not _tap(run, d, k, t):

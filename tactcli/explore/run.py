@@ -12,22 +12,27 @@ from typing import Any
 import h5py
 import numpy as np
 
-from tactcli import paper
+from tactcli import paper, plugins
 from tactcli.errors import FormatError, UsageError
 from tactcli.evidence import draws
 from tactcli.evidence.bank import build_bank, check_compatible, fixation_class
+from tactcli.explore import forward_models, strategies
 from tactcli.explore.control import DEFAULT_PREDICTION, Prediction, Strategy
 from tactcli.explore.engine import follow
 from tactcli.explore.forward import AdaptiveParams, ForwardModel
+from tactcli.explore.forward_models import ForwardPlugin
 from tactcli.explore.metrics import ContourMetrics, contour_metrics, corners, edge_points
 from tactcli.explore.sources import LiveSource, ReplaySource, TapSource
+from tactcli.explore.strategies import StrategyPlugin
 from tactcli.explore.trace import LOST_REASONS, FollowParams, Trace
 from tactcli.formats import dataset, exploration
 from tactcli.formats import model as model_file
 from tactcli.formats.common import check_output, provenance_attrs
 from tactcli.perception.active import BeliefOnMove
 from tactcli.perception.model import HistogramModel
+from tactcli.robot import plugins as rig_plugins
 from tactcli.robot.hardware import HardwareConfig
+from tactcli.robot.plugins import RigPlugin
 from tactcli.robot.rig import Robot
 from tactcli.sensor import profiles
 from tactcli.sensor.simulator import SimConfig
@@ -42,7 +47,8 @@ class ExploreConfig:
     replay: Path | None = None  # test dataset to replay; None with live
     live: Robot | None = None  # the rig of a live run
     shape: str = "circle"
-    strategy: Strategy = Strategy.none
+    #: a built-in (Strategy) or a plug-in's object (tactcli/explore/strategies.py)
+    strategy: Strategy | StrategyPlugin = Strategy.none
     alpha: float = 0.0
     threshold: float = paper.THRESHOLD
     fixation_mm: float = paper.FIXATION_MM
@@ -53,7 +59,8 @@ class ExploreConfig:
     max_decisions: int | None = None  # default: 3 perimeters' worth of steps
     contours: int = 1
     seed: int = 0
-    forward: ForwardModel = ForwardModel.fixed  # eq. 12 or beyond it (docs/forward.md)
+    #: eq. 12 or beyond it (docs/forward.md): a built-in, or a plug-in's object
+    forward: ForwardModel | ForwardPlugin = ForwardModel.fixed
     adaptive: AdaptiveParams = field(default_factory=AdaptiveParams)
     force: bool = False
     hardware: HardwareConfig | None = None  # for --live rcx | grbl
@@ -63,13 +70,17 @@ class ExploreConfig:
     prediction: Prediction = DEFAULT_PREDICTION
     #: the motion step: a repositioning move shifts the belief with the fingertip
     belief_on_move: BeliefOnMove = BeliefOnMove.shift
+    #: --live sim: a rig or sensor plug-in in the simulator's place
+    rig_plugin: RigPlugin | None = None
 
     def options(self) -> dict[str, Any]:
         d = {
             k: (str(v) if isinstance(v, Path) else v)
             for k, v in self.__dict__.items()
-            if k not in ("hardware", "adaptive")
+            if k not in ("hardware", "adaptive", "rig_plugin")
         }
+        if self.rig_plugin is not None:
+            d["rig_plugin"] = {"spec": self.rig_plugin.spec, "options": self.rig_plugin.options}
         if self.forward == ForwardModel.adaptive:
             d["adaptive"] = asdict(self.adaptive)
         if self.hardware is not None:
@@ -77,7 +88,13 @@ class ExploreConfig:
                 "robot": self.hardware.robot.value,
                 "object_xy": list(self.hardware.object_xy),
             }
-        d["strategy"] = self.strategy.value
+        strat = strategies.resolve(self.strategy)
+        d["forward"] = forward_models.label(self.forward)
+        if forward_models.is_plugin(self.forward):
+            d["forward_plugin"] = plugins.describe(self.forward)
+        d["strategy"] = strat.name
+        if not strategies.is_builtin(strat):
+            d["strategy_plugin"] = strategies.describe(strat)
         d["prediction"] = self.prediction.value
         d["belief_on_move"] = BeliefOnMove(self.belief_on_move).value
         return d
@@ -101,13 +118,19 @@ def validate(cfg: ExploreConfig) -> None:
         if cfg.live != "sim":
             raise UsageError("--sim-profile chooses the simulated finger of --live sim; drop it")
         profiles.load(cfg.sim_profile)  # a name or a readable profile file, before any work
+    if cfg.rig_plugin is not None:
+        if cfg.live != "sim":
+            raise UsageError(
+                "--rig-plugin takes the place of --live sim's simulator; use --live sim"
+            )
+        rig_plugins.find(cfg.rig_plugin.spec)
     check_unit_range("--alpha", (cfg.alpha,), closed=True)
     check_unit_range("--threshold", (cfg.threshold,), closed=False)
     if cfg.d_mm <= 0:
         raise UsageError("--step must be positive (mm); the paper uses 2 mm")
     if cfg.contours < 1:
         raise UsageError("--contours must be at least 1")
-    if cfg.forward not in set(ForwardModel):
+    if not forward_models.is_plugin(cfg.forward) and cfg.forward not in set(ForwardModel):
         choices = ", ".join(ForwardModel)
         raise UsageError(f"--forward {cfg.forward!r}: choose one of {choices}")
     if cfg.forward == ForwardModel.oracle and cfg.replay is None and cfg.live != "sim":
@@ -165,6 +188,10 @@ def _source(cfg: ExploreConfig, model: HistogramModel, outline: Outline) -> TapS
             raise UsageError(f"--live {cfg.live} needs --port (and --z-port for an RCX robot)")
         skin = SimSkinConfig(outline, run_seed, live_simulator(cfg, model))  # --sensor sim
         rig = make_rig(str(cfg.live), opts=cfg.hardware, skin=skin)
+    elif cfg.rig_plugin is not None:
+        rig = cfg.rig_plugin.make(
+            outline=outline, run_seed=run_seed, sim=live_simulator(cfg, model)
+        )
     else:
         rig = make_rig("sim", outline=outline, run_seed=run_seed, sim=live_simulator(cfg, model))
     if rig.n_taxels != model.n_taxels:
@@ -195,7 +222,7 @@ def _params(
     cfg: ExploreConfig,
     model: HistogramModel,
     outline: Outline,
-    strategy: Strategy,
+    strategy: Strategy | StrategyPlugin,
     alpha: np.ndarray,
     theta: np.ndarray,
     active: bool,
@@ -282,7 +309,10 @@ def trace_runs(
         groups["runs"]["edge_points"][i, : len(e)] = e
     rig_json = None
     if isinstance(src, LiveSource):
-        rig_json = json.dumps(src.rig.describe(), default=str)
+        described = src.rig.describe()
+        if cfg.rig_plugin is not None:
+            described = {**described, "plugin": cfg.rig_plugin.describe(src.rig)}
+        rig_json = json.dumps(described, default=str)
     return tr, m, groups, rig_json
 
 
@@ -300,6 +330,11 @@ def run_attrs(cfg: ExploreConfig, outline: Outline) -> dict[str, Any]:
             "outline_json": outline.boundary(360).round(4).tolist(),
         }
     )
+    strat = strategies.resolve(cfg.strategy)
+    if not strategies.is_builtin(strat):  # the plug-in's name, class, version, parameters
+        attrs["strategy_json"] = json.dumps(strategies.describe(strat), sort_keys=True)
+    if forward_models.is_plugin(cfg.forward):
+        attrs["forward_json"] = json.dumps(plugins.describe(cfg.forward), sort_keys=True)
     return attrs
 
 

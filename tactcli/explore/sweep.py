@@ -19,6 +19,7 @@ import numpy as np
 
 from tactcli import paper
 from tactcli.errors import OutputExistsError, UsageError
+from tactcli.explore import strategies
 from tactcli.explore.control import Strategy
 from tactcli.explore.engine import follow
 from tactcli.explore.metrics import contour_metrics
@@ -221,12 +222,15 @@ def _sweep(
 
     th = np.asarray(cfg.thresholds, dtype=np.float64)
     al = np.asarray(cfg.alphas, dtype=np.float64)
-    plan = [
+    plan: list[tuple[str, Strategy | strategies.StrategyPlugin, bool, np.ndarray]] = [
         ("passive", Strategy.none, False, np.zeros(1)),
         ("active", Strategy.none, True, np.zeros(1)),
         ("weighted-prior", Strategy.weighted_prior, True, al),
         ("weighted-posterior", Strategy.weighted_posterior, True, al),
     ]
+    plugin = strategies.resolve(cfg.strategy)
+    if not strategies.is_builtin(plugin):  # its rows beside the built-ins', on their draws
+        plan.append((plugin.name, plugin, True, al))
     n = cfg.contours
     start = random_starts(outline, n, cfg.seed, recorded_range(model))
     src = _source(cfg, model, outline)

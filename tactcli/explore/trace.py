@@ -7,6 +7,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -28,7 +29,7 @@ LOST_REASONS = {
 
 @dataclass
 class FollowParams:
-    strategy: Strategy = Strategy.none
+    strategy: Strategy | Any = Strategy.none  # or a strategy object (strategies.py)
     alpha: np.ndarray = field(default_factory=lambda: np.zeros(1))  # per contour
     threshold: np.ndarray = field(default_factory=lambda: np.full(1, 0.9))  # per contour
     active: bool = True
@@ -39,7 +40,7 @@ class FollowParams:
     max_decisions: int = 200
     lost_mm: float | None = None  # |signed distance| beyond which a contour is lost
     record_taps: bool = False
-    forward: ForwardModel = ForwardModel.fixed
+    forward: ForwardModel | Any = ForwardModel.fixed  # or a plug-in (forward_models.py)
     adaptive: AdaptiveParams = field(default_factory=AdaptiveParams)
     compiled: bool = True  # replay with the fixed model runs the compiled loop (compiled.py)
     prediction: control.Prediction = control.DEFAULT_PREDICTION  # eq. 12's source

@@ -345,6 +345,53 @@ def _sweep_rows(
     return rows
 
 
+BUILTIN_SWEEPS = ("passive", "active", "weighted-prior", "weighted-posterior")
+
+
+def plugin_section(
+    sweep: tuple[dict[str, Any], dict[str, dict[str, np.ndarray]]] | None,
+    live_files: list[str],
+) -> list[str]:
+    """Plug-in strategies beside the paper's: their best sweep cell next to each built-in
+    strategy's (the same starts and tap draws), and their live runs."""
+    from tactcli.pipeline.conclusions import best_over_alpha, run_summary
+
+    rows = []
+    if sweep is not None:
+        g = sweep[1]
+        groups = [k.removeprefix("sweep/") for k in g if k.startswith("sweep/")]
+        plugins = [k for k in groups if k not in BUILTIN_SWEEPS]
+        for name in ["weighted-prior", "weighted-posterior", *plugins] if plugins else []:
+            t = g[f"sweep/{name}"]
+            i, j = best_over_alpha(t)
+            rows.append(
+                f"| {name} | replay sweep, best over α > 0 | {t['angle_error_deg'][i, j]:.2f}° | "
+                f"{t['position_error_mm'][i, j]:.2f} mm | {t['taps_per_decision'][i, j]:.2f} | "
+                f"α {t['alphas'][i]:g}, θ {t['thresholds'][j]:g} |"
+            )
+    for f in live_files:
+        r = run_summary(Path(f))
+        closed = "closed" if r["closed"] else f"not closed ({r['lost']})"
+        rows.append(
+            f"| {r['strategy']} | live, {r['shape']}, {closed} | {r['angle']:.2f}° | "
+            f"{r['position']:.2f} mm | {r['taps']:.2f} | α {r['alpha']:g}, "
+            f"θ {r['threshold']:g} |"
+        )
+    if not rows:
+        return []
+    return [
+        "## Plug-in strategies",
+        "",
+        "Strategies from plug-ins (docs/extending.md) beside the paper's, on the same "
+        "starts and tap draws: the sweep's cells are paired contour by contour.",
+        "",
+        "| strategy | where | angle error | position error | taps/decision | cell |",
+        "|---|---|---|---|---|---|",
+        *rows,
+        "",
+    ]
+
+
 def benchmark_section(path: Path) -> list[str]:
     """The shape benchmark's table (beyond the paper: docs/forward.md)."""
     from tactcli.formats.exploration import read_benchmark
@@ -396,7 +443,8 @@ def benchmark_section(path: Path) -> list[str]:
             f"{r['fixed_misfit_deg']:.1f} |"
         )
     cell = {(r["shape"], r["setting"]): r for r in rows}
-    for model in ("adaptive", "oracle"):
+    models = [m for m in dict.fromkeys(str(r["forward"]) for r in rows) if m != "fixed"]
+    for model in models:  # adaptive, oracle and any plug-in's, each against fixed
         lines += [
             "",
             f"{model.capitalize()} against fixed, same strategy (angle error, closure):",
@@ -555,6 +603,7 @@ def write(study: Study, results: list[StageResult], seconds: float) -> Path:
     for fig in rep.get("figures", []):
         rel = os.path.relpath(fig["file"], study.reports)
         lines += [f"### {fig['caption']}", "", f"![{fig['caption']}]({rel})", ""]
+    lines += plugin_section(sweep, list(rep.get("live_plugins") or []))
     if rep.get("benchmark") and Path(rep["benchmark"]).exists():
         lines += benchmark_section(Path(rep["benchmark"]))
     lines += ["## Stages", "", "| stage | command | time (s) | this run |", "|---|---|---|---|"]

@@ -515,7 +515,7 @@ def forward_traces(inputs: list[Path], out: Path) -> Path:
     _, rows = _benchmark(inputs)
     shapes = list(dict.fromkeys(str(r["shape"]) for r in rows))
     best: dict[str, str] = {}
-    for fwd in ("fixed", "adaptive", "oracle"):
+    for fwd in dict.fromkeys(str(r["forward"]) for r in rows):  # built-ins, then plug-ins
         cand = {str(r["setting"]) for r in rows if r["forward"] == fwd and r["setting"] != "none"}
         if cand:
             best[fwd] = min(
