@@ -14,6 +14,7 @@ by the forward model (eq. 12) for the next decision.
 from __future__ import annotations
 
 from collections.abc import Callable
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -120,26 +121,52 @@ class _Decision:
         self.pending = np.ones(m, dtype=bool)
 
 
-def _prior_decisions(run: _Run, d: _Decision, k: int) -> None:
-    """Eq. 11's prior can cross the threshold before any tap (paper Sec. 4.2, alpha = 1)."""
+def _prior_belief(run: _Run, d: _Decision) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The start beliefs' marginals, and which contours may decide on them: eq. 11's prior
+    can cross the threshold before any tap (paper Sec. 4.2, alpha = 1)."""
     idx = d.idx
     ab, pb = bayes.marginals(d.post, run.a_n, run.p_n)
-    now = run.has_fwd[idx] & (run.alpha[idx] > 0) & decision.crossed(ab, run.theta[idx])
+    return ab, pb, run.has_fwd[idx] & (run.alpha[idx] > 0)
+
+
+def _decide_on_prior(
+    run: _Run, d: _Decision, k: int, now: np.ndarray, ab: np.ndarray, pb: np.ndarray
+) -> None:
+    """Decision k of the contours `now` (a mask over d's rows), on the prior alone."""
     if now.any():
         rn = d.local[now]
-        _decide(run.tr, run.source, k, idx[rn], run.pos, ab[now], pb[now], 0)
+        _decide(run.tr, run.source, k, d.idx[rn], run.pos, ab[now], pb[now], 0)
         d.belief[rn] = d.post[now]
         d.posterior[rn] = d.post[now]
         d.pending[rn] = False
 
 
-def _tap(run: _Run, d: _Decision, k: int, t: int) -> bool:
-    """Tap t of decision k for the contours still deciding: update (eqs. 3-4), test
-    (eqs. 7, 13), and reposition the rest (eqs. 8-9). False once none is left."""
+def _prior_decisions(run: _Run, d: _Decision, k: int) -> None:
+    """The threshold's test of the prior (eq. 7 on eq. 11's prior)."""
+    ab, pb, may = _prior_belief(run, d)
+    _decide_on_prior(run, d, k, may & decision.crossed(ab, run.theta[d.idx]), ab, pb)
+
+
+@dataclass
+class Observed:
+    """One tap's update for the contours still deciding: rows of the decision, their
+    contours, the posterior, the belief decided on and its marginals."""
+
+    rows: np.ndarray
+    g: np.ndarray
+    posterior: np.ndarray
+    belief: np.ndarray
+    angle: np.ndarray
+    position: np.ndarray
+
+
+def _observe(run: _Run, d: _Decision, k: int, t: int) -> Observed | None:
+    """Tap t of decision k for the contours still deciding, and update (eqs. 3-4, 13);
+    None once none is left."""
     params, source, tr, pos = run.params, run.source, run.tr, run.pos
     rows = d.local[d.pending]
     if rows.size == 0:
-        return False
+        return None
     g = d.idx[rows]
     if params.record_taps:
         tr.tap_log.extend(
@@ -151,7 +178,14 @@ def _tap(run: _Run, d: _Decision, k: int, t: int) -> bool:
     # The belief decided on: the posterior, or eq. 13's mixture once there is a P_fwd.
     belief = strategies.call(run.strategy, "belief", p, run.p_fwd[g], run.has_fwd[g], run.alpha[g])
     ab, pb = bayes.marginals(belief, run.a_n, run.p_n)
-    cross = decision.crossed(ab, run.theta[g]) | (t == params.max_taps)  # eq. 7
+    return Observed(rows, g, p, belief, ab, pb)
+
+
+def _resolve(run: _Run, d: _Decision, k: int, t: int, o: Observed, cross: np.ndarray) -> None:
+    """Decide for the rows `cross` (eq. 7's test, or a policy's choice) and reposition
+    the rest (eqs. 8-9) with the motion step."""
+    params, source, tr, pos = run.params, run.source, run.tr, run.pos
+    rows, g, p, belief, ab, pb = o.rows, o.g, o.posterior, o.belief, o.angle, o.position
     if cross.any():
         rc = rows[cross]
         _decide(tr, source, k, d.idx[rc], pos, ab[cross], pb[cross], t)
@@ -178,6 +212,16 @@ def _tap(run: _Run, d: _Decision, k: int, t: int) -> bool:
             if run.strategy.reads_forward_while_tapping and carried:  # eq. 13's P_fwd
                 run.p_fwd[gs] = active.shift_positions(run.p_fwd[gs], moved, run.a_n, run.p_n)
         tr.moves[gs] += 1
+
+
+def _tap(run: _Run, d: _Decision, k: int, t: int) -> bool:
+    """Tap t of decision k for the contours still deciding: update (eqs. 3-4), test
+    (eqs. 7, 13), and reposition the rest (eqs. 8-9). False once none is left."""
+    o = _observe(run, d, k, t)
+    if o is None:
+        return False
+    cross = decision.crossed(o.angle, run.theta[o.g]) | (t == run.params.max_taps)  # eq. 7
+    _resolve(run, d, k, t, o, cross)
     return True
 
 
