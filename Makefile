@@ -12,6 +12,11 @@ PYVER  := $(shell $(PYTHON) -c 'import sys; print("%d.%d.%d" % sys.version_info[
 STAMP  := $(VENV)/.installed-py$(PYVER)
 VERSION_OF = $(shell $(1) -c 'import sys; print("%d.%d.%d" % sys.version_info[:3])' 2>/dev/null)
 
+# RL=0: leave out the RL example's extra (stable-baselines3 and PyTorch, ~700 MB), and
+# with it its one test. TORCH: the PyTorch release it installs (a CPU build here).
+RL    ?= 1
+TORCH ?= 2.13.0
+
 # QUICK=1: a small grid and few trials, for smoke tests (under a minute).
 ifeq ($(QUICK),1)
 PIPELINE := pipelines/quick.toml
@@ -34,6 +39,9 @@ $(STAMP): pyproject.toml
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip
 	$(PY) -m pip install --quiet -e '.[dev]'
+	@# The RL example's extra (stable-baselines3 and PyTorch), CPU build, for its test.
+	if [ "$(RL)" = 1 ]; then $(PY) -m pip install --quiet 'torch==$(TORCH)' && \
+		$(PY) -m pip install --quiet -e '.[dev,rl]'; fi
 	$(PY) -m tactcli.warm
 	rm -f $(VENV)/.installed*
 	touch $@
@@ -46,8 +54,8 @@ test: lint
 	$(PY) -m pytest -q -n 2
 
 lint: $(STAMP)
-	$(VENV)/bin/ruff check tactcli tests benchmarks
-	$(VENV)/bin/ruff format --check tactcli tests benchmarks
+	$(VENV)/bin/ruff check tactcli tests benchmarks examples
+	$(VENV)/bin/ruff format --check tactcli tests benchmarks examples
 	$(VENV)/bin/mypy tactcli
 
 # The study, stage by stage (pipelines/*.toml): unchanged stages are skipped, and a re-run

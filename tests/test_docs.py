@@ -27,3 +27,24 @@ def test_the_api_example_runs_as_written(tmp_path: Path) -> None:
     assert runs["n_decisions"].shape == (5,)  # type: ignore[index]
     for name in ("train.h5", "test.h5", "model.h5", "runs.h5"):
         assert (tmp_path / name).exists()
+
+
+def test_the_extending_examples_run_as_written(tmp_path: Path) -> None:
+    """docs/extending.md: a strategy passed as an object, then the environment."""
+    text = (ROOT / "docs" / "extending.md").read_text()
+    blocks = re.findall(r"```python\n(.*?)```", text, re.S)
+    assert len(blocks) == 2
+    here = Path.cwd()
+    os.chdir(tmp_path)
+    try:
+        ns: dict[str, object] = {}
+        for block in blocks:
+            exec(compile(block, "docs/extending.md", "exec"), ns)
+    finally:
+        os.chdir(here)
+    runs = ns["runs"]
+    assert set(runs) == {"prior", "half"}  # type: ignore[arg-type]
+    assert runs["prior"] != runs["half"]  # type: ignore[index]
+    info = ns["info"]
+    assert 0.0 < info["metrics"]["taps_per_decision"] < 1.0  # type: ignore[index]
+    assert ns["paper"]["closed"] in (0.0, 1.0)  # type: ignore[index]

@@ -39,6 +39,9 @@ from tactcli.sensor.simulator import SimConfig
 from tactcli.shapes.library import load_shape
 from tactcli.shapes.outline import Outline
 
+#: A live run's seed for its run-to-run effects and tap keys: explore's --seed plus this.
+RUN_SEED_OFFSET = 1000
+
 
 @dataclass
 class ExploreConfig:
@@ -182,7 +185,7 @@ def _source(cfg: ExploreConfig, model: HistogramModel, outline: Outline) -> TapS
     from tactcli.robot.rig import make_rig
     from tactcli.sensor.sim_skin import SimSkinConfig
 
-    run_seed = cfg.seed + 1000  # the live run's run-to-run effects and tap keys
+    run_seed = cfg.seed + RUN_SEED_OFFSET  # the live run's run-to-run effects and tap keys
     if cfg.live != "sim":
         if cfg.hardware is None:
             raise UsageError(f"--live {cfg.live} needs --port (and --z-port for an RCX robot)")

@@ -105,6 +105,7 @@ class LiveSource(TapSource):
         self.model = model
         self.run_seed = run_seed
         self.count: dict[int, int] = {}  # taps made so far, per contour
+        self.last_taps: np.ndarray | None = None  # the last call's raw readings
 
     def truth(self, pos: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         return self.geometry(pos)
@@ -121,5 +122,6 @@ class LiveSource(TapSource):
             self.count[int(i)] = k + 1
             rngs.append(np.random.default_rng([self.run_seed, 2, int(i) * 1_000_000 + k]))
         taps = self.rig.taps_at(pos, rngs)
+        self.last_taps = taps
         ll = self.model.log_likelihood(taps)
         return np.asarray(np.exp(ll - ll.max(axis=1, keepdims=True)))

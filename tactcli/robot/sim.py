@@ -33,6 +33,12 @@ class SimRig(Rig):
         self.n_samples = self.simulator.cfg.n_samples
         self.sample_rate_hz = self.simulator.cfg.sample_rate_hz
 
+    def rerun(self, run_seed: int) -> None:
+        """Start another run on the same fingertip: the run-to-run effects of `run_seed`,
+        as a new rig with that seed would have (its taxel weights are kept, not rebuilt)."""
+        self.run_seed = run_seed
+        self.run = self.simulator.run_effects(run_seed)
+
     def _taps_at(self, xy: np.ndarray, rngs: Sequence[np.random.Generator]) -> np.ndarray:
         if self.tap_seconds > 0:  # pace like a real rig (demos, interruption tests)
             time.sleep(self.tap_seconds * len(xy))
