@@ -225,9 +225,30 @@ def test_the_default_profile_is_the_shipped_objectives_result() -> None:
     assert fitted["calibration"]["objective_sha256"] == obj.sha256
     cal = profiles.PROFILES["calibrated"]
     assert cal.profile == "calibrated" and cal.press_control == "force"
-    for name, (lo, hi) in obj.bounds.items():
-        assert lo <= getattr(cal, name) <= hi, name
-        assert getattr(cal, name) == fitted["simulator"][name]
+    for key, (lo, hi) in obj.bounds.items():
+        name, i = objective.split_name(key)  # "centre_mm[0]": one entry of a tuple
+        value = getattr(cal, name) if i is None else getattr(cal, name)[i]
+        written = fitted["simulator"][name] if i is None else fitted["simulator"][name][i]
+        assert lo <= value <= hi, key
+        assert value == written, key
+
+
+def test_the_0_1_profile_is_its_own_objectives_result() -> None:
+    """tactcli 0.1.0's default stays a named profile (`calibrated-0.1`), and the file it
+    came from is the objective kept beside it: a researcher can still compare with it,
+    or fit it again."""
+    import tomllib
+
+    from tactcli.calibrate import objective
+
+    obj = objective.load(Path(sec41.__file__).with_name("objectives") / "paper-sec41-0.1.toml")
+    fitted = tomllib.loads(profiles.CALIBRATED_0_1_FILE.read_text())
+    assert fitted["calibration"]["objective_sha256"] == obj.sha256
+    old = profiles.PROFILES["calibrated-0.1"]
+    assert old.profile == "calibrated-0.1" and old.run_object_offset_mm == pytest.approx(
+        0.2197, abs=1e-4
+    )
+    assert old != profiles.PROFILES["calibrated"]
 
 
 def test_a_fit_over_seed_pairs_takes_the_mean_and_reports_the_spread() -> None:
@@ -250,7 +271,7 @@ def test_a_fit_over_seed_pairs_takes_the_mean_and_reports_the_spread() -> None:
 def test_the_seed_pairs_objective_loads_three_independent_pairs() -> None:
     from tactcli.calibrate import objective
 
-    obj = objective.load(Path(sec41.__file__).with_name("objectives") / "paper-sec41-pairs.toml")
+    obj = objective.load(Path(sec41.__file__).with_name("objectives") / "paper-sec41.toml")
     assert obj.seed_pairs == ((1, 2), (3, 4), (5, 6)) and obj.ratio_weight == 1.0
     # every run-to-run and repeatability term has a physical bound: the robot's ~20 um
     assert obj.bounds["run_object_offset_mm"][1] <= 0.03

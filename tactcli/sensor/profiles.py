@@ -3,9 +3,12 @@
 - `geometric`: the first contact model, calibrated on Sec. 4.1's errors alone (taps to
   a fixed depth, eq. 2 as printed); kept for comparison (docs/simulator.md).
 - `ideal`: the ideal fingertip, the bound on one tap's evidence (IdealTapSimulator).
+- `calibrated-0.1`: tactcli 0.1.0's default, fitted on one seed pair with wide noise
+  bounds, kept for comparison.
 - `calibrated`: the default, the contact model with force-limited taps fitted by
-  `tactcli sim calibrate` to Sec. 4.1's errors and decision times
-  (tactcli/calibrate/objectives/paper-sec41.toml).
+  `tactcli sim calibrate` to Sec. 4.1's errors, decision times and passive/active
+  position ratio over three seed pairs, with the robot's noise held to its stated
+  accuracy (tactcli/calibrate/objectives/paper-sec41.toml).
 
 A profile can also be a file that `tactcli sim calibrate` wrote: a TOML or JSON table of
 SimConfig fields (with `base`, the profile they modify).
@@ -40,6 +43,8 @@ IDEAL = SimConfig(
 FIELDS = {f.name for f in fields(SimConfig)}
 #: The file `tactcli sim calibrate tactcli/calibrate/objectives/paper-sec41.toml` wrote.
 CALIBRATED_FILE = Path(__file__).with_name("calibrated.toml")
+#: The file `tactcli sim calibrate .../paper-sec41-0.1.toml` wrote (tactcli 0.1.0's default).
+CALIBRATED_0_1_FILE = Path(__file__).with_name("calibrated-0.1.toml")
 
 
 def with_values(base: SimConfig, values: dict[str, Any], where: str) -> SimConfig:
@@ -152,12 +157,12 @@ def differences(cfg: SimConfig, ref: SimConfig) -> dict[str, Any]:
     }
 
 
-def _calibrated() -> SimConfig:
-    data = tomllib.loads(CALIBRATED_FILE.read_text())["simulator"]
+def _calibrated(path: Path = CALIBRATED_FILE, name: str = "calibrated") -> SimConfig:
+    data = tomllib.loads(path.read_text())["simulator"]
     base = data.pop("base")
-    assert base == "geometric", "the calibrated profile is fitted on the geometric one"
-    data["profile"] = "calibrated"
-    return with_values(GEOMETRIC, data, str(CALIBRATED_FILE))
+    assert base == "geometric", "a calibrated profile is fitted on the geometric one"
+    data["profile"] = name
+    return with_values(GEOMETRIC, data, str(path))
 
 
 def load(name_or_path: str) -> SimConfig:
@@ -188,8 +193,12 @@ def load(name_or_path: str) -> SimConfig:
 
 
 CALIBRATED = _calibrated()
+#: tactcli 0.1.0's default: one seed pair, wide noise bounds, no motion step in the fit
+#: (tactcli/calibrate/objectives/paper-sec41-0.1.toml wrote it; docs/simulator.md).
+CALIBRATED_0_1 = _calibrated(CALIBRATED_0_1_FILE, "calibrated-0.1")
 PROFILES: dict[str, SimConfig] = {
     "calibrated": CALIBRATED,
+    "calibrated-0.1": CALIBRATED_0_1,
     "geometric": GEOMETRIC,
     "ideal": IDEAL,
 }

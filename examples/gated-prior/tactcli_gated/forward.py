@@ -28,7 +28,12 @@ class LastTurn:
         return {"memory": self.memory}
 
     def start(
-        self, n_contours: int, n_angles: int, n_positions: int, angle_step_deg: float, shift_classes: int
+        self,
+        n_contours: int,
+        n_angles: int,
+        n_positions: int,
+        angle_step_deg: float,
+        shift_classes: int,
     ) -> None:
         self.n_angles, self.n_positions, self.step = n_angles, n_positions, angle_step_deg
         self.turn = np.full(n_contours, shift_classes * angle_step_deg)  # start as the paper's
