@@ -100,7 +100,7 @@ def plot(result: dict, out: Path) -> None:
         ax.plot(steps, [c[key] for c in result["curve"]], "o-", color="k", label="PPO agent")
         for (name, ref), colour in zip(result["reference"].items(), ("C0", "C3"), strict=False):
             ax.axhline(ref[key], color=colour, ls="--", label=f"weighted prior α 0.7, {name}")
-        ax.set_xlabel("training steps (taps)")
+        ax.set_xlabel("training steps (taps and decisions on the prior)")
         ax.set_title(label)
     axes[0].legend(fontsize=8)
     n = result["options"]["eval_episodes"]
