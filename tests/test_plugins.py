@@ -255,3 +255,31 @@ def test_benchmark_and_a_pipeline_carry_the_plugins_into_the_report(
         cells
     )
     assert "Last-turn against fixed" in report
+
+
+def test_a_plugin_strategy_runs_on_the_paper_rig_as_on_the_simulator(
+    installed: Path, tmp_path: Path
+) -> None:
+    """`--live rcx` through the real drivers (emulated RCX, Grbl z and MTB on a virtual CAN
+    bus): the gated prior decides there exactly as it does on `--live sim`."""
+    from tactcli.robot.emulated import EmulatedRig
+    from tactcli.sensor import profiles
+    from tactcli.shapes.library import load_shape
+
+    _cli("collect", "--out", tmp_path / "t.h5", "--angle-step", "10", "--n-angles", "36")
+    _cli("train", tmp_path / "t.h5", "--out", tmp_path / "m.h5")
+    common = ["explore", "--model", tmp_path / "m.h5", "--shape", "circle-2cm", "--threshold",
+              "0.8", "--seed", "5", "--max-decisions", "12", "--strategy", "gated-prior",
+              "--strategy-option", "gate=0.3", "--alpha", "0.7"]  # fmt: skip
+    _cli(*common, "--live", "sim", "--out", tmp_path / "sim.h5")
+    finger = profiles.PROFILES[profiles.DEFAULT_PROFILE]
+    with EmulatedRig(
+        load_shape("circle-2cm"), run_seed=5 + 1000, channel="plugins-rcx", sim=finger
+    ) as world:
+        _cli(*common, "--live", "rcx", "--port", world.port, "--z-port", world.z_port,
+             "--can-interface", "virtual", "--can-channel", "plugins-rcx",
+             "--out", tmp_path / "hw.h5")  # fmt: skip
+    with h5py.File(tmp_path / "sim.h5") as a, h5py.File(tmp_path / "hw.h5") as b:
+        np.testing.assert_array_equal(a["runs/angle_dec_deg"][()], b["runs/angle_dec_deg"][()])
+        assert b.attrs["mode"] == "live:rcx"
+        assert json.loads(b.attrs["strategy_json"])["params"] == {"gate": 0.3}
