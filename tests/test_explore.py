@@ -224,7 +224,7 @@ def test_explore_cli_replay_writes_the_metrics(small_data: dict[str, Path], tmp_
             assert f[f"metrics/{name}"].shape == (3,)
         assert f["runs/angle_dec_deg"].shape[0] == 3 and f["taps/log"].shape[1] == 5
         assert json.loads(f.attrs["options_json"])["strategy"] == "weighted-posterior"
-    assert "angle_error_deg" in res.stdout
+    assert "angle error" in res.stdout and "mean over 3 contours" in res.stdout
 
 
 def test_user_shapes_from_files(tmp_path: Path) -> None:

@@ -377,7 +377,9 @@ def test_quick_study_end_to_end_and_skips_unchanged_stages(tmp_path: Path) -> No
     assert len(rows) == 11
     for line in rows:
         cell = line.rstrip(" |").rsplit("| ", 1)[1]
-        assert cell.startswith(("close (", "**differs** (", "holds", "-")), line
+        # the quick study's counts are too small to judge: no bold verdict in it
+        assert cell.startswith(("close (", "differs: ", "holds", "differs", "-")), line
+        assert "**" not in cell, line
     assert "**Counts too small to judge.**" in report and "10 contours a sweep cell" in report
     assert "![Fig. 9" in report and (work / "reports" / "quick" / "fig09_ring.png").exists()
     # The paper's qualitative conclusions that the quick study's files can test, judged.
@@ -567,9 +569,17 @@ def test_verdicts_are_close_within_the_band_and_give_the_ratios() -> None:
     from tactcli.pipeline.report import CLOSE_FACTOR, verdict
 
     assert verdict("P2", (12.2, 0.8)) == "close (1× / 1×)"
-    assert verdict("P2", (12.2 * CLOSE_FACTOR * 1.01, 0.8)).startswith("**differs** (1.5×")
-    assert verdict("P5", (6.0, 0.53)) == "**differs** (0.22× / 0.088× the paper's)"
+    assert verdict("P2", (12.2 * CLOSE_FACTOR * 1.01, 0.8)) == (
+        "**differs**: 1.5× (worse) the paper's; all 1.5× / 1×"
+    )
+    assert verdict("P5", (6.0, 0.53)) == (
+        "**differs**: 0.22× (better), 0.088× (better) the paper's; all 0.22× / 0.088×"
+    )
+    assert verdict("P8", (1.1, 0.33)) == "**differs**: 8.2× (worse) the paper's; all 0.79× / 8.2×"
+    assert verdict("P4", (2.5,)).endswith("0.5× (fewer taps) the paper's; all 0.5×")
     assert verdict("P9", True) == "holds" and verdict("P9", False) == "**differs**"
+    assert verdict("P9", False, bold=False) == "differs"  # under the small-counts banner
+    assert "**" not in verdict("P5", (6.0, 0.53), bold=False)
     assert verdict("P1", None) == "-"
 
 

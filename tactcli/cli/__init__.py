@@ -7,6 +7,7 @@ subcommand runs or shows its help, so `tactcli --help` and `--version` answer at
 from __future__ import annotations
 
 import importlib
+import sys
 from typing import Any
 
 import typer
@@ -132,4 +133,12 @@ def _root(
 
 
 def main() -> None:
-    app()
+    try:
+        app()
+    finally:
+        try:
+            sys.stdout.flush()  # a closed pipe shows here when the output was buffered
+        except BrokenPipeError:
+            from tactcli.cli.common import quiet_stdout
+
+            quiet_stdout()

@@ -33,7 +33,19 @@ state = _State()
 # No markup: file names and attributes print as they are, brackets and all; no wrapping,
 # so a path in a message stays one piece to copy.
 console = Console(stderr=True, highlight=False, soft_wrap=True, markup=False)
-out = Console(highlight=False, soft_wrap=True, markup=False)
+
+
+class _Stdout(Console):
+    """stdout's console: a reader that closes the pipe (`tactcli info FILE | head`) has
+    all it wanted, which is no error (rich itself exits 1 there)."""
+
+    def on_broken_pipe(self) -> None:
+        self.quiet = True
+        quiet_stdout()
+        raise SystemExit(0)
+
+
+out = _Stdout(highlight=False, soft_wrap=True, markup=False)
 
 
 def _os_line(e: OSError) -> str:
@@ -86,6 +98,20 @@ INTERRUPTED = (
 )
 
 
+def quiet_stdout() -> None:
+    """Point stdout at /dev/null once its reader has gone, so that the flush at exit
+    does not fail on the closed pipe as well."""
+    import os
+
+    devnull = os.open(os.devnull, os.O_WRONLY)
+    try:
+        os.dup2(devnull, sys.stdout.fileno())
+    except (OSError, ValueError):
+        pass  # stdout is not a real file (a test's capture): nothing to silence
+    finally:
+        os.close(devnull)
+
+
 def handle_errors(fn: F) -> F:
     """Turn tactcli errors into one line on stderr and their exit code."""
 
@@ -101,6 +127,9 @@ def handle_errors(fn: F) -> F:
         except KeyboardInterrupt:  # Ctrl-C, or SIGTERM (the root command's handler)
             print(INTERRUPTED, file=sys.stderr)
             raise typer.Exit(130) from None
+        except BrokenPipeError:  # `tactcli info FILE | head`: the reader has all it wants
+            quiet_stdout()
+            raise typer.Exit(0) from None
         except Exception as e:  # one line for what `one_line` knows; a bug keeps its traceback
             line = one_line(e)
             if state.debug or line is None:

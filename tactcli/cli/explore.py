@@ -20,7 +20,7 @@ from tactcli.explore.forward_models import from_cli as forward_from_cli
 from tactcli.explore.run import ExploreConfig, check_unit_range, run, validate
 from tactcli.explore.strategies import from_cli as load_strategy
 from tactcli.explore.strategies import parse_options
-from tactcli.explore.sweep import SweepConfig, partial_path
+from tactcli.explore.sweep import SweepConfig, partial_path, validate_sweep
 from tactcli.explore.sweep import run as sweep_run
 from tactcli.explore.trace import Trace
 from tactcli.perception.active import BeliefOnMove
@@ -30,6 +30,40 @@ from tactcli.robot.rig import Robot
 
 DEFAULT_ALPHAS = ",".join(f"{a:g}" for a in paper.ALPHAS)
 DEFAULT_THRESHOLDS = ",".join(f"{t:g}" for t in paper.THRESHOLDS)
+
+
+def plain_loop_note(strategy: str, alpha: float) -> None:
+    """Say so when a strategy's weight makes it the plain loop: alpha 0 gives the forward
+    model no weight (eqs. 11, 13), so the run is `--strategy none`'s."""
+    if alpha == 0 and strategy in ("weighted-prior", "weighted-posterior"):
+        console.print(
+            f"note: --strategy {strategy} with --alpha 0 is the plain loop (--strategy none); "
+            "give --alpha above 0 to weigh the forward model"
+        )
+
+
+def best_cells(path: Path) -> list[str]:
+    """Each sweep table's best cell by angle error, with its standard error."""
+    from tactcli.formats import exploration
+
+    _, groups = exploration.read(path)
+    lines = []
+    for name, g in groups.items():
+        if not name.startswith("sweep/"):
+            continue
+        err = np.where(np.isnan(g["angle_error_deg"]), np.inf, g["angle_error_deg"])
+        if len(g["alphas"]) > 1 and np.any(g["alphas"] > 0):  # alpha 0 is the plain loop
+            err = np.where(g["alphas"][:, None] > 0, err, np.inf)
+        i, j = np.unravel_index(int(np.argmin(err)), err.shape)
+        se = g["angle_error_deg_se"][i, j]
+        se_text = f" ± {se:.2f}" if se > 0 else ""
+        alpha = f"α {g['alphas'][i]:g}, " if len(g["alphas"]) > 1 else ""
+        lines.append(
+            f"  best {name.removeprefix('sweep/')}: {g['angle_error_deg'][i, j]:.2f}{se_text} "
+            f"deg, {g['position_error_mm'][i, j]:.3f} mm, "
+            f"{g['taps_per_decision'][i, j]:.2f} taps a decision ({alpha}θ {g['thresholds'][j]:g})"
+        )
+    return lines
 
 
 def _status(k: int, tr: Trace) -> Table:
@@ -211,6 +245,12 @@ def explore(
             chunk_cells=chunk_cells,
             resume=resume,
         )
+        validate_sweep(sweep_cfg)
+        if contours < 2:
+            console.print(
+                f"note: {contours} contour a cell gives no standard errors; "
+                "use --contours 2 or more (the paper runs 5,000)"
+            )
         r = run_resumable(
             "sweep (contours)",
             lambda bar: sweep_run(sweep_cfg, progress=bar),
@@ -220,32 +260,38 @@ def explore(
         again = r.summary.get("chunks_resumed", 0)
         resumed = f", resumed after {again} of {r.summary['chunks']} chunks" if again else ""
         out.print(
-            f"wrote {r.path}: sweep of {contours} contours per cell in {r.seconds:.1f} s{resumed}"
+            f"wrote {r.path}: a sweep of {contours} contour{'s' if contours != 1 else ''} a "
+            f"cell in {r.seconds:.1f} s{resumed}"
         )
+        for line in best_cells(r.path):
+            out.print(line)
         return
     cfg = ExploreConfig(**common)  # type: ignore[arg-type]
     validate(cfg)  # before the live display opens
+    plain_loop_note(strategy, alpha)
     with Live(console=console, refresh_per_second=8, transient=True) as display:
         r = run(cfg, on_decision=lambda k, tr: display.update(_status(k, tr)))
     s = r.summary
+    n = f"{contours} contour{'s' if contours != 1 else ''}"
     t = Table(
         title=f"{out_path}: {strategy}, alpha {alpha:g}, threshold {threshold:g}, "
-        f"{'passive' if passive else 'active'}, {shape}"
+        f"{'passive' if passive else 'active'}, {shape}, {n}"
     )
     t.add_column("metric")
-    t.add_column("mean over contours", justify="right")
-    for k, unit in (
-        ("angle_error_deg", "deg"),
-        ("position_error_mm", "mm"),
-        ("taps_per_decision", "taps"),
-        ("taps", "taps"),
-        ("moves", "moves"),
-        ("closed", "fraction"),
-        ("hausdorff_mm", "mm"),
-        ("offset_error_mm", "mm"),
-        ("clamped_fraction", "fraction"),
+    t.add_column(f"mean over {n}", justify="right")
+    for k, label, fmt in (
+        ("angle_error_deg", "angle error", "{:.2f} deg"),
+        ("position_error_mm", "position error", "{:.3f} mm"),
+        ("taps_per_decision", "taps a decision", "{:.2f}"),
+        ("taps", "taps a contour", "{:,.0f}"),
+        ("moves", "moves a contour", "{:,.0f}"),
+        ("closed", "closed the loop", "{:.0%}"),
+        ("hausdorff_mm", "Hausdorff distance to the outline", "{:.2f} mm"),
+        ("offset_error_mm", "offset from the edge (unclamped)", "{:.3f} mm"),
+        ("clamped_fraction", "decisions beyond the data range", "{:.0%}"),
     ):
-        t.add_row(k, f"{s[k]:.3g} {unit}")
+        v = s[k]
+        t.add_row(label, "-" if v != v else fmt.format(v))  # NaN: not measured in this mode
     out.print(t)
     if r.trace is not None:
         tr = r.trace

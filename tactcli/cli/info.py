@@ -69,9 +69,42 @@ def _as_json(path: Path, f: h5py.File) -> str:
     return json.dumps(doc, indent=1, default=str)
 
 
+def _profile_info(path: Path, as_json: bool) -> None:
+    """A simulator profile file: every value it sets, with units, and how it was fitted."""
+    import tomllib
+    from dataclasses import asdict
+
+    from tactcli.errors import FormatError
+    from tactcli.sensor import profiles
+
+    cfg = profiles.load(str(path))  # checked as collect checks it: one line if it is bad
+    try:
+        raw = tomllib.loads(path.read_text())
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as e:
+        raise FormatError(f"{path} is not a TOML file ({e})") from e
+    fitted = raw.get("calibration", {}) if isinstance(raw.get("calibration"), dict) else {}
+    if as_json:
+        print(json.dumps({"path": str(path), "format": "simulator profile",
+                          "simulator": asdict(cfg), "calibration": fitted}, indent=1))  # fmt: skip
+        return
+    out.print(Text.assemble((str(path), "bold"), f": simulator profile {cfg.profile!r}"))
+    t = Table("parameter", "value", "geometric profile")
+    for k, v in profiles.differences(cfg, profiles.GEOMETRIC).items():
+        t.add_row(k, profiles.shown(k, v), profiles.shown(k, getattr(profiles.GEOMETRIC, k)))
+    out.print(t)
+    if fitted:
+        c = Table("calibration", "value")
+        for k, v in fitted.items():
+            c.add_row(k, _fmt(round(v, 4) if isinstance(v, float) else v))
+        out.print(c)
+
+
 @handle_errors
 def info(
-    path: Annotated[Path, typer.Argument(help="A tactcli file (.h5 or .h5.partial).")],
+    path: Annotated[
+        Path,
+        typer.Argument(help="A tactcli file (.h5 or .h5.partial) or a simulator profile (.toml)."),
+    ],
     as_json: Annotated[
         bool, typer.Option("--json", help="Print everything as JSON, values whole.")
     ] = False,
@@ -80,6 +113,9 @@ def info(
 
     Example: tactcli info data/evaluation.h5 --json
     """
+    if path.suffix == ".toml":  # a simulator profile (collect --sim-profile FILE)
+        _profile_info(path, as_json)
+        return
     with open_readable(path) as f:
         if as_json:
             print(_as_json(path, f))

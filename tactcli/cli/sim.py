@@ -68,7 +68,10 @@ def list_profiles() -> None:
     t.add_column("profile")
     t.add_column("differs from geometric")
     for name, cfg in profiles.PROFILES.items():
-        diff = [f"{k}={v}" for k, v in profiles.differences(cfg, profiles.GEOMETRIC).items()]
+        diff = [
+            f"{k}={profiles.shown(k, v)}"
+            for k, v in profiles.differences(cfg, profiles.GEOMETRIC).items()
+        ]
         default = " (default)" if name == profiles.DEFAULT_PROFILE else ""
         t.add_row(name + default, ", ".join(diff) or "-")
     out.print(t)

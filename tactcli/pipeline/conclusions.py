@@ -99,17 +99,17 @@ def _verdict(parts: list[bool]) -> str:
 def _active_beats_passive(ev: EvaluationFile, sweep: dict[str, Any] | None) -> Conclusion:
     p = float(np.min(ev.modes["passive"].summary["angle_error_deg"]))
     a = float(np.min(ev.modes["active"].summary["angle_error_deg"]))
-    parts = [f"evaluate {p:.1f}° passive against {a:.1f}° active ({p / a:.1f}x)"]
+    parts = [f"evaluate {p:.1f}° passive against {a:.1f}° active ({p / a:.2f}x)"]
     ok = [wide_margin(p, a)]
     if sweep is not None:
         cp = float(np.nanmin(sweep["sweep/passive"]["angle_error_deg"]))
         ca = float(np.nanmin(sweep["sweep/active"]["angle_error_deg"]))
-        parts.append(f"replayed contours {cp:.1f}° against {ca:.1f}° ({cp / ca:.1f}x)")
+        parts.append(f"replayed contours {cp:.1f}° against {ca:.1f}° ({cp / ca:.2f}x)")
         ok.append(wide_margin(cp, ca))
     return Conclusion(
         "active beats passive by a wide margin",
         _verdict(ok),
-        "best angle errors: " + "; ".join(parts) + f" (a wide margin: {WIDE_MARGIN:g}x or more)",
+        "best angle errors: " + "; ".join(parts) + f" (a wide margin: {WIDE_MARGIN:.2f}x or more)",
     )
 
 

@@ -91,19 +91,27 @@ PAPER_VALUES: dict[str, tuple[float, ...]] = {
 CLOSE_FACTOR = 1.5
 
 
-def verdict(key: str, got: tuple[float, ...] | bool | None) -> str:
+def verdict(key: str, got: tuple[float, ...] | bool | None, bold: bool = True) -> str:
     """The verdict column: `close` when every number is within CLOSE_FACTOR of the
-    paper's, `differs` with the ratios otherwise; for P9 and P10, whether the pattern
-    the paper describes holds."""
+    paper's; otherwise `differs`, with each ratio and which way it differs (errors: lower
+    is better; P4's taps: fewer is faster). For P9 and P10, whether the pattern the paper
+    describes holds. `bold=False` under the small-counts banner, where nothing is judged."""
     if got is None:
         return "-"
+    mark = "**" if bold else ""
     if isinstance(got, bool):
-        return "holds" if got else "**differs**"
+        return "holds" if got else f"{mark}differs{mark}"
     ratios = [g / p for g, p in zip(got, PAPER_VALUES[key], strict=True)]
     text = " / ".join(f"{r:.2g}×" for r in ratios)
     if all(1 / CLOSE_FACTOR <= r <= CLOSE_FACTOR for r in ratios):
         return f"close ({text})"
-    return f"**differs** ({text} the paper's)"
+    better, worse = ("fewer taps", "more taps") if key == "P4" else ("better", "worse")
+    ways = [
+        f"{r:.2g}× ({better if r < 1 / CLOSE_FACTOR else worse})"
+        for r in ratios
+        if not 1 / CLOSE_FACTOR <= r <= CLOSE_FACTOR
+    ]
+    return f"{mark}differs{mark}: {', '.join(ways)} the paper's; all {text}"
 
 
 def _evaluation_rows(ev: evaluation.EvaluationFile, values: Values) -> dict[str, str]:
@@ -537,6 +545,7 @@ def write(study: Study, results: list[StageResult], seconds: float) -> Path:
     import matplotlib
     import numpy
 
+    banner = small_counts_banner(ev, sweep[0] if sweep is not None else None)
     lines = [
         f"# tactcli reproduction report: {study.name}",
         "",
@@ -547,13 +556,14 @@ def write(study: Study, results: list[StageResult], seconds: float) -> Path:
         "",
         "## Headline figures",
         "",
-        *small_counts_banner(ev, sweep[0] if sweep is not None else None),
+        *banner,
         "| id | what | paper | tactcli | verdict |",
         "|---|---|---|---|---|",
     ]
     for key, (what, ref) in PAPER.items():
         got = measured.get(key, "not run in this study")
-        lines.append(f"| {key} | {what} | {ref} | {got} | {verdict(key, values.get(key))} |")
+        judged = verdict(key, values.get(key), bold=not banner)
+        lines.append(f"| {key} | {what} | {ref} | {got} | {judged} |")
     lines += [
         "",
         f"Verdict: *close* when every number is within a factor of {CLOSE_FACTOR:g} of the "

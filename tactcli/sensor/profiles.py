@@ -157,6 +157,32 @@ def differences(cfg: SimConfig, ref: SimConfig) -> dict[str, Any]:
     }
 
 
+#: A field's unit, from how its name ends (longest first).
+UNITS = (
+    ("_counts_per_mm", "counts/mm"),
+    ("_counts", "counts"),
+    ("_mm", "mm"),
+    ("_deg", "deg"),
+    ("_hz", "Hz"),
+    ("_s", "s"),
+)
+
+
+def shown(name: str, value: Any) -> str:
+    """A profile value as people read it: 4 significant digits and its unit."""
+
+    def num(v: Any) -> str:
+        return f"{v:.4g}" if isinstance(v, float) else str(v)
+
+    text = (
+        "(" + ", ".join(num(v) for v in value) + ")"
+        if isinstance(value, tuple | list)
+        else num(value)
+    )
+    unit = next((u for end, u in UNITS if name.endswith(end)), "")
+    return f"{text} {unit}" if unit else text
+
+
 def _calibrated(path: Path = CALIBRATED_FILE, name: str = "calibrated") -> SimConfig:
     data = tomllib.loads(path.read_text())["simulator"]
     base = data.pop("base")

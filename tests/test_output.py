@@ -1,0 +1,91 @@
+"""What a user reads: summaries with counts and units, notes on silent no-ops, profiles
+shown with units, and a closed pipe that is no error."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+from typer.testing import CliRunner
+
+from tactcli.cli import app
+
+runner = CliRunner()
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def test_info_piped_into_head_exits_0_and_says_nothing(
+    small_data: dict[str, Path], tmp_path: Path
+) -> None:
+    import h5py
+
+    big = tmp_path / "big.h5"  # more output than a pipe holds, so the writer meets EPIPE
+    with h5py.File(big, "w") as f:
+        f.attrs["tactcli_format"] = "dataset"
+        f.attrs["note"] = "tap " * 100_000
+    for args in (
+        ["info", str(big)],
+        ["info", "--json", str(big)],
+        ["info", str(small_data["train"])],
+    ):
+        p = subprocess.Popen(
+            [sys.executable, "-m", "tactcli", *args],
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+        )
+        assert p.stdout is not None and p.stderr is not None
+        first = p.stdout.readline()
+        p.stdout.close()  # as `head -1` does: the rest of the output has no reader
+        err = p.stderr.read().decode()
+        p.stderr.close()
+        assert p.wait(timeout=120) == 0, err
+        assert first and err == ""
+
+
+def test_info_and_sim_profiles_show_profile_values_with_units() -> None:
+    res = runner.invoke(app, ["info", str(ROOT / "tactcli" / "sensor" / "calibrated.toml")])
+    assert res.exit_code == 0, res.output
+    assert "simulator profile" in res.stdout
+    assert "3.452 mm" in res.stdout and "2.057 counts" in res.stdout and "1.655 deg" in res.stdout
+    assert "objective_sha256" in res.stdout
+    res = runner.invoke(app, ["sim", "profiles"], env={"COLUMNS": "200"})
+    assert res.exit_code == 0
+    assert "press_depth_mm=3.452 mm" in res.stdout
+    assert "3.4518218929917786" not in res.stdout
+
+
+def test_explore_says_how_many_contours_and_when_alpha_0_is_the_plain_loop(
+    small_data: dict[str, Path], tmp_path: Path
+) -> None:
+    base = ["explore", "--model", str(small_data["model"]), "--replay", str(small_data["test"])]
+    res = runner.invoke(
+        app,
+        [*base, "--strategy", "weighted-prior", "--contours", "3", "--out", str(tmp_path / "a.h5")],
+    )
+    assert res.exit_code == 0, res.output
+    assert "mean over 3 contours" in res.stdout and "closed the loop" in res.stdout
+    assert "e+0" not in res.stdout
+    assert "with --alpha 0 is the plain loop" in res.stderr
+    res = runner.invoke(
+        app,
+        [*base, "--strategy", "weighted-prior", "--alpha", "0.5", "--out", str(tmp_path / "b.h5")],
+    )
+    assert "plain loop" not in res.stderr and "mean over 1 contour" in res.stdout
+
+
+def test_a_sweep_names_its_best_cells_and_warns_on_one_contour(
+    small_data: dict[str, Path], tmp_path: Path
+) -> None:
+    base = ["explore", "--model", str(small_data["model"]), "--replay", str(small_data["test"]),
+            "--sweep", "--alphas", "0,0.5", "--thresholds", "0.5,0.9"]  # fmt: skip
+    res = runner.invoke(app, [*base, "--contours", "1", "--out", str(tmp_path / "a.h5")])
+    assert res.exit_code == 0, res.output
+    assert "gives no standard errors" in res.stderr
+    assert "a sweep of 1 contour a cell" in res.stdout
+    res = runner.invoke(app, [*base, "--contours", "3", "--out", str(tmp_path / "b.h5")])
+    assert "standard errors" not in res.stderr
+    best = [line for line in res.stdout.splitlines() if line.strip().startswith("best ")]
+    assert len(best) == 4
+    prior = next(line for line in best if "weighted-prior" in line)
+    assert "α 0.5" in prior and "±" in prior  # alpha 0 is the plain loop, not a best
