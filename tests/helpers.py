@@ -124,3 +124,10 @@ def partial_count(part: Path, attr: str) -> int:
             return int(f.attrs.get(attr, 0))
     except (OSError, KeyError):
         return 0
+
+
+def ctrl_c_heard() -> None:
+    """A child's `preexec_fn`: SIGINT at its default, so the child's Python turns it into
+    KeyboardInterrupt, as in a terminal. A shell that starts the suite in the background
+    without job control leaves SIGINT ignored, and children inherit that."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)

@@ -22,6 +22,7 @@ from tactcli.explore.trace import FollowParams
 from tactcli.paper import CIRCLE_RADIUS_MM as PAPER_CIRCLE_RADIUS_MM
 from tactcli.perception.active import BeliefOnMove
 from tactcli.shapes.library import load_shape
+from tests.helpers import ctrl_c_heard
 
 from .helpers import follow_circle, noisy_bank, perfect_bank
 
@@ -421,6 +422,7 @@ def test_a_stopped_sweep_resumes_bit_exact(
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
+        preexec_fn=ctrl_c_heard,
     )
 
     def checkpoint_readable() -> bool:

@@ -125,6 +125,16 @@ def test_a_lift_that_cannot_rise_says_where_the_finger_was_left(
 def test_ctrl_c_during_the_lift_is_refused_twice_then_abandons_it(
     capsys: pytest.CaptureFixture[str],
 ) -> None:
+    # Ctrl-C as a terminal delivers it, even where the suite was started with SIGINT
+    # ignored (a background job of a shell without job control).
+    before = signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        _refused_twice_then_abandoned(capsys)
+    finally:
+        signal.signal(signal.SIGINT, before)
+
+
+def _refused_twice_then_abandoned(capsys: pytest.CaptureFixture[str]) -> None:
     finished = False
     with shielded("lifting the finger"):
         for _ in range(REFUSED_PRESSES):

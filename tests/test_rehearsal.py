@@ -23,6 +23,7 @@ from tactcli.robot.hardware import GrblConfig, SensorKind, hardware_rig
 from tactcli.robot.serial_line import CartesianRobot, GrblDialect, LineDevice
 from tactcli.sensor.sim_skin import SimSkinConfig
 from tactcli.shapes import Circle
+from tests.helpers import ctrl_c_heard
 
 runner = CliRunner()
 GRID = ["--angle-step", "90", "--n-angles", "2"]
@@ -270,7 +271,7 @@ def test_ctrl_c_mid_press_lifts_the_finger_first_then_stops_the_axes(tmp_path: P
         proc = subprocess.Popen(
             [sys.executable, "-m", "tactcli", "collect", "--out", str(out),
              "--robot", "rcx", "--port", rcx.port, "--z-port", z.port, "--sensor", "sim"],
-            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, preexec_fn=ctrl_c_heard,
         )  # fmt: skip
         running.append(proc)
         assert sent.wait(timeout=300), "the collect never pressed"
