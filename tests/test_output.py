@@ -89,3 +89,22 @@ def test_a_sweep_names_its_best_cells_and_warns_on_one_contour(
     assert len(best) == 4
     prior = next(line for line in best if "weighted-prior" in line)
     assert "α 0.5" in prior and "±" in prior  # alpha 0 is the plain loop, not a best
+
+
+def test_the_live_table_gives_the_total_and_the_time_left() -> None:
+    import time
+
+    import numpy as np
+    from rich.console import Console
+
+    from tactcli.cli.explore import _status
+    from tactcli.explore.trace import Trace
+
+    tr = Trace.empty(np.zeros((2, 2)), 10)
+    tr.n_decisions[:] = 3
+    tr.progress_mm[:] = [36.0, 72.0]
+    console = Console(record=True, width=120)
+    console.print(_status(2, tr, 144.0, time.monotonic() - 10.0))
+    text = console.export_text()
+    assert "36 of 144 mm" in text and "72 of 144 mm" in text
+    assert "decision 3, about 30 s left" in text  # the slowest contour: a quarter in 10 s

@@ -731,3 +731,22 @@ def test_a_damaged_lock_file_counts_as_never_run(
     assert runner.read_lock(study) == {}
     lock.write_text(_json.dumps({"a": 5, "b": {"cmd": "x"}}))
     assert runner.read_lock(study) == {"b": {"cmd": "x"}}
+
+
+def test_the_run_says_stage_k_of_n_and_the_time_left_by_the_last_runs_costs() -> None:
+    from types import SimpleNamespace
+
+    from tactcli.pipeline.runner import Overall
+
+    study = SimpleNamespace(stages=[SimpleNamespace(name=n) for n in ("a", "b", "c", "d")])
+    lock = {"a": {"seconds": 10.0}, "b": {"seconds": 200.0}, "c": {"seconds": 30.0}}
+    o = Overall(study, lock)  # type: ignore[arg-type]
+    assert o.end("a") == (
+        "1 of 4 stages; about 4 min left by the last run's times and 1 stage not timed yet"
+    )
+    assert (
+        o.end("b")
+        == "2 of 4 stages; about 30 s left by the last run's times and 1 stage not timed yet"
+    )
+    assert o.end("d") == "3 of 4 stages; about 30 s left by the last run's times"
+    assert o.end("c").startswith("4 of 4 stages, ") and o.end("c").endswith(" s in all")

@@ -66,8 +66,21 @@ def best_cells(path: Path) -> list[str]:
     return lines
 
 
-def _status(k: int, tr: Trace) -> Table:
-    t = Table(title="contour following", show_header=True)
+def _status(k: int, tr: Trace, perimeter_mm: float, started: float) -> Table:
+    """The live table: each contour's decisions, taps and progress round the outline, and
+    the time left at the pace so far."""
+    import time
+
+    gone = float(
+        np.clip(np.min(np.where(tr.closed | (tr.lost > 0), perimeter_mm, tr.progress_mm)), 0, None)
+    )
+    spent = time.monotonic() - started
+    eta = (
+        f", about {spent * (perimeter_mm - gone) / gone:.0f} s left"
+        if 0 < gone < perimeter_mm
+        else ""
+    )
+    t = Table(title=f"contour following, decision {k + 1}{eta}", show_header=True)
     for c in ("decisions", "taps", "last angle", "last position", "progress", "state"):
         t.add_column(c, justify="right")
     for i in range(min(len(tr.start), 5)):
@@ -79,7 +92,7 @@ def _status(k: int, tr: Trace) -> Table:
             str(int(tr.taps[i].sum())),
             f"{tr.angle_dec[i, last]:.0f} deg" if d else "-",
             f"{tr.position_dec[i, last]:+.1f} mm" if d else "-",
-            f"{tr.progress_mm[i]:.0f} mm",
+            f"{tr.progress_mm[i]:.0f} of {perimeter_mm:.0f} mm",
             state,
         )
     return t
@@ -269,8 +282,14 @@ def explore(
     cfg = ExploreConfig(**common)  # type: ignore[arg-type]
     validate(cfg)  # before the live display opens
     plain_loop_note(strategy, alpha)
+    import time
+
+    from tactcli.shapes.library import load_shape
+
+    perimeter = load_shape(shape).perimeter_mm
+    started = time.monotonic()
     with Live(console=console, refresh_per_second=8, transient=True) as display:
-        r = run(cfg, on_decision=lambda k, tr: display.update(_status(k, tr)))
+        r = run(cfg, on_decision=lambda k, tr: display.update(_status(k, tr, perimeter, started)))
     s = r.summary
     n = f"{contours} contour{'s' if contours != 1 else ''}"
     t = Table(

@@ -146,6 +146,35 @@ def _run_stage(stage: Stage, on_progress: OnProgress | None) -> tuple[int, str, 
     return code, "".join(stdout), "".join(rest)
 
 
+class Overall:
+    """The whole run's progress: stages ended of those in the file, and the time left by
+    the stages' recorded costs (the lock's seconds from their last run; a stage that
+    turns out up to date leaves the sum as it is skipped)."""
+
+    def __init__(self, study: Study, lock: dict[str, Any]) -> None:
+        self.total = len(study.stages)
+        self.cost = {st.name: (lock.get(st.name) or {}).get("seconds") for st in study.stages}
+        self.ended: set[str] = set()
+        self.started = time.monotonic()
+
+    def end(self, name: str) -> str:
+        """`stage k of N` and the time left, for the line a stage ends with."""
+        self.ended.add(name)
+        left = [c for n, c in self.cost.items() if n not in self.ended]
+        known = sum(float(c) for c in left if c is not None)
+        untimed = sum(c is None for c in left)
+        text = f"{len(self.ended)} of {self.total} stages"
+        if not left:
+            return f"{text}, {time.monotonic() - self.started:.0f} s in all"
+        eta = f"about {_duration(known)} left" if known >= 1 else "under a second left"
+        more = f" and {untimed} stage{'s' if untimed != 1 else ''} not timed yet" if untimed else ""
+        return f"{text}; {eta} by the last run's times{more}"
+
+
+def _duration(seconds: float) -> str:
+    return f"{seconds / 60:.0f} min" if seconds >= 90 else f"{seconds:.0f} s"
+
+
 def _stage(
     study: Study,
     stage: Stage,
@@ -154,6 +183,7 @@ def _stage(
     log: Callable[[str], None],
     force: bool,
     on_progress: OnProgress | None,
+    overall: Overall | None = None,
 ) -> StageResult:
     """Run one stage if it is out of date (its inputs made), recording it in the lock."""
     for d in stage.deps:
@@ -168,6 +198,9 @@ def _stage(
     reason = "forced" if force else _why(stage, entry, deps)
     if reason is None:
         log(f"[{stage.name}] up to date")
+        if overall is not None:
+            with guard:
+                overall.end(stage.name)
         return StageResult(stage.name, False, "up to date", float((entry or {}).get("seconds", 0)))
     log(f"[{stage.name}] runs: {reason}")
     for o in stage.outs:
@@ -191,7 +224,8 @@ def _stage(
     with guard:  # one writer of the lock file, however many stages run
         lock[stage.name] = record
         _write_lock(study, lock)
-    log(f"[{stage.name}] done in {took:.1f} s")
+        where = f" ({overall.end(stage.name)})" if overall is not None else ""
+    log(f"[{stage.name}] done in {took:.1f} s{where}")
     return StageResult(stage.name, True, reason, took)
 
 
@@ -217,10 +251,13 @@ def run(
     stages from starting; those running finish, and the failure is raised."""
     lock = read_lock(study)
     guard = threading.Lock()
+    overall = Overall(study, lock)
     study.data.mkdir(parents=True, exist_ok=True)
     study.reports.mkdir(parents=True, exist_ok=True)
     if jobs <= 1:
-        return [_stage(study, st, lock, guard, log, force, on_progress) for st in study.stages]
+        return [
+            _stage(study, st, lock, guard, log, force, on_progress, overall) for st in study.stages
+        ]
     wait = needs(study)
     results: dict[str, StageResult] = {}
     pending = list(study.stages)
@@ -233,7 +270,9 @@ def run(
                     if len(running) >= jobs:
                         break
                     pending.remove(st)
-                    job = pool.submit(_stage, study, st, lock, guard, log, force, on_progress)
+                    job = pool.submit(
+                        _stage, study, st, lock, guard, log, force, on_progress, overall
+                    )
                     running[job] = st.name
             if not running:
                 break
