@@ -41,7 +41,7 @@ def test_collect_and_explore_take_one_set_of_rig_options_and_monitor_its_can_par
             monitor[name].opts == collect[name].opts
             and monitor[name].default == collect[name].default
         )
-    assert "--board" in monitor["can_board"].opts and "--can-board" in monitor["can_board"].opts
+    assert monitor["can_board"].opts == ["--can-board"]  # one name, which fits 80 columns
     assert not (rig - can) & set(monitor)
 
 

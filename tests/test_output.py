@@ -108,3 +108,23 @@ def test_the_live_table_gives_the_total_and_the_time_left() -> None:
     text = console.export_text()
     assert "36 of 144 mm" in text and "72 of 144 mm" in text
     assert "decision 3, about 30 s left" in text  # the slowest contour: a quarter in 10 s
+
+
+def test_help_groups_the_options_in_panels_and_fits_80_columns() -> None:
+    import re
+
+    panels = {
+        "collect": ("Grid", "Simulator", "Rig (real hardware)", "Skin on CAN", "Safety and faults"),
+        "explore": ("Run", "Algorithm", "Sweep", "Rig (real hardware)", "Skin on CAN"),
+        "evaluate": ("Algorithm", "Monte Carlo", "Output"),
+    }
+    for command, names in panels.items():
+        res = runner.invoke(app, [command, "--help"], env={"COLUMNS": "80"})
+        assert res.exit_code == 0
+        for name in names:
+            assert f"╭─ {name} ─" in res.stdout, (command, name)
+        assert max(len(line) for line in res.stdout.splitlines()) <= 80
+        assert not re.search(r"--[a-z-]+…", res.stdout), command  # no option name cut
+        assert "--install-completion" not in res.stdout
+    res = runner.invoke(app, ["plot", "--help"], env={"COLUMNS": "80"})
+    assert "evaluation (evaluate)" in res.stdout and "sweep (explore --sweep)" in res.stdout

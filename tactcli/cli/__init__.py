@@ -36,8 +36,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     ),
     "plot": (
         "plot",
-        "Draw one of the paper's figures: data (Fig. 5), taps (4), ring (9), acuity (10, 12), "
-        "strategies (13-14), contours (11, 15), shapes (16); and beyond it.",
+        "Draw one of the paper's figures, or one beyond it, from the files it reads.",
     ),
     "pipeline": ("pipeline", "Run the study stage by stage and write <reports>/REPORT.md."),
     "info": ("info", "Show what a tactcli file holds and where it came from."),
@@ -64,9 +63,13 @@ def load_command(name: str) -> Any:
     if name in GROUPS:
         cmd = typer.main.get_command(module.app)
     else:
-        single = typer.Typer(pretty_exceptions_enable=False)
-        single.command(name, cls=CheckedCommand)(getattr(module, name))
+        from tactcli.cli import panels
+
+        fn = getattr(module, name)
+        single = typer.Typer(pretty_exceptions_enable=False, add_completion=False)
+        single.command(name, cls=CheckedCommand)(fn)
         cmd = typer.main.get_command(single)
+        panels.apply(cmd, fn)
     cmd.name = name
     return cmd
 

@@ -13,6 +13,7 @@ import typer
 
 from tactcli import paper
 from tactcli.cli import hardware_options as hw
+from tactcli.cli import panels
 from tactcli.cli.common import handle_errors, out, run_resumable
 from tactcli.collect.grid import GridConfig
 from tactcli.collect.run import CollectConfig, partial_path, run
@@ -23,6 +24,16 @@ from tactcli.sensor.profiles import DEFAULT_PROFILE
 
 
 @handle_errors
+@panels.grouped(
+    {
+        "Grid": ("angle_start", "angle_step", "n_angles", "position_step", "position_range",
+                 "taps_per_class", "object_radius"),
+        "Simulator": ("sim_profile", "sensor_seed", "sim_tap_seconds", "press_depth",
+                      "rig_plugin", "rig_option"),
+        **panels.RIG_OPTIONS,
+        "Output and runs": ("out_path", "seed", "robot", "force", "resume", "yes", "dry_run"),
+    }
+)  # fmt: skip
 @hw.rig_options
 def collect(
     out_path: Annotated[Path, typer.Option("--out", "-o", help="Dataset file to write (.h5).")],

@@ -10,12 +10,21 @@ import typer
 from rich.table import Table
 
 from tactcli import paper
+from tactcli.cli import panels
 from tactcli.cli.common import LazyBar, handle_errors, out, parse_floats
 from tactcli.evaluate.run import EvaluateConfig, run
 from tactcli.perception.active import BeliefOnMove
 
 
 @handle_errors
+@panels.grouped(
+    {
+        "Algorithm": ("thresholds", "max_taps", "fixation", "belief_on_move"),
+        "Monte Carlo": ("trials", "seed", "independent_thresholds", "executor", "chunk"),
+        "Output": ("out_path", "csv", "force"),
+    },
+    rest="Inputs",
+)
 def evaluate(
     test: Annotated[Path, typer.Argument(help="Test dataset file.")],
     model: Annotated[Path, typer.Option(help="Model file from `tactcli train`.")],
@@ -38,7 +47,11 @@ def evaluate(
     ] = BeliefOnMove.shift,
     seed: Annotated[int, typer.Option(help="Monte Carlo seed.")] = 0,
     independent_thresholds: Annotated[
-        bool, typer.Option(help="Draw separate trials for each threshold instead of sharing them.")
+        bool,
+        typer.Option(
+            "--independent-thresholds",
+            help="Draw separate trials for each threshold instead of sharing them.",
+        ),
     ] = False,
     csv: Annotated[Path | None, typer.Option(help="Also write a CSV summary here.")] = None,
     executor: Annotated[

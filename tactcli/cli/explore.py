@@ -12,6 +12,7 @@ from rich.table import Table
 
 from tactcli import paper
 from tactcli.cli import hardware_options as hw
+from tactcli.cli import panels
 from tactcli.cli.common import console, handle_errors, out, parse_floats, run_resumable
 from tactcli.errors import UsageError
 from tactcli.explore.control import DEFAULT_PREDICTION, Prediction, Strategy
@@ -99,6 +100,17 @@ def _status(k: int, tr: Trace, perimeter_mm: float, started: float) -> Table:
 
 
 @handle_errors
+@panels.grouped(
+    {
+        "Run": ("model", "out_path", "replay", "live", "shape", "contours", "seed", "force",
+                "max_decisions", "sim_profile", "rig_plugin", "rig_option"),
+        "Algorithm": ("strategy", "strategy_option", "alpha", "threshold", "fixation",
+                      "passive", "step", "delta", "forward", "forward_option", "max_taps",
+                      "prediction", "belief_on_move"),
+        "Sweep": ("sweep", "alphas", "thresholds", "executor", "chunk_cells", "resume"),
+        **panels.RIG_OPTIONS,
+    }
+)  # fmt: skip
 @hw.rig_options
 def explore(
     model: Annotated[Path, typer.Option(help="Model file from `tactcli train`.")],
@@ -150,7 +162,12 @@ def explore(
         typer.Option(help="A plug-in forward model's parameter, KEY=VALUE; repeat for more."),
     ] = None,
     max_taps: Annotated[int, typer.Option(help="Cap on taps per decision.")] = paper.MAX_TAPS,
-    max_decisions: Annotated[int | None, typer.Option(help="Cap on decisions per contour.")] = None,
+    max_decisions: Annotated[
+        int | None,
+        typer.Option(
+            help="Cap on decisions per contour. [default: three perimeters' worth of steps]"
+        ),
+    ] = None,
     contours: Annotated[int, typer.Option(help="Contours from random starts.")] = 1,
     seed: Annotated[int, typer.Option(help="Seed of starts and draws.")] = 0,
     sweep: Annotated[bool, typer.Option(help="Sweep thresholds x alphas (Figs. 12-14).")] = False,

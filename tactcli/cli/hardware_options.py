@@ -47,10 +47,10 @@ class CanArgs:
         int | None, typer.Option(help="CAN bitrate, bit/s; the skin runs at 1000000.")
     ] = None
     can_board: Annotated[
-        int, typer.Option("--can-board", "--board", help="MTB board address (hand boards: 14).")
+        int, typer.Option("--can-board", help="MTB board address (hand boards: 14).")
     ] = skin_can.HAND_BOARD
     can_triangle: Annotated[
-        int, typer.Option("--can-triangle", "--triangle", help="Fingertip: 0 index .. 4 thumb.")
+        int, typer.Option("--can-triangle", help="Fingertip: 0 index .. 4 thumb.")
     ] = 0
     can_configure: Annotated[
         bool,

@@ -33,9 +33,19 @@ def plot(
     out_path: Annotated[Path, typer.Option("--out", "-o", help="Image (.png, .svg, .pdf).")],
     force: Annotated[bool, typer.Option(help="Overwrite an existing output.")] = False,
 ) -> None:
-    """Draw one of the paper's figures: data (Fig. 5), taps (4), ring (9), acuity (10, 12),
-    strategies (13-14), contours (11, 15), shapes (16); beyond the paper, sweep-maps (the
-    strategy sweep as α × θ maps), benchmark and forward (the shape benchmark).
+    """Draw one of the paper's figures, or one beyond it, from the files it reads.
+
+    \b
+    data        Fig. 5: tactile data across the edge   dataset (collect)
+    taps        Fig. 4: single taps                    dataset (collect)
+    ring        Fig. 9: passive error by class         evaluation (evaluate)
+    acuity      Figs. 10, 12: error against taps       evaluation, or sweep
+    strategies  Figs. 13-14: a line per alpha          sweep (explore --sweep)
+    sweep-maps  the sweep as alpha x theta maps        sweep (explore --sweep)
+    contours    Figs. 11, 15: traced contours          1-4 runs (explore)
+    shapes      Fig. 16: shapes traced live            runs (explore --live)
+    benchmark   the shape benchmark                    benchmark (benchmark)
+    forward     best setting per forward model         benchmark (benchmark)
 
     Example: tactcli plot ring data/evaluation.h5 --out reports/fig09.png
     """
