@@ -311,7 +311,7 @@ def explore(
     n = f"{contours} contour{'s' if contours != 1 else ''}"
     t = Table(
         title=f"{out_path}: {strategy}, alpha {alpha:g}, threshold {threshold:g}, "
-        f"{'passive' if passive else 'active'}, {shape}, {n}"
+        f"{'passive' if passive else f'active (fixation {fixation:+g} mm)'}, {shape}, {n}"
     )
     t.add_column("metric")
     t.add_column(f"mean over {n}", justify="right")
