@@ -119,6 +119,10 @@ def _write_sandbox(d: Path, small: dict[str, Path]) -> None:
     (d / "bad_objective.toml").write_text("[target]\nnope = 1\n")
     (d / "m[").mkdir()  # so that a path reads m[/]x.h5: rich markup's closing tag
     (d / "m[" / "]x.h5").write_text("not hdf5\n")
+    (d / "bad.npz").write_bytes(b"PK not a zip")
+    np.savez(d / "lacking.npz", angle_deg=np.zeros(2), position_mm=np.zeros(2))
+    np.savez(d / "big.npz", taps=np.full((2, 3, 4), 300), angle_deg=np.zeros(2),
+             position_mm=np.zeros(2))  # fmt: skip
     partial = d / "stub.h5.partial"
     with h5py.File(partial, "w") as f:
         f.attrs["tactcli_format"] = "dataset"
@@ -619,6 +623,23 @@ CASES: list[tuple[list[str], str]] = [
     (["emulate", "grbl", "--seconds-per-mm", "nan"], "--seconds-per-mm"),
     (["emulate", "rcx", "--seconds-per-mm", "1e9"], "--seconds-per-mm"),
     (["emulate", "rcx", "--z-axis", "nope"], "not one of"),
+    # -- export and import
+    (["export", "{d}/train.h5", "--to", "xls"], "not one of"),
+    (["export", "{d}/train.h5", "--to", "csv", "--table", "nope"], "has taps"),
+    (["export", "{d}/train.h5", "--to", "npz", "--table", "taps"], "npz holds every array"),
+    (["export", "{d}/model.h5", "--to", "csv", "--out", "{d}/m.csv"], "--to npz"),
+    (["export", "{d}/train.h5", "--to", "csv", "--out", "{d}/existing.csv"], "--force"),
+    (["export", "{d}/train.h5", "--to", "csv", "--out", "{d}/train.h5"], "its own path"),
+    (["export", "{d}/broken.h5", "--to", "csv"], ""),
+    (["export", "{d}/missing.h5", "--to", "csv"], "does not exist"),
+    (["import", "{d}/missing.npz", "--out", "{d}/out.h5"], "does not exist"),
+    (["import", "{d}/existing.csv", "--out", "{d}/out.h5"], "a header and at least one tap"),
+    (["import", "{d}/train.h5", "--out", "{d}/out.h5"], ".npz or .csv"),
+    (["import", "{d}/nan.csv", "--out", "{d}/out.h5"], ""),
+    (["import", "{d}/bad.npz", "--out", "{d}/out.h5"], "NPZ"),
+    (["import", "{d}/lacking.npz", "--out", "{d}/out.h5"], "'taps' is missing"),
+    (["import", "{d}/big.npz", "--out", "{d}/out.h5"], "0..255"),
+    (["import", "{d}/lacking.npz", "--out", "{d}/out.h5", "--sample-rate", "0"], "--sample-rate"),
     # -- plug-ins: strategies, forward models, rigs (docs/extending.md)
     ([*EXP, "--strategy", "tactcli_nosuchplug:X"], "cannot import"),
     ([*EXP, "--strategy", "tactcli_brokenplug:X"], "importing 'tactcli_brokenplug' failed"),

@@ -40,6 +40,15 @@ COMMANDS: dict[str, tuple[str, str]] = {
     ),
     "pipeline": ("pipeline", "Run the study stage by stage and write <reports>/REPORT.md."),
     "info": ("info", "Show what a tactcli file holds and where it came from."),
+    "export": (
+        "interop",
+        "Write a tactcli file as a table pandas reads in one line, or as NPZ arrays.",
+    ),
+    "import": (
+        "interop",
+        "Turn a grid recorded elsewhere (NPZ arrays, or CSV as export writes it) into a "
+        "dataset that train, evaluate and explore read.",
+    ),
     "emulate": (
         "emulate",
         "Run an emulated controller on a pseudo-terminal until Ctrl-C, printing its port.",
@@ -65,7 +74,7 @@ def load_command(name: str) -> Any:
     else:
         from tactcli.cli import panels
 
-        fn = getattr(module, name)
+        fn = getattr(module, name, None) or getattr(module, f"{name}_")  # import_: a keyword
         single = typer.Typer(pretty_exceptions_enable=False, add_completion=False)
         single.command(name, cls=CheckedCommand)(fn)
         cmd = typer.main.get_command(single)
