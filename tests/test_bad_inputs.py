@@ -623,6 +623,9 @@ CASES: list[tuple[list[str], str]] = [
     (["emulate", "grbl", "--seconds-per-mm", "nan"], "--seconds-per-mm"),
     (["emulate", "rcx", "--seconds-per-mm", "1e9"], "--seconds-per-mm"),
     (["emulate", "rcx", "--z-axis", "nope"], "not one of"),
+    (["plot", "animate", "{d}/ev.h5", "--out", "{d}/a.gif"], ""),
+    (["plot", "animate", "{d}/train.h5", "--out", "{d}/a.png"], ".gif or an .mp4"),
+    (["plot", "ring", "{d}/ev.h5", "--out", "{d}/a.gif"], ".png, .svg or .pdf"),
     # -- export and import
     (["export", "{d}/train.h5", "--to", "xls"], "not one of"),
     (["export", "{d}/train.h5", "--to", "csv", "--table", "nope"], "has taps"),

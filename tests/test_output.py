@@ -7,6 +7,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 from typer.testing import CliRunner
 
 from tactcli.cli import app
@@ -128,3 +129,29 @@ def test_help_groups_the_options_in_panels_and_fits_80_columns() -> None:
         assert "--install-completion" not in res.stdout
     res = runner.invoke(app, ["plot", "--help"], env={"COLUMNS": "80"})
     assert "evaluation (evaluate)" in res.stdout and "sweep (explore --sweep)" in res.stdout
+
+
+def test_plot_animate_draws_a_frame_a_decision(small_data: dict[str, Path], tmp_path: Path) -> None:
+    from PIL import Image
+
+    runs = tmp_path / "runs.h5"
+    res = runner.invoke(
+        app,
+        ["explore", "--model", str(small_data["model"]), "--live", "sim", "--shape", "circle-2cm",
+         "--threshold", "0.8", "--max-decisions", "14", "--out", str(runs)],
+    )  # fmt: skip
+    assert res.exit_code == 0, res.output
+    import h5py
+
+    with h5py.File(runs) as f:
+        n = int(f["runs/n_decisions"][0])
+    gif = tmp_path / "run.gif"
+    res = runner.invoke(app, ["plot", "animate", str(runs), "--out", str(gif)])
+    assert res.exit_code == 0, res.output
+    with Image.open(gif) as im:
+        assert im.n_frames == n and im.size[0] > 300 and im.size[1] > 300
+        im.seek(n - 1)
+        last = np.asarray(im.convert("RGB"))
+        im.seek(0)
+        first = np.asarray(im.convert("RGB"))
+    assert not np.array_equal(first, last)  # the path grows, the fingertip moves

@@ -24,13 +24,16 @@ class Kind(StrEnum):
     shapes = "shapes"  # Fig. 16
     benchmark = "benchmark"  # shape benchmark: errors and closure (beyond the paper)
     forward = "forward"  # shape benchmark: traced shapes per forward model
+    animate = "animate"  # a run decision by decision, as a GIF or MP4
 
 
 @handle_errors
 def plot(
     kind: Annotated[Kind, typer.Argument(help="Which figure.")],
     inputs: Annotated[list[Path], typer.Argument(help="Result files the figure is drawn from.")],
-    out_path: Annotated[Path, typer.Option("--out", "-o", help="Image (.png, .svg, .pdf).")],
+    out_path: Annotated[
+        Path, typer.Option("--out", "-o", help="Image (.png, .svg, .pdf); animate: .gif, .mp4.")
+    ],
     force: Annotated[bool, typer.Option(help="Overwrite an existing output.")] = False,
 ) -> None:
     """Draw one of the paper's figures, or one beyond it, from the files it reads.
@@ -46,12 +49,16 @@ def plot(
     shapes      Fig. 16: shapes traced live            runs (explore --live)
     benchmark   the shape benchmark                    benchmark (benchmark)
     forward     best setting per forward model         benchmark (benchmark)
+    animate     a run, decision by decision (.gif)     runs (explore)
 
     Example: tactcli plot ring data/evaluation.h5 --out reports/fig09.png
     """
     from tactcli.plot.figures import KINDS
 
-    if out_path.suffix.lower() not in ("", ".png", ".svg", ".pdf"):
+    movie = kind is Kind.animate
+    if movie and out_path.suffix.lower() not in (".gif", ".mp4"):
+        raise UsageError(f"--out {out_path}: an animation is a .gif or an .mp4 file")
+    if not movie and out_path.suffix.lower() not in ("", ".png", ".svg", ".pdf"):
         raise UsageError(f"--out {out_path}: give a .png, .svg or .pdf file")
     for p in inputs:
         if not p.exists():

@@ -560,6 +560,13 @@ def forward_traces(inputs: list[Path], out: Path) -> Path:
     return save(fig, out)
 
 
+def animate_run(inputs: list[Path], out: Path) -> Path:
+    """A run decision by decision (tactcli/plot/animate.py), loaded only when asked for."""
+    from tactcli.plot.animate import animate
+
+    return animate(inputs, out)
+
+
 KINDS = {
     "data": data_overview,
     "taps": single_taps,
@@ -571,4 +578,5 @@ KINDS = {
     "shapes": shapes,
     "benchmark": benchmark,
     "forward": forward_traces,
+    "animate": animate_run,
 }
