@@ -211,10 +211,20 @@ def test_strategies_plots_one_line_per_alpha_from_the_sweep(
         for c, key in enumerate(("angle_error_deg", "position_error_mm")):
             ax = panels[2 * r + c]
             assert ax.get_title().startswith(name)
-            assert len(ax.lines) == len(g["alphas"])
-            for i, line in enumerate(ax.lines):
+            curves = [ln for ln in ax.lines if ln.get_linestyle() == "-"]
+            marks = [ln for ln in ax.lines if ln.get_linestyle() == "None"]
+            assert len(curves) == len(g["alphas"])  # a few alphas: every one is drawn
+            for i, line in enumerate(curves):
                 np.testing.assert_array_equal(line.get_xdata(), g["taps_per_decision"][i])
                 np.testing.assert_array_equal(line.get_ydata(), g[key][i])
+            for th, m in ((0.2, "s"), (0.9, "^")):  # the paper's thresholds, marked per line
+                if np.any(np.isclose(g["thresholds"], th)):
+                    j = int(np.argmin(np.abs(g["thresholds"] - th)))
+                    on = [ln for ln in marks if ln.get_marker() == m]
+                    assert len(on) == len(g["alphas"])
+                    assert [float(ln.get_xdata()[0]) for ln in on] == list(
+                        g["taps_per_decision"][:, j]
+                    )
 
 
 def test_plot_bad_input(results: dict, tmp_path: Path) -> None:

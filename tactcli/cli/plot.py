@@ -22,6 +22,7 @@ class Kind(StrEnum):
     sweep_maps = "sweep-maps"  # the strategy sweep as alpha x theta maps (beyond the paper)
     contours = "contours"  # Figs. 11, 15
     shapes = "shapes"  # Fig. 16
+    live_strategies = "live-strategies"  # Fig. 17
     benchmark = "benchmark"  # shape benchmark: errors and closure (beyond the paper)
     forward = "forward"  # shape benchmark: traced shapes per forward model
     animate = "animate"  # a run decision by decision, as a GIF or MP4
@@ -47,6 +48,7 @@ def plot(
     sweep-maps  the sweep as alpha x theta maps        sweep (explore --sweep)
     contours    Figs. 11, 15: traced contours          1-4 runs (explore)
     shapes      Fig. 16: shapes traced live            runs (explore --live)
+    live-strategies  Fig. 17: strategies live          runs (explore --live)
     benchmark   the shape benchmark                    benchmark (benchmark)
     forward     best setting per forward model         benchmark (benchmark)
     animate     a run, decision by decision (.gif)     runs (explore)

@@ -307,13 +307,27 @@ def strategies(inputs: list[Path], out: Path) -> Path:
     )
     cmap = plt.get_cmap("viridis_r")
     norm = Normalize(0.0, 1.0)
+    shown_note = ""
     for r, name in enumerate(names):
         g = groups[f"sweep/{name}"]
-        for i, a in enumerate(g["alphas"]):
+        alphas, thetas = g["alphas"], g["thresholds"]
+        # At most about 8 lines, so that they can be told apart: every k-th alpha and the last.
+        step = max(1, int(np.ceil(len(alphas) / 8)))
+        rows = sorted({*range(0, len(alphas), step), len(alphas) - 1})
+        if step > 1:
+            shown_note = f"; {len(rows)} of {len(alphas)} α shown"
+        marks = {th: m for th, m in ((0.2, "s"), (0.9, "^")) if np.any(np.isclose(thetas, th))}
+        for i in rows:
+            a = alphas[i]
             for ax, key in ((axes[r, 0], "angle_error_deg"), (axes[r, 1], "position_error_mm")):
                 x, y, se = g["taps_per_decision"][i], g[key][i], g[f"{key}_se"][i]
-                ax.plot(x, y, "-o", color=cmap(norm(a)), ms=3, lw=1.2)
+                ax.plot(x, y, "-o", color=cmap(norm(a)), ms=2.5, lw=1.2)
                 ax.fill_between(x, y - se, y + se, color=cmap(norm(a)), alpha=0.15, lw=0)
+                for th, m in marks.items():  # the paper's two thresholds on each line
+                    j = int(np.argmin(np.abs(thetas - th)))
+                    ax.plot(x[j], y[j], m, mfc="white", mec=INK, ms=6, zorder=4,
+                            label=f"θ {th:g}" if i == rows[0] else None)  # fmt: skip
+        axes[r, 0].legend(loc="upper right", fontsize=8, frameon=False)
         for ax, what, unit in ((axes[r, 0], "angle", "deg"), (axes[r, 1], "position", "mm")):
             ax.set_xlabel("mean decision time (taps)")
             ax.set_ylabel(f"{what} error ({unit})")
@@ -325,7 +339,7 @@ def strategies(inputs: list[Path], out: Path) -> Path:
         )
     fig.suptitle(
         "Contour-averaged acuity with the sensorimotor strategies (replayed circle; "
-        "bands: ±1 standard error)"
+        f"bands: ±1 standard error; markers: θ 0.2 and 0.9{shown_note})"
     )
     return save(fig, out)
 
@@ -368,8 +382,8 @@ def _grid_ticks(axis: Any, values: np.ndarray) -> None:
     axis.set_ticks(idx + 0.5, labels=[f"{v:g}" for v in np.asarray(values)[idx]])
 
 
-def _trace_panels(inputs: list[Path], out: Path, taps: bool, title: str) -> Path:
-    cols = min(4, len(inputs))
+def _trace_panels(inputs: list[Path], out: Path, taps: bool, title: str, max_cols: int = 4) -> Path:
+    cols = min(max_cols, len(inputs))
     rows = int(np.ceil(len(inputs) / cols))
     fig, axes = plt.subplots(
         rows, cols, figsize=(3.5 * cols, 3.7 * rows), squeeze=False, layout="constrained"
@@ -413,11 +427,14 @@ def _trace_panels(inputs: list[Path], out: Path, taps: bool, title: str) -> Path
         )
         closed = bool(groups["metrics"]["closed"][i])
         mode = attrs.get("mode", "")
+        m = groups["metrics"]
         ax.set_title(
             f"{attrs.get('shape', '')}, {opts['strategy']}"
             f"{', α ' + format(opts['alpha'], 'g') if opts['strategy'] != 'none' else ''}\n"
             f"{'active' if active else 'passive'}, θ {opts['threshold']:g}, {mode}: "
-            f"{'closed' if closed else 'not closed'}",
+            f"{'closed' if closed else 'not closed'}\n"
+            f"{float(m['angle_error_deg'][i]):.1f}°, {float(m['position_error_mm'][i]):.2f} mm, "
+            f"{float(m['taps_per_decision'][i]):.1f} taps a decision",
             fontsize=8,
         )
         ax.set_aspect("equal")
@@ -441,6 +458,18 @@ def contours(inputs: list[Path], out: Path) -> Path:
 def shapes(inputs: list[Path], out: Path) -> Path:
     """Fig. 16: built-in shapes traced live; the line is the perceived edge."""
     return _trace_panels(inputs, out, taps=False, title="Shapes traced live (perceived edge)")
+
+
+def live_strategies(inputs: list[Path], out: Path) -> Path:
+    """Fig. 17: the circle traced live with each strategy and weight (the runs behind
+    P11), three to a row."""
+    return _trace_panels(
+        inputs,
+        out,
+        taps=False,
+        title="Fig. 17: the strategies live on the circle (perceived edge; errors per contour)",
+        max_cols=3,
+    )
 
 
 def _benchmark(inputs: list[Path]) -> tuple[dict[str, Any], list[dict[str, Any]]]:
@@ -576,6 +605,7 @@ KINDS = {
     "sweep-maps": sweep_maps,
     "contours": contours,
     "shapes": shapes,
+    "live-strategies": live_strategies,
     "benchmark": benchmark,
     "forward": forward_traces,
     "animate": animate_run,
