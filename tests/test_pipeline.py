@@ -760,3 +760,5 @@ def test_the_run_says_stage_k_of_n_and_the_time_left_by_the_last_runs_costs() ->
     )
     assert o.end("d") == "3 of 4 stages; about 30 s left by the last run's times"
     assert o.end("c").startswith("4 of 4 stages, ") and o.end("c").endswith(" s in all")
+    first = Overall(study, {})  # type: ignore[arg-type]
+    assert first.end("a") == "1 of 4 stages; 3 stages not timed yet"

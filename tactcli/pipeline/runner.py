@@ -166,9 +166,11 @@ class Overall:
         text = f"{len(self.ended)} of {self.total} stages"
         if not left:
             return f"{text}, {time.monotonic() - self.started:.0f} s in all"
+        stages = f"{untimed} stage{'s' if untimed != 1 else ''} not timed yet"
+        if not any(c is not None for c in left):  # a first run: nothing to go by
+            return f"{text}; {stages}"
         eta = f"about {_duration(known)} left" if known >= 1 else "under a second left"
-        more = f" and {untimed} stage{'s' if untimed != 1 else ''} not timed yet" if untimed else ""
-        return f"{text}; {eta} by the last run's times{more}"
+        return f"{text}; {eta} by the last run's times" + (f" and {stages}" if untimed else "")
 
 
 def _duration(seconds: float) -> str:
