@@ -9,6 +9,7 @@ from typing import Annotated
 import typer
 from rich.table import Table
 
+from tactcli.cli import plugin_options as po
 from tactcli.cli.common import LazyBar, handle_errors, out
 from tactcli.errors import UsageError
 from tactcli.explore import forward_models, strategies
@@ -58,10 +59,7 @@ def benchmark(
             "built-ins, under each forward model (docs/extending.md)."
         ),
     ] = None,
-    strategy_option: Annotated[
-        list[str] | None,
-        typer.Option(help="The plug-in's parameter, KEY=VALUE; repeat for more."),
-    ] = None,
+    strategy_option: po.StrategyOptions = None,
     forward: Annotated[
         str | None,
         typer.Option(
@@ -69,10 +67,7 @@ def benchmark(
             "fixed, adaptive and oracle, under both strategies (docs/extending.md)."
         ),
     ] = None,
-    forward_option: Annotated[
-        list[str] | None,
-        typer.Option(help="The forward plug-in's parameter, KEY=VALUE; repeat for more."),
-    ] = None,
+    forward_option: po.ForwardOptions = None,
     alpha: Annotated[float, typer.Option(help="The plug-ins' weight alpha (0-1).")] = 0.7,
     force: Annotated[bool, typer.Option(help="Overwrite an existing output.")] = False,
 ) -> None:

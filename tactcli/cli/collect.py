@@ -14,6 +14,7 @@ import typer
 from tactcli import paper
 from tactcli.cli import hardware_options as hw
 from tactcli.cli import panels
+from tactcli.cli import plugin_options as po
 from tactcli.cli.common import handle_errors, out, run_resumable
 from tactcli.collect.grid import GridConfig
 from tactcli.collect.run import CollectConfig, partial_path, run
@@ -77,17 +78,8 @@ def collect(
     sim_tap_seconds: Annotated[
         float, typer.Option(help="Simulator: pace each tap like a real rig, s (0 = flat out).")
     ] = 0.0,
-    rig_plugin: Annotated[
-        str | None,
-        typer.Option(
-            help="A rig or sensor plug-in (installed name or module:Callable) in the "
-            "simulator's place (docs/extending.md)."
-        ),
-    ] = None,
-    rig_option: Annotated[
-        list[str] | None,
-        typer.Option(help="The rig plug-in's parameter, KEY=VALUE (JSON, else text); repeat."),
-    ] = None,
+    rig_plugin: po.RigPluginName = None,
+    rig_option: po.RigOptions = None,
     force: Annotated[bool, typer.Option(help="Overwrite an existing output.")] = False,
     resume: Annotated[bool, typer.Option(help="Continue an interrupted run.")] = False,
     yes: Annotated[

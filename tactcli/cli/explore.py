@@ -13,6 +13,7 @@ from rich.table import Table
 from tactcli import paper
 from tactcli.cli import hardware_options as hw
 from tactcli.cli import panels
+from tactcli.cli import plugin_options as po
 from tactcli.cli.common import console, handle_errors, out, parse_floats, run_resumable
 from tactcli.errors import UsageError
 from tactcli.explore.control import DEFAULT_PREDICTION, Prediction, Strategy
@@ -132,13 +133,7 @@ def explore(
             "plug-in adds its own rows beside the built-ins'."
         ),
     ] = Strategy.none.value,
-    strategy_option: Annotated[
-        list[str] | None,
-        typer.Option(
-            help="A plug-in strategy's parameter, KEY=VALUE (VALUE read as JSON, else text); "
-            "repeat for more."
-        ),
-    ] = None,
+    strategy_option: po.StrategyOptions = None,
     alpha: Annotated[float, typer.Option(help="Weight of the forward model (0-1).")] = 0.0,
     threshold: Annotated[
         float, typer.Option(help="Belief threshold for a decision.")
@@ -157,10 +152,7 @@ def explore(
             "installed plug-in's name or module:Class (docs/extending.md)."
         ),
     ] = ForwardModel.fixed.value,
-    forward_option: Annotated[
-        list[str] | None,
-        typer.Option(help="A plug-in forward model's parameter, KEY=VALUE; repeat for more."),
-    ] = None,
+    forward_option: po.ForwardOptions = None,
     max_taps: Annotated[int, typer.Option(help="Cap on taps per decision.")] = paper.MAX_TAPS,
     max_decisions: Annotated[
         int | None,
@@ -205,17 +197,8 @@ def explore(
             "file; default: the simulator the model was trained on."
         ),
     ] = None,
-    rig_plugin: Annotated[
-        str | None,
-        typer.Option(
-            help="--live sim: a rig or sensor plug-in (installed name or module:Callable) "
-            "in the simulator's place (docs/extending.md)."
-        ),
-    ] = None,
-    rig_option: Annotated[
-        list[str] | None,
-        typer.Option(help="The rig plug-in's parameter, KEY=VALUE (JSON, else text); repeat."),
-    ] = None,
+    rig_plugin: po.RigPluginName = None,
+    rig_option: po.RigOptions = None,
     rig: hw.RigArgs = hw.RigArgs(),  # the shared rig options, added by @hw.rig_options
 ) -> None:
     """Follow an object's contour, 2 mm per decision, with a sensorimotor strategy.

@@ -53,23 +53,14 @@ from tactcli.explore.run import (
 )
 from tactcli.explore.sources import LiveSource
 from tactcli.explore.trace import LOST_FAR, LOST_NONE, LOST_STEPS
+from tactcli.formats import exploration
 from tactcli.formats import model as model_file
 from tactcli.perception import decision
 from tactcli.perception.model import HistogramModel
 from tactcli.robot.sim import SimRig
 from tactcli.shapes.library import load_shape
 
-METRICS = (
-    "angle_error_deg",
-    "position_error_mm",
-    "taps_per_decision",
-    "taps",
-    "moves",
-    "closed",
-    "hausdorff_mm",
-    "offset_error_mm",
-    "clamped_fraction",
-)
+METRICS = exploration.METRICS  # explore's metrics, one a contour
 
 
 @dataclass(frozen=True)
