@@ -121,3 +121,27 @@ def test_the_rl_example_trains_a_few_hundred_steps(
     assert [c["timesteps"] for c in result["curve"]] == [0, 128, 256]
     assert set(result["reference"]) == {"threshold 0.5", "threshold 0.9"}
     assert (tmp_path / "curve.png").stat().st_size > 10_000
+
+
+def test_a_plugin_strategy_drives_the_environment_as_it_drives_explore(
+    small_data: dict[str, Path], tmp_path: Path
+) -> None:
+    """A strategy object (docs/extending.md's protocol) in the environment: eq. 7's policy
+    gives what `explore --live sim` gives with the same object."""
+    from tactcli.explore.run import ExploreConfig
+    from tactcli.explore.run import run as explore
+    from tactcli.explore.strategies import WeightedPrior
+
+    class Halved(WeightedPrior):
+        name = "halved-prior"
+
+        def prior(self, p_fwd, has_fwd, alpha, flat):  # type: ignore[no-untyped-def]
+            return super().prior(p_fwd, has_fwd, 0.5 * alpha, flat)
+
+    cfg = ExploreConfig(model=small_data["model"], out=tmp_path / "h.h5", live="sim",  # type: ignore[arg-type]
+                        strategy=Halved(), alpha=0.8, threshold=0.85, seed=6)  # fmt: skip
+    want = explore(cfg).summary
+    env = envs.ContourFollowEnv(small_data["model"], strategy=Halved(), alpha=0.8)
+    got = envs.run_episode(env, envs.threshold_policy(0.85), seed=6)
+    for k in ("angle_error_deg", "position_error_mm", "taps_per_decision", "closed"):
+        assert got[k] == want[k], k

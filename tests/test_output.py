@@ -8,8 +8,10 @@ import sys
 from pathlib import Path
 
 import numpy as np
+import pytest
 from typer.testing import CliRunner
 
+from tactcli import paper
 from tactcli.cli import app
 
 runner = CliRunner()
@@ -155,3 +157,30 @@ def test_plot_animate_draws_a_frame_a_decision(small_data: dict[str, Path], tmp_
         im.seek(0)
         first = np.asarray(im.convert("RGB"))
     assert not np.array_equal(first, last)  # the path grows, the fingertip moves
+
+
+def test_long_runs_say_their_cost_once_their_checks_have_passed(
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    from tactcli.cli import costs
+
+    assert costs.workers("local") == 1 and costs.workers("processes:2") == 2
+    assert costs.workers("dask:tcp://127.0.0.1:8786") is None
+    costs.sweep(1500, 21 * (2 + 2 * 21), "processes:2")  # the paper's sweep: ~6 min
+    costs.sweep(10, 4, "local")  # seconds: nothing said
+    costs.calibrate(216, 3, 2000, 2)
+    costs.hardware_collect(6480)
+    err = capsys.readouterr().err.splitlines()
+    assert err == [
+        "note: 1,386,000 replayed contours: about 6 min on a 2-core machine like the reference one",
+        "note: 216 candidates of 3 seed pair(s): about 32 min on a 2-core machine like the "
+        "reference one",
+        f"note: 6,480 taps at ~{paper.SECONDS_PER_TAP:g} s a tap: about "
+        f"{costs.duration(6480 * paper.SECONDS_PER_TAP)} on a 2-core machine like the "
+        "reference one",
+    ]
+    seen: list[tuple[int, int]] = []
+    report = costs.first_said(lambda d, t: seen.append((d, t)), lambda: seen.append((-1, -1)))
+    report(0, 4)
+    report(1, 4)
+    assert seen == [(-1, -1), (0, 4), (1, 4)]  # said once, before the first report

@@ -179,9 +179,12 @@ def _stop_workers(pool: ProcessPoolExecutor) -> None:
 
 
 def run(
-    cfg: CalibrateConfig, progress: Callable[[int, int], None] | None = None
+    cfg: CalibrateConfig,
+    progress: Callable[[int, int], None] | None = None,
+    on_start: Callable[[Objective, int], None] | None = None,
 ) -> CalibrateResult:
-    """Search the objective's parameters; write the best as a profile file."""
+    """Search the objective's parameters; write the best as a profile file.
+    `on_start(objective, candidates left)` once every check has passed."""
     from scipy.optimize import differential_evolution, minimize
 
     obj = objective_file.load(cfg.objective)
@@ -197,6 +200,8 @@ def run(
     lo = np.array([obj.bounds[n][0] for n in names])
     hi = np.array([obj.bounds[n][1] for n in names])
     total = expected_candidates(obj)
+    if on_start is not None:
+        on_start(obj, max(total - len(log.cache), 0))
     seen: list[dict[str, Any]] = []
     measured = [0]
     pool = ProcessPoolExecutor(max_workers=obj.optimiser.workers)

@@ -118,8 +118,14 @@ def benchmark(
         executor=executor,
         force=force,
     )
+    from tactcli.cli import costs
+    from tactcli.scale.executor import check_spec
+
+    check_spec(executor)  # before the estimate reads it
+    cells = len(names) * len(settings)
     with LazyBar("benchmark (cells)") as bar:
-        r = run(cfg, progress=bar.update)
+        say = costs.first_said(bar.update, lambda: costs.benchmark(contours, cells, executor))
+        r = run(cfg, progress=say)
     t = Table(title=f"{out_path}: {contours} live-sim contours per cell, threshold {threshold:g}")
     for c in COLUMNS:
         t.add_column(c, justify="left" if c in ("shape", "setting") else "right")

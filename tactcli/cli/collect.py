@@ -125,8 +125,18 @@ def collect(
         for line in collect_commands(replace(cfg, force=True)):
             out.print(line, highlight=False, markup=False)
         return
+    from tactcli.cli import costs
+
+    def said(bar: Callable[[int, int], None]) -> Callable[[int, int], None]:
+        if robot is Robot.sim:
+            return bar
+        return costs.first_said(bar, lambda: costs.hardware_collect(grid.n_taps))
+
     result = run_resumable(
-        "collect", lambda bar: run(cfg, progress=bar), partial_path(out_path), "completed rows"
+        "collect",
+        lambda bar: run(cfg, progress=said(bar)),
+        partial_path(out_path),
+        "completed rows",
     )
     resumed = f", resumed after {result.rows_resumed} rows" if result.rows_resumed else ""
     out.print(

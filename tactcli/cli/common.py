@@ -235,6 +235,8 @@ class LazyBar:
                 self._last = now
             return
         if self._progress is None:
+            if done == 0:  # a run's start: the bar waits for its first work done
+                return
             from rich.progress import Progress
 
             self._progress = Progress(*bar_columns(), console=console)

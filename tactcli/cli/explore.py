@@ -259,6 +259,11 @@ def explore(
             resume=resume,
         )
         validate_sweep(sweep_cfg)
+        from tactcli.cli import costs
+
+        n_al, n_th = len(alpha_grid), len(threshold_grid)
+        plugin_rows = 0 if strategy in ("none", "weighted-prior", "weighted-posterior") else 1
+        cells = n_th * (2 + (2 + plugin_rows) * n_al)
         if contours < 2:
             console.print(
                 f"note: {contours} contour a cell gives no standard errors; "
@@ -266,7 +271,10 @@ def explore(
             )
         r = run_resumable(
             "sweep (contours)",
-            lambda bar: sweep_run(sweep_cfg, progress=bar),
+            lambda bar: sweep_run(
+                sweep_cfg,
+                progress=costs.first_said(bar, lambda: costs.sweep(contours, cells, executor)),
+            ),
             partial_path(out_path),
             "finished cells",
         )

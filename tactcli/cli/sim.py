@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Annotated
+from typing import Annotated, Any
 
 import typer
 from rich.table import Table
@@ -42,8 +42,16 @@ def calibrate(
     from tactcli.calibrate.search import CalibrateConfig, run
 
     cfg = CalibrateConfig(objective, out_path, log, resume, force)
+    from tactcli.cli import costs
+
+    def said(obj: Any, left: int) -> None:  # once the search's own checks have passed
+        costs.calibrate(left, len(obj.seed_pairs), obj.trials, obj.optimiser.workers)
+
     r = run_resumable(
-        "candidates", lambda bar: run(cfg, progress=bar), cfg.log_path, "the candidates measured"
+        "candidates",
+        lambda bar: run(cfg, progress=bar, on_start=said),
+        cfg.log_path,
+        "the candidates measured",
     )
     t = Table(title=f"profile {out_path}: loss {r.loss:.3g}", show_header=False)
     for k, v in r.best.items():

@@ -210,7 +210,8 @@ def run(
     progress: Callable[[int, int], None] | None = None,
     stop_after_rows: int | None = None,
 ) -> CollectResult:
-    """Collect the grid into `cfg.out`; `progress(rows_done, rows_total)` after each row.
+    """Collect the grid into `cfg.out`; `progress(rows_done, rows_total)` once the rig
+    is up and after each row.
 
     `stop_after_rows` ends the run early, leaving a resumable partial file (tests).
     """
@@ -344,6 +345,8 @@ def _collect(
         tpr = grid.taps_per_row
         start = done // tpr  # rows already complete
         block = tpr if rig.taps_per_call is None else rig.taps_per_call
+        if progress:
+            progress(start, grid.n_angles)  # the rig is up and the file open: the run starts
         try:
             for row in range(start, grid.n_angles):
                 if stop_after_rows is not None and row - start >= stop_after_rows:
