@@ -93,7 +93,8 @@ def test_the_runs_file_and_the_sweep_record_the_drift(
          "--passive", "--contours", "4", "--out", str(out)],
     )  # fmt: skip
     assert res.exit_code == 0, res.output
-    assert "offset_error_mm" in res.stdout and "clamped_fraction" in res.stdout
+    assert "offset from the edge (unclamped)" in res.stdout
+    assert "decisions beyond the data range" in res.stdout
     with h5py.File(out) as f:
         off, pos = f["metrics/offset_error_mm"][()], f["metrics/position_error_mm"][()]
         frac = f["metrics/clamped_fraction"][()]

@@ -242,7 +242,9 @@ def test_the_reflex_stops_an_over_press_and_not_the_nominal_press(tmp_path: Path
         res = _collect_hil(world, out, ch, "--press-depth", "4")
         assert res.exit_code == 1
         assert "the reflex fired" in res.stderr and "reduce --press-depth" in res.stderr
-        assert len(res.stderr.strip().splitlines()) == 1
+        lines = res.stderr.strip().splitlines()
+        assert lines[0].startswith("note: 180 taps")  # the run's cost, said as it started
+        assert len(lines) == 2  # then the fault, in one line
         assert world.z.position[2] > 0  # lifted
         assert 0 < world.taps < 90  # stopped within the first row
     assert out.with_name(out.name + ".partial").exists() and not out.exists()

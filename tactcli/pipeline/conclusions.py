@@ -199,10 +199,11 @@ def _prior_alone(runs: list[dict[str, Any]]) -> Conclusion | None:
     if len(taps) == 0:
         return None
     later = taps[1:]
+    first = f"{int(taps[0])} tap{'s' if int(taps[0]) != 1 else ''}"
     return Conclusion(
         "weighted prior with α = 1 decides from the prior alone after the first decision",
         HOLDS if prior_alone(taps) else FAILS,
-        f"live circle, θ {r['threshold']:g}: the first decision took {int(taps[0])} taps "
+        f"live circle, θ {r['threshold']:g}: the first decision took {first} "
         f"(belief {belief[0]:.2f}), the other {len(later)} decisions {int(later.sum())} taps "
         "in all",
     )
