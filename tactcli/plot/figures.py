@@ -134,6 +134,18 @@ def single_taps(inputs: list[Path], out: Path, angle_deg: float = 0.0) -> Path:
     return save(fig, out)
 
 
+def _spread_over_angles(err: np.ndarray, n: np.ndarray) -> np.ndarray:
+    """Each position's standard error over its angle classes: the trial-weighted spread
+    of the classes' mean errors, over the root of the classes with trials."""
+    w = np.where(np.isnan(err), 0.0, n.astype(np.float64))
+    e = np.nan_to_num(err)
+    total = np.maximum(w.sum(axis=0), 1e-12)
+    mean = (w * e).sum(axis=0) / total
+    var = (w * (e - mean) ** 2).sum(axis=0) / total
+    k = np.maximum((w > 0).sum(axis=0), 1)
+    return np.asarray(np.sqrt(var / k))
+
+
 def ring(inputs: list[Path], out: Path, min_threshold: float = 0.5) -> Path:
     """Fig. 9: passive angle error over angle x position as a ring, and by position.
 
@@ -142,7 +154,7 @@ def ring(inputs: list[Path], out: Path, min_threshold: float = 0.5) -> Path:
     """
     ev = evaluation.read(inputs[0])
     res = ev.modes["passive"]
-    err, _, ths = res.pooled_angle_error(min_threshold)
+    err, n_trials, ths = res.pooled_angle_error(min_threshold)
     ang = np.radians(ev.class_angle_deg)
     pos = ev.class_position_mm
     dpos = np.median(np.diff(pos)) if len(pos) > 1 else 1.0
@@ -198,7 +210,9 @@ def ring(inputs: list[Path], out: Path, min_threshold: float = 0.5) -> Path:
     )
     bx = fig.add_axes((0.12, 0.06, 0.76, 0.22))
     per_pos = res.angle_error_by_position(min_threshold)[0]
-    bx.plot(pos, per_pos, "o-", color=PASSIVE)
+    bx.errorbar(pos, per_pos, yerr=_spread_over_angles(err, n_trials), fmt="o-", color=PASSIVE,
+                capsize=2, lw=1.2, label="±1 SE over the angle classes")  # fmt: skip
+    bx.legend(loc="upper left", fontsize=7, frameon=False)
     best = int(np.argmin(per_pos))
     bx.annotate(
         f"best {per_pos[best]:.1f} deg at {pos[best]:+g} mm",

@@ -26,7 +26,7 @@ def taxel_colours(n: int) -> list[tuple[float, float, float, float]]:
 
 ERROR_CMAP = "magma_r"
 OUTLINE = "#bbbbbb"  # the true outline, drawn wide and light under the traces
-NO_DATA = "#9ecae1"  # cells with no trials: a light blue the error map never uses
+NO_DATA = "#e6e6e6"  # cells with no trials: a pale grey, empty against the error map
 
 plt.rcParams.update(
     {
