@@ -762,3 +762,24 @@ def test_the_run_says_stage_k_of_n_and_the_time_left_by_the_last_runs_costs() ->
     assert o.end("c").startswith("4 of 4 stages, ") and o.end("c").endswith(" s in all")
     first = Overall(study, {})  # type: ignore[arg-type]
     assert first.end("a") == "1 of 4 stages; 3 stages not timed yet"
+
+
+def test_the_ring_profile_has_standard_errors_over_the_angle_classes(
+    results: dict, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    from tactcli.formats import evaluation
+    from tactcli.plot.figures import _spread_over_angles
+
+    fig = _drawn(monkeypatch, "ring", [results["ev"]], tmp_path / "r.png")
+    profile = fig.axes[-1]
+    bars = [c for c in profile.containers if type(c).__name__ == "ErrorbarContainer"]
+    assert len(bars) == 1
+    res = evaluation.read(results["ev"]).modes["passive"]
+    err, n, _ = res.pooled_angle_error(0.5)
+    se = _spread_over_angles(err, n)
+    np.testing.assert_allclose(bars[0].lines[0].get_ydata(), res.angle_error_by_position(0.5)[0])
+    # One angle class alone at a position has no spread; two equal classes have none either.
+    assert np.all(se >= 0) and np.isfinite(se).all()
+    np.testing.assert_allclose(
+        _spread_over_angles(np.array([[2.0], [4.0]]), np.array([[1], [1]])), [np.sqrt(1.0 / 2)]
+    )
