@@ -120,6 +120,10 @@ def _write_sandbox(d: Path, small: dict[str, Path]) -> None:
     (d / "m[").mkdir()  # so that a path reads m[/]x.h5: rich markup's closing tag
     (d / "m[" / "]x.h5").write_text("not hdf5\n")
     (d / "bad.npz").write_bytes(b"PK not a zip")
+    (d / "data.log").write_text(
+        "".join(f"{i} {i * 0.02:.2f} " + "0 " * 12 + "\n" for i in range(3))
+    )
+    (d / "poses.csv").write_text("angle_deg,position_mm\n0,0\n")
     np.savez(d / "lacking.npz", angle_deg=np.zeros(2), position_mm=np.zeros(2))
     np.savez(d / "big.npz", taps=np.full((2, 3, 4), 300), angle_deg=np.zeros(2),
              position_mm=np.zeros(2))  # fmt: skip
@@ -637,12 +641,58 @@ CASES: list[tuple[list[str], str]] = [
     (["export", "{d}/missing.h5", "--to", "csv"], "does not exist"),
     (["import", "{d}/missing.npz", "--out", "{d}/out.h5"], "does not exist"),
     (["import", "{d}/existing.csv", "--out", "{d}/out.h5"], "a header and at least one tap"),
-    (["import", "{d}/train.h5", "--out", "{d}/out.h5"], ".npz or .csv"),
+    (["import", "{d}/train.h5", "--out", "{d}/out.h5"], ".npz, .csv or YARP"),
     (["import", "{d}/nan.csv", "--out", "{d}/out.h5"], ""),
     (["import", "{d}/bad.npz", "--out", "{d}/out.h5"], "NPZ"),
     (["import", "{d}/lacking.npz", "--out", "{d}/out.h5"], "'taps' is missing"),
     (["import", "{d}/big.npz", "--out", "{d}/out.h5"], "0..255"),
     (["import", "{d}/lacking.npz", "--out", "{d}/out.h5", "--sample-rate", "0"], "--sample-rate"),
+    (["import", "{d}/data.log", "--out", "{d}/out.h5"], "needs --poses"),
+    (["import", "{d}/lacking.npz", "--poses", "{d}/poses.csv", "--out", "{d}/out.h5"], "goes with"),
+    (["import", "{d}/data.log", "--poses", "{d}/none.csv", "--out", "{d}/out.h5"], "--poses"),
+    (
+        [
+            "import",
+            "{d}/data.log",
+            "--poses",
+            "{d}/poses.csv",
+            "--yarp-stamps",
+            "3",
+            "--out",
+            "{d}/out.h5",
+        ],
+        "--yarp-stamps",
+    ),
+    (
+        [
+            "import",
+            "{d}/data.log",
+            "--poses",
+            "{d}/poses.csv",
+            "--first-taxel",
+            "-1",
+            "--out",
+            "{d}/out.h5",
+        ],
+        "--first-taxel",
+    ),
+    (
+        [
+            "import",
+            "{d}/data.log",
+            "--poses",
+            "{d}/poses.csv",
+            "--first-taxel",
+            "5",
+            "--out",
+            "{d}/out.h5",
+        ],
+        "check --first-taxel",
+    ),
+    (
+        ["import", "{d}/data.log", "--poses", "{d}/poses.csv", "--out", "{d}/out.h5"],
+        "holds 0 taps",
+    ),
     # -- plug-ins: strategies, forward models, rigs (docs/extending.md)
     ([*EXP, "--strategy", "tactcli_nosuchplug:X"], "cannot import"),
     ([*EXP, "--strategy", "tactcli_brokenplug:X"], "importing 'tactcli_brokenplug' failed"),

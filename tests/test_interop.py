@@ -95,3 +95,46 @@ def test_a_grid_exported_and_imported_is_the_same_dataset(
     lab = dataset.read(tmp_path / "lab.h5")
     assert (lab.n_angles, lab.n_positions, lab.sample_rate_hz) == (2, 3, 100.0)
     _cli("train", tmp_path / "lab.h5", "--out", tmp_path / "lab_model.h5")
+
+
+def _yarp_log(path: Path, bumps: list[int], txtime: bool = False) -> np.ndarray:
+    """A yarpdatadumper data.log as the tool documents it: "[pck id] [stamp] values", here
+    a hand port's 192 values a line at 50 Hz, the middle fingertip (values 12-23) pressed
+    at each sample index in `bumps` for 60 samples."""
+    n = 40 + 130 * len(bumps)
+    hand = np.zeros((n, 192))
+    for b in bumps:
+        ramp = np.concatenate([np.linspace(0, 120, 20), np.full(30, 120), np.linspace(120, 0, 10)])
+        hand[b : b + 60, 12:24] = ramp[:, None] * np.linspace(0.5, 1.0, 12)[None, :]
+    with path.open("w") as f:
+        for i, row in enumerate(hand):
+            t = 1000.0 + i * 0.02
+            stamps = f"{t:.3f} {t + 0.001:.3f}" if txtime else f"{t:.3f}"
+            f.write(f"{i} {stamps} " + " ".join(f"{v:.0f}" for v in row) + "\n")
+    return hand
+
+
+def test_a_yarp_skin_log_with_its_poses_becomes_a_dataset(tmp_path: Path) -> None:
+    bumps = [20, 150, 280, 410]
+    hand = _yarp_log(tmp_path / "data.log", bumps)
+    (tmp_path / "poses.csv").write_text("angle_deg,position_mm\n0,-1\n0,1\n90,-1\n90,1\n")
+    _cli("import", tmp_path / "data.log", "--poses", tmp_path / "poses.csv", "--first-taxel",
+         "12", "--sensor", "icub-middle", "--out", tmp_path / "y.h5")  # fmt: skip
+    ds = dataset.read(tmp_path / "y.h5")
+    assert ds.taps.shape == (4, 100, 12) and ds.sample_rate_hz == pytest.approx(50.0)
+    logged = np.rint(hand[:, 12:24])  # the log holds whole counts
+    onset = int(np.argmax(logged.max(axis=1) >= 10))  # the first sample at 10 counts or more
+    np.testing.assert_array_equal(ds.taps[0], logged[onset - 5 : onset + 95])
+    assert (ds.n_angles, ds.n_positions) == (2, 2) and ds.sensor == "icub-middle"
+    # Dumped with --txTime: two stamps a line.
+    _yarp_log(tmp_path / "tx.log", bumps, txtime=True)
+    _cli("import", tmp_path / "tx.log", "--poses", tmp_path / "poses.csv", "--first-taxel",
+         "12", "--yarp-stamps", "2", "--out", tmp_path / "tx.h5")  # fmt: skip
+    np.testing.assert_array_equal(dataset.read(tmp_path / "tx.h5").taps, ds.taps)
+    # Fewer poses than taps: one line that names both counts.
+    (tmp_path / "three.csv").write_text("angle_deg,position_mm\n0,-1\n0,1\n90,-1\n")
+    res = runner.invoke(app, ["import", str(tmp_path / "data.log"), "--poses",
+                              str(tmp_path / "three.csv"), "--first-taxel", "12",
+                              "--out", str(tmp_path / "z.h5")])  # fmt: skip
+    assert res.exit_code == 2 and "holds 4 taps" in res.stderr and "3 poses" in res.stderr
+    assert not (tmp_path / "z.h5").exists()

@@ -6,7 +6,7 @@ from __future__ import annotations
 import csv
 from enum import StrEnum
 from pathlib import Path
-from typing import Annotated
+from typing import Annotated, Any
 
 import numpy as np
 import typer
@@ -96,14 +96,34 @@ def _cells(v: np.ndarray) -> list[str]:
 
 @handle_errors
 def import_(
-    path: Annotated[Path, typer.Argument(help="A grid recorded elsewhere: .npz or .csv.")],
+    path: Annotated[
+        Path,
+        typer.Argument(help="A grid recorded elsewhere: .npz, .csv, or a yarpdatadumper data.log."),
+    ],
     out_path: Annotated[Path, typer.Option("--out", "-o", help="Dataset file to write (.h5).")],
     sensor: Annotated[str, typer.Option(help="What tapped, recorded in the dataset.")] = "imported",
-    sample_rate: Annotated[float, typer.Option(help="Samples a second of each tap, Hz.")] = 50.0,
+    sample_rate: Annotated[
+        float | None,
+        typer.Option(help="Samples a second of each tap, Hz. [default: 50; a YARP log's own]"),
+    ] = None,
+    poses: Annotated[
+        Path | None,
+        typer.Option(help="data.log: the taps' poses in order, a CSV of angle_deg, position_mm."),
+    ] = None,
+    first_taxel: Annotated[
+        int, typer.Option(help="data.log: the fingertip's first value on the port (index 0).")
+    ] = 0,
+    yarp_stamps: Annotated[
+        int, typer.Option(help="data.log: time stamps a line (2 when dumped with --txTime).")
+    ] = 1,
+    contact_counts: Annotated[
+        float, typer.Option(help="data.log: a tap starts where a taxel reaches this, counts.")
+    ] = 10.0,
+    n_samples: Annotated[int, typer.Option(help="data.log: samples a tap.")] = 100,
     force: Annotated[bool, typer.Option(help="Overwrite an existing output.")] = False,
 ) -> None:
-    """Turn a grid recorded elsewhere (NPZ arrays, or CSV as export writes it) into a
-    dataset that train, evaluate and explore read.
+    """Turn a grid recorded elsewhere (NPZ arrays, CSV as export writes it, or a YARP
+    skin log with the poses it tapped) into a dataset that train, evaluate and explore read.
 
     Example: tactcli import lab_grid.npz --out data/train.h5 --sensor my-fingertip
     """
@@ -112,11 +132,28 @@ def import_(
 
     if not path.is_file():
         raise UsageError(f"{path} does not exist or is not a file; check the path")
-    if not np.isfinite(sample_rate) or sample_rate <= 0:
+    if sample_rate is not None and (not np.isfinite(sample_rate) or sample_rate <= 0):
         raise UsageError("--sample-rate must be a positive number of Hz")
+    is_log = path.suffix == ".log"
+    if poses is not None and not poses.is_file():
+        raise UsageError(f"--poses {poses} does not exist or is not a file; check the path")
+    if is_log and poses is None:
+        raise UsageError("a YARP data.log needs --poses POSES.csv: the grid's poses, tap by tap")
+    if not is_log and poses is not None:
+        raise UsageError("--poses goes with a YARP data.log; an NPZ or CSV grid holds its poses")
+    if first_taxel < 0 or yarp_stamps not in (1, 2) or n_samples < 2 or contact_counts <= 0:
+        raise UsageError(
+            "--first-taxel must be 0 or more, --yarp-stamps 1 or 2, --n-samples 2 or more and "
+            "--contact-counts positive"
+        )
     check_output(out_path, force)
     where = str(path)
-    if path.suffix == ".npz":
+    rate = sample_rate or 50.0
+    if is_log:
+        assert poses is not None
+        ds, rate = _from_yarp(path, poses, first_taxel, yarp_stamps, contact_counts, n_samples)
+        rate = sample_rate or rate
+    elif path.suffix == ".npz":
         try:
             with np.load(path, allow_pickle=False) as z:
                 ds = tables.from_arrays({k: z[k] for k in z.files}, where)
@@ -125,14 +162,35 @@ def import_(
     elif path.suffix == ".csv":
         ds = tables.from_table(_read_csv(path), where)
     else:
-        raise UsageError(f"{path}: give a .npz or .csv file (docs/formats.md)")
-    ds.sensor, ds.source, ds.sample_rate_hz = sensor, f"import:{path.name}", sample_rate
-    ds.attrs = provenance_attrs({"sensor": sensor, "sample_rate_hz": sample_rate}, {"grid": path})
+        raise UsageError(f"{path}: give a .npz, .csv or YARP data.log file (docs/formats.md)")
+    ds.sensor, ds.source, ds.sample_rate_hz = sensor, f"import:{path.name}", rate
+    inputs: dict[str, str | Path] = {"grid": path, **({"poses": poses} if poses else {})}
+    ds.attrs = provenance_attrs({"sensor": sensor, "sample_rate_hz": rate}, inputs)
     dataset.write(out_path, ds)
     out.print(
         f"wrote {out_path}: {len(ds.taps):,} taps, {ds.n_angles} angles x {ds.n_positions} "
         f"positions, {ds.taps.shape[1]} samples x {ds.taps.shape[2]} taxels"
     )
+
+
+def _from_yarp(
+    log: Path, poses: Path, first: int, stamps: int, contact: float, n_samples: int
+) -> tuple[Any, float]:
+    """The taps a YARP skin log holds, paired in order with the poses' rows."""
+    from tactcli.formats import tables
+    from tactcli.sensor import yarp_log
+
+    times, values = yarp_log.read_log(log, first, stamps)
+    cut = yarp_log.taps(times, values, n_samples, contact)
+    table = _read_csv(poses)
+    rows = len(next(iter(table.values())))
+    if rows != len(cut.taps):
+        raise FormatError(
+            f"{log} holds {len(cut.taps)} taps (a taxel at {contact:g} counts or more) but "
+            f"{poses} {rows} poses; check --contact-counts or the poses file"
+        )
+    grid = {**table, "taps": cut.taps}
+    return tables.from_arrays(grid, str(log)), cut.sample_rate_hz
 
 
 def _read_csv(path: Path) -> dict[str, np.ndarray]:
