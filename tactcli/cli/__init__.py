@@ -46,8 +46,9 @@ COMMANDS: dict[str, tuple[str, str]] = {
     ),
     "import": (
         "interop",
-        "Turn a grid recorded elsewhere (NPZ arrays, or CSV as export writes it) into a "
-        "dataset that train, evaluate and explore read.",
+        "Turn a grid recorded elsewhere (NPZ arrays, CSV as export writes it, or a YARP "
+        "skin log with the poses it tapped) into a dataset that train, evaluate and "
+        "explore read.",
     ),
     "emulate": (
         "emulate",
