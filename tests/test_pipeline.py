@@ -783,3 +783,22 @@ def test_the_ring_profile_has_standard_errors_over_the_angle_classes(
     np.testing.assert_allclose(
         _spread_over_angles(np.array([[2.0], [4.0]]), np.array([[1], [1]])), [np.sqrt(1.0 / 2)]
     )
+
+
+def test_replayed_contours_show_the_data_range_where_replay_clamps(
+    results: dict, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    from tactcli.formats import exploration
+
+    attrs = exploration.read(results["run"])[0]
+    assert attrs["mode"] == "replay"
+    lo, hi = json.loads(attrs["position_range_mm"])
+    assert lo == pytest.approx(-8.5) and hi == pytest.approx(8.5)
+    fig = _drawn(monkeypatch, "contours", [results["run"], results["live"]], tmp_path / "c.png")
+    replay, live = fig.axes[0], fig.axes[1]
+    dashed = [ln for ln in replay.lines if ln.get_linestyle() == "--"]
+    assert len(dashed) == 2  # the outline offset to both ends of the range
+    radii = sorted(float(np.hypot(ln.get_xdata(), ln.get_ydata()).mean()) for ln in dashed)
+    r = float(np.hypot(*np.asarray(json.loads(attrs["outline_json"])).T).mean())
+    assert radii == pytest.approx([r + lo, r + hi], abs=0.05)
+    assert not [ln for ln in live.lines if ln.get_linestyle() == "--"]  # live: not clamped

@@ -351,6 +351,8 @@ def run(
     outline = load_shape(cfg.shape)
     model = model_file.load(cfg.model)
     attrs = run_attrs(cfg, outline)
+    # The model's position classes span the data range: replay clamps a fingertip past it.
+    attrs["position_range_mm"] = list(recorded_range(model))
     tr, m, groups, rig_json = trace_runs(cfg, model, outline, on_decision)
     # A list of strings in the file (an HDF5 string array), one a contour.
     reasons = [LOST_REASONS[int(c)] for c in tr.lost]

@@ -396,6 +396,31 @@ def _grid_ticks(axis: Any, values: np.ndarray) -> None:
     axis.set_ticks(idx + 0.5, labels=[f"{v:g}" for v in np.asarray(values)[idx]])
 
 
+def _data_range(ax: Any, outline: np.ndarray, attrs: dict[str, Any]) -> None:
+    """The exploration boundary: the outline offset to the data range's two ends, where
+    a replayed fingertip is clamped to the end class (the paper's Figs. 11 and 15)."""
+    rng = attrs.get("position_range_mm")
+    if rng is None or not str(attrs.get("mode", "")).startswith("replay"):
+        return
+    from shapely.geometry import Polygon as ShapelyPolygon
+
+    shape = ShapelyPolygon(outline)
+    values = json.loads(rng) if isinstance(rng, str) else rng  # lists are kept as JSON text
+    for k, d in enumerate(np.asarray(values, dtype=float)):
+        grown = shape.buffer(float(d))  # + off the object (air), - over it
+        if grown.is_empty or grown.geom_type != "Polygon":
+            continue
+        x, y = grown.exterior.xy
+        ax.plot(
+            x,
+            y,
+            "--",
+            color=OUTLINE,
+            lw=0.9,
+            label="data range (replay clamps)" if k == 0 else None,
+        )
+
+
 def _trace_panels(inputs: list[Path], out: Path, taps: bool, title: str, max_cols: int = 4) -> Path:
     cols = min(max_cols, len(inputs))
     rows = int(np.ceil(len(inputs) / cols))
@@ -409,6 +434,7 @@ def _trace_panels(inputs: list[Path], out: Path, taps: bool, title: str, max_col
         outline = np.asarray(json.loads(attrs["outline_json"]))
         ring_ = np.vstack([outline, outline[:1]])
         ax.plot(ring_[:, 0], ring_[:, 1], "-", color=OUTLINE, lw=2.4, label="true outline")
+        _data_range(ax, outline, attrs)
         opts = json.loads(attrs["options_json"])
         active = not opts.get("passive", False)
         colour = ACTIVE if active else PASSIVE
