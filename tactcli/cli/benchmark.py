@@ -119,9 +119,7 @@ def benchmark(
         force=force,
     )
     from tactcli.cli import costs
-    from tactcli.scale.executor import check_spec
 
-    check_spec(executor)  # before the estimate reads it
     cells = len(names) * len(settings)
     with LazyBar("benchmark (cells)") as bar:
         say = costs.first_said(bar.update, lambda: costs.benchmark(contours, cells, executor))
