@@ -14,7 +14,7 @@ import shutil
 import struct
 import subprocess
 import sys
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from pathlib import Path
 
 import h5py
@@ -112,6 +112,14 @@ def _write_sandbox(d: Path, small: dict[str, Path]) -> None:
         ("empty_run", "[]"),
     ):
         (d / f"{name}.toml").write_text(f'[[stage]]\nname = "a"\nrun = {run}\nouts = []\n')
+    two = '[[stage]]\nname = "{}"\nrun = ["info", "{}"]\ndeps = ["{}"]\nouts = ["{}"]\n'
+    (d / "cycle.toml").write_text(two.format("a", "b.h5", "b.h5", "a.h5") + two.format(
+        "b", "a.h5", "a.h5", "b.h5"))  # fmt: skip
+    (d / "self_cycle.toml").write_text(two.format("a", "a.h5", "a.h5", "a.h5"))
+    (d / "late.toml").write_text(two.format("a", "b.h5", "b.h5", "a.h5") + two.format(
+        "b", "c.h5", "c.h5", "b.h5"))  # fmt: skip
+    (d / "two_writers.toml").write_text(two.format("a", "c.h5", "c.h5", "a.h5") + two.format(
+        "b", "c.h5", "c.h5", "a.h5"))  # fmt: skip
     (d / "outs_int.toml").write_text('[[stage]]\nname = "a"\nrun = ["info", "x.h5"]\nouts = [5]\n')
     (d / "deps_int.toml").write_text('[[stage]]\nname = "a"\nrun = ["info", "x.h5"]\ndeps = [5]\n')
     (d / "study_str.toml").write_text('study = "oops"\n[[stage]]\nname = "a"\nrun = ["info"]\n')
@@ -127,9 +135,44 @@ def _write_sandbox(d: Path, small: dict[str, Path]) -> None:
     np.savez(d / "lacking.npz", angle_deg=np.zeros(2), position_mm=np.zeros(2))
     np.savez(d / "big.npz", taps=np.full((2, 3, 4), 300), angle_deg=np.zeros(2),
              position_mm=np.zeros(2))  # fmt: skip
+    _write_odd_datasets(d)
+    (d / "tiny.json").write_text('{"vertices": [[0, 0], [1e-6, 0], [0, 1e-6]]}')
     partial = d / "stub.h5.partial"
     with h5py.File(partial, "w") as f:
         f.attrs["tactcli_format"] = "dataset"
+
+
+def _write_odd_datasets(d: Path) -> None:
+    """Datasets that read as HDF5 and hold readings or classes no tap can have."""
+
+    def variant(name: str, edit: Callable[[h5py.File], None]) -> None:
+        shutil.copy(d / "train.h5", d / f"{name}.h5")
+        with h5py.File(d / f"{name}.h5", "r+") as f:
+            edit(f)
+
+    def float_taps(value: float) -> Callable[[h5py.File], None]:
+        def edit(f: h5py.File) -> None:
+            taps = f["taps"][...].astype(np.float64)
+            taps[0, 0, 0] = value
+            del f["taps"]
+            f["taps"] = taps
+
+        return edit
+
+    def eleven_taxels(f: h5py.File) -> None:
+        taps = f["taps"][:, :, :11]
+        del f["taps"]
+        f["taps"] = taps
+
+    def reversed_centres(f: h5py.File) -> None:
+        centres = f["classes/position_mm"][...]
+        f["classes/position_mm"][...] = centres[::-1]
+
+    variant("huge_taps", float_taps(1e300))
+    variant("negative_taps", float_taps(-3.0))
+    variant("eleven_taxels", eleven_taxels)
+    variant("reversed_centres", reversed_centres)
+    variant("unfinished", lambda f: f.attrs.__setitem__("complete", False))
 
 
 #: Plug-ins that are wrong in each way a plug-in can be (docs/extending.md).
@@ -262,7 +305,7 @@ CASES: list[tuple[list[str], str]] = [
     ([*COL, "--position-step", "nan"], "--position-step"),
     ([*COL, "--position-step", "0"], "--position-step"),
     ([*COL, "--position-step", "-1"], "--position-step"),
-    ([*COL, "--position-step", "1e-6"], "--yes"),
+    ([*COL, "--position-step", "0.001", "--angle-step", "0.1", "--n-angles", "3600"], "--yes"),
     ([*COL, "--position-range", "inf"], "--position-range"),
     ([*COL, "--position-range", "-1"], "--position-range"),
     ([*COL, "--position-range", "nan"], "--position-range"),
@@ -335,6 +378,16 @@ CASES: list[tuple[list[str], str]] = [
     (["train", "{d}/folder", "--out", "{d}/out.h5"], ""),
     (["train", "{d}/model.h5", "--out", "{d}/out.h5"], ""),
     (["train", "{d}/ev.h5", "--out", "{d}/out.h5"], ""),
+    (["train", "{d}/huge_taps.h5", "--out", "{d}/out.h5"], "32-bit"),
+    (["train", "{d}/negative_taps.h5", "--out", "{d}/out.h5"], "negative readings"),
+    (["train", "{d}/eleven_taxels.h5", "--out", "{d}/out.h5"], "has 11 taxels"),
+    (["train", "{d}/reversed_centres.h5", "--out", "{d}/out.h5"], "strictly increasing"),
+    (["train", "{d}/unfinished.h5", "--out", "{d}/out.h5"], "--resume"),
+    (["evaluate", "{d}/unfinished.h5", "--model", "{d}/model.h5", "--out", "{d}/o.h5"], "--resume"),
+    ([*COL, "--angle-step", "1e-300"], "--angle-step"),
+    ([*COL, "--position-step", "1e-300"], "--position-step"),
+    ([*COL, "--press-depth", "1e-300"], "--press-depth"),
+    ([*COL, "--press-depth", "0.01"], "--press-depth"),
     (["train", "{d}/stub.h5.partial", "--out", "{d}/out.h5"], ""),
     (["train", "{d}/m[/]x.h5", "--out", "{d}/out.h5"], ""),
     ([*TRAIN, "--bins", "0"], "--bins"),
@@ -369,6 +422,8 @@ CASES: list[tuple[list[str], str]] = [
     ([*EVAL, "--thresholds", "1.5"], "--thresholds"),
     ([*EVAL, "--thresholds", "nan"], "--thresholds"),
     ([*EVAL, "--thresholds", "-0.1"], "--thresholds"),
+    ([*EVAL, "--thresholds", "0.5,,0.6"], "empty entry"),
+    ([*SWEEP, "--alphas", "0.5,,0.6"], "empty entry"),
     ([*EVAL, "--trials", "0"], "--trials"),
     ([*EVAL, "--trials", "-1"], "--trials"),
     ([*EVAL, "--trials", "1e12"], "--trials"),
@@ -407,6 +462,7 @@ CASES: list[tuple[list[str], str]] = [
     ([*EXP, "--shape", "{d}/laughs.svg"], ""),
     ([*EXP, "--shape", "{d}/nopath.svg"], ""),
     ([*EXP, "--shape", "{d}/huge.json"], ""),
+    ([*EXP, "--shape", "{d}/tiny.json"], "spans 1e-06 mm"),
     ([*EXP, "--shape", "{d}/nan.csv"], ""),
     ([*EXP, "--shape", "{d}/two.csv"], ""),
     ([*EXP, "--shape", "{d}/trace.xyz"], ""),
@@ -493,6 +549,11 @@ CASES: list[tuple[list[str], str]] = [
     (["pipeline", "{d}/bad.toml"], ""),
     (["pipeline", "{d}/folder"], ""),
     (["pipeline", "{d}/escape.toml"], ".."),
+    (["pipeline", "{d}/cycle.toml"], "cycle: a -> b -> a"),
+    (["pipeline", "{d}/cycle.toml", "--dry-run"], "cycle: a -> b -> a"),
+    (["pipeline", "{d}/self_cycle.toml"], "cycle: a -> a"),
+    (["pipeline", "{d}/late.toml"], "put 'b' before 'a'"),
+    (["pipeline", "{d}/two_writers.toml"], "both write a.h5"),
     (["pipeline", "{d}/attr.toml"], "{data.real}"),
     (["pipeline", "{d}/undeclared.toml"], "does not declare"),
     (["pipeline", "{d}/string_run.toml"], "list"),

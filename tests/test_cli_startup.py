@@ -147,3 +147,59 @@ print("ok")
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
     assert r.returncode == 0, r.stderr
     assert r.stdout.strip() == "ok"
+
+
+def _as_nobody() -> list[str] | None:
+    """The command prefix that runs a process as the unprivileged `nobody`, where this
+    process is root and `nobody` can run tactcli from this checkout; else None."""
+    import os
+    import shutil
+    import subprocess
+    import sys
+
+    setpriv = shutil.which("setpriv")
+    if os.geteuid() != 0 or setpriv is None:
+        return None
+    prefix = [setpriv, "--reuid=65534", "--regid=65534", "--clear-groups"]
+    probe = subprocess.run(
+        [*prefix, sys.executable, "-c", "import tactcli"], capture_output=True, timeout=60
+    )
+    return prefix if probe.returncode == 0 else None
+
+
+def test_a_read_only_install_for_an_unprivileged_user_collects_and_names_its_cache() -> None:
+    """A read-only install, for real: an unprivileged user who cannot write the package
+    folder, with a home that does not exist. The collect runs; the compile notice names the
+    temporary cache it fell back to, once."""
+    import os
+    import subprocess
+    import sys
+    import tempfile
+    from pathlib import Path
+
+    import pytest
+
+    prefix = _as_nobody()
+    if prefix is None:
+        pytest.skip("needs root (to run as nobody) and a checkout nobody can read")
+    work = Path(tempfile.mkdtemp(prefix="tactcli-ro-"))  # not under pytest's 0700 tmp
+    try:
+        work.chmod(0o777)
+        env = {
+            k: v for k, v in os.environ.items() if k not in ("NUMBA_CACHE_DIR", "XDG_CACHE_HOME")
+        }
+        env.update(HOME="/nonexistent", TMPDIR=str(work), TACTCLI_COMPILE_NOTICE="1")
+        p = subprocess.run(
+            [*prefix, sys.executable, "-m", "tactcli", "collect", "--out", str(work / "t.h5"),
+             "--angle-step", "90", "--n-angles", "1"],
+            capture_output=True, text=True, env=env, timeout=600,
+        )  # fmt: skip
+        assert p.returncode == 0, p.stderr
+        notice = [ln for ln in p.stderr.splitlines() if "compiling kernels" in ln]
+        assert len(notice) == 1 and str(work / "tactcli-numba") in notice[0], p.stderr
+        assert (work / "t.h5").stat().st_uid == 65534
+        assert any((work / "tactcli-numba").rglob("*.nbi"))  # numba's index, where it said
+    finally:
+        import shutil
+
+        shutil.rmtree(work, ignore_errors=True)

@@ -50,7 +50,9 @@ def test_interrupted_then_resumed_equals_uninterrupted(tmp_path: Path) -> None:
     part_out = tmp_path / "part.h5"
     r = run(CollectConfig(out=part_out, grid=grid, seed=5), stop_after_rows=3)
     assert r.path == partial_path(part_out) and not part_out.exists()
-    kept = dataset.read(r.path)  # the partial file is readable and holds the completed rows
+    kept = dataset.read(
+        r.path, partial_ok=True
+    )  # the partial file is readable and holds the completed rows
     assert kept.taps.shape[0] == 3 * 90 and not bool(kept.attrs["complete"])
     run(CollectConfig(out=part_out, grid=grid, seed=5, resume=True))
     a, b = dataset.read(whole), dataset.read(part_out)
@@ -88,7 +90,7 @@ def test_killed_process_leaves_a_resumable_file(tmp_path: Path) -> None:
     os.kill(proc.pid, signal.SIGKILL)
     proc.wait()
     assert not out.exists()
-    kept = dataset.read(part)
+    kept = dataset.read(part, partial_ok=True)
     assert 0 < kept.taps.shape[0] < 72 * 90
     res = runner.invoke(app, ["collect", "--out", str(out), "--seed", "3", "--resume"])
     assert res.exit_code == 0, res.output

@@ -78,7 +78,7 @@ def test_robot_fault_mid_grid_keeps_the_taps_and_resumes(tmp_path: Path) -> None
         res = _collect_hil(world, out, ch)
     assert res.exit_code == 1
     assert "disconnected" in res.stderr or "no reply" in res.stderr
-    kept = dataset.read(out.with_name(out.name + ".partial"))
+    kept = dataset.read(out.with_name(out.name + ".partial"), partial_ok=True)
     # Every tap before the fault is kept (the link dropped as the 101st move was sent:
     # tap 101 was in flight), not only whole rows.
     assert kept.taps.shape[0] == 100

@@ -802,3 +802,51 @@ def test_replayed_contours_show_the_data_range_where_replay_clamps(
     r = float(np.hypot(*np.asarray(json.loads(attrs["outline_json"])).T).mean())
     assert radii == pytest.approx([r + lo, r + hi], abs=0.05)
     assert not [ln for ln in live.lines if ln.get_linestyle() == "--"]  # live: not clamped
+
+
+def test_a_second_pipeline_on_the_same_data_folder_is_refused_while_one_runs(
+    tmp_path: Path,
+) -> None:
+    """One pipeline holds its data folder's lock while it runs: another started beside it
+    is one line naming the first's process, and runs nothing; once the first ends, it
+    runs."""
+    (tmp_path / "p.toml").write_text(
+        f"[study]\ndata = '{tmp_path}/d'\nreports = '{tmp_path}/r'\n"
+        "[[stage]]\nname = 'c'\nrun = ['collect', '--out', '{data}/c.h5', '--angle-step', "
+        "'90', '--n-angles', '1']\nouts = ['{data}/c.h5']\n"
+    )
+    (tmp_path / "d").mkdir()
+    holder = subprocess.Popen(  # another pipeline's hold on the folder, from its own process
+        [sys.executable, "-c",
+         "import sys; from tactcli.formats import lock; from tactcli.pipeline import runner\n"
+         f"with lock.writing('{tmp_path}/d/' + runner.STUDY_LOCK):\n"
+         "    print('held', flush=True); sys.stdin.read()"],
+        stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True,
+    )  # fmt: skip
+    try:
+        assert holder.stdout is not None and holder.stdout.readline().strip() == "held"
+        res = runner.invoke(app, ["pipeline", str(tmp_path / "p.toml"), "--root", str(tmp_path)])
+        assert res.exit_code == 2, res.output
+        lines = res.stderr.strip().splitlines()
+        assert len(lines) == 1 and f"process {holder.pid}" in lines[0], lines
+        assert "another pipeline" in lines[0]
+        assert not (tmp_path / "d" / "c.h5").exists()
+    finally:
+        holder.communicate(timeout=60)  # closes its stdin: the holder ends and lets go
+    res = runner.invoke(app, ["pipeline", str(tmp_path / "p.toml"), "--root", str(tmp_path)])
+    assert res.exit_code == 0, res.output
+    assert (tmp_path / "d" / "c.h5").exists()
+    assert not (tmp_path / "d" / ".pipeline.lock").exists()  # removed as the run ended
+
+
+def test_stages_in_a_cycle_are_named_and_refused(tmp_path: Path) -> None:
+    stage = "[[stage]]\nname = '{}'\nrun = ['train', '{{data}}/{}.h5', '--out', '{{data}}/{}.h5']\n"
+    stage += "deps = ['{{data}}/{}.h5']\nouts = ['{{data}}/{}.h5']\n"
+    (tmp_path / "c.toml").write_text(
+        f"[study]\ndata = '{tmp_path}/d'\nreports = '{tmp_path}/r'\n"
+        + stage.format("fit", "b", "a", "b", "a")
+        + stage.format("refit", "c", "b", "c", "b")
+        + stage.format("again", "a", "c", "a", "c")
+    )
+    with pytest.raises(UsageError, match="cycle: fit -> refit -> again -> fit"):
+        spec.load(tmp_path / "c.toml", root=tmp_path)

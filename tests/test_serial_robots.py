@@ -207,3 +207,78 @@ def test_a_grbl_that_never_reports_its_work_offset_is_one_line() -> None:
         dev.close()
     finally:
         grbl.close()
+
+
+def _grbl_with_soft_limits(**settings: float) -> FakeGrbl:
+    """A homed-frame Grbl: soft limits on, 200 mm of travel an axis, the work zero at
+    machine (-400?, ...) as a sender's G54 would put it."""
+    fake = FakeGrbl()
+    fake.settings.update({20: 1, 22: 1, **{int(k[1:]): v for k, v in settings.items()}})
+    fake.wco = [-150.0, -100.0, -50.0]  # work (0, 0, 0) is machine (-150, -100, -50)
+    return fake
+
+
+def test_grbl_travel_and_soft_limits_are_read_and_a_move_past_them_is_never_sent() -> None:
+    """Grbl's $130-$132 and $20 (read with `$$` at set-up): a move whose machine target
+    leaves [-$13x, 0] is refused in one line naming the axis and setting, and the board
+    sees nothing; sent anyway, the emulated Grbl would alarm (ALARM:2), as Grbl does."""
+    fake = _grbl_with_soft_limits()
+    try:
+        dev = LineDevice(fake.port, GrblDialect(), timeout_s=1.0)
+        r = CartesianRobot(dev)
+        assert "$$" in fake.log
+        travel = dev.dialect.travel  # type: ignore[attr-defined]
+        assert travel.travel_mm == (200.0, 200.0, 200.0) and travel.soft_limits
+        r.move_to(100.0, 50.0)  # machine (-50, -50): inside
+        assert fake.moves == 1
+        assert r.limits == (-50.0, 150.0, -100.0, 100.0)  # the travel, in work mm
+        with pytest.raises(UsageError, match=r"x -50\.\.150, y -100\.\.100 mm \(grbl's travel"):
+            r.move_to(160.0, 50.0)  # machine x +10: past the switch end
+        with pytest.raises(UsageError, match=r"on y: machine y -210\.000 mm, outside -200\.\.0"):
+            dev.check_travel(x=10.0, y=-110.0)  # the check behind the limits, per move
+        assert fake.moves == 1 and fake.state == "Idle"
+        with pytest.raises(RunError, match="ALARM:2"):  # what the check spares the board
+            dev.request("G1 X160 Y50 F600")
+        assert fake.state == "Alarm" and fake.moves == 1
+        r.close()
+    finally:
+        fake.close()
+
+
+def test_without_soft_limits_or_homing_grbl_travel_is_not_a_frame_and_moves_go() -> None:
+    """$20=0 and $22=0: the machine position starts wherever the axes stood at power-on,
+    so the travel bounds nothing; tactcli's own workspace limits apply."""
+    fake = FakeGrbl()
+    fake.wco = [-150.0, -100.0, -50.0]
+    try:
+        r = CartesianRobot(LineDevice(fake.port, GrblDialect(), timeout_s=1.0))
+        r.move_to(160.0, 50.0)  # machine x +10
+        assert fake.moves == 1
+        r.close()
+    finally:
+        fake.close()
+
+
+def test_a_grbl_z_lift_is_never_refused_and_a_travel_below_the_clearance_is() -> None:
+    """A lift goes as high as the travel allows; a z travel whose top is below the
+    clearance is refused before the opening lift moves anything."""
+    from tactcli.robot.hardware import GrblZ
+
+    fake = _grbl_with_soft_limits()
+    fake.wco = [-150.0, -100.0, -3.0]  # the travel's top is 3 mm above contact
+    try:
+        dev = LineDevice(fake.port, GrblDialect(), timeout_s=1.0)
+        dev.set_up()
+        z = GrblZ(dev, depth_mm=2.0, clearance_mm=5.0)
+        with pytest.raises(UsageError, match=r"ends 3\.000 mm above the contact height"):
+            z.rise()
+        assert fake.moves == 0
+        z.press()
+        z.retract()  # clearance 5 is past the top: up to the top, not refused
+        assert z.height() == pytest.approx(3.0)
+        with pytest.raises(UsageError, match="on z"):
+            z.move_to(-210.0)  # a press past the bottom end is refused unsent
+        assert fake.moves == 2
+        dev.close()
+    finally:
+        fake.close()

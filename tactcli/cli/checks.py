@@ -48,13 +48,15 @@ class Bound:
 BOUNDS: dict[str, Bound] = {
     "seed": Bound(0, BIG, hint="seeds are whole numbers from 0"),
     "sensor_seed": Bound(0, BIG),
-    "angle_step": Bound(0, 360, above=True, hint="the paper uses 5 deg"),
+    # a grid finer than these repeats one pose: 0.01 deg and 1 um are below any robot's
+    # repeatability (icub-hardware.md), and a press under 0.05 mm meets no foam
+    "angle_step": Bound(0.01, 360, hint="deg; the paper uses 5"),
     "n_angles": Bound(1),
-    "position_step": Bound(0, above=True, hint="the paper uses 0.2 mm"),
+    "position_step": Bound(0.001, hint="mm; the paper uses 0.2"),
     "position_range": Bound(0, 1000, above=True, hint="the paper uses 18 mm"),
     "taps_per_class": Bound(1, hint="the paper uses 5"),
     "object_radius": Bound(0, 10_000, above=True, hint="mm; the paper's circle is 40 mm"),
-    "press_depth": Bound(0, 20, above=True, hint="mm of indentation"),
+    "press_depth": Bound(0.05, 20, hint="mm of indentation; the paper presses 2"),
     "sim_tap_seconds": Bound(0, 3600),
     "can_bitrate": Bound(0, 10_000_000, above=True, hint="bit/s; the skin's bus runs at 1e6"),
     "can_board": Bound(0, 15, hint="MTB addresses are 0-15; hand boards are 14"),

@@ -272,7 +272,10 @@ def run_resumable(
 
 def parse_floats(text: str, what: str) -> tuple[float, ...]:
     """A comma-separated list of numbers from the command line (--thresholds, --alphas)."""
+    items = text.split(",")
+    if any(not x.strip() for x in items[:-1]) or (len(items) > 1 and not items[-1].strip()):
+        raise UsageError(f"{what} has an empty entry in {text!r}; give numbers separated by commas")
     try:
-        return tuple(float(x) for x in text.split(",") if x.strip())
+        return tuple(float(x) for x in items if x.strip())
     except ValueError:
         raise UsageError(f"{what} must be numbers separated by commas, got {text!r}") from None

@@ -72,8 +72,9 @@ class Dataset:
         return order, starts
 
 
-def read(path: str | Path) -> Dataset:
-    """Read and validate a dataset file; errors name the field at fault."""
+def read(path: str | Path, *, partial_ok: bool = False) -> Dataset:
+    """Read and validate a dataset file; errors name the field at fault. An unfinished
+    collect (`complete` False) is refused unless `partial_ok`."""
     with open_h5(path, FORMAT, VERSION) as f:
         taps = read_array(f, "taps", ndim=3, kind="uif")
         n = taps.shape[0]
@@ -98,7 +99,19 @@ def read(path: str | Path) -> Dataset:
                 )
         if taps.dtype.kind == "f" and not np.all(np.isfinite(taps)):
             raise FormatError(f"{Path(path).name}: 'taps' holds NaN or infinite values")
+        _check_taps(Path(path).name, taps, f)
+        for name, centres in (("angle_deg", class_angle), ("position_mm", class_pos)):
+            if len(centres) > 1 and not np.all(np.diff(centres) > 0):
+                raise FormatError(
+                    f"{Path(path).name}: 'classes/{name}' is not strictly increasing; class "
+                    "centres run from the lowest to the highest (write them sorted)"
+                )
         attrs = {k: (v.decode() if isinstance(v, bytes) else v) for k, v in f.attrs.items()}
+        if not partial_ok and not bool(attrs.get("complete", True)):
+            raise FormatError(
+                f"{Path(path).name}: an unfinished collect (complete = False); finish it "
+                "with `tactcli collect --resume`, or use the finished file"
+            )
         return Dataset(
             taps=taps,
             angle_deg=angle_deg.astype(np.float64),
@@ -112,6 +125,39 @@ def read(path: str | Path) -> Dataset:
             source=attr_str(f, "source"),
             attrs=attrs,
             path=Path(path),
+        )
+
+
+#: The largest reading a tap may hold: a 32-bit converter's full scale. Beyond it the
+#: histogram's bins (eq. 1), spread over the data's range, would hold every real reading
+#: in one bin.
+MAX_READING = float(2**32)
+
+
+def _check_taps(src: str, taps: np.ndarray, f: h5py.File) -> None:
+    """Readings are loads (0 = no load) within a converter's range, one a taxel the file's
+    geometry (`taxels/`) lists."""
+    if taps.dtype.kind != "u":
+        lo, hi = float(taps.min()), float(taps.max())
+        if lo < 0:
+            raise FormatError(
+                f"{src}: 'taps' holds negative readings (lowest {lo:.4g}); taps are loads with "
+                "0 = no load: subtract the no-load baseline and clip at 0"
+            )
+        if hi > MAX_READING:
+            raise FormatError(
+                f"{src}: 'taps' holds a reading of {hi:.4g}, past a 32-bit converter's "
+                f"{MAX_READING:.4g}; check the file's units"
+            )
+    geometry = f.get("taxels/position_mm")
+    if (
+        isinstance(geometry, h5py.Dataset)
+        and geometry.ndim >= 1
+        and geometry.shape[0] != taps.shape[2]
+    ):
+        raise FormatError(
+            f"{src}: 'taps' has {taps.shape[2]} taxels but 'taxels/position_mm' lists "
+            f"{geometry.shape[0]}; one of the two is damaged"
         )
 
 

@@ -45,8 +45,9 @@ def refuse_if_written(path: str | Path) -> None:
 
 
 @contextlib.contextmanager
-def writing(out: str | Path) -> Iterator[None]:
-    """Hold `out`'s lock for the block, or refuse at once if another process holds it."""
+def writing(out: str | Path, busy: str | None = None) -> Iterator[None]:
+    """Hold `out`'s lock for the block, or refuse at once if another process holds it
+    (with `busy`, its `{pid}` filled in, as the line instead of the default)."""
     path = lock_path(out)
     while True:
         fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o666)
@@ -54,6 +55,8 @@ def writing(out: str | Path) -> Iterator[None]:
             fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except BlockingIOError:
             os.close(fd)
+            if busy is not None:
+                raise UsageError(busy.format(pid=_pid(path))) from None
             raise _being_written(out, _pid(path)) from None
         # The holder before us may have removed the file after we opened it: then we hold
         # a lock on a file nobody else can see, and must take the one on disk instead.

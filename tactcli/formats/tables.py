@@ -52,7 +52,7 @@ def tables(path: Path) -> dict[str, Table]:
     """The file's tables, the main one first."""
     kind = kind_of(path)
     if kind == "dataset":
-        return {"taps": taps_table(dataset.read(path))}
+        return {"taps": taps_table(dataset.read(path, partial_ok=True))}
     if kind == "evaluation":
         return {"summary": _summary(evaluation.read(path))}
     if kind == "model":

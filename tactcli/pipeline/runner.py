@@ -20,6 +20,7 @@ from pathlib import Path
 from typing import Any
 
 from tactcli.errors import StageError
+from tactcli.formats import lock as output_lock
 from tactcli.formats.common import atomic_text, sha256_file
 from tactcli.pipeline import progress
 from tactcli.pipeline.fingerprint import code_fingerprint
@@ -251,11 +252,30 @@ def run(
     """Run the study's stages, `jobs` at a time: a stage starts once every earlier stage
     whose outputs it reads has ended (in file order with one job). A failure stops new
     stages from starting; those running finish, and the failure is raised."""
+    study.data.mkdir(parents=True, exist_ok=True)
+    study.reports.mkdir(parents=True, exist_ok=True)
+    busy = (
+        f"another pipeline (process {{pid}}) is running the study in {study.data}; wait for "
+        "it to finish or stop it, then run again"
+    )
+    with output_lock.writing(study.data / STUDY_LOCK, busy=busy):
+        return _run(study, log, force, on_progress, jobs)
+
+
+#: The lock file one running pipeline holds in its data folder (data/.pipeline.lock).
+STUDY_LOCK = ".pipeline"
+
+
+def _run(
+    study: Study,
+    log: Callable[[str], None],
+    force: bool,
+    on_progress: OnProgress | None,
+    jobs: int,
+) -> list[StageResult]:
     lock = read_lock(study)
     guard = threading.Lock()
     overall = Overall(study, lock)
-    study.data.mkdir(parents=True, exist_ok=True)
-    study.reports.mkdir(parents=True, exist_ok=True)
     if jobs <= 1:
         return [
             _stage(study, st, lock, guard, log, force, on_progress, overall) for st in study.stages

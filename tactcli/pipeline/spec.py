@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import re
 import tomllib
 from dataclasses import dataclass, field
@@ -129,6 +130,59 @@ def _confine(p: Path, root: Path, subs: dict[str, str], stages: list[Stage]) -> 
                 )
 
 
+def _norm(path: str) -> str:
+    return os.path.normpath(path)
+
+
+def _check_order(p: Path, stages: list[Stage]) -> None:
+    """Stages run in the file's order, so each output has one stage that makes it and
+    every input an earlier stage makes comes from an earlier stage. A stage that reads
+    what a later one makes is refused; where that later stage needs this one's outputs
+    (directly or through others), the cycle is named."""
+    maker: dict[str, int] = {}
+    for i, st in enumerate(stages):
+        for o in st.outs:
+            if _norm(o) in maker:
+                first = stages[maker[_norm(o)]].name
+                raise UsageError(
+                    f"{p}: stages {first!r} and {st.name!r} both write {o}; one stage "
+                    "writes each output: rename one of them"
+                )
+            maker[_norm(o)] = i
+    needs = [{maker[_norm(d)] for d in st.deps if _norm(d) in maker} for st in stages]
+    for i, st in enumerate(stages):
+        for d in st.deps:
+            j = maker.get(_norm(d))
+            if j is None or j < i:
+                continue
+            loop = _path(needs, j, i)
+            if loop is not None:
+                names = " -> ".join(stages[k].name for k in [i, *loop])
+                raise UsageError(
+                    f"{p}: the stages form a cycle: {names} (each reads what the next "
+                    "makes); break it so every input is made before it is read"
+                )
+            raise UsageError(
+                f"{p}: stage {st.name!r} reads {d}, which the later stage "
+                f"{stages[j].name!r} makes; put {stages[j].name!r} before {st.name!r}"
+            )
+
+
+def _path(needs: list[set[int]], start: int, goal: int) -> list[int] | None:
+    """Stages from `start` to `goal` following what each reads (depth first), or None."""
+    seen: set[int] = set()
+    stack: list[tuple[int, list[int]]] = [(start, [start])]
+    while stack:
+        k, trail = stack.pop()
+        if k == goal:
+            return trail
+        if k in seen:
+            continue
+        seen.add(k)
+        stack.extend((n, [*trail, n]) for n in sorted(needs[k], reverse=True))
+    return None
+
+
 def written(run: list[str]) -> list[tuple[str, str]]:
     """Every (flag, path) an output flag of a stage's command gives, in any of the forms
     the command line takes: `--out PATH`, `--out=PATH`, `-o PATH` and `-oPATH`."""
@@ -215,6 +269,7 @@ def load(
     if not stages:
         raise UsageError(f"{p} defines no [[stage]]; add at least one")
     _confine(p, Path.cwd() if root is None else Path(root), subs, stages)
+    _check_order(p, stages)
     report = _fill_checked(p, "[report]", raw.get("report", {}), subs)
     if derived:  # the base's report, less what the stages left out would have written
         report = _produced(report, {o for st in stages for o in st.outs})

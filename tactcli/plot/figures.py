@@ -34,7 +34,7 @@ def _hold_mean(taps: np.ndarray) -> np.ndarray:
 
 def data_overview(inputs: list[Path], out: Path, every_deg: float = 20.0) -> Path:
     """Fig. 5: each taxel's pressure across the positions, one panel per angle."""
-    ds = dataset.read(inputs[0])
+    ds = dataset.read(inputs[0], partial_ok=True)
     angles = [
         a
         for a in ds.class_angle_deg
@@ -78,7 +78,7 @@ def data_overview(inputs: list[Path], out: Path, every_deg: float = 20.0) -> Pat
 
 def single_taps(inputs: list[Path], out: Path, angle_deg: float = 0.0) -> Path:
     """Fig. 4: one tap on the surface, at the edge and in air, and the taxel layout."""
-    ds = dataset.read(inputs[0])
+    ds = dataset.read(inputs[0], partial_ok=True)
     a = ds.class_angle_deg[np.argmin(np.abs(wrap_deg(ds.class_angle_deg - angle_deg)))]
     sel = np.flatnonzero(np.isclose(ds.angle_deg, a))
     pos = ds.position_mm[sel]

@@ -235,7 +235,10 @@ class FakeGrbl(FakeController):
       (`~` resumes them); a soft reset flushes the planner and every line not yet
       processed (a waiting `G4` is never answered); a reset while the axes move (`Run`,
       `Hold:1`) loses the position: `ALARM:3`, and it starts locked;
-    - in alarm every G-code line is refused (`error:9`) until `$X` unlocks or `$H` homes.
+    - in alarm every G-code line is refused (`error:9`) until `$X` unlocks or `$H` homes;
+    - `$$` lists the settings, `$N=V` sets one; with soft limits on (`$20=1`) a move
+      whose machine target leaves [-$13x, 0] (Grbl's travel check, HOMING_FORCE_SET_ORIGIN
+      off as shipped) is never planned: a reset, `ALARM:2`, locked.
     """
 
     terminator = b"\n"
@@ -270,6 +273,9 @@ class FakeGrbl(FakeController):
         self._wco_due = True  # as Grbl: WCO in the first report, after a change, every 10th
         self._reports = 0
         self.sends_wco = True  # False: a firmware that never reports its work offset
+        # Grbl's settings as `$$` lists them ($N=value), those tactcli reads: soft limits
+        # ($20), homing ($22) and each axis's travel ($130-$132, mm). Grbl's defaults.
+        self.settings: dict[int, float] = {20: 0, 22: 0, 130: 200.0, 131: 200.0, 132: 200.0}
         self._lines: queue.Queue[tuple[int, str]] = queue.Queue()
         super().__init__(faults)
         self.state = "Alarm" if self.faults.locked_at_start else "Idle"
@@ -510,11 +516,22 @@ class FakeGrbl(FakeController):
     def _plan_move(self, words: str) -> None:
         with self._lock:
             old = list(self._goal)
+            target = list(old)
             for axis, i in (("X", 0), ("Y", 1), ("Z", 2)):
                 m = re.search(axis + r"([-\d.]+)", words)
                 if m:
                     v = float(m.group(1))
-                    self._goal[i] = old[i] + v if self._relative else v + self.wco[i]
+                    target[i] = old[i] + v if self._relative else v + self.wco[i]
+            if self.settings[20] and any(
+                not -self.settings[130 + i] <= target[i] <= 0 for i in range(3)
+            ):  # limits_soft_check: a controlled stop, then a reset (the position kept)
+                self.position = self.live_position()
+                self._flush()
+                self.state = "Alarm"
+                self.reply("ALARM:2")
+                self.reply("[MSG:Reset to continue]")
+                return
+            self._goal = target
             new = list(self._goal)
             self.moves += 1
             dist = sum((a - b) ** 2 for a, b in zip(old, new, strict=True)) ** 0.5
@@ -544,6 +561,13 @@ class FakeGrbl(FakeController):
                 self.position = list(HOMED_MPOS)  # pulled off the switches (Grbl's $27)
                 self._goal = list(HOMED_MPOS)
                 self.state = "Idle"
+            self.reply("ok")
+        elif line == "$$":
+            for n, v in sorted(self.settings.items()):
+                self.reply(f"${n}={v:.3f}" if n >= 100 else f"${n}={int(v)}")
+            self.reply("ok")
+        elif (m := re.fullmatch(r"\$(\d+)=([-\d.]+)", line)) is not None:
+            self.settings[int(m.group(1))] = float(m.group(2))
             self.reply("ok")
         else:
             self.reply("ok")

@@ -51,6 +51,11 @@ class GrblZ:
         """z to `z_mm` above the contact height, returning once it has stopped there
         (waiting as long as the move takes at the speed, with a margin)."""
         start = self.height() if self._at is None else self._at
+        if (why := self.device.travel_refusal(z=z_mm)) is not None:
+            top = self.device.top_z()
+            if not (z_mm > start and top is not None and top > start):
+                raise UsageError(why)  # nothing sent
+            z_mm = top  # a lift is never refused: as high as the travel allows
         self._at = None
         self.device.request(self.dialect.move_z(z_mm, self.speed))
         self.device.wait_until_still(abs(z_mm - start) / self.speed)
@@ -68,7 +73,15 @@ class GrblZ:
     def rise(self) -> None:
         """Up to the clearance if below it, never down: the opening move of a run, when
         the finger may be anywhere (pressed, or high above the object). Returns with the
-        axes at rest, so the skin's no-load baseline is read on a finger that is still."""
+        axes at rest, so the skin's no-load baseline is read on a finger that is still.
+        A travel whose top is below the clearance is refused before anything moves."""
+        top = self.device.top_z()
+        if top is not None and top < self.clearance_mm:
+            raise UsageError(
+                f"grbl's z travel ends {top:.3f} mm above the contact height, below the "
+                f"{self.clearance_mm:g} mm clearance a lift needs; nothing was moved: set the "
+                "work zero lower in the travel ($132 and the touch-off)"
+            )
         if self.height() < self.clearance_mm:
             self.move_to(self.clearance_mm)
         else:  # nothing to move, but nothing may still be moving either

@@ -10,6 +10,7 @@ queries, which move nothing, are retried.
 from __future__ import annotations
 
 import contextlib
+import re
 import time
 from abc import ABC, abstractmethod
 from dataclasses import dataclass
@@ -145,6 +146,55 @@ class RCXDialect(Dialect):
 XYZ = tuple[float, float, float]
 
 
+@dataclass(frozen=True)
+class GrblTravel:
+    """What Grbl's settings (`$$`) say of where its axes may go: each axis's travel
+    ($130-$132, mm), soft limits ($20) and homing ($22). Stock Grbl 1.1 checks a move's
+    machine target against [-$13x, 0] (system_check_travel_limits, HOMING_FORCE_SET_ORIGIN
+    off as shipped), a frame that homing fixes; without homing the machine position
+    starts wherever the axes stood at power-on, and travel says nothing of it."""
+
+    travel_mm: tuple[float, float, float]
+    soft_limits: bool
+    homing: bool
+
+    @classmethod
+    def parse(cls, lines: list[str]) -> GrblTravel:
+        found: dict[int, float] = {}
+        for line in lines:
+            m = re.fullmatch(r"\$(\d+)=([-+\d.eE]+)\s*(\(.*\))?", line.strip())
+            if m is not None:
+                with contextlib.suppress(ValueError):
+                    found[int(m.group(1))] = float(m.group(2))
+        missing = [n for n in (20, 22, 130, 131, 132) if n not in found]
+        if missing:
+            raise RunError(
+                f"the grbl controller's settings ($$) lack {', '.join(f'${n}' for n in missing)}; "
+                "check its firmware version (Grbl 1.1)"
+            )
+        travel = (abs(found[130]), abs(found[131]), abs(found[132]))
+        return cls(travel, bool(found[20]), bool(found[22]))
+
+    @property
+    def checked(self) -> bool:
+        """Whether the machine frame is known to lie within the travel: soft limits on
+        (Grbl itself would alarm past them), or homing on (the board homes before it moves)."""
+        return self.soft_limits or self.homing
+
+    def refusal(self, machine: XYZ, work: XYZ, axes: str) -> str | None:
+        """One line if a move's machine target leaves the travel, naming the axis."""
+        for i, axis in enumerate("xyz"):
+            if axis in axes and not -self.travel_mm[i] - 1e-6 <= machine[i] <= 1e-6:
+                return (
+                    f"the move to {axis} {work[i]:.3f} mm is past grbl's travel on {axis}: "
+                    f"machine {axis} {machine[i]:.3f} mm, outside -{self.travel_mm[i]:g}..0 "
+                    f"(${130 + i} = {self.travel_mm[i]:g}, soft limits $20 = "
+                    f"{int(self.soft_limits)}); nothing was sent: move the object or the "
+                    "work zero within the travel"
+                )
+        return None
+
+
 class GrblDialect(Dialect):
     """Grbl G-code gantries: one line per command, `ok` / `error:N`, `ALARM:N` unasked."""
 
@@ -167,6 +217,8 @@ class GrblDialect(Dialect):
         #: The last work coordinate offset Grbl reported (WCO: G54..G59 + G92 + tool
         #: length), kept as Grbl's interface documents, since not every report carries it.
         self.wco: tuple[float, float, float] | None = None
+        #: Its travel and soft-limit settings, read by the set-up (`$$`).
+        self.travel: GrblTravel | None = None
 
     def parse_position(self, lines: list[str]) -> tuple[float, float, float] | None:
         """The work position (what G1 moves to): WPos as reported, or MPos - WCO with
@@ -400,9 +452,58 @@ class LineDevice:
         return done
 
     def set_up(self) -> None:
-        """The dialect's set-up commands (units, absolute positions, servo on)."""
+        """The dialect's set-up commands (units, absolute positions, servo on); a Grbl's
+        travel and soft-limit settings are read, so moves past them are refused unsent."""
         for cmd in self.dialect.init_commands():
             self.request(cmd)
+        if isinstance(self.dialect, GrblDialect):
+            self.dialect.travel = GrblTravel.parse(self.request("$$"))
+
+    def _frame(self) -> tuple[GrblTravel, XYZ] | None:
+        """A Grbl's travel and work offset where soft limits or homing make its machine
+        frame known, else None (other controllers check their own limits)."""
+        if not isinstance(self.dialect, GrblDialect):
+            return None
+        travel = self.dialect.travel
+        if travel is None or not travel.checked:
+            return None
+        if self.dialect.wco is None:
+            self.position()  # a report that carries the work offset
+        assert self.dialect.wco is not None
+        return travel, self.dialect.wco
+
+    def travel_refusal(
+        self, x: float | None = None, y: float | None = None, z: float | None = None
+    ) -> str | None:
+        """Why a Grbl move to these work coordinates would pass the travel its settings
+        give (one line), or None; checked before the move is sent."""
+        frame = self._frame()
+        if frame is None:
+            return None
+        travel, wco = frame
+        given = (x, y, z)
+        work = (x or 0.0, y or 0.0, z or 0.0)
+        machine = (work[0] + wco[0], work[1] + wco[1], work[2] + wco[2])
+        axes = "".join(a for a, v in zip("xyz", given, strict=True) if v is not None)
+        return travel.refusal(machine, work, axes)
+
+    def travel_box(self) -> tuple[float, float, float, float] | None:
+        """The x-y work box (xmin, xmax, ymin, ymax) a Grbl's travel allows, or None."""
+        frame = self._frame()
+        if frame is None:
+            return None
+        (tx, ty, _), (wx, wy, _) = frame[0].travel_mm, frame[1]
+        return (-tx - wx, -wx, -ty - wy, -wy)
+
+    def top_z(self) -> float | None:
+        """The highest work z the travel allows (machine z 0), or None if not known."""
+        frame = self._frame()
+        return None if frame is None else -frame[1][2]
+
+    def check_travel(self, x: float | None = None, y: float | None = None) -> None:
+        """Refuse an x-y move past a Grbl's travel before it is sent."""
+        if (why := self.travel_refusal(x=x, y=y)) is not None:
+            raise UsageError(why)
 
     def wait_until_still(self, expected_s: float = 0.0) -> None:
         """Return only once every move sent has ended (a move is done before the next
@@ -603,9 +704,13 @@ class CartesianRobot:
     ) -> None:
         self.device = device
         self.limits = limits
+        self.limits_from = ""  # where the limits come from, for the refusal
         self.speed = speed
         self._at: tuple[float, float] | None = None  # where the last move ended
         device.set_up()
+        if (box := device.travel_box()) is not None:  # a Grbl's own travel, in work mm
+            self.limits = box
+            self.limits_from = " (grbl's travel $130, $131 from the work zero)"
 
     def move_to(self, x_mm: float, y_mm: float) -> None:
         """Move and return once the axes have stopped there; the reply may take as long
@@ -614,9 +719,11 @@ class CartesianRobot:
         if not (xmin <= x_mm <= xmax and ymin <= y_mm <= ymax):
             raise UsageError(
                 f"the move to ({x_mm:.2f}, {y_mm:.2f}) mm (robot frame) is outside the "
-                f"workspace x {xmin:g}..{xmax:g}, y {ymin:g}..{ymax:g} mm; jog less, or "
+                f"workspace x {xmin:g}..{xmax:g}, y {ymin:g}..{ymax:g} mm"
+                f"{self.limits_from}; jog less, or "
                 "place the object (--object-x, --object-y) so its grid fits"
             )
+        self.device.check_travel(x=x_mm, y=y_mm)
         if self._at is None:  # not known: as long as the workspace's diagonal takes
             dist = float(np.hypot(xmax - xmin, ymax - ymin))
         else:

@@ -69,6 +69,10 @@ def _vertices_from_csv(text: str) -> np.ndarray:
     return np.asarray([[float(r[0]), float(r[1])] for r in rows], dtype=np.float64)
 
 
+#: The smallest outline a contour can be followed around: a few 2 mm steps (eq. 10).
+MIN_EXTENT_MM = 5.0
+
+
 def load_shape(name: str) -> Outline:
     """A built-in shape by name, or a polygon file (.json, .csv) or SVG path (.svg)."""
     if name in BUILT_IN:
@@ -105,4 +109,10 @@ def load_shape(name: str) -> Outline:
 
     if not shapely.Polygon(poly.vertices).is_valid:
         raise UsageError(f"the shape {path} crosses itself; give a simple closed outline")
+    extent = float(np.ptp(poly.vertices, axis=0).max())
+    if extent < MIN_EXTENT_MM:
+        raise UsageError(
+            f"the shape {path} spans {extent:.3g} mm; the fingertip (~14 mm across, stepping "
+            f"2 mm) follows outlines of at least {MIN_EXTENT_MM:g} mm: give vertices in mm"
+        )
     return poly
