@@ -396,6 +396,7 @@ CASES: list[tuple[list[str], str]] = [
     ([*TRAIN, "--bins", "1000000000"], "--bins"),
     ([*TRAIN, "--epsilon", "nan"], "--epsilon"),
     ([*TRAIN, "--epsilon", "-1"], "--epsilon"),
+    ([*TRAIN, "--epsilon", "1e308"], "--epsilon"),
     ([*TRAIN, "--min", "nan"], "--min"),
     ([*TRAIN, "--max", "inf"], "--max"),
     ([*TRAIN, "--min", "10", "--max", "5"], ""),

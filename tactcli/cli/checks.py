@@ -62,7 +62,9 @@ BOUNDS: dict[str, Bound] = {
     "can_board": Bound(0, 15, hint="MTB addresses are 0-15; hand boards are 14"),
     "can_triangle": Bound(0, 15, hint="fingertips are 0 index .. 4 thumb"),
     "bins": Bound(2, 65_536, hint="the default is 100"),
-    "epsilon": Bound(0, above=True),
+    # past 1e6 the regulariser drowns every count (a uniform model), and near 1e308 the
+    # log table (eq. 1) overflows to -inf
+    "epsilon": Bound(0, 1e6, above=True, hint="the default is 0.01"),
     "trials": Bound(1, 100_000_000, hint="the paper uses 10,000"),
     "max_taps": Bound(1, 10_000, hint="the paper caps at 50"),
     "max_decisions": Bound(1, 1_000_000),
