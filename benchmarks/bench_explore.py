@@ -22,6 +22,7 @@ from tactcli.explore.run import ExploreConfig, _params, _source, random_starts, 
 from tactcli.explore.sweep import SweepConfig
 from tactcli.explore.sweep import run as run_sweep
 from tactcli.formats import model as model_file
+from tactcli.perception import active, kernel
 from tactcli.shapes.library import load_shape
 
 
@@ -51,6 +52,17 @@ def main() -> None:
             loop / taps,
             unit="ms",
         )
+        # The live engine's motion step (16 contours' beliefs, one move each) compiled,
+        # beside the einsum it replaced (the numpy reference, active.shift_positions).
+        rng = np.random.default_rng(0)
+        beliefs = rng.random((16, 72 * 18))
+        moves = rng.integers(-3, 4, 16)
+        kernel.shift_angle_major(beliefs, moves, 72, 18)
+        new = median_seconds(lambda: kernel.shift_angle_major(beliefs, moves, 72, 18), 501)
+        old = median_seconds(lambda: active.shift_positions(beliefs, moves, 72, 18), 501)
+        report("  motion step, 16 beliefs: compiled", new, unit="ms")
+        report("  motion step, 16 beliefs: einsum reference", old, unit="ms")
+        print(f"{'    ratio':<58} {old / new:10.1f} x")
         # The paper's whole grid (21 alpha x 21 theta x 2 strategies, plus passive and
         # active over theta) at a few contours a cell, on both cores, as `make reproduce`.
         n = 200

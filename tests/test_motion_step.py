@@ -179,3 +179,16 @@ def test_the_online_perceiver_shifts_its_belief_by_the_move_it_was_told(
     np.testing.assert_allclose(after[:, 3:-1], before[:, :-4])  # in range: a pure shift
     np.testing.assert_allclose(after[:, -1], before[:, -4:].sum(1))  # the end absorbs
     assert np.all(after[:, :3] == 0)  # uncovered
+
+
+def test_the_engines_batched_motion_step_equals_the_numpy_reference_bit_for_bit() -> None:
+    """kernel.shift_angle_major (the live engine's) against active.shift_positions (the
+    einsum reference it replaced): the same bits, moves past either end included."""
+    rng = np.random.default_rng(7)
+    for _ in range(200):
+        m = int(rng.integers(1, 17))
+        b = rng.random((m, 72 * 18))
+        b /= b.sum(axis=1, keepdims=True)
+        d = rng.integers(-20, 21, m)
+        want = active.shift_positions(b, d, 72, 18)
+        np.testing.assert_array_equal(kernel.shift_angle_major(b, d, 72, 18), want)

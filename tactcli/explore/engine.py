@@ -207,10 +207,10 @@ def _resolve(run: _Run, d: _Decision, k: int, t: int, o: Observed, cross: np.nda
         d.offset[rs] = new
         if params.belief_on_move is BeliefOnMove.shift:  # the motion step
             moved = active.classes_moved(move, source.class_position_mm)
-            d.post[rs] = active.shift_positions(d.post[rs], moved, run.a_n, run.p_n)
+            d.post[rs] = kernel.shift_angle_major(d.post[rs], moved, run.a_n, run.p_n)
             carried = params.prediction is not control.Prediction.angle  # else flat
             if run.strategy.reads_forward_while_tapping and carried:  # eq. 13's P_fwd
-                run.p_fwd[gs] = active.shift_positions(run.p_fwd[gs], moved, run.a_n, run.p_n)
+                run.p_fwd[gs] = kernel.shift_angle_major(run.p_fwd[gs], moved, run.a_n, run.p_n)
         tr.moves[gs] += 1
 
 

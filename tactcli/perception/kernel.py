@@ -85,6 +85,23 @@ def tap_update_or_restart(
     return total
 
 
+@jit.njit(cache=True)
+def shift_angle_major(b: np.ndarray, d: np.ndarray, n_a: int, n_p: int) -> np.ndarray:
+    """The motion step for a batch of angle-major beliefs (rows, n_a * n_p), row i moved
+    `d[i]` position classes, as a new array: the vectorised engine's. The grid's ends
+    absorb what is carried past them, summed in increasing class order from 0, as the
+    numpy reference (`active.shift_positions`) sums it, so the two agree bit for bit."""
+    m = b.shape[0]
+    out = np.zeros_like(b)
+    for i in range(m):
+        for a in range(n_a):
+            row = a * n_p
+            for q in range(n_p):
+                r = min(max(q + d[i], 0), n_p - 1)
+                out[i, row + r] += b[i, row + q]
+    return out
+
+
 @jit.njit(cache=True, fastmath=True)
 def update_rows(
     post: np.ndarray, r: np.ndarray, flat: float, ab: np.ndarray, pb: np.ndarray, n_a: int
