@@ -555,6 +555,8 @@ CASES: list[tuple[list[str], str]] = [
     (["pipeline", "{d}/self_cycle.toml"], "cycle: a -> a"),
     (["pipeline", "{d}/late.toml"], "put 'b' before 'a'"),
     (["pipeline", "{d}/two_writers.toml"], "both write a.h5"),
+    (["info", "{d}/cycle.toml"], "cycle: a -> b -> a"),
+    (["info", "--json", "{d}/outs_int.toml"], "outs must be a list of paths"),
     (["pipeline", "{d}/attr.toml"], "{data.real}"),
     (["pipeline", "{d}/undeclared.toml"], "does not declare"),
     (["pipeline", "{d}/string_run.toml"], "list"),

@@ -58,6 +58,31 @@ def test_info_and_sim_profiles_show_profile_values_with_units() -> None:
     assert "3.4518218929917786" not in res.stdout
 
 
+def test_info_tells_a_pipeline_and_an_objective_from_a_profile_and_each_json_parses() -> None:
+    """Each of tactcli's TOML files is shown as what it is (a pipeline's stages, an
+    objective's searched bounds), and `--json` is JSON for each."""
+    import json
+
+    pipe = ROOT / "pipelines" / "paper.toml"
+    res = runner.invoke(app, ["info", str(pipe)], env={"COLUMNS": "200"})
+    assert res.exit_code == 0, res.output
+    assert "pipeline 'paper'" in res.stdout and "collect-train" in res.stdout
+    assert "not a simulator parameter" not in res.output
+    got = json.loads(runner.invoke(app, ["info", "--json", str(pipe)]).stdout)
+    assert got["format"] == "pipeline" and got["stages"][0]["name"] == "collect-train"
+    assert got["params"]["contours"] == "1500"
+    obj = ROOT / "tactcli" / "calibrate" / "objectives" / "paper-sec41.toml"
+    res = runner.invoke(app, ["info", str(obj)], env={"COLUMNS": "200"})
+    assert res.exit_code == 0, res.output
+    assert "calibration objective" in res.stdout and "press_depth_mm" in res.stdout
+    assert "simulator profile" not in res.stdout
+    got = json.loads(runner.invoke(app, ["info", "--json", str(obj)]).stdout)
+    assert got["format"] == "calibration objective" and "press_depth_mm" in got["bounds"]
+    prof = ROOT / "tactcli" / "sensor" / "calibrated.toml"
+    got = json.loads(runner.invoke(app, ["info", "--json", str(prof)]).stdout)
+    assert got["format"] == "simulator profile"
+
+
 def test_explore_says_how_many_contours_and_when_alpha_0_is_the_plain_loop(
     small_data: dict[str, Path], tmp_path: Path
 ) -> None:

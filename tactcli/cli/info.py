@@ -99,11 +99,95 @@ def _profile_info(path: Path, as_json: bool) -> None:
         out.print(c)
 
 
+def _toml_kind(path: Path) -> str:
+    """Which of tactcli's TOML files this is, by its tables: a pipeline ([[stage]]), a
+    calibration objective ([objective]) or a simulator profile (anything else)."""
+    import tomllib
+
+    from tactcli.errors import FormatError
+
+    if not path.is_file():
+        return "profile"  # the profile loader says what is wrong with the path
+    try:
+        raw = tomllib.loads(path.read_text())
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as e:
+        raise FormatError(f"{path} is not a TOML file ({e}); fix the file") from e
+    if "stage" in raw:
+        return "pipeline"
+    if "objective" in raw:
+        return "objective"
+    return "profile"
+
+
+def _pipeline_info(path: Path, as_json: bool) -> None:
+    """A pipeline file: its folders, parameters and stages, as `pipeline` reads them."""
+    from tactcli.pipeline import spec
+
+    study = spec.load(path, root=Path("/"))  # checked as `pipeline` checks it
+    stages = [
+        {"name": st.name, "run": st.run, "deps": st.deps, "outs": st.outs} for st in study.stages
+    ]
+    if as_json:
+        print(json.dumps({"path": str(path), "format": "pipeline", "study": study.name,
+                          "data": str(study.data), "reports": str(study.reports),
+                          "params": study.params, "stages": stages}, indent=1))  # fmt: skip
+        return
+    out.print(
+        Text.assemble(
+            (str(path), "bold"),
+            f": pipeline {study.name!r}, {len(stages)} stages, data in {study.data}, "
+            f"reports in {study.reports}",
+        )
+    )
+    t = Table("stage", "command", "reads", "writes")
+    for st in study.stages:
+        t.add_row(st.name, st.run[0], _fmt(len(st.deps)), ", ".join(st.outs))
+    out.print(t)
+
+
+def _objective_info(path: Path, as_json: bool) -> None:
+    """A calibration objective: what `sim calibrate` searches, and against what."""
+    from dataclasses import asdict
+
+    from tactcli.calibrate import objective
+
+    obj = objective.load(path)  # checked as `sim calibrate` checks it
+    summary = {
+        "path": str(path),
+        "format": "calibration objective",
+        "kind": obj.kind,
+        "base": obj.base_name,
+        "bounds": {k: list(v) for k, v in obj.bounds.items()},
+        "seed_pairs": [list(p) for p in obj.seed_pairs],
+        "trials": obj.trials,
+        "evidence": str(obj.evidence),
+        "optimiser": asdict(obj.optimiser),
+        "sha256": obj.sha256,
+    }
+    if as_json:
+        print(json.dumps(summary, indent=1))
+        return
+    out.print(
+        Text.assemble(
+            (str(path), "bold"),
+            f": calibration objective ({obj.kind}) on profile {obj.base_name!r}, "
+            f"{len(obj.seed_pairs)} seed pair(s), {obj.trials:,} trials",
+        )
+    )
+    t = Table("searched parameter", "low", "high")
+    for k, (lo, hi) in obj.bounds.items():
+        t.add_row(k, _fmt(lo), _fmt(hi))
+    out.print(t)
+
+
 @handle_errors
 def info(
     path: Annotated[
         Path,
-        typer.Argument(help="A tactcli file (.h5 or .h5.partial) or a simulator profile (.toml)."),
+        typer.Argument(
+            help="A tactcli file (.h5 or .h5.partial), or a .toml: a simulator profile, "
+            "a pipeline or a calibration objective."
+        ),
     ],
     as_json: Annotated[
         bool, typer.Option("--json", help="Print everything as JSON, values whole.")
@@ -113,8 +197,10 @@ def info(
 
     Example: tactcli info data/evaluation.h5 --json
     """
-    if path.suffix == ".toml":  # a simulator profile (collect --sim-profile FILE)
-        _profile_info(path, as_json)
+    if path.suffix == ".toml":  # a pipeline, calibration objective or simulator profile
+        kind = _toml_kind(path)
+        show = {"pipeline": _pipeline_info, "objective": _objective_info}.get(kind, _profile_info)
+        show(path, as_json)
         return
     with open_readable(path) as f:
         if as_json:
