@@ -164,3 +164,66 @@ def test_the_nxt_axis_on_the_emulated_can_skin_taps_what_the_simulator_taps(
     hw, sim = dataset.read(tmp_path / "hw.h5"), dataset.read(tmp_path / "sim.h5")
     assert hw.taps.max() > 100
     np.testing.assert_array_equal(hw.taps, sim.taps)
+
+
+def _limited_turn(z: NxtZ, power: int, limit: int) -> None:
+    """A tacho-limited turn as a driver that trusts the limit to be relative to where
+    the motor stands would send it (no `_goal_here`)."""
+    z._send_output(power, nxt.MOTOR_ON | nxt.BRAKE | nxt.REGULATED, nxt.RUN_RUNNING, limit)
+
+
+def test_the_emulated_brick_adds_each_limit_to_its_last_goal_as_the_firmware_does() -> None:
+    """d_output.c: a new tacho limit adds to the goal, so after homing stopped short at
+    the switch (its 3,000-degree limit mostly unspent), a limited turn down from the
+    position stops at once: the fault a driver that ignores the goal would have."""
+    brick = FakeNxt(switch_deg=400.0, deg_per_s_per_power=FAST)
+    try:
+        z = _axis(brick)
+        z.home()  # its limit ends far above the switch
+        top = brick.angle()
+        _limited_turn(z, -30, 350)  # 7 mm down, by the standing position's reckoning
+        assert not brick._running() and brick.angle() == pytest.approx(top)
+        z.close()
+    finally:
+        brick.close()
+
+
+def test_every_move_lands_on_its_target_after_a_cut_short_homing_overshoots_and_reversals() -> None:
+    """The driver puts the brick's goal where the motor stands before each limited turn:
+    the first press after homing goes down, and ten press-and-lift reversals (each
+    overshooting 2 degrees) land each time within the tolerance instead of drifting by
+    twice the overshoot a reversal."""
+    brick = FakeNxt(switch_deg=400.0, deg_per_s_per_power=FAST, overshoot_deg=2)
+    try:
+        z = _axis(brick)
+        z.home()
+        for _ in range(10):
+            z.press()
+            assert z.height() == pytest.approx(-2.0, abs=3 * 0.02)
+            z.retract()
+            assert z.height() == pytest.approx(5.0, abs=3 * 0.02)
+        z.close()
+    finally:
+        brick.close()
+
+
+def test_a_lift_after_a_press_cut_short_goes_up() -> None:
+    """A downward turn stopped part way (a fault, Ctrl-C) leaves most of its limit in
+    the brick's goal; the lift that follows goes up to the clearance, never further
+    down."""
+    brick = FakeNxt(switch_deg=400.0, deg_per_s_per_power=FAST)
+    try:
+        z = _axis(brick)
+        z.home()
+        z.move_to(0.5)  # just above contact
+        start = brick.angle()
+        _limited_turn(z, -30, 1000)  # a long way down ...
+        z.off()  # ... stopped at once, most of it unspent
+        stopped = brick.angle()
+        assert stopped <= start
+        z.lift_now()
+        assert z.height() == pytest.approx(5.0, abs=3 * 0.02)
+        assert brick.angle() > stopped
+        z.close()
+    finally:
+        brick.close()

@@ -590,14 +590,33 @@ NXT_COMMANDS = {
 }
 
 
+#: The unregulated power below which the emulated NXT motor does not turn its gears.
+STALL_POWER = 8
+
+
 class FakeNxt(threading.Thread):
     """A LEGO NXT brick on a pseudo-terminal, as its Bluetooth serial port carries it:
     length-framed direct commands for one motor on a z axis and a touch switch.
 
-    The motor turns `deg_per_s_per_power` degrees a second per unit of power and stops
-    `overshoot_deg` past a tacho limit, as the firmware brakes; the switch closes once
-    the motor has turned `switch_deg` up from where the brick started, and sits at the
-    top of the travel: the carriage stops against it.
+    The motor turns `deg_per_s_per_power` degrees a second per unit of power. Its tacho
+    limit follows the firmware's output driver (d_output.c, `dOutputSetTachoLimit` and
+    `dOutputTachoLimitControl`):
+
+    - the brick keeps one goal in tacho counts (`MotorTachoCountToRun`); each
+      SETOUTPUTSTATE with a limit adds the limit to it, in the direction of its power,
+      so a limit is relative to the last goal, not to where the motor stands;
+    - a turn stops once the tacho count (counts since the brick started; no direct
+      command resets it) reaches the goal in its direction, braking `overshoot_deg`
+      past it, or at once if it stands there already;
+    - a limit of 0 runs until told otherwise, and while such a turn runs the goal
+      follows the count;
+    - RESETMOTORPOSITION resets the rotation count (FALSE: absolute) or the block
+      count (TRUE), never the tacho count or the goal (c_cmd.c).
+
+    An unregulated power under STALL_POWER does not overcome the gears: the motor holds
+    still, though the firmware counts it as a turn. The switch closes once the motor has
+    turned `switch_deg` up from where the brick started, and sits at the top of the
+    travel: the carriage stops against it.
     """
 
     def __init__(
@@ -625,39 +644,63 @@ class FakeNxt(threading.Thread):
         self.log: list[int] = []  # opcodes received
         self.heard: list[tuple[float, str]] = []  # each command, named, with when it came
         self.moves = 0  # turns started
-        self._zero = 0.0  # where the rotation count was reset
+        self._zero = 0.0  # the tacho count where the rotation count was reset
+        self._block_zero = 0.0  # and where the block count was
         self._lock = threading.Lock()
-        self._from, self._t0, self._speed, self._limit = 0.0, time.monotonic(), 0.0, 0.0
+        self._from, self._t0, self._speed = 0.0, time.monotonic(), 0.0
+        self.goal = 0.0  # the firmware's MotorTachoCountToRun, tacho counts
+        self._forever = True  # a limit of 0: no goal to stop at
+        self._driving = False  # a power and the running state commanded
         self.powered = False
         self._halt = threading.Event()
         self._write_lock = threading.Lock()
         self.start()
 
+    def _turned(self, now: float) -> float:
+        """Counts turned since the last command, as the firmware's limit control stops
+        it (caller holds the lock)."""
+        turned = self._speed * (now - self._t0)
+        if self._speed and not self._forever:
+            left = (self.goal - self._from) * (1 if self._speed > 0 else -1)
+            if left <= 0:  # at or past the goal in this direction: stopped at once
+                return 0.0
+            if abs(turned) >= left:
+                turned = (left + self.overshoot) * (1 if self._speed > 0 else -1)
+        return turned
+
     def angle(self) -> float:
-        """The motor's absolute angle, degrees up from where the brick started."""
+        """The motor's tacho count: degrees up from where the brick started."""
         with self._lock:
-            turned = self._speed * (time.monotonic() - self._t0)
-            if self._limit and abs(turned) >= self._limit:
-                turned = (self._limit + self.overshoot) * (1 if self._speed > 0 else -1)
-            return min(self._from + turned, self.switch_deg)
+            return min(self._from + self._turned(time.monotonic()), self.switch_deg)
 
     def _running(self) -> bool:
         with self._lock:
             if self._speed == 0.0:
                 return False
-            if not self._limit:
-                return True
-            return abs(self._speed * (time.monotonic() - self._t0)) < self._limit
+            if self._forever:
+                return self._from + self._turned(time.monotonic()) < self.switch_deg or (
+                    self._speed < 0
+                )
+            left = (self.goal - self._from) * (1 if self._speed > 0 else -1)
+            return left > 0 and abs(self._speed * (time.monotonic() - self._t0)) < left
 
-    def _set(self, power: int, run: int, limit: int) -> None:
+    def _set(self, power: int, mode: int, run: int, limit: int) -> None:
         here = self.angle()
         with self._lock:
+            if self._forever and self._driving:
+                self.goal = here  # a turn without a limit: the goal followed the count
+            self._driving = power != 0 and run == 0x20  # the firmware's target speed
+            stalled = not mode & 0x04 and abs(power) < STALL_POWER
             self._from, self._t0 = here, time.monotonic()
-            self._speed = self.rate * power if run == 0x20 else 0.0
-            self._limit = float(limit)
-        self.powered = power != 0 and run == 0x20
-        self.moves += self.powered
-        self._stop_seen = False
+            self._speed = self.rate * power if self._driving and not stalled else 0.0
+            if limit == 0:
+                self._forever = True
+            else:  # dOutputSetTachoLimit: the new limit adds to the last goal
+                self._forever = False
+                self.goal += limit if power > 0 else -limit
+        self.powered = self._driving
+        self.moves += self._speed != 0.0
+        self._stop_seen = False  # the next poll that finds it still reports a stop
 
     def _answer(self, telegram: bytes) -> bytes:
         import struct
@@ -671,8 +714,8 @@ class FakeNxt(threading.Thread):
             )
         )
         if opcode == 0x04:  # SETOUTPUTSTATE
-            _, power, _, _, _, run, limit = struct.unpack("<BbBBbBI", telegram[2:13])
-            self._set(power, run, limit)
+            _, power, mode, _, _, run, limit = struct.unpack("<BbBBbBI", telegram[2:13])
+            self._set(power, mode, run, limit)
             return b""
         if opcode == 0x06:  # GETOUTPUTSTATE
             running = self._running()
@@ -681,13 +724,17 @@ class FakeNxt(threading.Thread):
                 self._stop_seen = True
                 if self.on_stop is not None:
                     self.on_stop(self.angle())
-            rot = round(self.angle() - self._zero)
-            return struct.pack("<BbBBbBIiii", 0, 0, 0, 0, 0, run, 0, rot, rot, rot)
+            count = self.angle()
+            tacho, block, rot = (round(count - z) for z in (0.0, self._block_zero, self._zero))
+            return struct.pack("<BbBBbBIiii", 0, 0, 0, 0, 0, run, 0, tacho, block, rot)
         if opcode == 0x07:  # GETINPUTVALUES: the switch, as a boolean
             pressed = self.angle() >= self.switch_deg
             return struct.pack("<BBBBBHHhh", 0, 1, 0, 0x01, 0x20, 0, 0, int(pressed), 0)
-        if opcode == 0x0A:  # RESETMOTORPOSITION (absolute)
-            self._zero = self.angle()
+        if opcode == 0x0A:  # RESETMOTORPOSITION: TRUE the block count, FALSE the rotation's
+            if telegram[3]:
+                self._block_zero = self.angle()
+            else:
+                self._zero = self.angle()
             return b""
         return b""  # SETINPUTMODE and the rest: accepted
 

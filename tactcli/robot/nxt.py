@@ -12,7 +12,8 @@ Heights follow the Grbl z axis's convention: 0 at the contact height (the object
 top), negative pressed into it. Homing drives up until the touch sensor closes and
 calls that rotation `home_mm` above contact; a move is a tacho-limited turn, awaited
 until the motor reports itself idle at its target, so a tap never opens on a finger
-still moving.
+still moving. The brick adds each tacho limit to its last goal (the firmware's
+d_output.c), so each limited turn first puts that goal where the motor stands.
 """
 
 from __future__ import annotations
@@ -136,6 +137,25 @@ class NxtZ:
 
     # The brick's commands.
     def _output(self, power: int, mode: int, run: int, limit: int) -> None:
+        """SETOUTPUTSTATE. A tacho limit is relative to the brick's last goal, not to
+        where the motor stands (the firmware adds each limit to its goal, d_output.c),
+        and no direct command resets that goal; so a limited turn is preceded by
+        `_goal_here`, and the limit, taken from the current position, means what it
+        says however the last turn ended (cut short at the switch, overshot, stopped)."""
+        if limit:
+            self._goal_here()
+        self._send_output(power, mode, run, limit)
+
+    def _goal_here(self) -> None:
+        """Make the brick's goal its current tacho count: a turn without a limit, while
+        it runs, keeps the goal at the count (dOutputTachoLimitControl). It is sent at
+        power 1, unregulated, upward: too little to turn the gears, and never down; then
+        the motor is braked where it stands, and the goal stays there."""
+        up = 1 if self.cfg.mm_per_degree > 0 else -1
+        self._send_output(up, MOTOR_ON | BRAKE, RUN_RUNNING, 0)
+        self._send_output(0, MOTOR_ON | BRAKE, RUN_IDLE, 0)
+
+    def _send_output(self, power: int, mode: int, run: int, limit: int) -> None:
         reg = REGULATION_SPEED if mode & REGULATED else 0
         self.link.request(
             SET_OUTPUT_STATE,
