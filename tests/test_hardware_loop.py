@@ -79,13 +79,14 @@ def test_robot_fault_mid_grid_keeps_the_taps_and_resumes(tmp_path: Path) -> None
     assert res.exit_code == 1
     assert "disconnected" in res.stderr or "no reply" in res.stderr
     kept = dataset.read(out.with_name(out.name + ".partial"), partial_ok=True)
-    # Every tap before the fault is kept (the link dropped as the 101st move was sent:
-    # tap 101 was in flight), not only whole rows.
-    assert kept.taps.shape[0] == 100
+    # Every tap before the fault is kept, not only whole rows: the link dropped at the
+    # command after the 100th move, the check of where that move ended, so its tap was
+    # never made and 99 are kept.
+    assert kept.taps.shape[0] == 99
     first_log = (tmp_path / "hw.blf").read_bytes()
     ch2 = f"hil-{next(_channels)}"
     with EmulatedRig(Circle(PAPER_CIRCLE_RADIUS_MM), run_seed=4, channel=ch2, sim=FINGER) as world:
-        world.taps = 100  # the emulated world resumes its tap count with the grid
+        world.taps = 99  # the emulated world resumes its tap count with the grid
         res = _collect_hil(world, out, ch2, "--resume")
         assert res.exit_code == 0, res.output
     # The interrupted run's raw CAN log is kept as it was; the resumed part logs beside it.

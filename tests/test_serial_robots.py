@@ -282,3 +282,25 @@ def test_a_grbl_z_lift_is_never_refused_and_a_travel_below_the_clearance_is() ->
         dev.close()
     finally:
         fake.close()
+
+
+def test_a_move_answered_as_done_that_ended_elsewhere_is_one_line() -> None:
+    """After each x-y move the axes' reported position is checked against the target: a
+    move that ended 0.5 mm short (an obstacle, a servo that lost its following) stops
+    the run before any tap there; within 0.05 mm it is the robot's repeatability."""
+    fake = FakeRCX(Faults(short_by_mm=0.5))
+    try:
+        r = robot(fake, RCXDialect())
+        with pytest.raises(RunError, match=r"ended at \(119\.500, 80\.000\) mm, 0\.500 mm from"):
+            r.move_to(120.0, 80.0)
+        r.close()
+    finally:
+        fake.close()
+    fake = FakeRCX(Faults(short_by_mm=0.02))
+    try:
+        r = robot(fake, RCXDialect())
+        r.move_to(120.0, 80.0)
+        assert fake.moves == 1
+        r.close()
+    finally:
+        fake.close()

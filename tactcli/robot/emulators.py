@@ -30,6 +30,9 @@ class Faults:
     #: Grbl on an Uno-class board: opening the port resets it (DTR), so its machine
     #: position restarts at 0 wherever the axes are, and it boots before it listens
     reset_on_open: bool = False
+    #: the axes stop this far short of a move's target though it was answered as done
+    #: (a servo that lost its following, a carriage that met an obstacle), mm along x
+    short_by_mm: float = 0.0
 
 
 class FakeController(threading.Thread):
@@ -181,7 +184,7 @@ class FakeRCX(FakeController):
             if not m:
                 self.reply("NG")
                 return
-            self.position[:2] = [float(m.group(1)), float(m.group(2))]
+            self.position[:2] = [float(m.group(1)) - self.faults.short_by_mm, float(m.group(2))]
             self.moves += 1
             self.reply("OK")
         elif line.startswith("@?WHRXY"):

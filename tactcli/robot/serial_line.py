@@ -693,6 +693,11 @@ class LineDevice:
         self.port.close()
 
 
+#: How far from its target a finished x-y move may end (robot mm): the RCX module's
+#: repeatability (+-0.01 mm) and Grbl's reports at 3 decimals, with room to spare.
+ARRIVAL_TOLERANCE_MM = 0.05
+
+
 class CartesianRobot:
     """An XY (and optionally Z) robot behind a LineDevice, with workspace limits."""
 
@@ -732,7 +737,22 @@ class CartesianRobot:
         self._at = None  # unknown until the move has been acknowledged and has ended
         self.device.request(self.device.dialect.move(x_mm, y_mm, self.speed), timeout_s=took)
         self.device.wait_until_still(dist / self.speed)
+        self._check_arrival(x_mm, y_mm)
         self._at = (x_mm, y_mm)
+
+    def _check_arrival(self, x_mm: float, y_mm: float) -> None:
+        """The axes are where the move was to go, as the controller reports them once
+        still: a move answered as done that ended elsewhere (a servo that lost its
+        position, an obstacle) is one line, before any tap there."""
+        x, y, _ = self.device.position()
+        off = float(np.hypot(x - x_mm, y - y_mm))
+        if off > ARRIVAL_TOLERANCE_MM:
+            raise RunError(
+                f"the {self.device.dialect.name} axes ended at ({x:.3f}, {y:.3f}) mm, "
+                f"{off:.3f} mm from the move's target ({x_mm:.3f}, {y_mm:.3f}); the "
+                "finger was lifted: check the axes for an obstacle or a servo alarm, "
+                "home them and --resume"
+            )
 
     def position(self) -> tuple[float, float, float]:
         return self.device.position()
