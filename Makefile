@@ -16,6 +16,7 @@ VERSION_OF = $(shell $(1) -c 'import sys; print("%d.%d.%d" % sys.version_info[:3
 # with it its one test. TORCH: the PyTorch release it installs (a CPU build here).
 RL    ?= 1
 TORCH ?= 2.13.0
+RL_STAMP := $(VENV)/.installed-rl$(RL)-torch$(TORCH)-py$(PYVER)
 
 # QUICK=1: a small grid and few trials, for smoke tests (under a minute).
 ifeq ($(QUICK),1)
@@ -39,18 +40,22 @@ $(STAMP): pyproject.toml
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip
 	$(PY) -m pip install --quiet -e '.[dev]'
-	@# The RL example's extra (stable-baselines3 and PyTorch), CPU build, for its test.
-	if [ "$(RL)" = 1 ]; then $(PY) -m pip install --quiet 'torch==$(TORCH)' && \
-		$(PY) -m pip install --quiet -e '.[dev,rl]'; fi
 	$(PY) -m tactcli.warm
 	rm -f $(VENV)/.installed*
+	touch $@
+
+# The RL example's extra (stable-baselines3 and PyTorch, CPU build), for its one test:
+# `make test` installs it, `make reproduce` does not need it.
+$(RL_STAMP): $(STAMP)
+	if [ "$(RL)" = 1 ]; then $(PY) -m pip install --quiet 'torch==$(TORCH)' && \
+		$(PY) -m pip install --quiet -e '.[dev,rl]'; fi
 	touch $@
 
 install: $(STAMP)
 
 # The tests run after the lint, so CI (.ci/run: make test) checks both; two workers
 # (pytest-xdist), one a core.
-test: lint
+test: lint $(RL_STAMP)
 	$(PY) -m pytest -q -n 2
 
 lint: $(STAMP)
