@@ -44,6 +44,9 @@ class CollectConfig:
     yes: bool = False  # collect a grid larger than LARGE_GRID_TAPS
     hardware: HardwareConfig | None = None  # for --robot rcx | grbl
     rig_plugin: RigPlugin | None = None  # a rig or sensor plug-in in the simulator's place
+    #: commit a row of taps at a time even on a rig that taps one pose at a time: the
+    #: dry-run, whose file is thrown away (the commands sent are the same)
+    commit_rows: bool = False
 
     def options(self) -> dict[str, Any]:
         """What must match for `--resume` to continue a file (ports may change)."""
@@ -344,7 +347,7 @@ def _collect(
             done = 0
         tpr = grid.taps_per_row
         start = done // tpr  # rows already complete
-        block = tpr if rig.taps_per_call is None else rig.taps_per_call
+        block = tpr if rig.taps_per_call is None or cfg.commit_rows else rig.taps_per_call
         if progress:
             progress(start, grid.n_angles)  # the rig is up and the file open: the run starts
         try:

@@ -44,7 +44,8 @@ def collect_commands(cfg: CollectConfig) -> list[str]:
             sensor=SensorKind.sim,
         )
         with tempfile.TemporaryDirectory() as d:
-            run(replace(cfg, out=Path(d) / "dry-run.h5", hardware=rehearsal, resume=False))
+            dry = replace(cfg, out=Path(d) / "dry-run.h5", hardware=rehearsal, resume=False)
+            run(replace(dry, commit_rows=True))
     finally:
         emu.close()
     heard = [
