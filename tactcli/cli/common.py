@@ -273,7 +273,7 @@ def run_resumable(
 def parse_floats(text: str, what: str) -> tuple[float, ...]:
     """A comma-separated list of numbers from the command line (--thresholds, --alphas)."""
     items = text.split(",")
-    if any(not x.strip() for x in items[:-1]) or (len(items) > 1 and not items[-1].strip()):
+    if len(items) > 1 and not all(x.strip() for x in items):
         raise UsageError(f"{what} has an empty entry in {text!r}; give numbers separated by commas")
     try:
         return tuple(float(x) for x in items if x.strip())

@@ -141,7 +141,7 @@ def _pipeline_info(path: Path, as_json: bool) -> None:
     )
     t = Table("stage", "command", "reads", "writes")
     for st in study.stages:
-        t.add_row(st.name, st.run[0], _fmt(len(st.deps)), ", ".join(st.outs))
+        t.add_row(st.name, spec.command_of(st.run) or "", _fmt(len(st.deps)), ", ".join(st.outs))
     out.print(t)
 
 

@@ -24,7 +24,7 @@ from tactcli.formats import lock as output_lock
 from tactcli.formats.common import atomic_text, sha256_file
 from tactcli.pipeline import progress
 from tactcli.pipeline.fingerprint import code_fingerprint
-from tactcli.pipeline.spec import Stage, Study
+from tactcli.pipeline.spec import Stage, Study, reads_from
 
 
 @dataclass
@@ -232,14 +232,15 @@ def _stage(
     return StageResult(stage.name, True, reason, took)
 
 
+#: The lock file one running pipeline holds in its data folder (data/.pipeline.lock).
+STUDY_LOCK = ".pipeline"
+
+
 def needs(study: Study) -> dict[str, set[str]]:
-    """The earlier stages whose outputs each stage reads: what it waits for."""
-    made: dict[str, str] = {}
-    wait: dict[str, set[str]] = {}
-    for st in study.stages:
-        wait[st.name] = {made[d] for d in st.deps if d in made}
-        made.update((o, st.name) for o in st.outs)
-    return wait
+    """The earlier stages whose outputs each stage reads: what it waits for (a loaded
+    study's stages read only what earlier ones make)."""
+    names = [st.name for st in study.stages]
+    return {names[i]: {names[j] for j in js} for i, js in enumerate(reads_from(study.stages))}
 
 
 def run(
@@ -260,10 +261,6 @@ def run(
     )
     with output_lock.writing(study.data / STUDY_LOCK, busy=busy):
         return _run(study, log, force, on_progress, jobs)
-
-
-#: The lock file one running pipeline holds in its data folder (data/.pipeline.lock).
-STUDY_LOCK = ".pipeline"
 
 
 def _run(

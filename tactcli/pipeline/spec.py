@@ -130,8 +130,11 @@ def _confine(p: Path, root: Path, subs: dict[str, str], stages: list[Stage]) -> 
                 )
 
 
-def _norm(path: str) -> str:
-    return os.path.normpath(path)
+def reads_from(stages: list[Stage]) -> list[set[int]]:
+    """For each stage, the stages (indices) that write what it reads, paths compared
+    normalised (`data/./m.h5` is `data/m.h5`)."""
+    maker = {os.path.normpath(o): i for i, st in enumerate(stages) for o in st.outs}
+    return [{maker[n] for d in st.deps if (n := os.path.normpath(d)) in maker} for st in stages]
 
 
 def _check_order(p: Path, stages: list[Stage]) -> None:
@@ -139,22 +142,17 @@ def _check_order(p: Path, stages: list[Stage]) -> None:
     every input an earlier stage makes comes from an earlier stage. A stage that reads
     what a later one makes is refused; where that later stage needs this one's outputs
     (directly or through others), the cycle is named."""
-    maker: dict[str, int] = {}
-    for i, st in enumerate(stages):
+    first: dict[str, str] = {}
+    for st in stages:
         for o in st.outs:
-            if _norm(o) in maker:
-                first = stages[maker[_norm(o)]].name
+            if (seen := first.setdefault(os.path.normpath(o), st.name)) != st.name:
                 raise UsageError(
-                    f"{p}: stages {first!r} and {st.name!r} both write {o}; one stage "
+                    f"{p}: stages {seen!r} and {st.name!r} both write {o}; one stage "
                     "writes each output: rename one of them"
                 )
-            maker[_norm(o)] = i
-    needs = [{maker[_norm(d)] for d in st.deps if _norm(d) in maker} for st in stages]
+    needs = reads_from(stages)
     for i, st in enumerate(stages):
-        for d in st.deps:
-            j = maker.get(_norm(d))
-            if j is None or j < i:
-                continue
+        for j in sorted(k for k in needs[i] if k >= i):
             loop = _path(needs, j, i)
             if loop is not None:
                 names = " -> ".join(stages[k].name for k in [i, *loop])
@@ -162,8 +160,10 @@ def _check_order(p: Path, stages: list[Stage]) -> None:
                     f"{p}: the stages form a cycle: {names} (each reads what the next "
                     "makes); break it so every input is made before it is read"
                 )
+            outs = {os.path.normpath(o) for o in stages[j].outs}
+            read = next(d for d in st.deps if os.path.normpath(d) in outs)
             raise UsageError(
-                f"{p}: stage {st.name!r} reads {d}, which the later stage "
+                f"{p}: stage {st.name!r} reads {read}, which the later stage "
                 f"{stages[j].name!r} makes; put {stages[j].name!r} before {st.name!r}"
             )
 

@@ -44,8 +44,8 @@ def collect_commands(cfg: CollectConfig) -> list[str]:
             sensor=SensorKind.sim,
         )
         with tempfile.TemporaryDirectory() as d:
-            dry = replace(cfg, out=Path(d) / "dry-run.h5", hardware=rehearsal, resume=False)
-            run(replace(dry, commit_rows=True))
+            out = Path(d) / "dry-run.h5"
+            run(replace(cfg, out=out, hardware=rehearsal, resume=False, commit_rows=True))
     finally:
         emu.close()
     heard = [

@@ -659,12 +659,17 @@ class FakeNxt(threading.Thread):
         self._write_lock = threading.Lock()
         self.start()
 
+    def _left(self) -> float:
+        """Counts from where the turn began to the goal, in its direction (caller holds
+        the lock; a limited turn)."""
+        return (self.goal - self._from) * (1 if self._speed > 0 else -1)
+
     def _turned(self, now: float) -> float:
         """Counts turned since the last command, as the firmware's limit control stops
         it (caller holds the lock)."""
         turned = self._speed * (now - self._t0)
         if self._speed and not self._forever:
-            left = (self.goal - self._from) * (1 if self._speed > 0 else -1)
+            left = self._left()
             if left <= 0:  # at or past the goal in this direction: stopped at once
                 return 0.0
             if abs(turned) >= left:
@@ -684,7 +689,7 @@ class FakeNxt(threading.Thread):
                 return self._from + self._turned(time.monotonic()) < self.switch_deg or (
                     self._speed < 0
                 )
-            left = (self.goal - self._from) * (1 if self._speed > 0 else -1)
+            left = self._left()
             return left > 0 and abs(self._speed * (time.monotonic() - self._t0)) < left
 
     def _set(self, power: int, mode: int, run: int, limit: int) -> None:
