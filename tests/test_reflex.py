@@ -42,6 +42,18 @@ def test_the_default_reflex_never_fires_on_the_nominal_grid_and_fires_on_an_over
     assert fires > 0.5
 
 
+def test_a_whole_tap_fires_the_reflex_at_the_reading_one_at_a_time_would() -> None:
+    """The simulated skin's tap is tested in one block (first_firing); a streamed skin's
+    readings one by one (fires): on the same taps both stop at the same reading."""
+    reflex = Reflex()
+    deep = _grid_taps(2 * NOMINAL_PRESS_MM, every=24)  # 270 taps, most fire
+    stops = [reflex.first_firing(tap) for tap in deep]
+    streamed = [next((j for j, r in enumerate(tap) if reflex.fires(r)), None) for tap in deep]
+    assert stops == streamed
+    assert sum(s is not None for s in stops) > 100
+    assert {s for s in stops if s is not None} != {0}  # not only the first reading
+
+
 def test_the_nominal_press_is_the_simulator_itself() -> None:
     cfg = profiles.PROFILES[profiles.DEFAULT_PROFILE]
     assert pressed(cfg, NOMINAL_PRESS_MM) is cfg

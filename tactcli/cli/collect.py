@@ -122,8 +122,9 @@ def collect(
     if dry_run:
         from tactcli.robot.dry_run import collect_commands
 
-        for line in collect_commands(replace(cfg, force=True)):
-            out.print(line, highlight=False, markup=False)
+        lines = collect_commands(replace(cfg, force=True))
+        # one write: tens of thousands of lines through rich took longer than the run
+        out.file.write("".join(f"{line}\n" for line in lines))
         return
     from tactcli.cli import costs
 

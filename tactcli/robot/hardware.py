@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import contextlib
 import sys
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, field
 from enum import StrEnum
 from typing import ClassVar
@@ -232,20 +232,22 @@ class HardwareRig(Rig):
             tap = []
             try:
                 self.z.press()
-                for p in self.sensor.pressures(self.n_samples):
-                    if self.reflex.fires(p):  # the reflex: lift at once
+                for block in _reading_blocks(self.sensor, self.n_samples):
+                    hot = self.reflex.first_firing(block)
+                    if hot is not None:  # the reflex: lift at once
                         r = self.reflex
                         raise RunError(
-                            f"the reflex fired: {r.loaded(p)} taxels reached {r.counts} counts "
-                            f"(limit {r.taxels} taxels) at ({x:.2f}, {y:.2f}) mm; the finger "
-                            "was lifted and the tap dropped: reduce --press-depth and --resume"
+                            f"the reflex fired: {r.loaded(block[hot])} taxels reached "
+                            f"{r.counts} counts (limit {r.taxels} taxels) at ({x:.2f}, {y:.2f}) "
+                            "mm; the finger was lifted and the tap dropped: reduce "
+                            "--press-depth and --resume"
                         )
-                    tap.append(p)
+                    tap.append(block)
             except BaseException:  # the reflex, a fault, Ctrl-C mid-press: lift at once
                 _lift(self.z)
                 raise
             self.z.retract()  # away from the object after every contact
-            taps.append(np.array(tap, dtype=np.uint8))
+            taps.append(np.concatenate(tap).astype(np.uint8, copy=False))
         return np.stack(taps)
 
     def describe(self) -> dict[str, object]:
@@ -263,6 +265,16 @@ class HardwareRig(Rig):
         self.xy.close()
         release(self.z, self.xy)
         self.sensor.close()
+
+
+def _reading_blocks(sensor: Skin, n: int) -> Iterator[np.ndarray]:
+    """A tap's readings in the blocks the skin gives them: the CAN skin one reading at a
+    time, as they arrive (the reflex sees each at once); the simulated skin its whole tap."""
+    if isinstance(sensor, SimSkin):
+        yield from sensor.pressure_blocks(n)
+        return
+    for p in sensor.pressures(n):
+        yield np.asarray(p)[None]
 
 
 def open_axes(

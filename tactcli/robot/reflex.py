@@ -55,5 +55,11 @@ class Reflex:
     def fires(self, pressure: np.ndarray) -> bool:
         return self.loaded(pressure) >= self.taxels
 
+    def first_firing(self, readings: np.ndarray) -> int | None:
+        """The first of consecutive readings (m, 12) that fires the reflex, or None: the
+        readings a skin gives at once (the simulated skin's whole tap) in one test."""
+        hot = np.count_nonzero(np.asarray(readings) >= self.counts, axis=1) >= self.taxels
+        return int(np.argmax(hot)) if hot.any() else None
+
     def describe(self) -> dict[str, int]:
         return {"reflex_counts": self.counts, "reflex_taxels": self.taxels}

@@ -109,6 +109,12 @@ class SimSkin:
     def pressures(self, n: int | None = None) -> Iterator[np.ndarray]:
         """The tap at the reported pose, reading by reading (n at most the simulator's
         samples); zeros while the finger is up."""
+        for block in self.pressure_blocks(n):
+            yield from block
+
+    def pressure_blocks(self, n: int | None = None) -> Iterator[np.ndarray]:
+        """`pressures` as the simulator makes them: the whole tap (n, 12) at once, so a rig
+        can test its reflex on all the readings in one step."""
         count = self.n_samples if n is None else n
         if count > self.n_samples:
             raise RunError(f"the simulated skin gives {self.n_samples} readings a tap, not {n}")
@@ -119,7 +125,7 @@ class SimSkin:
         else:
             tap = np.zeros((self.n_samples, N_TAXELS), dtype=np.uint8)
         self._rng = None
-        yield from tap[:count]
+        yield tap[:count]
 
     def describe(self) -> dict[str, object]:
         return {
