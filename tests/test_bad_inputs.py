@@ -691,7 +691,11 @@ CASES: list[tuple[list[str], str]] = [
     (["emulate", "grbl", "--seconds-per-mm", "nan"], "--seconds-per-mm"),
     (["emulate", "rcx", "--seconds-per-mm", "1e9"], "--seconds-per-mm"),
     (["emulate", "rcx", "--z-axis", "nope"], "not one of"),
-    (["plot", "animate", "{d}/ev.h5", "--out", "{d}/a.gif"], ""),
+    (["plot", "animate", "{d}/ev.h5", "--out", "{d}/a.gif"], "is an 'evaluation' file"),
+    (
+        ["explore", "--model", "{d}/ev.h5", "--live", "sim", "--out", "{d}/x.h5"],
+        "needs a 'model' file",
+    ),
     (["plot", "animate", "{d}/train.h5", "--out", "{d}/a.png"], ".gif or an .mp4"),
     (["plot", "ring", "{d}/ev.h5", "--out", "{d}/a.gif"], ".png, .svg or .pdf"),
     # -- export and import

@@ -190,7 +190,7 @@ def test_missing_objective_and_profile_errors(tmp_path: Path) -> None:
     res = runner.invoke(
         app, ["collect", "--out", str(tmp_path / "d.h5"), "--sim-profile", str(bad)]
     )
-    assert res.exit_code == 2 and "edge_gain must be a float" in res.stderr
+    assert res.exit_code == 2 and "edge_gain must be a number" in res.stderr
 
 
 def test_sec41_statistics_verdicts_and_loss() -> None:

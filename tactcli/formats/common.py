@@ -20,7 +20,7 @@ import h5py
 import numpy as np
 
 from tactcli import __version__
-from tactcli.errors import FormatError, OutputExistsError, UsageError
+from tactcli.errors import FormatError, OutputExistsError, UsageError, article
 from tactcli.formats.lock import refuse_if_written
 
 
@@ -229,8 +229,12 @@ def open_h5(path: str | Path, fmt: str, max_version: int) -> h5py.File:
         got = got.decode()
     if got != fmt:
         f.close()
-        what = f"a '{got}' file" if got is not None else "not a tactcli file (no tactcli_format)"
-        raise FormatError(f"{p} is {what}; this needs a '{fmt}' file")
+        what = (
+            f"{article(repr(str(got)))} file"
+            if got is not None
+            else "not a tactcli file (no tactcli_format)"
+        )
+        raise FormatError(f"{p} is {what}; this needs {article(repr(fmt))} file")
     version = f.attrs.get("format_version")
     if version is None:
         f.close()

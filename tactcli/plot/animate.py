@@ -22,7 +22,7 @@ import numpy as np
 from matplotlib.artist import Artist
 from matplotlib.patches import Circle
 
-from tactcli.errors import UsageError
+from tactcli.errors import UsageError, article
 from tactcli.formats import exploration
 from tactcli.plot.style import ACTIVE, INK, OUTLINE, PASSIVE
 
@@ -44,7 +44,8 @@ def animate(inputs: list[Path], out: Path) -> Path:
         raise UsageError("--out .mp4 needs ffmpeg on the PATH; install it or write a .gif")
     attrs, groups = exploration.read(inputs[0])
     if attrs.get("kind") != "runs":
-        raise UsageError(f"{inputs[0]} is a {attrs.get('kind')} file; animate a runs file")
+        kind = attrs.get("kind")
+        raise UsageError(f"{inputs[0]} is {article(str(kind))} file; animate a runs file")
     runs = groups["runs"]
     n = int(runs["n_decisions"][0])
     if n == 0:

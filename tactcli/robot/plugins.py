@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from tactcli import plugins
-from tactcli.errors import UsageError
+from tactcli.errors import UsageError, article
 from tactcli.robot.rig import Rig
 
 ENTRY_POINT_GROUP = "tactcli.rigs"
@@ -33,7 +33,7 @@ class RigPlugin:
         rig = plugins.make(find(self.spec), self.spec, "--rig-plugin", self.options, **sim_keywords)
         if not isinstance(rig, Rig):
             raise UsageError(
-                f"--rig-plugin {self.spec} made a {type(rig).__name__}, not a tactcli Rig; "
+                f"--rig-plugin {self.spec} made {article(type(rig).__name__)}, not a tactcli Rig; "
                 "subclass tactcli.robot.rig.Rig (docs/extending.md)"
             )
         return rig

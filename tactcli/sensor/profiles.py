@@ -47,6 +47,16 @@ CALIBRATED_FILE = Path(__file__).with_name("calibrated.toml")
 CALIBRATED_0_1_FILE = Path(__file__).with_name("calibrated-0.1.toml")
 
 
+#: How a message names each simulator parameter's type.
+_KIND_WORDS = {
+    float: "a number",
+    int: "a whole number",
+    str: "a string",
+    bool: "true or false",
+    tuple: "a list of numbers",
+}
+
+
 def with_values(base: SimConfig, values: dict[str, Any], where: str) -> SimConfig:
     """`base` with some fields replaced; an unknown field or a wrong type is an error."""
     unknown = sorted(set(values) - FIELDS)
@@ -60,7 +70,7 @@ def with_values(base: SimConfig, values: dict[str, Any], where: str) -> SimConfi
         if want is tuple and isinstance(v, list):
             v = tuple(float(x) for x in v)
         if not isinstance(v, want):
-            raise UsageError(f"{where}: {k} must be a {want.__name__}, not {v!r}")
+            raise UsageError(f"{where}: {k} must be {_KIND_WORDS[want]}, not {v!r}")
         typed[k] = v
     cfg = replace(base, **typed)
     check(cfg, where)
