@@ -41,9 +41,3 @@ class StageError(RunError):
     """A pipeline stage failed: its own last error line, exit code 2 like the stage's."""
 
     exit_code = 2
-
-
-def article(word: str) -> str:
-    """`word` with its indefinite article, for messages: 'an evaluation', 'a sweep'."""
-    first = word.lstrip("'\"")[:1].lower()  # a quoted name goes by its first letter
-    return f"{'an' if first and first in 'aeiou' else 'a'} {word}"

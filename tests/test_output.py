@@ -209,3 +209,15 @@ def test_long_runs_say_their_cost_once_their_checks_have_passed(
     report(0, 4)
     report(1, 4)
     assert seen == [(-1, -1), (0, 4), (1, 4)]  # said once, before the first report
+
+
+def test_messages_name_and_count_things_in_english() -> None:
+    from tactcli.words import article, count
+
+    assert article("evaluation") == "an evaluation"
+    assert article("'exploration'") == "an 'exploration'"
+    assert article("sweep") == "a sweep"
+    assert article("'model'") == "a 'model'"
+    assert article("ExampleRig") == "an ExampleRig"
+    assert count(1, "decision") == "1 decision"
+    assert count(0, "tap") == "0 taps" and count(3, "contour") == "3 contours"

@@ -18,6 +18,7 @@ import typer
 from tactcli.cli.common import handle_errors, out
 from tactcli.robot.emulators import NXT_HOME_MM, NXT_MM_PER_DEGREE, FakeNxt, controllers
 from tactcli.robot.hardware import ZAxisKind
+from tactcli.words import count
 
 
 class Controller(StrEnum):
@@ -84,7 +85,7 @@ def emulate(
     finally:
         moves = sum(c.moves for c in emu.all())
         emu.close()
-    out.print(f"stopped after {moves} moves")
+    out.print(f"stopped after {count(moves, 'move')}")
 
 
 def _hint(controller: Controller, port: str, z_port: str | None, z_axis: ZAxisKind) -> str:
@@ -136,7 +137,10 @@ def _emulate_rig(
             _wait_for_stop()
         finally:
             adapter.close()
-        out.print(f"stopped after {world.taps} taps and {adapter.sent_readings} skin readings")
+        out.print(
+            f"stopped after {count(world.taps, 'tap')} and "
+            f"{count(adapter.sent_readings, 'skin reading')}"
+        )
 
 
 def _wait_for_stop() -> None:

@@ -29,6 +29,7 @@ from tactcli.perception.active import BeliefOnMove
 from tactcli.plugins import parse_options as plugin_options
 from tactcli.robot.plugins import rig_plugin_of
 from tactcli.robot.rig import Robot
+from tactcli.words import count
 
 DEFAULT_ALPHAS = ",".join(f"{a:g}" for a in paper.ALPHAS)
 DEFAULT_THRESHOLDS = ",".join(f"{t:g}" for t in paper.THRESHOLDS)
@@ -281,7 +282,7 @@ def explore(
         again = r.summary.get("chunks_resumed", 0)
         resumed = f", resumed after {again} of {r.summary['chunks']} chunks" if again else ""
         out.print(
-            f"wrote {r.path}: a sweep of {contours} contour{'s' if contours != 1 else ''} a "
+            f"wrote {r.path}: a sweep of {count(contours, 'contour')} a "
             f"cell in {r.seconds:.1f} s{resumed}"
         )
         for line in best_cells(r.path):
@@ -299,7 +300,7 @@ def explore(
     with Live(console=console, refresh_per_second=8, transient=True) as display:
         r = run(cfg, on_decision=lambda k, tr: display.update(_status(k, tr, perimeter, started)))
     s = r.summary
-    n = f"{contours} contour{'s' if contours != 1 else ''}"
+    n = count(contours, "contour")
     t = Table(
         title=f"{out_path}: {strategy}, alpha {alpha:g}, threshold {threshold:g}, "
         f"{'passive' if passive else f'active (fixation {fixation:+g} mm)'}, {shape}, {n}"
@@ -327,6 +328,6 @@ def explore(
             p = tr.position[i, last]
             out.print(
                 f"contour {i}: {s['lost'][i]} at ({p[0]:.1f}, {p[1]:.1f}) mm "
-                f"after {last + 1} decisions"
+                f"after {count(last + 1, 'decision')}"
             )
     out.print(f"time {r.seconds:.1f} s")

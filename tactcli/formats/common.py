@@ -20,8 +20,9 @@ import h5py
 import numpy as np
 
 from tactcli import __version__
-from tactcli.errors import FormatError, OutputExistsError, UsageError, article
+from tactcli.errors import FormatError, OutputExistsError, UsageError
 from tactcli.formats.lock import refuse_if_written
+from tactcli.words import article
 
 
 def utc_now() -> str:

@@ -18,6 +18,7 @@ import numpy as np
 
 from tactcli.formats import exploration
 from tactcli.formats.evaluation import EvaluationFile
+from tactcli.words import count
 
 HOLDS, PARTLY, FAILS = "holds", "partly", "does not hold"
 WIDE_MARGIN = 2.0  # "by a wide margin": the passive error at least this many times the active
@@ -199,7 +200,7 @@ def _prior_alone(runs: list[dict[str, Any]]) -> Conclusion | None:
     if len(taps) == 0:
         return None
     later = taps[1:]
-    first = f"{int(taps[0])} tap{'s' if int(taps[0]) != 1 else ''}"
+    first = count(int(taps[0]), "tap")
     return Conclusion(
         "weighted prior with α = 1 decides from the prior alone after the first decision",
         HOLDS if prior_alone(taps) else FAILS,

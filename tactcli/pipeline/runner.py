@@ -25,6 +25,7 @@ from tactcli.formats.common import atomic_text, sha256_file
 from tactcli.pipeline import progress
 from tactcli.pipeline.fingerprint import code_fingerprint
 from tactcli.pipeline.spec import Stage, Study, reads_from
+from tactcli.words import count
 
 
 @dataclass
@@ -167,7 +168,7 @@ class Overall:
         text = f"{len(self.ended)} of {self.total} stages"
         if not left:
             return f"{text}, {time.monotonic() - self.started:.0f} s in all"
-        stages = f"{untimed} stage{'s' if untimed != 1 else ''} not timed yet"
+        stages = f"{count(untimed, 'stage')} not timed yet"
         if not any(c is not None for c in left):  # a first run: nothing to go by
             return f"{text}; {stages}"
         eta = f"about {_duration(known)} left" if known >= 1 else "under a second left"

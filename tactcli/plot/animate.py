@@ -22,9 +22,10 @@ import numpy as np
 from matplotlib.artist import Artist
 from matplotlib.patches import Circle
 
-from tactcli.errors import UsageError, article
+from tactcli.errors import UsageError
 from tactcli.formats import exploration
 from tactcli.plot.style import ACTIVE, INK, OUTLINE, PASSIVE
+from tactcli.words import article, count
 
 #: At most this many frames: a longer run is shown at every k-th decision.
 MAX_FRAMES = 120
@@ -109,8 +110,7 @@ def animate(inputs: list[Path], out: Path) -> Path:
         err = abs((runs["angle_dec_deg"][0, k] - runs["angle_true_deg"][0, k] + 180) % 360 - 180)
         t = int(runs["taps"][0, k])
         caption.set_text(
-            f"decision {k + 1} of {n}: angle error {err:.1f}°, {t} tap{'s' if t != 1 else ''}, "
-            f"belief {b:.2f}"
+            f"decision {k + 1} of {n}: angle error {err:.1f}°, {count(t, 'tap')}, belief {b:.2f}"
         )
         return [path, taps, here, circle, arrow, caption]
 

@@ -15,8 +15,9 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from tactcli import plugins
-from tactcli.errors import UsageError, article
+from tactcli.errors import UsageError
 from tactcli.robot.rig import Rig
+from tactcli.words import article
 
 ENTRY_POINT_GROUP = "tactcli.rigs"
 
