@@ -131,3 +131,13 @@ def ctrl_c_heard() -> None:
     KeyboardInterrupt, as in a terminal. A shell that starts the suite in the background
     without job control leaves SIGINT ignored, and children inherit that."""
     signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
+def wait_until(state: Callable[[], bool], timeout_s: float = 30.0, what: str = "a state") -> None:
+    """Wait for `state()` to hold, polling; fail after `timeout_s` (a generous bound for a
+    busy machine, not a schedule the test relies on)."""
+    deadline = time.monotonic() + timeout_s
+    while not state():
+        if time.monotonic() > deadline:
+            raise AssertionError(f"waited {timeout_s:g} s for {what}")
+        time.sleep(0.01)

@@ -5,7 +5,6 @@ from __future__ import annotations
 import contextlib
 import itertools
 import threading
-import time
 from collections.abc import Iterator
 from pathlib import Path
 
@@ -19,6 +18,7 @@ from tactcli.cli import app
 from tactcli.errors import RunError
 from tactcli.sensor import skin_can
 from tactcli.sensor.can_sensor import CanConfig, CanSensor, OutOfRange, VirtualMTB
+from tests.helpers import wait_until
 
 runner = CliRunner()
 _channels = itertools.count()
@@ -415,7 +415,10 @@ def test_sensor_record_logs_every_frame_raw_for_decode(tmp_path: Path) -> None:
     )
     try:
         rec.start()
-        time.sleep(0.3)  # the recorder's bus is open
+        import can.interfaces.virtual as virtual
+
+        # the recorder's bus is open: the channel has its bus beside the board's
+        wait_until(lambda: len(virtual.channels.get(ch, [])) >= 2, what="the recorder's bus")
         mtb.publish(np.full((30, 12), 7.0), period_s=0.001)
         rec.join(timeout=20)
         mtb.poll_commands()

@@ -16,7 +16,7 @@ from tactcli.robot.emulated import EmulatedRig
 from tactcli.robot.emulators import Faults
 from tactcli.sensor import profiles
 from tactcli.shapes import Circle
-from tests.helpers import kill_at_random
+from tests.helpers import kill_at_random, wait_until
 
 runner = CliRunner()
 _channels = itertools.count()
@@ -300,11 +300,8 @@ def test_safe_stop_lifts_then_stops_the_axes() -> None:
         rig.xy.move_to(300.0, 130.0)
         world.z.position[2] = -2.0  # as if interrupted mid-tap
         rig.close()
-        import time
-
-        time.sleep(0.1)
+        wait_until(lambda: world.xy.log[-1] == "@SERVO OFF", what="the servo off")
         assert world.z.position[2] > 0
-        assert world.xy.log[-1] == "@SERVO OFF"
 
 
 def test_hardware_collect_killed_at_random_points_resumes_bit_exact(tmp_path: Path) -> None:
@@ -388,9 +385,7 @@ def test_a_rig_that_fails_to_open_lifts_and_stops_what_it_opened(tmp_path: Path)
         args = ["collect", "--out", str(tmp_path / "x.h5"), "--seed", "4", *GRID]
         rig = ["--robot", "rcx", "--port", world.port, "--z-port", str(world.z_port)]
         res = runner.invoke(app, [*args, *rig, "--can-interface", "no-such-adapter", *SIM])
-        import time
-
-        time.sleep(0.1)
+        wait_until(lambda: world.xy.log[-1] == "@SERVO OFF", what="the servo off")
         assert res.exit_code == 2 and len(res.stderr.strip().splitlines()) == 1, res.output
         assert world.z.position[2] > 0  # lifted
         assert world.xy.log[-1] == "@SERVO OFF"
