@@ -102,6 +102,45 @@ def test_the_simulated_skin_presses_harder_when_z_presses_deeper() -> None:
     assert taps[1.0].sum() < taps[2.0].sum()
 
 
+def test_the_reflex_holds_a_4_mm_press_within_half_a_mm_of_where_it_first_fires() -> None:
+    """The reflex watches the press on its way down: the z axis (an emulated Grbl whose
+    moves take their time, 2 mm/s) is held at the first status report whose reading
+    fires, then lifted. The hold comes within 0.5 mm of the shallowest depth whose
+    reading fires (found on a 0.01 mm grid), not at the commanded 4 mm."""
+    held: list[float] = []
+    xy_board = FakeGrbl()
+    z_board = FakeGrbl(seconds_per_mm=0.5)
+    z_board.on_move = lambda old, new: held.append(new[2])  # each move's end, or a hold's
+    rig = hardware_rig(
+        GrblConfig(
+            port=xy_board.port,
+            z_port=z_board.port,
+            sensor=SensorKind.sim,
+            press_depth_mm=4.0,
+            timeout_s=20.0,
+        ),
+        SimSkinConfig(Circle(10.0), run_seed=1),
+    )
+    inside = np.array([[0.0, 4.0]])  # 6 mm inside the edge: full contact
+    try:
+        fires = [
+            d
+            for d in np.arange(0.0, 4.0, 0.01)
+            if any(rig.reflex.fires(p) for p in rig.sensor.during_press(inside[0], -d, 4.0))
+        ]
+        assert fires and 0.5 < fires[0] < 3.5  # the condition is met part way down
+        with pytest.raises(RunError, match="the reflex fired during the press"):
+            rig.taps_at(inside, [np.random.default_rng(0)])
+        assert z_board.holds >= 1
+        assert z_board.position[2] > 0  # lifted
+    finally:
+        rig.close()
+        xy_board.close()
+        z_board.close()
+    stopped = min(held)  # the deepest z the finger reached: where the hold stopped it
+    assert fires[0] - 1e-9 <= -stopped <= fires[0] + 0.5, (stopped, fires[0])
+
+
 def test_the_simulated_skin_refuses_a_finger_left_pressed() -> None:
     from tactcli.sensor.sim_skin import SimSkin
 

@@ -20,7 +20,7 @@ from tactcli.errors import RunError, UsageError
 from tactcli.robot.nxt import NxtConfig, NxtLink, NxtZ
 from tactcli.robot.reflex import Reflex
 from tactcli.robot.rig import Rig, Robot
-from tactcli.robot.serial_line import CartesianRobot, GrblDialect, LineDevice
+from tactcli.robot.serial_line import CartesianRobot, GrblDialect, LineDevice, Watch
 from tactcli.sensor.can_sensor import CanConfig, CanSensor
 from tactcli.sensor.sim_skin import NOMINAL_PRESS_MM, Pose, SimSkin, SimSkinConfig
 
@@ -47,9 +47,10 @@ class GrblZ:
         self.speed = speed
         self._at: float | None = None  # where the last move ended
 
-    def move_to(self, z_mm: float) -> None:
+    def move_to(self, z_mm: float, watch: Watch | None = None) -> None:
         """z to `z_mm` above the contact height, returning once it has stopped there
-        (waiting as long as the move takes at the speed, with a margin)."""
+        (waiting as long as the move takes at the speed, with a margin); `watch` sees z
+        as it moves and can stop it (`LineDevice.wait_until_still`)."""
         start = self.height() if self._at is None else self._at
         if (why := self.device.travel_refusal(z=z_mm)) is not None:
             top = self.device.top_z()
@@ -58,13 +59,13 @@ class GrblZ:
             z_mm = top  # a lift is never refused: as high as the travel allows
         self._at = None
         self.device.request(self.dialect.move_z(z_mm, self.speed))
-        self.device.wait_until_still(abs(z_mm - start) / self.speed)
+        self.device.wait_until_still(abs(z_mm - start) / self.speed, watch)
         self._at = z_mm
 
-    def press(self) -> None:
-        """Press to the depth and return once z has stopped there (the tap window opens on
-        a finger that is down, not on its way)."""
-        self.move_to(-self.depth_mm)
+    def press(self, watch: Watch | None = None) -> None:
+        """Press to the depth and return once z has stopped there; `watch` (the reflex on
+        the skin) sees each position on the way down and can hold the press part way."""
+        self.move_to(-self.depth_mm, watch)
 
     def retract(self) -> None:
         """Lift to the clearance and return once z is up (no XY move drags the finger)."""
@@ -231,7 +232,10 @@ class HardwareRig(Rig):
             self.sensor.start_tap(rng)  # real taps carry their own randomness; sim uses it
             tap = []
             try:
-                self.z.press()
+                if isinstance(self.z, GrblZ):  # the reflex watches the press on its way down
+                    self.z.press(self._press_watch(x, y))
+                else:
+                    self.z.press()
                 for block in _reading_blocks(self.sensor, self.n_samples):
                     hot = self.reflex.first_firing(block)
                     if hot is not None:  # the reflex: lift at once
@@ -249,6 +253,27 @@ class HardwareRig(Rig):
             self.z.retract()  # away from the object after every contact
             taps.append(np.concatenate(tap).astype(np.uint8, copy=False))
         return np.stack(taps)
+
+    def _press_watch(self, x: float, y: float) -> Watch:
+        """The reflex during a press at (x, y) (object frame): each reading the skin gives
+        while z descends (the CAN skin's as they arrive, kept for the tap; the simulated
+        skin's at the reported depth) is tested, and the first that fires holds the press
+        there."""
+        depth = self.z.depth_mm
+
+        def watch(pos: tuple[float, float, float]) -> str | None:
+            for p in self.sensor.during_press(np.array([x, y]), pos[2], depth):
+                if self.reflex.fires(p):
+                    r = self.reflex
+                    return (
+                        f"the reflex fired during the press: {r.loaded(p)} taxels reached "
+                        f"{r.counts} counts (limit {r.taxels} taxels) at ({x:.2f}, {y:.2f}) "
+                        f"mm, z {pos[2]:+.2f} mm; the press was held there, the finger "
+                        "lifted and the tap dropped: reduce --press-depth and --resume"
+                    )
+            return None
+
+        return watch
 
     def describe(self) -> dict[str, object]:
         return {

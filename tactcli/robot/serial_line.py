@@ -13,6 +13,7 @@ import contextlib
 import re
 import time
 from abc import ABC, abstractmethod
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
@@ -322,6 +323,13 @@ POSITION_QUERIES = 31
 
 #: While a move is awaited, a real-time status poll this often (s) watches for a hold.
 STATUS_POLL_S = 0.2
+#: While a watched move (a press) is awaited, a status poll this often (s): one skin
+#: reading at the skin's 50 Hz, so the watch sees each reading as the axis moves.
+WATCH_POLL_S = 0.02
+
+#: A watch on a move under way: called with each status report's work position (x, y,
+#: z, mm), it returns why the move must stop (the axes are then held at once) or None.
+Watch = Callable[[tuple[float, float, float]], str | None]
 
 #: A move's reply may take this many times its travel time at the commanded speed.
 MOTION_MARGIN = 2.0
@@ -505,11 +513,13 @@ class LineDevice:
         if (why := self.travel_refusal(x=x, y=y)) is not None:
             raise UsageError(why)
 
-    def wait_until_still(self, expected_s: float = 0.0) -> None:
+    def wait_until_still(self, expected_s: float = 0.0, watch: Watch | None = None) -> None:
         """Return only once every move sent has ended (a move is done before the next
         step): the dialect's wait command, where its moves are answered when planned.
         `expected_s`: how long the moves take, added to the reply timeout (a long move is
-        not a silent controller)."""
+        not a silent controller). `watch` sees the position at every WATCH_POLL_S while
+        the axes move; when it says stop, the axes are held at once and its reason raised
+        (RunError): the caller lifts."""
         cmd = self.dialect.wait_command()
         if cmd is None:
             return
@@ -517,18 +527,20 @@ class LineDevice:
         if self.dialect.realtime_status() is None:
             self.request(cmd, timeout_s=timeout)
             return
-        self._wait_watching(cmd, timeout)
+        self._wait_watching(cmd, timeout, watch)
 
-    def _wait_watching(self, cmd: str, timeout: float) -> None:
+    def _wait_watching(self, cmd: str, timeout: float, watch: Watch | None = None) -> None:
         """The wait command, with real-time status polls while it blocks: a hold or an
         alarm from outside (a pendant's feed hold, a limit switch) ends the wait at once
-        with one line, instead of a timeout that blames the cable."""
+        with one line, instead of a timeout that blames the cable; each report's position
+        goes to `watch`, which can stop the move."""
         self._send_line(cmd)
         query = self.dialect.realtime_status()
         assert query is not None
+        every = STATUS_POLL_S if watch is None else WATCH_POLL_S
         deadline = time.monotonic() + timeout
         while True:
-            poll = min(deadline, time.monotonic() + STATUS_POLL_S)
+            poll = min(deadline, time.monotonic() + every)
             line = self._read_line(poll)
             if line is None:
                 if time.monotonic() >= deadline:
@@ -546,6 +558,12 @@ class LineDevice:
                         "while a move was under way; the finger is lifted and the tap "
                         "dropped: release the hold and --resume"
                     )
+                pos = self.dialect.parse_position([line]) if watch is not None else None
+                if watch is not None and pos is not None and (why := watch(pos)) is not None:
+                    hold = self.dialect.hold()
+                    if hold is not None:
+                        self.port.write(hold)  # at once, ahead of anything queued
+                    raise RunError(why)
                 continue
             self._raise_alarm(line, repr(cmd))
             if (refusal := self.dialect.refusal(line)) is not None:

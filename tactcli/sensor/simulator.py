@@ -323,6 +323,22 @@ class TapSimulator:
             )
         )
 
+    def held_reading(
+        self, outline: Outline, xy: np.ndarray, depth_mm: float, run: RunEffects
+    ) -> np.ndarray:
+        """The noise-free reading (K,) uint8 of the finger held at `depth_mm` over xy (2,):
+        what the skin reads at that depth on the way down (no jitter, noise or jerks, and
+        no draws, so the taps' own streams never move)."""
+        c = self.cfg
+        yaw = None if run.yaw_deg == 0.0 else np.array([run.yaw_deg])
+        depth = np.array([max(depth_mm + run.depth_offset_mm, 0.0)])
+        stress = self.pressure(outline, np.asarray(xy, dtype=np.float64)[None], depth, run, yaw)
+        hold = stress[:, int(np.argmax(self.profile)), None, :]  # (1, 1, K): the full press
+        base, scale = self.offset + run.offset, self.gain * run.gain
+        counts = contact.readings(hold, base, scale, np.zeros_like(hold), 0.0)
+        top = min(float(OUTPUT_MAX), c.output_max_counts)
+        return np.asarray(contact.quantise(counts, top)[0, 0])
+
     def simulate(
         self,
         outline: Outline,
