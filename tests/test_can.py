@@ -74,6 +74,27 @@ def test_the_board_is_set_up_by_default_as_the_icub_fingertip() -> None:
         mtb.close()
 
 
+def test_a_board_that_already_streams_is_left_as_it_is_unless_asked() -> None:
+    """A running robot's board (already streaming the fingertip at 20 ms) gets no set-up
+    by default, and the readings heard while listening are not lost; --can-configure
+    sets it up all the same."""
+    for configure in (None, True):
+        ch = f"tactcli-test-{next(_channels)}"
+        mtb = VirtualMTB(ch)
+        bus = can.Bus(interface="virtual", channel=ch)
+        mtb.publish(np.zeros((60, 12)))  # 60 readings, 20 ms apart, already on the bus
+        sensor = CanSensor(CanConfig(channel=ch, stall_s=0.05, configure=configure), bus=bus)
+        try:
+            mtb.poll_commands()
+            assert sensor.configured is (configure is True)
+            assert (mtb.config == {}) is (configure is None)
+            np.testing.assert_allclose(sensor.calibrate(50), 255 - skin_can.NOLOAD)
+            assert sensor.describe()["board_configured"] is (configure is True)
+        finally:
+            sensor.close()
+            mtb.close()
+
+
 def test_frames_pair_in_either_order_but_never_across_periods() -> None:
     """The MTB's transmit buffer is a stack: B can leave before A. Frames of two periods
     (20 ms apart) never make one reading, whichever came first."""

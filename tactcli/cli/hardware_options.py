@@ -53,12 +53,15 @@ class CanArgs:
         int, typer.Option("--can-triangle", help="Fingertip: 0 index .. 4 thumb.")
     ] = 0
     can_configure: Annotated[
-        bool,
+        bool | None,
         typer.Option(
-            help="Set the board up first (the iCub fingertip's period, shift and CDC offset); "
-            "--no-can-configure for a board set up elsewhere."
+            "--can-configure/--no-can-configure",
+            help="Set the board up first (the iCub fingertip's period, shift and CDC offset). "
+            "Default: only if it does not already stream the fingertip at 20 ms (a running "
+            "robot's board is left as it is).",
+            show_default=False,
         ),
-    ] = True
+    ] = None
 
     def config(self, log: Path | None = None) -> CanConfig:
         return CanConfig(

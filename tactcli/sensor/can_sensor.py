@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import itertools
 import time
+from collections import deque
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from enum import StrEnum
@@ -49,7 +50,10 @@ class CanConfig:
     board: int = skin_can.HAND_BOARD
     triangle: int = 0  # 0..4: index, middle, ring, little, thumb
     period_s: float = 0.02  # 50 Hz, as the paper samples
-    configure: bool = True  # send SET_BRD_CFG / SET_TRIANG_CFG / SET_TXMODE first
+    #: send SET_BRD_CFG / SET_TRIANG_CFG / SET_TXMODE first: True always, False never,
+    #: None (the default) unless the board already streams this fingertip at the period
+    #: (a board a running robot has set up is left as it is)
+    configure: bool | None = None
     noload: int = skin_can.NOLOAD
     log: Path | None = None  # write every received frame here (.blf, .asc, ...)
     stall_s: float | None = None  # no reading for this long is a stalled bus
@@ -63,6 +67,10 @@ class CanConfig:
 
 #: How far the board's measured period may stray from the configured one (a fraction).
 PERIOD_TOLERANCE = 0.2
+#: How many periods the sensor listens, with `configure` None, for a board that already
+#: streams the fingertip, and how many of its readings at the period say that it does.
+LISTEN_PERIODS = 8
+STREAMING_READINGS = 4
 
 #: The standard CAN id of the markers tactcli writes into its own logs (class 7: no skin
 #: board sends it, and the skin decoder passes it over): one before the session's first
@@ -191,14 +199,46 @@ class CanSensor:
         self.out_of_range_readings = 0  # readings kept with a taxel below its window
         self.logger: Any = None
         self._last_ts: float | None = None  # the last logged frame's time (markers take it)
+        self._heard: deque[Any] = deque()  # frames heard while listening, read first
         #: readings the reflex has seen during a press, the tap's first (`during_press`)
         self._seen: list[np.ndarray] = []
         if cfg.log is not None:
             import can
 
             self.logger = can.Logger(str(cfg.log))
-        if cfg.configure:
+        #: whether tactcli set the board up (False: it streamed already, or was told not to)
+        self.configured = False
+        # a recorded log is replayed as it was heard: nothing to listen for first
+        auto = cfg.configure is None
+        if cfg.configure or (auto and (cfg.interface == "log" or not self.already_streaming())):
             self.configure()
+            self.configured = True
+
+    def _receive(self, timeout: float) -> Any:
+        """The next frame: those heard while listening first, then the bus's."""
+        if self._heard:
+            return self._heard.popleft()
+        return receive(self.bus, timeout, self._what)
+
+    def already_streaming(self) -> bool:
+        """Whether the board already sends this fingertip's readings at the configured
+        period (a running robot's board, set up by its own software), from LISTEN_PERIODS
+        periods of listening. What is heard is kept: the readings that follow read it."""
+        pairs = skin_can.Reassembler()
+        stamps: list[float] = []
+        deadline = time.monotonic() + LISTEN_PERIODS * self.cfg.period_s
+        while (left := deadline - time.monotonic()) > 0:
+            msg = receive(self.bus, left, self._what)
+            if msg is None:
+                break
+            self._heard.append(msg)
+            r = pairs.feed(msg.arbitration_id, msg.data, msg.timestamp, msg.is_extended_id)
+            if r is not None and (r.board, r.triangle) == (self.cfg.board, self.cfg.triangle):
+                stamps.append(r.timestamp)
+        if len(stamps) < STREAMING_READINGS:
+            return False
+        period = float(np.median(np.diff(stamps)))
+        return abs(period - self.cfg.period_s) <= PERIOD_TOLERANCE * self.cfg.period_s
 
     def _log(self, msg: Any) -> None:
         """Log a received frame; a session's first is preceded by its session marker."""
@@ -237,7 +277,7 @@ class CanSensor:
         deadline = time.monotonic() + self.stall_s
         while True:
             left = deadline - time.monotonic()
-            msg = receive(self.bus, max(left, 0.0), self._what) if left > 0 else None
+            msg = self._receive(max(left, 0.0)) if left > 0 else None
             if msg is None:
                 raise RunError(
                     f"CAN bus stalled: no reading from {self._what} for {self.stall_s:.2f} s; "
@@ -289,6 +329,7 @@ class CanSensor:
         c = self.cfg
         return {
             "sensor": "can",
+            "board_configured": self.configured,
             "drift_updates": self.drift_updates,
             "can_interface": c.interface,
             "can_channel": c.channel,
@@ -306,7 +347,7 @@ class CanSensor:
     def flush(self) -> None:
         """Drop readings queued before now (a tap starts with the press), logging them;
         with drift compensation on, the unloaded ones update the baseline first."""
-        while (msg := receive(self.bus, 0.0, self._what)) is not None:
+        while (msg := self._receive(0.0)) is not None:
             self._log(msg)
             if self.cfg.drift_rate > 0.0 and (r := self._reading(msg)) is not None:
                 faulted = r.error_bits or r.out_of_range  # a flag says the value is not a level
@@ -371,7 +412,7 @@ class CanSensor:
         business; a real one reads what it feels."""
         del xy, z_mm, press_mm
         new = []
-        while (msg := receive(self.bus, 0.0, self._what)) is not None:
+        while (msg := self._receive(0.0)) is not None:
             self._log(msg)
             if (r := self._reading(msg)) is not None:
                 _refuse_if_faulted(r)
