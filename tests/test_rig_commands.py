@@ -122,6 +122,57 @@ def test_collect_dry_run_prints_every_command_and_opens_nothing(tmp_path: Path) 
     assert not any(tmp_path.iterdir())
 
 
+@pytest.mark.parametrize("robot", ["grbl", "rcx"])
+def test_the_dry_run_on_in_process_ports_lists_what_it_lists_over_ptys(robot: str) -> None:
+    """`rig dry-run` puts the emulated controllers on in-process ports (emulated://N);
+    over ptys, as the tests' rigs run, the drivers send the same commands in order."""
+    from tactcli.collect.grid import GridConfig
+    from tactcli.collect.run import CollectConfig
+    from tactcli.robot.dry_run import collect_commands
+    from tactcli.robot.hardware import GrblConfig, RcxConfig
+    from tactcli.robot.rig import Robot
+
+    hw = (
+        GrblConfig(port="/dev/ttyUSB0")
+        if robot == "grbl"
+        else RcxConfig(port="/dev/ttyUSB0", z_port="/dev/ttyACM0")
+    )
+    cfg = CollectConfig(
+        out=Path("unused.h5"),
+        grid=GridConfig(n_angles=2, angle_step_deg=90.0),
+        robot=Robot(robot),
+        hardware=hw,
+    )
+    direct = collect_commands(cfg)
+    assert direct == collect_commands(cfg, direct=False)
+    assert sum(": G4 P0" in line for line in direct) >= 2 * 180  # every move awaited
+
+
+def test_an_in_process_grbl_still_blocks_a_dwell_behind_a_move() -> None:
+    """On an in-process port a line is handled in the client's thread only when it cannot
+    block: a `G4` behind a move that takes its time goes to Grbl's line worker, so the
+    write returns, a real-time `?` is answered while the dwell waits, and the dwell's
+    `ok` comes only once the move has ended."""
+    import serial
+
+    from tactcli.robot.emulators import FakeGrbl
+
+    grbl = FakeGrbl(seconds_per_mm=0.5, direct=True)
+    port = serial.serial_for_url(grbl.port, timeout=5.0)
+    try:
+        port.write(b"G1 Z-1.000 F600\n")
+        assert port.readline() == b"ok\n"  # planned: the move takes 0.5 s
+        port.write(b"G4 P0\n")  # returns at once: the dwell waits in the worker
+        port.write(b"?")
+        status = port.readline()
+        assert status.startswith(b"<Run|"), status  # answered while the dwell blocks
+        assert port.readline() == b"ok\n"  # the dwell's, once the move has ended
+        assert grbl.position[2] == -1.0 and not grbl.moving
+    finally:
+        port.close()
+        grbl.close()
+
+
 def test_touch_off_finds_the_object_top_and_a_collect_then_taps_what_the_simulator_taps(
     tmp_path: Path,
 ) -> None:

@@ -24,14 +24,18 @@ if TYPE_CHECKING:
     from tactcli.collect.run import CollectConfig
 
 
-def collect_commands(cfg: CollectConfig) -> list[str]:
-    """Every command the collect `cfg` would send, as `port-name: command` lines."""
+def collect_commands(cfg: CollectConfig, direct: bool = True) -> list[str]:
+    """Every command the collect `cfg` would send, as `port-name: command` lines.
+    `direct`: the emulated controllers on in-process ports (False: on ptys, as the tests'
+    rigs are; the listing is the same, tested)."""
     from tactcli.collect.run import run
 
     hw = cfg.hardware
     if hw is None or cfg.robot == Robot.sim:
         raise UsageError("--dry-run shows a real robot's commands; give --robot rcx or grbl")
-    emu = controllers(str(cfg.robot), hw.z_axis is ZAxisKind.nxt, own_z_port=bool(hw.z_port))
+    # in-process ports (emulated://N): the same drivers and replies, no pty in between
+    nxt = hw.z_axis is ZAxisKind.nxt
+    emu = controllers(str(cfg.robot), nxt, own_z_port=bool(hw.z_port), direct=direct)
     names: dict[FakeController | FakeNxt, str] = {emu.xy: f"{cfg.robot} {hw.port or '(--port)'}"}
     if emu.z is not None:
         kind = "nxt" if isinstance(emu.z, FakeNxt) else "grbl z"

@@ -3,14 +3,21 @@
 Each runs in a thread on the master side of a pty; the robot code opens the slave
 path like a real serial port. The fake moves a simulated fingertip and can be told
 to misbehave: refuse a command, raise an alarm, fall silent, or disconnect.
+
+`direct=True` puts a controller on an in-process port instead (`emulated://N`, opened
+through pyserial like any port, robot/protocol_emulated.py): what the client writes is
+handled in its own thread, so a rehearsal of tens of thousands of lines (`rig dry-run`)
+spends no time in the pty and the threads' hand-offs. A Grbl line that would block (a
+dwell behind a move) still goes to the line worker, so it blocks as Grbl's does.
 """
 
 from __future__ import annotations
 
+import collections
 import contextlib
 import errno
+import itertools
 import os
-import queue
 import re
 import select
 import termios
@@ -18,6 +25,8 @@ import threading
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
+
+import serial
 
 
 @dataclass
@@ -35,13 +44,33 @@ class Faults:
     short_by_mm: float = 0.0
 
 
+if "tactcli.robot" not in serial.protocol_handler_packages:
+    serial.protocol_handler_packages.append("tactcli.robot")  # emulated://N
+
+#: The controllers on in-process ports, by the number in their `emulated://N` name.
+DIRECT: dict[int, FakeController] = {}
+_direct_ids = itertools.count(1)
+
+
 class FakeController(threading.Thread):
     terminator = b"\n"
 
-    def __init__(self, faults: Faults | None = None) -> None:
+    def __init__(self, faults: Faults | None = None, direct: bool = False) -> None:
         super().__init__(daemon=True)
-        self.master, slave = os.openpty()
-        self.port = os.ttyname(slave)
+        self.direct = direct
+        #: what the controller has said to an in-process port and the port has not read
+        self.outbox = bytearray()
+        self.said = threading.Condition()
+        self._inbuf = b""
+        self.connected = True
+        if direct:
+            self.master, slave = -1, -1
+            n = next(_direct_ids)
+            DIRECT[n] = self
+            self.port = f"emulated://{n}"
+        else:
+            self.master, slave = os.openpty()
+            self.port = os.ttyname(slave)
         self._slave = slave
         self.faults = faults or Faults()
         self.position = [0.0, 0.0, 0.0]
@@ -59,12 +88,31 @@ class FakeController(threading.Thread):
         self.heard: list[tuple[float, str]] = []  # each command with when it came
         self._halt = threading.Event()
         self._write_lock = threading.Lock()
-        self.start()
+        if not direct:
+            self.start()
 
     def reply(self, text: str) -> None:
         # whole lines, from whichever thread answers; a port closed under a late answer
+        if self.direct:
+            with self.said:
+                self.outbox += text.encode() + self.terminator
+                self.said.notify_all()
+            return
         with self._write_lock, contextlib.suppress(OSError):
             os.write(self.master, text.encode() + self.terminator)
+
+    def feed(self, chunk: bytes) -> None:
+        """Bytes from the client: real-time bytes acted on at once (before the lines the
+        same chunk ends), wherever they came in a line; lines as they end."""
+        if self.realtime and any(bytes([c]) in chunk for c in self.realtime):
+            for byte in chunk:
+                if byte in self.realtime:
+                    self.realtime_byte(byte)
+            chunk = chunk.translate(None, self.realtime)
+        self._inbuf += chunk
+        while self.terminator in self._inbuf:
+            raw, self._inbuf = self._inbuf.split(self.terminator, 1)
+            self.take_line(raw.decode(errors="replace").strip())
 
     def handle(self, line: str) -> None:  # pragma: no cover - overridden
         raise NotImplementedError
@@ -105,6 +153,7 @@ class FakeController(threading.Thread):
         """A client has opened the port (seen only with `Faults.reset_on_open`)."""
 
     def disconnect(self) -> None:
+        self.connected = False  # an in-process port reads and writes no more
         with contextlib.suppress(OSError):
             os.close(self.master)
         with contextlib.suppress(OSError):
@@ -112,7 +161,6 @@ class FakeController(threading.Thread):
         self._halt.set()
 
     def run(self) -> None:
-        buf = b""
         while not self._halt.is_set():
             try:
                 r, _, _ = select.select([self.master], [], [], 0.02)
@@ -137,14 +185,7 @@ class FakeController(threading.Thread):
                 self.port_opened()
             if time.monotonic() < self._booting_until:
                 continue  # a board still booting (its bootloader) hears nothing
-            for byte in chunk:
-                if self.realtime and bytes([byte]) in self.realtime:
-                    self.realtime_byte(byte)  # at once, wherever it came in a line
-                    continue
-                buf += bytes([byte])
-            while self.terminator in buf:
-                raw, buf = buf.split(self.terminator, 1)
-                self.take_line(raw.decode(errors="replace").strip())
+            self.feed(chunk)
 
     def _forget_parity(self) -> None:
         """A pty keeps no parity: it drops PARENB but keeps the PARODD an RCX client set
@@ -161,7 +202,10 @@ class FakeController(threading.Thread):
 
     def close(self) -> None:
         self._halt.set()
-        self.join(timeout=1)
+        if self.is_alive():
+            self.join(timeout=1)
+        if self.direct:
+            DIRECT.pop(int(self.port.rsplit("/", 1)[1]), None)
         for fd in (self.master, self._slave):
             with contextlib.suppress(OSError):  # already closed by a disconnect fault
                 if fd >= 0:
@@ -253,6 +297,7 @@ class FakeGrbl(FakeController):
         on_move: Callable[[list[float], list[float]], None] | None = None,
         seconds_per_mm: float = 0.0,
         ok_before_status: bool = False,
+        direct: bool = False,
     ) -> None:
         self.on_move = on_move  # called with (old, new) position as a move ends (or holds)
         # the `ok` to a `?` line's newline first, before its status (a line that came
@@ -279,8 +324,11 @@ class FakeGrbl(FakeController):
         # Grbl's settings as `$$` lists them ($N=value), those tactcli reads: soft limits
         # ($20), homing ($22) and each axis's travel ($130-$132, mm). Grbl's defaults.
         self.settings: dict[int, float] = {20: 0, 22: 0, 130: 200.0, 131: 200.0, 132: 200.0}
-        self._lines: queue.Queue[tuple[int, str]] = queue.Queue()
-        super().__init__(faults)
+        # lines waiting for the line protocol, taken by the worker under the lock
+        self._lines: collections.deque[tuple[int, str]] = collections.deque()
+        self._line_came = threading.Condition(self._lock)
+        self._busy = False  # the worker is processing a line (it may block, as G4 does)
+        super().__init__(faults, direct)
         self.state = "Alarm" if self.faults.locked_at_start else "Idle"
         self._worker = threading.Thread(target=self._work, daemon=True)
         self._worker.start()
@@ -441,9 +489,7 @@ class FakeGrbl(FakeController):
             self._flush()
             self._relative = False
             self._wco_due = True
-            while not self._lines.empty():
-                with contextlib.suppress(queue.Empty):
-                    self._lines.get_nowait()
+            self._lines.clear()
             locked = lost or self.faults.locked_at_start or self.state == "Alarm"
             self.state = "Alarm" if locked else "Idle"
             if lost:
@@ -456,24 +502,52 @@ class FakeGrbl(FakeController):
     # -- the line protocol --------------------------------------------------------------
 
     def take_line(self, line: str) -> None:
+        """Queue the line for the line protocol; on an in-process port, handle it at once
+        in the client's thread when nothing is queued or under way and it cannot block
+        (a dwell while moves are planned goes to the worker, which waits as Grbl does)."""
         with self._lock:
-            self._lines.put((self._epoch, line))
+            inline = (
+                self.direct
+                and not self._busy
+                and not self._lines
+                and not (line.replace(" ", "").startswith("G4") and self._plan)
+            )
+            if inline:
+                self._busy = True
+            else:
+                self._lines.append((self._epoch, line))
+                self._line_came.notify()
+        if inline:
+            try:
+                self._line(line)
+            finally:
+                with self._lock:
+                    self._busy = False
+                    self._line_came.notify()
+
+    def _line(self, line: str) -> None:
+        if line is STATUS_AFTER_LINES:
+            self._status()
+        elif not line:
+            self.reply("ok")  # an empty line (the newline after `?`): for syncing
+        else:
+            self.process_line(line)
 
     def _work(self) -> None:
         while not self._halt.is_set():
+            with self._lock:
+                if not self._lines or self._busy:
+                    self._line_came.wait(0.05)
+                    continue
+                epoch, line = self._lines.popleft()
+                if epoch != self._epoch:
+                    continue  # flushed by a reset
+                self._busy = True
             try:
-                epoch, line = self._lines.get(timeout=0.05)
-            except queue.Empty:
-                continue
-            if epoch != self._epoch:
-                continue  # flushed by a reset
-            if line is STATUS_AFTER_LINES:
-                self._status()
-                continue
-            if not line:
-                self.reply("ok")  # an empty line (the newline after `?`): for syncing
-                continue
-            self.process_line(line)
+                self._line(line)
+            finally:
+                with self._lock:
+                    self._busy = False
 
     def handle(self, line: str) -> None:
         if any(line.startswith(p) for p in self.faults.refuse):
@@ -813,15 +887,17 @@ def controllers(
     own_z_port: bool = False,
     seconds_per_mm: float = 0.0,
     locked: bool = False,
+    direct: bool = False,
 ) -> Controllers:
     """The emulated controllers of a `robot` ("grbl" or "rcx"): an RCX always has a z
     axis of its own, a Grbl gantry when `own_z_port`; `nxt` makes it the NXT. The axes
     take `seconds_per_mm` per mm of travel (an NXT at the driver's 30 % power)."""
 
     def grbl() -> FakeGrbl:
-        return FakeGrbl(Faults(locked_at_start=locked), seconds_per_mm=seconds_per_mm)
+        faults = Faults(locked_at_start=locked)
+        return FakeGrbl(faults, seconds_per_mm=seconds_per_mm, direct=direct)
 
-    xy: FakeController = grbl() if robot == "grbl" else FakeRCX()
+    xy: FakeController = grbl() if robot == "grbl" else FakeRCX(direct=direct)
     z: FakeController | FakeNxt | None = None
     if nxt:
         z = emulated_nxt(seconds_per_mm)

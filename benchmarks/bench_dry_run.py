@@ -1,0 +1,58 @@
+"""`rig dry-run` of the paper's grid: a hardware collect rehearsed end to end.
+
+Bar: <= 5 s for the default grid (6,480 taps), the command as a user runs it (a fresh
+process, median of 3). The drivers run against emulated controllers on in-process
+ports (emulated://N); beside it, the plain reference: the same listing with the
+controllers on ptys, as the tests' rigs run (once, in-process), and the ratio.
+"""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+from _common import median_seconds, report
+
+from tactcli.collect.run import CollectConfig
+from tactcli.robot.dry_run import collect_commands
+from tactcli.robot.hardware import GrblConfig, RcxConfig
+from tactcli.robot.rig import Robot
+
+RIGS = {
+    "grbl": ["--robot", "grbl", "--port", "/dev/ttyUSB0"],
+    "rcx": ["--robot", "rcx", "--port", "/dev/ttyUSB0", "--z-port", "/dev/ttyACM0"],
+}
+
+
+def cli_seconds(args: list[str]) -> float:
+    cmd = [sys.executable, "-m", "tactcli", "rig", "dry-run", *args]
+    return median_seconds(
+        lambda: subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL), repeats=3
+    )
+
+
+def main() -> None:
+    for name, args in RIGS.items():
+        t = cli_seconds(args)
+        report(f"rig dry-run, paper grid, {name} (fresh process, median of 3)", t, bar=5.0)
+        hw = (
+            GrblConfig(port="/dev/ttyUSB0")
+            if name == "grbl"
+            else RcxConfig(port="/dev/ttyUSB0", z_port="/dev/ttyACM0")
+        )
+        cfg = CollectConfig(out=Path("unused.h5"), robot=Robot(name), hardware=hw)
+        start = time.perf_counter()
+        lines = collect_commands(cfg)
+        direct = time.perf_counter() - start
+        start = time.perf_counter()
+        assert collect_commands(cfg, direct=False) == lines  # the same listing
+        pty = time.perf_counter() - start
+        report(f"  in-process ports, in-process ({len(lines)} lines)", direct)
+        report("  the controllers on ptys (reference)", pty)
+        print(f"{'  ratio (ptys / in-process ports)':<58} {pty / direct:10.1f} x")
+
+
+if __name__ == "__main__":
+    main()
