@@ -1,9 +1,11 @@
-"""`rig dry-run` of the paper's grid: a hardware collect rehearsed end to end.
+"""`rig dry-run` of the paper's grid, and a wrong controller's one line.
 
-Bar: <= 5 s for the default grid (6,480 taps), the command as a user runs it (a fresh
-process, median of 3). The drivers run against emulated controllers on in-process
-ports (emulated://N); beside it, the plain reference: the same listing with the
-controllers on ptys, as the tests' rigs run (once, in-process), and the ratio.
+Bars: <= 5 s for the default grid's dry-run (6,480 taps), the command as a user runs it
+(a fresh process, median of 3). The drivers run against emulated controllers on
+in-process ports (emulated://N); beside it, the plain reference: the same listing with
+the controllers on ptys, as the tests' rigs run (once, in-process), and the ratio.
+And <= 5 s from the command to the one line when --robot names the wrong controller
+(Grbl's driver on an RCX, the RCX's on a Grbl): the start-up wait, not the reply timeout.
 """
 
 from __future__ import annotations
@@ -52,6 +54,27 @@ def main() -> None:
         report(f"  in-process ports, in-process ({len(lines)} lines)", direct)
         report("  the controllers on ptys (reference)", pty)
         print(f"{'  ratio (ptys / in-process ports)':<58} {pty / direct:10.1f} x")
+    wrong_controller()
+
+
+def wrong_controller() -> None:
+    from tactcli.robot.emulators import FakeGrbl, FakeRCX
+
+    rcx, grbl, z = FakeRCX(), FakeGrbl(), FakeGrbl()
+    try:
+        rigs = {
+            "grbl's driver on an RCX": ["--robot", "grbl", "--port", rcx.port],
+            "the RCX's on a Grbl": ["--robot", "rcx", "--port", grbl.port, "--z-port", z.port],
+        }
+        for name, args in rigs.items():
+            cmd = [sys.executable, "-m", "tactcli", "collect", *args, "--sensor", "sim"]
+            cmd += ["--n-angles", "1", "--out", "/tmp/tactcli-wrong.h5", "--force"]
+            t = median_seconds(lambda cmd=cmd: subprocess.run(cmd, capture_output=True), 3)
+            report(f"wrong controller, one line: {name}", t, bar=5.0)
+    finally:
+        rcx.close()
+        grbl.close()
+        z.close()
 
 
 if __name__ == "__main__":

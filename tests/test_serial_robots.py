@@ -119,6 +119,28 @@ def test_a_grbl_locked_at_start_or_silent_is_one_clear_line() -> None:
         silent.close()
 
 
+def test_a_wrong_controller_is_told_after_the_start_up_wait_not_the_reply_timeout() -> None:
+    """A controller's first word (a Grbl's banner, an RCX's reply to @SERVO ON) is awaited
+    STARTUP_TIMEOUT_S, under the 5 s reply timeout, so a wrong controller on --port is one
+    line within 5 s of the command (benchmarks/bench_dry_run.py times it)."""
+    from tactcli.robot.serial_line import STARTUP_TIMEOUT_S, RCXDialect
+
+    assert STARTUP_TIMEOUT_S <= 4.0
+    rcx, grbl = FakeRCX(), FakeGrbl()
+    try:
+        with pytest.raises(RunError, match=rf"no grbl banner .* within {STARTUP_TIMEOUT_S:g} s"):
+            LineDevice(rcx.port, GrblDialect(), timeout_s=5.0)
+        dev = LineDevice(grbl.port, RCXDialect(), timeout_s=5.0)
+        try:
+            with pytest.raises(RunError, match=rf"'@SERVO ON' within {STARTUP_TIMEOUT_S:g} s"):
+                dev.set_up()
+        finally:
+            dev.close()
+    finally:
+        rcx.close()
+        grbl.close()
+
+
 def test_a_lift_mid_press_drops_the_press_and_retracts_at_once() -> None:
     """Ctrl-C or a fault while a press is still under way: the retract must not queue
     behind the press, and no feed hold may pause it. The lift holds (`!`), waits until

@@ -331,6 +331,11 @@ WATCH_POLL_S = 0.02
 #: z, mm), it returns why the move must stop (the axes are then held at once) or None.
 Watch = Callable[[tuple[float, float, float]], str | None]
 
+#: How long the first word of a controller is awaited (a Grbl's banner after a reset, a
+#: boot after a reset-on-open included, ~1-2 s; an RCX's reply to its first command), s:
+#: a wrong controller, port or baud rate is one line within 5 s of the command.
+STARTUP_TIMEOUT_S = 3.5
+
 #: A move's reply may take this many times its travel time at the commanded speed.
 MOTION_MARGIN = 2.0
 
@@ -402,14 +407,15 @@ class LineDevice:
         self._buffer = b""
         self.port.reset_input_buffer()  # whatever it said before the reset
         self.port.write(wake)
-        deadline = time.monotonic() + self.timeout_s
+        wait = min(self.timeout_s, STARTUP_TIMEOUT_S)
+        deadline = time.monotonic() + wait
         while (line := self._read_line(deadline)) is not None:
             if line.startswith(banner):
                 break
         else:
             raise RunError(
                 f"no {self.dialect.name} banner ({banner.strip()!r}) within "
-                f"{self.timeout_s:g} s {when_silent} ({self.dialect.settings.baudrate})"
+                f"{wait:g} s {when_silent} ({self.dialect.settings.baudrate})"
             )
         soon = time.monotonic() + FOLLOWING_LINES_S  # the lines that follow the banner
         return [line for line in iter(lambda: self._read_line(soon), None) if line]
@@ -462,8 +468,10 @@ class LineDevice:
     def set_up(self) -> None:
         """The dialect's set-up commands (units, absolute positions, servo on); a Grbl's
         travel and soft-limit settings are read, so moves past them are refused unsent."""
-        for cmd in self.dialect.init_commands():
-            self.request(cmd)
+        for i, cmd in enumerate(self.dialect.init_commands()):
+            # the first reply after the port opened is a controller's first word: a wrong
+            # controller, port or baud rate says nothing, and is told within 5 s
+            self.request(cmd, timeout_s=min(self.timeout_s, STARTUP_TIMEOUT_S) if i == 0 else None)
         if isinstance(self.dialect, GrblDialect):
             self.dialect.travel = GrblTravel.parse(self.request("$$"))
 
