@@ -17,6 +17,7 @@ from tactcli.collect.grid import GridConfig
 from tactcli.collect.run import CollectConfig
 from tactcli.collect.run import run as collect
 from tactcli.sensor import profiles
+from tests.helpers import wait_until
 
 runner = CliRunner()
 #: Four edge angles a quarter turn apart: a grid that simulates in a tenth of a second.
@@ -301,6 +302,16 @@ def _alive(pid: int) -> bool:
     return state != "Z"
 
 
+def _dispositions(pid: int) -> tuple[bool, bool]:
+    """(SIGINT ignored, SIGTERM caught) for a process, from /proc/PID/status."""
+    masks = {}
+    for line in Path(f"/proc/{pid}/status").read_text().splitlines():
+        key, _, value = line.partition(":")
+        if key in ("SigIgn", "SigCgt"):
+            masks[key] = int(value.strip(), 16)
+    return bool(masks["SigIgn"] >> (2 - 1) & 1), bool(masks["SigCgt"] >> (15 - 1) & 1)
+
+
 def test_sigterm_stops_a_calibration_and_its_workers(tmp_path: Path) -> None:
     """SIGTERM (timeout, systemd) to `sim calibrate`: the search stops as on Ctrl-C, its
     pool's workers are terminated with it (none left running under init), and the log
@@ -326,6 +337,10 @@ def test_sigterm_stops_a_calibration_and_its_workers(tmp_path: Path) -> None:
             time.sleep(0.02)
         workers = _children(proc.pid)
         assert len(workers) >= 2, proc.communicate()
+        # each worker takes SIGTERM at its default (it dies at once when the search stops
+        # it) and ignores SIGINT (a terminal's Ctrl-C stops the search, which stops them)
+        wait_until(lambda: all(_dispositions(w) == (True, False) for w in workers),
+                   what="the workers' signal dispositions")  # fmt: skip
         proc.send_signal(signal.SIGTERM)
         _, err = proc.communicate(timeout=120)
         assert proc.returncode == 130, err

@@ -12,6 +12,7 @@ from __future__ import annotations
 import contextlib
 import json
 import os
+import signal
 import time
 from collections.abc import Callable, Iterable
 from concurrent.futures import ProcessPoolExecutor
@@ -166,16 +167,34 @@ def profile_toml(obj: Objective, best: dict[str, float], res: dict[str, Any]) ->
     return "\n".join(lines) + "\n"
 
 
+#: How long the pool's workers are given to end after SIGTERM before they are killed, s.
+WORKER_STOP_S = 1.0
+
+
+def _worker_signals() -> None:
+    """A worker's signals (the pool's initializer): SIGTERM at its default, so the search's
+    stop ends it at once (a fork would inherit the command's SIGTERM-as-Ctrl-C handler),
+    and SIGINT ignored, so a terminal's Ctrl-C to the whole group stops the search, which
+    then stops its workers, instead of interrupting each candidate."""
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
 def _stop_workers(pool: ProcessPoolExecutor) -> None:
     """Terminate the pool's workers at once (a candidate's work is lost, its log line
-    never written, so --resume measures it again) rather than wait out their tasks."""
-    processes = getattr(pool, "_processes", None) or {}
-    for proc in list(processes.values()):
+    never written, so --resume measures it again) rather than wait out their tasks; one
+    that has not ended within WORKER_STOP_S is killed."""
+    processes = list((getattr(pool, "_processes", None) or {}).values())
+    for proc in processes:
         with contextlib.suppress(Exception):
             proc.terminate()
-    for proc in list(processes.values()):
+    deadline = time.monotonic() + WORKER_STOP_S
+    for proc in processes:
         with contextlib.suppress(Exception):
-            proc.join(timeout=5)
+            proc.join(timeout=max(deadline - time.monotonic(), 0.0))
+            if proc.is_alive():
+                proc.kill()
+                proc.join(timeout=WORKER_STOP_S)
 
 
 def run(
@@ -204,7 +223,7 @@ def run(
         on_start(obj, max(total - len(log.cache), 0))
     seen: list[dict[str, Any]] = []
     measured = [0]
-    pool = ProcessPoolExecutor(max_workers=obj.optimiser.workers)
+    pool = ProcessPoolExecutor(max_workers=obj.optimiser.workers, initializer=_worker_signals)
 
     def values_of(x: np.ndarray) -> dict[str, float]:
         return {n: float(v) for n, v in zip(names, np.clip(x, lo, hi), strict=True)}
