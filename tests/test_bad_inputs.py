@@ -513,6 +513,10 @@ CASES: list[tuple[list[str], str]] = [
     ([*SWEEP, "--thresholds", ""], "threshold"),
     ([*SWEEP, "--executor", "bogus"], "--executor"),
     ([*SWEEP, "--executor", "processes:100000"], "or fewer"),
+    # a scheduler on loopback that is not there: refused at once, before any data load
+    ([*SWEEP, "--executor", "dask:tcp://127.0.0.1:9"], "cannot reach the dask scheduler"),
+    ([*SWEEP, "--executor", "dask:tcp://:8786"], "tcp://HOST:PORT"),
+    ([*EVAL, "--executor", "dask:127.0.0.1:9"], "cannot reach the dask scheduler"),
     ([*SWEEP, "--chunk-cells", "0"], "--chunk-cells"),
     ([*SWEEP, "--resume"], "no interrupted"),
     # -- benchmark

@@ -89,6 +89,12 @@ class ProcessExecutor(Executor):
         return out
 
 
+#: How long a dask scheduler named by address is given to answer, s.
+DASK_CONNECT_S = 3.0
+#: The port a dask scheduler listens on unless its address names another.
+DASK_PORT = 8786
+
+
 class DaskExecutor(Executor):
     """dask.distributed: a LocalCluster on loopback, or the scheduler at `address`.
 
@@ -109,7 +115,10 @@ class DaskExecutor(Executor):
         self.cluster = None
         self._scattered: tuple[Any, Any] | None = None
         if address:
-            self.client = Client(address, timeout="20s")
+            try:
+                self.client = Client(address, timeout=f"{DASK_CONNECT_S:g}s")
+            except (OSError, TimeoutError) as e:
+                raise _unreachable(address, e.__class__.__name__) from e
         else:
             self.cluster = LocalCluster(
                 n_workers=workers,
@@ -183,8 +192,39 @@ def check_spec(spec: str) -> tuple[str, str]:
             check_workers(n, "--executor processes:N: N")
         return kind, arg
     if kind == "dask":
+        if arg:
+            _check_reachable(arg)
         return kind, arg
     raise UsageError(f"unknown --executor {spec!r}; use local, processes[:N] or dask[:ADDRESS]")
+
+
+def _unreachable(address: str, why: str) -> UsageError:
+    return UsageError(
+        f"cannot reach the dask scheduler at {address} within {DASK_CONNECT_S:g} s ({why}); "
+        "start it there, or use --executor dask (a local cluster) or processes:N"
+    )
+
+
+def _check_reachable(address: str) -> None:
+    """A scheduler named by a TCP address answers a connection, checked before any data is
+    loaded: a refused or unreachable address is one line at once, not after the load."""
+    import socket
+    from urllib.parse import urlsplit
+
+    url = urlsplit(address if "://" in address else f"tcp://{address}")
+    if url.scheme not in ("tcp", "tls"):
+        return  # another transport: the client says when it connects
+    try:
+        host, port = url.hostname, url.port
+    except ValueError:
+        host, port = None, None
+    if not host:
+        raise UsageError(f"--executor dask:{address}: give the scheduler as tcp://HOST:PORT")
+    port = DASK_PORT if port is None else port
+    try:
+        socket.create_connection((host, port), timeout=DASK_CONNECT_S).close()
+    except OSError as e:
+        raise _unreachable(address, e.strerror or e.__class__.__name__) from e
 
 
 def parse(spec: str) -> Executor:
