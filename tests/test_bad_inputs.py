@@ -22,6 +22,7 @@ import numpy as np
 import pytest
 from typer.testing import CliRunner
 
+from tactcli import calibrate
 from tactcli.cli import app
 
 runner = CliRunner()
@@ -274,6 +275,12 @@ LIVE = ["explore", *M, "--live", "sim", "--out", "{d}/out.h5"]
 SWEEP = [*EXP, "--sweep", "--contours", "2"]
 BENCH = ["benchmark", *M, "--out", "{d}/out.h5", "--contours", "2", "--shapes", "circle-2cm"]
 COL = ["collect", "--out", "{d}/out.h5", "--n-angles", "2"]
+#: the project's own calibration objective, a valid one
+CALIBRATE = [
+    "sim",
+    "calibrate",
+    str(Path(calibrate.__file__).parent / "objectives/paper-sec41.toml"),
+]
 #: The paper's rig with its NXT z axis, on ports that do not exist.
 NXT = [*COL, "--robot", "rcx", "--port", "{d}/none", "--z-axis", "nxt", "--z-port", "{d}/none"]
 TRAIN = ["train", "{d}/train.h5", "--out", "{d}/out.h5"]
@@ -629,6 +636,12 @@ CASES: list[tuple[list[str], str]] = [
     (["sim", "calibrate", "{d}/binary.toml", "--out", "{d}/out.toml"], ""),
     (["sim", "calibrate", "{d}/bad_objective.toml", "--out", "{d}/out.toml"], ""),
     (["sim", "calibrate", "{d}/folder", "--out", "{d}/out.toml"], ""),
+    # --log a folder or a pipe: named as such, not "exists; pass --resume"
+    (
+        [*CALIBRATE, "--log", "{d}/folder", "--out", "{d}/out.toml"],
+        "is a folder; give a file in it",
+    ),
+    ([*CALIBRATE, "--log", "{d}/pipe", "--out", "{d}/out.toml"], "not a regular file"),
     (["sim", "profiles", "extra"], ""),
     ([*COL, "--dry-run"], "--robot rcx or grbl"),
     ([*COL, "--robot", "grbl", "--dry-run", "--press-depth", "9"], "--press-depth"),

@@ -68,6 +68,14 @@ class CandidateLog:
         self.path = path
         self.cache: dict[str, dict[str, Any]] = {}
         header = {"objective_sha256": obj.sha256, "tactcli_version": __version__}
+        if path.is_dir():
+            raise UsageError(
+                f"--log {path} is a folder; give a file in it, such as {path / 'search.log.jsonl'}"
+            )
+        if path.exists() and not path.is_file():
+            raise UsageError(
+                f"--log {path} is not a regular file (a pipe or a device); give a file"
+            )
         if resume:
             if not path.exists():
                 raise UsageError(f"--resume: no log {path} to resume; run without --resume")
