@@ -125,6 +125,10 @@ def _write_sandbox(d: Path, small: dict[str, Path]) -> None:
     (d / "deps_int.toml").write_text('[[stage]]\nname = "a"\nrun = ["info", "x.h5"]\ndeps = [5]\n')
     (d / "study_str.toml").write_text('study = "oops"\n[[stage]]\nname = "a"\nrun = ["info"]\n')
     (d / "data_int.toml").write_text('[study]\ndata = 5\n[[stage]]\nname = "a"\nrun = ["info"]\n')
+    (d / "reports_file.toml").write_text(  # the reports folder's name taken by a file
+        f'[study]\ndata = "{d / "data"}"\nreports = "{d / "train.h5"}"\n'
+        '[[stage]]\nname = "a"\nrun = ["sim", "profiles"]\n'
+    )
     (d / "bad_objective.toml").write_text("[target]\nnope = 1\n")
     (d / "m[").mkdir()  # so that a path reads m[/]x.h5: rich markup's closing tag
     (d / "m[" / "]x.h5").write_text("not hdf5\n")
@@ -584,6 +588,8 @@ CASES: list[tuple[list[str], str]] = [
     (["pipeline", "{d}/deps_int.toml"], "deps must be a list of paths"),
     (["pipeline", "{d}/study_str.toml"], "[study] must be a table"),
     (["pipeline", "{d}/data_int.toml"], "data must be a string"),
+    (["pipeline", "{d}/reports_file.toml", "--root", "{d}"], "is a file, not a folder"),
+    (["pipeline", "{d}/reports_file.toml", "--root", "{d}", "--dry-run"], "is a file, not a"),
     (["pipeline", "{d}/escape.toml", "--set", "nonsense"], "--set"),
     (["pipeline", "{d}/no_stages.toml", "--jobs", "0"], "--jobs"),
     (["pipeline", "{d}/no_stages.toml", "--jobs", "many"], "--jobs"),

@@ -46,6 +46,27 @@ def test_info_piped_into_head_exits_0_and_says_nothing(
         assert first and err == ""
 
 
+def test_info_shows_an_attribute_that_is_not_text_instead_of_refusing_the_file(
+    small_data: dict[str, Path], tmp_path: Path
+) -> None:
+    """A valid file whose attribute holds bytes that are not UTF-8 (another program's
+    note): `info` shows them escaped, and `--json` parses."""
+    import json
+    import shutil
+
+    import h5py
+
+    f5 = tmp_path / "m.h5"
+    shutil.copy(small_data["model"], f5)
+    with h5py.File(f5, "a") as f:
+        f.attrs["note"] = np.bytes_(b"\xff\xfe")
+    res = runner.invoke(app, ["info", str(f5)])
+    assert res.exit_code == 0, res.output
+    assert "\\xff\\xfe" in res.stdout
+    res = runner.invoke(app, ["info", "--json", str(f5)])
+    assert res.exit_code == 0 and "note" in json.loads(res.stdout)["attributes"]
+
+
 def test_info_and_sim_profiles_show_profile_values_with_units() -> None:
     res = runner.invoke(app, ["info", str(ROOT / "tactcli" / "sensor" / "calibrated.toml")])
     assert res.exit_code == 0, res.output

@@ -19,7 +19,7 @@ from tactcli.formats.common import open_readable
 
 def _fmt(v: object) -> str:
     if isinstance(v, bytes):
-        v = v.decode()
+        v = v.decode(errors="backslashreplace")  # bytes that are not text shown, not refused
     s = str(v)
     if isinstance(v, str) and s.startswith("{"):
         with contextlib.suppress(ValueError):

@@ -105,6 +105,7 @@ def pipeline(
     from tactcli.pipeline import report, runner, spec
 
     study = spec.load(path, spec.parse_settings(settings or []), root)
+    runner.check_folders(study)  # a file where a folder goes: said before anything, dry run too
     if dry_run:
         steps = runner.plan(study, force=force)
         for name, reason in steps:

@@ -19,7 +19,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from tactcli.errors import StageError
+from tactcli.errors import StageError, UsageError
 from tactcli.formats import lock as output_lock
 from tactcli.formats.common import atomic_text, sha256_file
 from tactcli.pipeline import progress
@@ -244,6 +244,29 @@ def needs(study: Study) -> dict[str, set[str]]:
     return {names[i]: {names[j] for j in js} for i, js in enumerate(reads_from(study.stages))}
 
 
+def check_folders(study: Study) -> None:
+    """The study's `data` and `reports` folders can be made: a file in the place of one
+    (or of a folder on its path) is one line naming it, before anything runs."""
+    for what, folder in (("data", study.data), ("reports", study.reports)):
+        for p in (folder, *folder.parents):
+            if p.exists() and not p.is_dir():
+                raise UsageError(
+                    f"the study's {what} folder {folder}: {p} is a file, not a folder; "
+                    f'remove it or set {what} = "..." to another folder'
+                )
+
+
+def _make_folder(what: str, folder: Path) -> None:
+    """The study's `data` or `reports` folder, made if missing (`check_folders` first)."""
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+    except OSError as e:
+        raise UsageError(
+            f"cannot make the study's {what} folder {folder} ({e.strerror}); set {what} to "
+            "a folder you can write"
+        ) from e
+
+
 def run(
     study: Study,
     log: Callable[[str], None] = print,
@@ -254,8 +277,9 @@ def run(
     """Run the study's stages, `jobs` at a time: a stage starts once every earlier stage
     whose outputs it reads has ended (in file order with one job). A failure stops new
     stages from starting; those running finish, and the failure is raised."""
-    study.data.mkdir(parents=True, exist_ok=True)
-    study.reports.mkdir(parents=True, exist_ok=True)
+    check_folders(study)
+    for what, folder in (("data", study.data), ("reports", study.reports)):
+        _make_folder(what, folder)
     busy = (
         f"another pipeline (process {{pid}}) is running the study in {study.data}; wait for "
         "it to finish or stop it, then run again"
