@@ -50,7 +50,8 @@ def test_info_shows_an_attribute_that_is_not_text_instead_of_refusing_the_file(
     small_data: dict[str, Path], tmp_path: Path
 ) -> None:
     """A valid file whose attribute holds bytes that are not UTF-8 (another program's
-    note): `info` shows them escaped, and `--json` parses."""
+    note): `info` shows them escaped; `--json` is strict JSON, a NaN (an attribute's, or
+    in JSON text one holds) given as null."""
     import json
     import shutil
 
@@ -60,11 +61,20 @@ def test_info_shows_an_attribute_that_is_not_text_instead_of_refusing_the_file(
     shutil.copy(small_data["model"], f5)
     with h5py.File(f5, "a") as f:
         f.attrs["note"] = np.bytes_(b"\xff\xfe")
+        f.attrs["gap"] = float("nan")  # JSON has no NaN: null
+        f.attrs["gaps_json"] = '{"a": NaN, "b": [1.0, Infinity]}'
     res = runner.invoke(app, ["info", str(f5)])
     assert res.exit_code == 0, res.output
     assert "\\xff\\xfe" in res.stdout
     res = runner.invoke(app, ["info", "--json", str(f5)])
-    assert res.exit_code == 0 and "note" in json.loads(res.stdout)["attributes"]
+    assert res.exit_code == 0
+
+    def strict(c: str) -> None:
+        raise ValueError(f"not JSON: {c}")
+
+    attrs = json.loads(res.stdout, parse_constant=strict)["attributes"]
+    assert "note" in attrs and attrs["gap"] is None
+    assert attrs["gaps_json"] == {"a": None, "b": [1.0, None]}
 
 
 def test_info_and_sim_profiles_show_profile_values_with_units() -> None:

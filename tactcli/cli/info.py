@@ -34,12 +34,24 @@ def _plain(v: object) -> object:
     if isinstance(v, str):
         if v[:1] in "{[":
             with contextlib.suppress(ValueError):
-                return json.loads(v)
+                return _finite(json.loads(v))
         return v
     if isinstance(v, np.ndarray):
         return [_plain(x) for x in v.tolist()]
     if isinstance(v, np.generic):
-        return v.item()
+        return _plain(v.item())
+    return _finite(v)
+
+
+def _finite(v: object) -> object:
+    """JSON has no NaN or infinity: a non-finite number (in JSON text an attribute held
+    too) becomes null, so `info --json` is JSON every parser reads."""
+    if isinstance(v, float) and not np.isfinite(v):
+        return None
+    if isinstance(v, dict):
+        return {k: _finite(x) for k, x in v.items()}
+    if isinstance(v, list):
+        return [_finite(x) for x in v]
     return v
 
 
@@ -66,7 +78,7 @@ def _as_json(path: Path, f: h5py.File) -> str:
         "datasets": datasets,
         "attributes": {k: _plain(f.attrs[k]) for k in sorted(f.attrs)},
     }
-    return json.dumps(doc, indent=1, default=str)
+    return json.dumps(doc, indent=1, default=str, allow_nan=False)
 
 
 def _profile_info(path: Path, as_json: bool) -> None:
