@@ -6,7 +6,7 @@ to misbehave: refuse a command, raise an alarm, fall silent, or disconnect.
 
 `direct=True` puts a controller on an in-process port instead (`emulated://N`, opened
 through pyserial like any port, robot/protocol_emulated.py): what the client writes is
-handled in its own thread, so a rehearsal of tens of thousands of lines (`rig dry-run`)
+handled in the client's thread, so a rehearsal of tens of thousands of lines (`rig dry-run`)
 spends no time in the pty and the threads' hand-offs. A Grbl line that would block (a
 dwell behind a move) still goes to the line worker, so it blocks as Grbl's does.
 """
@@ -153,7 +153,9 @@ class FakeController(threading.Thread):
         """A client has opened the port (seen only with `Faults.reset_on_open`)."""
 
     def disconnect(self) -> None:
-        self.connected = False  # an in-process port reads and writes no more
+        with self.said:  # an in-process port reads and writes no more; a waiting read ends
+            self.connected = False
+            self.said.notify_all()
         with contextlib.suppress(OSError):
             os.close(self.master)
         with contextlib.suppress(OSError):
