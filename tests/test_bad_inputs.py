@@ -102,6 +102,17 @@ def _write_sandbox(d: Path, small: dict[str, Path]) -> None:
         ("p_jerk", "jerk_probability = 7.0"),
         ("p_repeat", "xy_repeatability_mm = -0.1"),
         ("p_empty", ""),
+        # the issue's other values, each accepted silently or a traceback when it was filed
+        ("p_samples_neg", "n_samples = -5"),
+        ("p_depth_neg", "press_depth_mm = -1.0"),
+        ("p_centre_text", 'centre_mm = ["a", "b"]'),
+        ("p_z_repeat", "z_repeatability_mm = -0.2"),
+        ("p_noise_inf", "sample_noise_counts = inf"),
+        ("p_jerk_neg", "jerk_probability = -0.1"),
+        ("p_rate_neg", "sample_rate_hz = -50.0"),
+        ("p_ceiling_neg", "output_max_counts = -1.0"),
+        ("p_repeat_nan", "xy_repeatability_mm = nan"),
+        ("p_noise_text", 'sample_noise_counts = "x"'),
     ):
         (d / f"{name}.toml").write_text(body + "\n")
     for name, run in (
@@ -111,6 +122,13 @@ def _write_sandbox(d: Path, small: dict[str, Path]) -> None:
         ("undeclared_equals", '["train", "t.h5", "--out=model.h5"]'),
         ("recurse_debug", '["--debug", "pipeline", "recurse_debug.toml"]'),
         ("empty_run", "[]"),
+        # more of the forms the issue found escaping: a relative climb, other commands
+        ("out_equals_up", '["train", "t.h5", "--out=../elsewhere/m.h5"]'),
+        ("short_o_up", '["train", "t.h5", "-o../elsewhere/m.h5"]'),
+        ("csv_equals_up", '["evaluate", "t.h5", "--csv=../e.csv"]'),
+        ("export_out_equals", '["export", "t.h5", "--to", "csv", "--out=/tmp/elsewhere/t.csv"]'),
+        ("undeclared_short", '["train", "t.h5", "-omodel.h5"]'),
+        ("recurse_forced", '["pipeline", "--force", "recurse_forced.toml"]'),
     ):
         (d / f"{name}.toml").write_text(f'[[stage]]\nname = "a"\nrun = {run}\nouts = []\n')
     two = '[[stage]]\nname = "{}"\nrun = ["info", "{}"]\ndeps = ["{}"]\nouts = ["{}"]\n'
@@ -125,6 +143,14 @@ def _write_sandbox(d: Path, small: dict[str, Path]) -> None:
     (d / "deps_int.toml").write_text('[[stage]]\nname = "a"\nrun = ["info", "x.h5"]\ndeps = [5]\n')
     (d / "study_str.toml").write_text('study = "oops"\n[[stage]]\nname = "a"\nrun = ["info"]\n')
     (d / "data_int.toml").write_text('[study]\ndata = 5\n[[stage]]\nname = "a"\nrun = ["info"]\n')
+    for name, data, reports in (  # a study folder's name, or its parent's, taken by a file
+        ("data_file", d / "train.h5", d / "r"),
+        ("reports_under_file", d / "data", d / "train.h5" / "r"),
+    ):
+        (d / f"{name}.toml").write_text(
+            f'[study]\ndata = "{data}"\nreports = "{reports}"\n'
+            '[[stage]]\nname = "a"\nrun = ["sim", "profiles"]\n'
+        )
     (d / "reports_file.toml").write_text(  # the reports folder's name taken by a file
         f'[study]\ndata = "{d / "data"}"\nreports = "{d / "train.h5"}"\n'
         '[[stage]]\nname = "a"\nrun = ["sim", "profiles"]\n'
@@ -358,6 +384,16 @@ CASES: list[tuple[list[str], str]] = [
     ([*COL, "--sim-profile", "{d}/p_jerk.toml"], "jerk_probability"),
     ([*COL, "--sim-profile", "{d}/p_repeat.toml"], "xy_repeatability_mm"),
     ([*COL, "--sim-profile", "{d}/p_empty.toml"], "sets no simulator parameter"),
+    ([*COL, "--sim-profile", "{d}/p_samples_neg.toml"], "n_samples"),
+    ([*COL, "--sim-profile", "{d}/p_depth_neg.toml"], "press_depth_mm"),
+    ([*COL, "--sim-profile", "{d}/p_centre_text.toml"], "centre_mm"),
+    ([*COL, "--sim-profile", "{d}/p_z_repeat.toml"], "z_repeatability_mm"),
+    ([*COL, "--sim-profile", "{d}/p_noise_inf.toml"], "finite"),
+    ([*COL, "--sim-profile", "{d}/p_jerk_neg.toml"], "jerk_probability"),
+    ([*COL, "--sim-profile", "{d}/p_rate_neg.toml"], "sample_rate_hz"),
+    ([*COL, "--sim-profile", "{d}/p_ceiling_neg.toml"], "output_max_counts"),
+    ([*COL, "--sim-profile", "{d}/p_repeat_nan.toml"], "finite"),
+    ([*COL, "--sim-profile", "{d}/p_noise_text.toml"], "must be a number"),
     (["collect", "--out", "{d}/folder"], "folder"),
     (["collect", "--out", "{d}/folder", "--force"], "folder"),
     (["collect", "--out", "{d}/afile/x.h5"], ""),
@@ -398,6 +434,10 @@ CASES: list[tuple[list[str], str]] = [
     ([*COL, "--angle-step", "1e-300"], "--angle-step"),
     ([*COL, "--position-step", "1e-300"], "--position-step"),
     ([*COL, "--press-depth", "1e-300"], "--press-depth"),
+    # just under each bound: a grid the robot cannot tell apart, a press it cannot make
+    ([*COL, "--angle-step", "0.001"], "--angle-step"),
+    ([*COL, "--position-step", "0.0001"], "--position-step"),
+    ([*COL, "--press-depth", "0.01"], "--press-depth"),
     ([*COL, "--press-depth", "0.01"], "--press-depth"),
     (["train", "{d}/stub.h5.partial", "--out", "{d}/out.h5"], ""),
     (["train", "{d}/m[/]x.h5", "--out", "{d}/out.h5"], ""),
@@ -435,6 +475,8 @@ CASES: list[tuple[list[str], str]] = [
     ([*EVAL, "--thresholds", "nan"], "--thresholds"),
     ([*EVAL, "--thresholds", "-0.1"], "--thresholds"),
     ([*EVAL, "--thresholds", "0.5,,0.6"], "empty entry"),
+    ([*EVAL, "--thresholds", ",0.5"], "empty entry"),
+    ([*SWEEP, "--alphas", "0.5,"], "empty entry"),
     ([*SWEEP, "--alphas", "0.5,,0.6"], "empty entry"),
     ([*EVAL, "--trials", "0"], "--trials"),
     ([*EVAL, "--trials", "-1"], "--trials"),
@@ -528,6 +570,10 @@ CASES: list[tuple[list[str], str]] = [
     ([*SWEEP, "--executor", "dask:tcp://127.0.0.1:9"], "cannot reach the dask scheduler"),
     ([*SWEEP, "--executor", "dask:tcp://:8786"], "tcp://HOST:PORT"),
     ([*EVAL, "--executor", "dask:127.0.0.1:9"], "cannot reach the dask scheduler"),
+    ([*EVAL, "--executor", "dask:tcp://localhost:1"], "cannot reach the dask scheduler"),
+    ([*SWEEP, "--executor", "dask:tls://127.0.0.1:9"], "cannot reach the dask scheduler"),
+    ([*SWEEP, "--executor", "dask:tcp://127.0.0.1:port"], "tcp://HOST:PORT"),
+    ([*BENCH, "--executor", "dask:tcp://127.0.0.1:9"], "cannot reach the dask scheduler"),
     ([*SWEEP, "--chunk-cells", "0"], "--chunk-cells"),
     ([*SWEEP, "--resume"], "no interrupted"),
     # -- benchmark
@@ -582,6 +628,12 @@ CASES: list[tuple[list[str], str]] = [
     (["pipeline", "{d}/short_o.toml"], "outside the project folder"),
     (["pipeline", "{d}/csv_equals.toml"], "outside the project folder"),
     (["pipeline", "{d}/undeclared_equals.toml"], "does not declare"),
+    (["pipeline", "{d}/out_equals_up.toml"], "outside the project folder"),
+    (["pipeline", "{d}/short_o_up.toml"], "outside the project folder"),
+    (["pipeline", "{d}/csv_equals_up.toml"], "outside the project folder"),
+    (["pipeline", "{d}/export_out_equals.toml"], "outside the project folder"),
+    (["pipeline", "{d}/undeclared_short.toml"], "does not declare"),
+    (["pipeline", "{d}/recurse_forced.toml"], "runs a pipeline"),
     (["pipeline", "{d}/recurse_debug.toml"], "runs a pipeline"),
     (["pipeline", "{d}/empty_run.toml"], "runs no command"),
     (["pipeline", "{d}/outs_int.toml"], "outs must be a list of paths"),
@@ -590,6 +642,9 @@ CASES: list[tuple[list[str], str]] = [
     (["pipeline", "{d}/data_int.toml"], "data must be a string"),
     (["pipeline", "{d}/reports_file.toml", "--root", "{d}"], "is a file, not a folder"),
     (["pipeline", "{d}/reports_file.toml", "--root", "{d}", "--dry-run"], "is a file, not a"),
+    (["pipeline", "{d}/data_file.toml", "--root", "{d}"], "data folder"),
+    (["pipeline", "{d}/reports_under_file.toml", "--root", "{d}"], "is a file, not a folder"),
+    (["pipeline", "{d}/reports_under_file.toml", "--root", "{d}", "--dry-run"], "reports folder"),
     (["pipeline", "{d}/escape.toml", "--set", "nonsense"], "--set"),
     (["pipeline", "{d}/no_stages.toml", "--jobs", "0"], "--jobs"),
     (["pipeline", "{d}/no_stages.toml", "--jobs", "many"], "--jobs"),
@@ -648,6 +703,7 @@ CASES: list[tuple[list[str], str]] = [
         "is a folder; give a file in it",
     ),
     ([*CALIBRATE, "--log", "{d}/pipe", "--out", "{d}/out.toml"], "not a regular file"),
+    ([*CALIBRATE, "--log", "{d}/folder", "--resume", "--out", "{d}/out.toml"], "is a folder"),
     (["sim", "profiles", "extra"], ""),
     ([*COL, "--dry-run"], "--robot rcx or grbl"),
     ([*COL, "--robot", "grbl", "--dry-run", "--press-depth", "9"], "--press-depth"),

@@ -68,6 +68,8 @@ def with_values(base: SimConfig, values: dict[str, Any], where: str) -> SimConfi
         if want is float and isinstance(v, int) and not isinstance(v, bool):
             v = float(v)
         if want is tuple and isinstance(v, list):
+            if not all(isinstance(x, int | float) and not isinstance(x, bool) for x in v):
+                raise UsageError(f"{where}: {k} must be a list of numbers, not {v!r}")
             v = tuple(float(x) for x in v)
         if not isinstance(v, want):
             raise UsageError(f"{where}: {k} must be {_KIND_WORDS[want]}, not {v!r}")
