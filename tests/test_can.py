@@ -143,28 +143,6 @@ def test_tap_through_the_virtual_bus_matches_the_simulated_pressure(rig) -> None
     np.testing.assert_array_equal(got, tap)
 
 
-def test_readings_the_reflex_saw_during_the_press_stay_the_taps_first(rig) -> None:
-    """`during_press` takes the readings that have arrived without waiting, for the
-    reflex; the tap then gives them first, so it is the same 100 readings in order."""
-    board, sensor = rig
-    tap = np.random.default_rng(1).integers(0, 200, (100, 12))
-    board.idle(50)
-    sensor.calibrate(50)
-    sensor.start_tap()
-    board.publish(tap[:30])  # the press is under way: 30 readings have come
-    seen: list[np.ndarray] = []
-
-    def all_arrived() -> bool:
-        seen.extend(sensor.during_press(np.zeros(2), -1.0, 2.0))
-        return len(seen) == 30
-
-    wait_until(all_arrived, what="the press's 30 readings")
-    np.testing.assert_array_equal(np.array(seen), tap[:30])
-    assert sensor.during_press(np.zeros(2), -1.5, 2.0) == []  # nothing new: no waiting
-    board.publish(tap[30:])
-    np.testing.assert_array_equal(sensor.read_tap(100), tap)
-
-
 def test_board_set_up_commands_reach_the_board(rig) -> None:
     board, sensor = rig
     sensor.configure()

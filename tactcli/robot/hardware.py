@@ -232,8 +232,8 @@ class HardwareRig(Rig):
             self.sensor.start_tap(rng)  # real taps carry their own randomness; sim uses it
             tap = []
             try:
-                if isinstance(self.z, GrblZ):  # the reflex watches the press on its way down
-                    self.z.press(self._press_watch(x, y))
+                if isinstance(self.z, GrblZ) and isinstance(self.sensor, SimSkin):
+                    self.z.press(self._press_watch(x, y))  # the reflex watches the descent
                 else:
                     self.z.press()
                 for block in _reading_blocks(self.sensor, self.n_samples):
@@ -255,14 +255,17 @@ class HardwareRig(Rig):
         return np.stack(taps)
 
     def _press_watch(self, x: float, y: float) -> Watch:
-        """The reflex during a press at (x, y) (object frame): each reading the skin gives
-        while z descends (the CAN skin's as they arrive, kept for the tap; the simulated
-        skin's at the reported depth) is tested, and the first that fires holds the press
-        there."""
+        """The reflex during a press at (x, y) (object frame) with the simulated skin: its
+        reading at each reported depth on the way down is tested, and the first that fires
+        holds the press there. (The CAN skin's readings are tested as the tap is read:
+        drained during the press, an adapter that stamps frames as they are read, slcan,
+        splits a reading's two frames past the 5 ms they are paired within.)"""
         depth = self.z.depth_mm
+        assert isinstance(self.sensor, SimSkin)
+        sensor = self.sensor
 
         def watch(pos: tuple[float, float, float]) -> str | None:
-            for p in self.sensor.during_press(np.array([x, y]), pos[2], depth):
+            for p in sensor.during_press(np.array([x, y]), pos[2], depth):
                 if self.reflex.fires(p):
                     r = self.reflex
                     return (

@@ -200,8 +200,6 @@ class CanSensor:
         self.logger: Any = None
         self._last_ts: float | None = None  # the last logged frame's time (markers take it)
         self._heard: deque[Any] = deque()  # frames heard while listening, read first
-        #: readings the reflex has seen during a press, the tap's first (`during_press`)
-        self._seen: list[np.ndarray] = []
         if cfg.log is not None:
             import can
 
@@ -320,7 +318,6 @@ class CanSensor:
         `rng` is the simulated skin's (sim_skin.py); a real skin has its own noise."""
         del rng
         self.flush()
-        self._seen.clear()
         if self.logger is not None and self._last_ts is not None:
             self.logger(marker(TAP_MARK, self._last_ts))  # where the replay's tap begins
 
@@ -404,30 +401,9 @@ class CanSensor:
                 f"({1e3 * want:g} ms); set the board's period (--can-configure)"
             )
 
-    def during_press(self, xy: np.ndarray, z_mm: float, press_mm: float) -> list[np.ndarray]:
-        """The readings that have arrived since the last look, without waiting, as
-        pressure counts (12,): the reflex tests them while the press is under way. They
-        stay the tap's (the next `pressures` gives them first), so the tap is the same
-        readings whether or not they were looked at. The pose is the simulated skin's
-        business; a real one reads what it feels."""
-        del xy, z_mm, press_mm
-        new = []
-        while (msg := self._receive(0.0)) is not None:
-            self._log(msg)
-            if (r := self._reading(msg)) is not None:
-                _refuse_if_faulted(r)
-                self._check_range(r)
-                new.append(skin_can.pressure_from_raw(np.array(r.raw), self.baseline))
-        self._seen.extend(new)
-        return new
-
     def pressures(self, n: int | None = None) -> Iterator[np.ndarray]:
-        """The next n readings (forever when None) as pressure counts (12,) uint8: first
-        those the reflex saw during the press, then as they arrive."""
+        """The next n readings (forever when None) as pressure counts (12,) uint8."""
         for _ in itertools.count() if n is None else range(n):
-            if self._seen:
-                yield self._seen.pop(0)
-                continue
             yield skin_can.pressure_from_raw(np.array(self.read_reading().raw), self.baseline)
 
     def read_tap(self, n_samples: int = 100) -> np.ndarray:
