@@ -126,7 +126,8 @@ def test_the_reflex_holds_a_4_mm_press_within_half_a_mm_of_where_it_first_fires(
         fires = [
             d
             for d in np.arange(0.0, 4.0, 0.01)
-            if any(rig.reflex.fires(p) for p in rig.sensor.during_press(inside[0], -d, 4.0))
+            if (p := rig.sensor.during_press(inside[0], -d, 4.0)) is not None
+            and rig.reflex.fires(p)
         ]
         assert fires and 0.5 < fires[0] < 3.5  # the condition is met part way down
         with pytest.raises(RunError, match="the reflex fired during the press"):

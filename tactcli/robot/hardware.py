@@ -265,16 +265,16 @@ class HardwareRig(Rig):
         sensor = self.sensor
 
         def watch(pos: tuple[float, float, float]) -> str | None:
-            for p in sensor.during_press(np.array([x, y]), pos[2], depth):
-                if self.reflex.fires(p):
-                    r = self.reflex
-                    return (
-                        f"the reflex fired during the press: {r.loaded(p)} taxels reached "
-                        f"{r.counts} counts (limit {r.taxels} taxels) at ({x:.2f}, {y:.2f}) "
-                        f"mm, z {pos[2]:+.2f} mm; the press was held there, the finger "
-                        "lifted and the tap dropped: reduce --press-depth and --resume"
-                    )
-            return None
+            p = sensor.during_press(np.array([x, y]), pos[2], depth)
+            if p is None or not self.reflex.fires(p):
+                return None
+            r = self.reflex
+            return (
+                f"the reflex fired during the press: {r.loaded(p)} taxels reached "
+                f"{r.counts} counts (limit {r.taxels} taxels) at ({x:.2f}, {y:.2f}) "
+                f"mm, z {pos[2]:+.2f} mm; the press was held there, the finger "
+                "lifted and the tap dropped: reduce --press-depth and --resume"
+            )
 
         return watch
 

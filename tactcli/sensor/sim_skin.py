@@ -127,15 +127,15 @@ class SimSkin:
         self._rng = None
         yield tap[:count]
 
-    def during_press(self, xy: np.ndarray, z_mm: float, press_mm: float) -> list[np.ndarray]:
+    def during_press(self, xy: np.ndarray, z_mm: float, press_mm: float) -> np.ndarray | None:
         """What the skin reads with the finger at `z_mm` on its way down to `press_mm`
         below contact over xy (object frame): the finger pressed to `press_mm` (the one
-        the tap will use), held part way, noise-free; nothing above contact."""
+        the tap will use), held part way, noise-free; None above contact."""
         if z_mm >= 0.0 or press_mm <= 0.0:
-            return []
+            return None
         sim = self.finger.at(press_mm)
         part = sim.cfg.press_depth_mm * min(-z_mm / press_mm, 1.0)
-        return [sim.held_reading(self.cfg.outline, xy, part, self.finger.run)]
+        return sim.held_reading(self.cfg.outline, xy, part, self.finger.run)
 
     def describe(self) -> dict[str, object]:
         return {
