@@ -113,6 +113,25 @@ def test_frames_pair_in_either_order_but_never_across_periods() -> None:
     assert rs.faults == {"garbled": 0, "missing_frame_a": 1, "missing_frame_b": 1}
 
 
+def test_partners_pair_within_half_the_period_as_an_slcan_host_stamps_them() -> None:
+    """slcan stamps a frame when the host reads it: on a loaded host a reading's frames
+    come several ms apart. Within half the period they pair; from half on they are the
+    next period's and never do."""
+    a, b = skin_can.encode_reading(list(range(100, 112)))
+    rs = skin_can.Reassembler(max_gap_s=skin_can.pair_gap_s(0.020))
+    rs.feed(0x4E0, a, 1.0)
+    assert rs.feed(0x4E0, b, 1.0095) is not None  # 9.5 ms late: still this period's
+    rs.feed(0x4E0, a, 2.0)
+    assert rs.feed(0x4E0, b, 2.0105) is None  # 10.5 ms: half a period or more
+    assert rs.faults["missing_frame_b"] == 1
+    assert skin_can.Reassembler().max_gap_s == skin_can.pair_gap_s(0.020)  # logs: 50 Hz
+    ch = f"tactcli-test-{next(_channels)}"
+    cfg = CanConfig(channel=ch, period_s=0.010, configure=False)
+    sensor = CanSensor(cfg, bus=can.Bus(interface="virtual", channel=ch))
+    assert sensor.reassembler.max_gap_s == 0.005  # a 100 Hz board: 5 ms
+    sensor.close()
+
+
 def test_readings_sent_b_first_are_read_whole(rig) -> None:
     board, sensor = rig
     tap = np.tile(np.arange(12) * 10, (6, 1)) + np.arange(6)[:, None]

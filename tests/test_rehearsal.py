@@ -3,6 +3,7 @@
 
 from __future__ import annotations
 
+import json
 import signal
 import subprocess
 import sys
@@ -190,6 +191,32 @@ def _tactcli(*args: str, timeout: float = 120) -> subprocess.CompletedProcess[st
     )
 
 
+def _readings_skipped(got: np.ndarray, want: np.ndarray) -> int:
+    """How many of the simulator's readings a hardware tap skipped. Past its first k
+    rows (a window may open a reading or two early, as on a real board) the tap must be
+    the simulator's readings from its start, unaltered and in order, with the fewest
+    left out; after the simulator's last, only as many rows as were skipped (the
+    board's next). The test fails otherwise."""
+    best: int | None = None
+    for k in range(3):
+        j, matched = -1, 0
+        for row in got[k:]:
+            if j == len(want) - 1:
+                break  # the simulator's tap is over: the rest is what the board sent next
+            j = next((m for m in range(j + 1, len(want)) if (want[m] == row).all()), -1)
+            if j < 0 or (matched == 0 and j > 2):
+                j = -1  # not the simulator's reading, or not its tap's start
+                break
+            matched += 1
+        if j < 0:
+            continue
+        skipped = j + 1 - matched
+        if len(got) - k - matched <= skipped:
+            best = skipped if best is None else min(best, skipped)
+    assert best is not None, "a tap is not the simulator's"
+    return best
+
+
 def _hint(proc: subprocess.Popen[str]) -> list[str]:
     """The rig options `tactcli emulate` prints for its ports."""
     assert proc.stdout is not None
@@ -271,9 +298,15 @@ def test_the_shell_rehearses_the_can_skin_through_an_slcan_adapter(tmp_path: Pat
         assert res.returncode == 0, res.stderr
         hw, sim = dataset.read(tmp_path / "hw.h5"), dataset.read(tmp_path / "sim.h5")
         assert hw.taps.shape == (2, 100, 12) and hw.taps.max() > 100
+        with h5py.File(tmp_path / "hw.h5") as f:
+            faults = json.loads(f.attrs["rig_end_json"])["frame_faults"]
+        lost = 0
         for got, want in zip(hw.taps, sim.taps, strict=True):
-            early = [k for k in range(3) if (got[k:] == want[: 100 - k]).all()]
-            assert early, "a tap is not the simulator's"
+            lost += _readings_skipped(got, want)
+        # slcan stamps a frame when the host reads it: on a loaded host a reading's two
+        # frames can fall more than half a period apart, and that reading is lost; each
+        # one lost is counted in the file, never paired across periods or made up
+        assert lost <= faults["missing_frame_b"] and lost <= faults["missing_frame_a"]
         emu.send_signal(signal.SIGTERM)
         rest, err = emu.communicate(timeout=30)
         assert emu.returncode == 0, err

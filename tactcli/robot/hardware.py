@@ -259,7 +259,7 @@ class HardwareRig(Rig):
         reading at each reported depth on the way down is tested, and the first that fires
         holds the press there. (The CAN skin's readings are tested as the tap is read:
         drained during the press, an adapter that stamps frames as they are read, slcan,
-        splits a reading's two frames past the 5 ms they are paired within.)"""
+        splits a reading's two frames past the half period they are paired within.)"""
         depth = self.z.depth_mm
         assert isinstance(self.sensor, SimSkin)
         sensor = self.sensor

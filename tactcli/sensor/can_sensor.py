@@ -192,7 +192,7 @@ class CanSensor:
     def __init__(self, cfg: CanConfig, bus: Any | None = None) -> None:
         self.cfg = cfg
         self.bus = bus if bus is not None else open_bus(cfg)
-        self.reassembler = skin_can.Reassembler()
+        self.reassembler = skin_can.Reassembler(max_gap_s=skin_can.pair_gap_s(cfg.period_s))
         self.baseline = np.full(skin_can.N_TAXELS, 255.0 - cfg.noload)
         self.drift_updates = 0  # unloaded readings the baseline has tracked
         self.saturated_readings = 0  # readings with a taxel at the top of the scale
@@ -222,7 +222,7 @@ class CanSensor:
         """Whether the board already sends this fingertip's readings at the configured
         period (a running robot's board, set up by its own software), from LISTEN_PERIODS
         periods of listening. What is heard is kept: the readings that follow read it."""
-        pairs = skin_can.Reassembler()
+        pairs = skin_can.Reassembler(max_gap_s=skin_can.pair_gap_s(self.cfg.period_s))
         stamps: list[float] = []
         deadline = time.monotonic() + LISTEN_PERIODS * self.cfg.period_s
         while (left := deadline - time.monotonic()) > 0:
@@ -339,6 +339,7 @@ class CanSensor:
             "out_of_range": c.out_of_range.value,
             "saturated_readings": self.saturated_readings,
             "out_of_range_readings": self.out_of_range_readings,
+            "frame_faults": dict(self.reassembler.faults),
         }
 
     def flush(self) -> None:

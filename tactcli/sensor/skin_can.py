@@ -81,16 +81,24 @@ class Reading:
         return np.array([(self.out_of_range >> k) & 1 == 1 for k in range(N_TAXELS)])
 
 
-#: Frames A and B of one reading leave the board back to back; partners further apart
-#: than this (s) belong to different periods (20 ms at 50 Hz) and are never paired.
-MAX_PAIR_GAP_S = 0.005
+#: Frames A and B of one reading leave the board back to back, and the next period's a
+#: whole period later (20 ms at 50 Hz); partners are paired within half the period (s),
+#: the midpoint. An adapter that stamps frames as the host reads them (slcan) spreads a
+#: reading's two by the host's delay between reads: several ms on a loaded machine.
+MAX_PAIR_GAP_S = 0.010
+
+
+def pair_gap_s(period_s: float) -> float:
+    """The pairing window for a board sending a reading every `period_s`: half of it."""
+    return 0.5 * period_s
 
 
 @dataclass
 class Reassembler:
     """Pairs frames A and B per (class, board, triangle), in either order (the MTB's
-    transmit buffer is a stack, so B can leave first), and only within MAX_PAIR_GAP_S of
-    each other: two frames from different periods never make a reading, and a legacy
+    transmit buffer is a stack, so B can leave first), consecutive for their key and
+    within `max_gap_s` (half the period) of each other: two frames from different
+    periods never make a reading when the host keeps up, and a legacy
     frame never completes a periodic one. Never emits half a reading.
 
     Faults are counted, not raised: a frame whose partner never came (a B without its A,
