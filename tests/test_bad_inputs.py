@@ -163,6 +163,9 @@ def _write_sandbox(d: Path, small: dict[str, Path]) -> None:
         "".join(f"{i} {i * 0.02:.2f} " + "0 " * 12 + "\n" for i in range(3))
     )
     (d / "poses.csv").write_text("angle_deg,position_mm\n0,0\n")
+    (d / "word.csv").write_text("angle_deg,position_mm\n0,zero\n")
+    (d / "words.log").write_text("0 0.00 " + "a " * 12 + "\n")
+    (d / "blank.log").write_text("\n\n")
     np.savez(d / "lacking.npz", angle_deg=np.zeros(2), position_mm=np.zeros(2))
     np.savez(d / "big.npz", taps=np.full((2, 3, 4), 300), angle_deg=np.zeros(2),
              position_mm=np.zeros(2))  # fmt: skip
@@ -790,7 +793,10 @@ CASES: list[tuple[list[str], str]] = [
     (["import", "{d}/existing.csv", "--out", "{d}/out.h5"], "a header and at least one tap"),
     (["import", "{d}/train.h5", "--out", "{d}/out.h5"], ".npz, .csv or YARP"),
     (["import", "{d}/nan.csv", "--out", "{d}/out.h5"], ""),
-    (["import", "{d}/bad.npz", "--out", "{d}/out.h5"], "NPZ"),
+    (["import", "{d}/bad.npz", "--out", "{d}/out.h5"], "give one numpy.savez wrote"),
+    (["import", "{d}/word.csv", "--out", "{d}/out.h5"], "every column below the header"),
+    (["import", "{d}/words.log", "--poses", "{d}/poses.csv", "--out", "{d}/out.h5"], "skin log"),
+    (["import", "{d}/blank.log", "--poses", "{d}/poses.csv", "--out", "{d}/out.h5"], "streamed"),
     (["import", "{d}/lacking.npz", "--out", "{d}/out.h5"], "'taps' is missing"),
     (["import", "{d}/big.npz", "--out", "{d}/out.h5"], "0..255"),
     (["import", "{d}/lacking.npz", "--out", "{d}/out.h5", "--sample-rate", "0"], "--sample-rate"),

@@ -94,7 +94,10 @@ class CandidateLog:
         try:
             head = json.loads(lines[0]) if lines else {}
         except ValueError as e:
-            raise FormatError(f"{path}: the first line is not JSON ({e})") from e
+            raise FormatError(
+                f"{path}: the first line is not JSON ({e}); give the log a search wrote, "
+                "or start a new one"
+            ) from e
         if head.get("objective_sha256") != obj.sha256:
             raise UsageError(
                 f"{path} was written for another objective file; start a new log or "
@@ -109,7 +112,10 @@ class CandidateLog:
                     keep = "\n".join(lines[: n - 1]) + "\n"
                     atomic_text(path, keep)
                     break
-                raise FormatError(f"{path}:{n}: not a candidate record") from None
+                raise FormatError(
+                    f"{path}:{n}: not a candidate record; give the log a search wrote, "
+                    "or start a new one"
+                ) from None
 
     def _write(self, rec: dict[str, Any]) -> None:
         self._fh.write(json.dumps(rec) + "\n")

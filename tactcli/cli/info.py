@@ -93,7 +93,7 @@ def _profile_info(path: Path, as_json: bool) -> None:
     try:
         raw = tomllib.loads(path.read_text())
     except (tomllib.TOMLDecodeError, UnicodeDecodeError) as e:
-        raise FormatError(f"{path} is not a TOML file ({e})") from e
+        raise FormatError(f"{path} is not a TOML file ({e}); fix the file") from e
     fitted = raw.get("calibration", {}) if isinstance(raw.get("calibration"), dict) else {}
     if as_json:
         print(json.dumps({"path": str(path), "format": "simulator profile",

@@ -158,7 +158,9 @@ def import_(
             with np.load(path, allow_pickle=False) as z:
                 ds = tables.from_arrays({k: z[k] for k in z.files}, where)
         except (OSError, ValueError) as e:
-            raise FormatError(f"{path} is not a readable NPZ file ({e})") from e
+            raise FormatError(
+                f"{path} is not a readable NPZ file ({e}); give one numpy.savez wrote"
+            ) from e
     elif path.suffix == ".csv":
         ds = tables.from_table(_read_csv(path), where)
     else:
@@ -198,7 +200,7 @@ def _read_csv(path: Path) -> dict[str, np.ndarray]:
         with open(path, newline="") as fh:
             rows = list(csv.reader(fh))
     except (OSError, UnicodeDecodeError) as e:
-        raise FormatError(f"{path} is not a readable CSV file ({e})") from e
+        raise FormatError(f"{path} is not a readable CSV file ({e}); give a text CSV") from e
     if len(rows) < 2:
         raise FormatError(f"{path}: a header and at least one tap are needed")
     head, body = rows[0], rows[1:]
@@ -207,4 +209,6 @@ def _read_csv(path: Path) -> dict[str, np.ndarray]:
     try:
         return {h: np.array([float(r[i]) for r in body]) for i, h in enumerate(head)}
     except ValueError as e:
-        raise FormatError(f"{path}: a cell is not a number ({e})") from e
+        raise FormatError(
+            f"{path}: a cell is not a number ({e}); every column below the header holds numbers"
+        ) from e

@@ -86,7 +86,8 @@ def pipeline(
         Path | None,
         typer.Option(
             help="The project folder everything the pipeline writes must stay in "
-            "(default: the working folder)."
+            "(default: the working folder). It only bounds the writes: stages run, and "
+            "relative paths resolve, in the working folder."
         ),
     ] = None,
     jobs: Annotated[

@@ -214,7 +214,10 @@ class NxtZ:
     def move_to(self, z_mm: float) -> None:
         """A tacho-limited turn to `z_mm`, returning once the motor is idle there."""
         if not self.homed:
-            raise RunError("the NXT z axis must be homed before it moves")
+            raise RunError(
+                "the NXT z axis was asked to move before it was homed to its touch "
+                "switch; start the command again, which homes it first"
+            )
         c = self.cfg
         target = round((z_mm - c.home_mm) / c.mm_per_degree)
         _, now = self._state()

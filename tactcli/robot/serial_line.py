@@ -135,7 +135,10 @@ class RCXDialect(Dialect):
                 continue
             if len(vals) >= 2:
                 return vals[0], vals[1], vals[2] if len(vals) > 2 else 0.0
-        raise RunError(f"the RCX position reply {lines!r} has no coordinates")
+        raise RunError(
+            f"the RCX position reply {lines!r} has no coordinates; check that --port is "
+            "the RCX controller and its cable"
+        )
 
     def stop_commands(self) -> list[str]:
         return ["@SERVO OFF"]
@@ -237,7 +240,10 @@ class GrblDialect(Dialect):
                     return None
                 m = _xyz(fields["MPos"], line)
                 return m[0] - self.wco[0], m[1] - self.wco[1], m[2] - self.wco[2]
-        raise RunError(f"the Grbl status reply {lines!r} has no MPos or WPos")
+        raise RunError(
+            f"the Grbl status reply {lines!r} has no MPos or WPos; check that --port is "
+            "a Grbl 1.1 controller and its status mask ($10)"
+        )
 
     def machine_frame(self, line: str) -> tuple[XYZ, XYZ] | None:
         """A status report's machine position and work offset (MPos, WCO), or None when

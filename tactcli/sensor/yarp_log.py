@@ -35,7 +35,9 @@ def read_log(path: Path, first_taxel: int = 0, stamps: int = 1) -> tuple[np.ndar
     try:
         lines = path.read_text().splitlines()
     except (OSError, UnicodeDecodeError) as e:
-        raise FormatError(f"{path} is not a readable yarpdatadumper log ({e})") from e
+        raise FormatError(
+            f"{path} is not a readable yarpdatadumper log ({e}); give the data.log it wrote"
+        ) from e
     need = 1 + stamps + first_taxel + 12
     for i, line in enumerate(lines, 1):
         fields = line.replace("(", " ").replace(")", " ").split()
@@ -50,9 +52,13 @@ def read_log(path: Path, first_taxel: int = 0, stamps: int = 1) -> tuple[np.ndar
             times.append(float(fields[stamps]))  # the last stamp: the reader's time
             rows.append([float(v) for v in fields[1 + stamps + first_taxel : need]])
         except ValueError as e:
-            raise FormatError(f"{path}:{i}: not a line of numbers ({e})") from e
+            raise FormatError(
+                f"{path}:{i}: not a line of numbers ({e}); give a yarpdatadumper skin log"
+            ) from e
     if not rows:
-        raise FormatError(f"{path} holds no data lines")
+        raise FormatError(
+            f"{path} holds no data lines; give a log recorded while the skin streamed"
+        )
     values = np.asarray(rows)
     if not np.isfinite(values).all() or values.min() < 0 or values.max() > 255:
         raise FormatError(f"{path}: skin values must be 0..255 (compensated skin data)")
