@@ -394,23 +394,23 @@ def test_alpha_zero_reproduces_none_under_every_normalisation(
 def test_a_stopped_sweep_resumes_bit_exact(
     small_data: dict[str, Path], tmp_path: Path, sig: str
 ) -> None:
-    """kill mid-sweep. SIGTERM (a batch system's stop) ends it as Ctrl-C does, with its
-    checkpoint written (which chunks it holds depends on the machine's speed; that every
-    finished chunk is kept is tested in-process above). SIGKILL: the last checkpoint
-    survives whole. Either way --resume ends with the uninterrupted tables."""
+    """kill mid-sweep, once a chunk has finished (its progress line says so). SIGTERM (a
+    batch system's stop) ends it as Ctrl-C does, with its checkpoint written; SIGKILL:
+    the last checkpoint survives whole. Either way --resume ends with the uninterrupted
+    tables."""
     import os
     import signal
     import subprocess
     import sys
-    import time
 
     import h5py
 
     from tactcli.formats import exploration
+    from tactcli.pipeline import progress
 
     args = [
         "explore", "--model", str(small_data["model"]), "--replay", str(small_data["test"]),
-        "--sweep", "--contours", "1500", "--alphas", "0,0.3,0.6,0.9", "--thresholds",
+        "--sweep", "--contours", "500", "--alphas", "0,0.3,0.6,0.9", "--thresholds",
         "0.2,0.5,0.9", "--chunk-cells", "1",
     ]  # fmt: skip
     whole = tmp_path / "whole.h5"
@@ -423,7 +423,19 @@ def test_a_stopped_sweep_resumes_bit_exact(
         stderr=subprocess.PIPE,
         text=True,
         preexec_fn=ctrl_c_heard,
+        env={**os.environ, progress.ENV: progress.LINES},  # progress as lines on stderr
     )
+    assert proc.stderr is not None
+    seen: list[str] = []
+    for line in proc.stderr:  # the sweep runs: wait until its first chunk (of 12) is done
+        seen.append(line)
+        got = progress.parse_line(line)
+        if got is not None and got[0] > 0:
+            assert got[0] < got[1], "the sweep ended before it could be stopped"
+            break
+    os.kill(proc.pid, getattr(signal, sig))
+    _, rest = proc.communicate(timeout=120)
+    err = "".join(seen) + rest
 
     def checkpoint_readable() -> bool:
         try:
@@ -432,16 +444,12 @@ def test_a_stopped_sweep_resumes_bit_exact(
         except OSError:
             return False
 
-    deadline = time.time() + 120
-    while proc.poll() is None and time.time() < deadline and not checkpoint_readable():
-        time.sleep(0.05)  # the sweep runs: its first checkpoint is written, SIGTERM handled
-    time.sleep(1.0)  # let a few chunks finish
-    os.kill(proc.pid, getattr(signal, sig))
-    _, err = proc.communicate(timeout=120)
     assert not out.exists() and "Traceback" not in err
     if sig == "SIGTERM":
         assert proc.returncode == 130, err
         assert "--resume" in err and checkpoint_readable()
+        with h5py.File(part, "r") as f:
+            assert len(f) >= 1  # the finished chunk was kept
     res = runner.invoke(app, [*args, "--out", str(out), "--resume"])
     assert res.exit_code == 0, res.output
     _, a = exploration.read(whole)
