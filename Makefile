@@ -54,8 +54,10 @@ $(RL_STAMP): $(STAMP)
 install: $(STAMP)
 
 # The tests run after the lint, so CI (.ci/run: make test) checks both; two workers
-# (pytest-xdist), one a core.
+# (pytest-xdist), one a core. The kernels are compiled first if an edit made them stale
+# (4 s when they are not): else every test's subprocess compiles its own.
 test: lint $(RL_STAMP)
+	$(PY) -m tactcli.warm
 	$(PY) -m pytest -q -n 2
 
 lint: $(STAMP)

@@ -162,6 +162,58 @@ def test_tap_through_the_virtual_bus_matches_the_simulated_pressure(rig) -> None
     np.testing.assert_array_equal(got, tap)
 
 
+def test_readings_the_reflex_saw_during_the_press_stay_the_taps_first(rig) -> None:
+    """`during_press` takes the readings that have arrived, for the reflex; the tap then
+    gives them first, so it is the same 100 readings in order."""
+    board, sensor = rig
+    tap = np.random.default_rng(1).integers(0, 200, (100, 12))
+    board.idle(50)
+    sensor.calibrate(50)
+    sensor.start_tap()
+    board.publish(tap[:30])  # the press is under way: 30 readings have come
+    seen: list[np.ndarray] = []
+
+    def all_arrived() -> bool:
+        got = sensor.during_press(np.zeros(2), -1.0, 2.0)
+        seen.extend([] if got is None else list(got))
+        return len(seen) == 30
+
+    wait_until(all_arrived, what="the press's 30 readings")
+    np.testing.assert_array_equal(np.array(seen), tap[:30])
+    assert sensor.during_press(np.zeros(2), -1.5, 2.0) is None  # nothing new: no waiting
+    board.publish(tap[30:])
+    np.testing.assert_array_equal(sensor.read_tap(100), tap)
+    assert sum(sensor.reassembler.faults.values()) == 0
+
+
+def test_a_look_between_a_readings_two_frames_waits_for_the_second() -> None:
+    """The reflex looks every 20 ms; one that reads frame A before B has come waits for
+    B (within the pairing window) instead of leaving A to be split from it."""
+    ch = f"tactcli-test-{next(_channels)}"
+    cfg = CanConfig(channel=ch, period_s=1.0, configure=False)  # a 0.5 s pairing window
+    sensor = CanSensor(cfg, bus=can.Bus(interface="virtual", channel=ch))
+    board = can.Bus(interface="virtual", channel=ch)
+    a, b = skin_can.encode_reading(list(range(200, 188, -1)))
+    cid = skin_can.skin_id(cfg.board, cfg.triangle)
+    try:
+        board.send(can.Message(arbitration_id=cid, data=a, is_extended_id=False))
+        late = threading.Timer(
+            0.05, board.send, [can.Message(arbitration_id=cid, data=b, is_extended_id=False)]
+        )
+        late.start()  # frame B, 50 ms after A
+        got = sensor.during_press(np.zeros(2), -1.0, 2.0)
+        late.join()
+        assert got is not None and got.shape == (1, 12)
+        assert sensor.reassembler.faults == {
+            "garbled": 0,
+            "missing_frame_a": 0,
+            "missing_frame_b": 0,
+        }
+    finally:
+        sensor.close()
+        board.shutdown()
+
+
 def test_board_set_up_commands_reach_the_board(rig) -> None:
     board, sensor = rig
     sensor.configure()

@@ -347,7 +347,10 @@ def test_ctrl_c_mid_press_lifts_the_finger_first_then_stops_the_axes(tmp_path: P
             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, preexec_fn=ctrl_c_heard,
         )  # fmt: skip
         running.append(proc)
-        assert sent.wait(timeout=300), "the collect never pressed"
+        deadline = time.monotonic() + 300
+        while not sent.wait(timeout=0.1) and proc.poll() is None:  # pressing, or ended
+            assert time.monotonic() < deadline, "the collect never pressed"
+        assert sent.is_set(), f"the collect ended before its sixth press: {proc.communicate()}"
         stdout, stderr = proc.communicate(timeout=300)
         assert proc.returncode == 130, stderr
         assert "interrupted" in stderr + stdout and "--resume" in stderr + stdout

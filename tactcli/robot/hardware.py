@@ -232,7 +232,7 @@ class HardwareRig(Rig):
             self.sensor.start_tap(rng)  # real taps carry their own randomness; sim uses it
             tap = []
             try:
-                if isinstance(self.z, GrblZ) and isinstance(self.sensor, SimSkin):
+                if isinstance(self.z, GrblZ):
                     self.z.press(self._press_watch(x, y))  # the reflex watches the descent
                 else:
                     self.z.press()
@@ -255,20 +255,23 @@ class HardwareRig(Rig):
         return np.stack(taps)
 
     def _press_watch(self, x: float, y: float) -> Watch:
-        """The reflex during a press at (x, y) (object frame) with the simulated skin: its
-        reading at each reported depth on the way down is tested, and the first that fires
-        holds the press there. (The CAN skin's readings are tested as the tap is read:
-        drained during the press, an adapter that stamps frames as they are read, slcan,
-        splits a reading's two frames past the half period they are paired within.)"""
+        """The reflex during a press at (x, y) (object frame): what the skin gives at each
+        reported depth on the way down (the CAN skin's readings that have arrived, which
+        stay the tap's; the simulated skin's reading at that depth) is tested, and the
+        first that fires holds the press there."""
         depth = self.z.depth_mm
-        assert isinstance(self.sensor, SimSkin)
         sensor = self.sensor
+        assert isinstance(sensor, SimSkin | CanSensor)
 
         def watch(pos: tuple[float, float, float]) -> str | None:
-            p = sensor.during_press(np.array([x, y]), pos[2], depth)
-            if p is None or not self.reflex.fires(p):
+            got = sensor.during_press(np.array([x, y]), pos[2], depth)
+            if got is None:
                 return None
-            r = self.reflex
+            block = np.atleast_2d(got)
+            hot = self.reflex.first_firing(block)
+            if hot is None:
+                return None
+            r, p = self.reflex, block[hot]
             return (
                 f"the reflex fired during the press: {r.loaded(p)} taxels reached "
                 f"{r.counts} counts (limit {r.taxels} taxels) at ({x:.2f}, {y:.2f}) "

@@ -200,6 +200,8 @@ class CanSensor:
         self.logger: Any = None
         self._last_ts: float | None = None  # the last logged frame's time (markers take it)
         self._heard: deque[Any] = deque()  # frames heard while listening, read first
+        #: readings the reflex has seen during a press, the tap's first (`during_press`)
+        self._seen: list[np.ndarray] = []
         if cfg.log is not None:
             import can
 
@@ -318,6 +320,7 @@ class CanSensor:
         `rng` is the simulated skin's (sim_skin.py); a real skin has its own noise."""
         del rng
         self.flush()
+        self._seen.clear()
         if self.logger is not None and self._last_ts is not None:
             self.logger(marker(TAP_MARK, self._last_ts))  # where the replay's tap begins
 
@@ -402,9 +405,49 @@ class CanSensor:
                 f"({1e3 * want:g} ms); set the board's period (--can-configure)"
             )
 
+    def during_press(self, xy: np.ndarray, z_mm: float, press_mm: float) -> np.ndarray | None:
+        """The readings that have arrived since the last look, as pressure counts (k, 12),
+        or None: the reflex tests them while the press is under way. Nothing is waited
+        for but the partner of a frame already read (at most the pairing window, half a
+        period), so a look that falls between a reading's two frames does not split it.
+        They stay the tap's (the next `pressures` gives them first), so the tap is the
+        same readings whether or not they were looked at. The pose is the simulated
+        skin's business; a real one reads what it feels."""
+        del xy, z_mm, press_mm
+        new = []
+        while True:
+            msg = self._receive(0.0)
+            if msg is None and (msg := self._partner()) is None:
+                break
+            self._log(msg)
+            if (r := self._reading(msg)) is not None:
+                _refuse_if_faulted(r)
+                self._check_range(r)
+                new.append(skin_can.pressure_from_raw(np.array(r.raw), self.baseline))
+        self._seen.extend(new)
+        return np.array(new) if new else None
+
+    def _partner(self) -> Any:
+        """The frame completing this fingertip's half-read reading, waited for within the
+        pairing window from its first frame's stamp; None if no frame waits for one."""
+        c = self.cfg
+        firsts = [
+            ts
+            for (_, board, tri), (ts, _) in self.reassembler.pending.items()
+            if (board, tri) == (c.board, c.triangle)
+        ]
+        if not firsts:
+            return None
+        left = self.reassembler.max_gap_s - (time.time() - max(firsts))
+        return self._receive(left) if left > 0 else None
+
     def pressures(self, n: int | None = None) -> Iterator[np.ndarray]:
-        """The next n readings (forever when None) as pressure counts (12,) uint8."""
+        """The next n readings (forever when None) as pressure counts (12,) uint8: first
+        those the reflex saw during the press, then as they arrive."""
         for _ in itertools.count() if n is None else range(n):
+            if self._seen:
+                yield self._seen.pop(0)
+                continue
             yield skin_can.pressure_from_raw(np.array(self.read_reading().raw), self.baseline)
 
     def read_tap(self, n_samples: int = 100) -> np.ndarray:
