@@ -437,7 +437,8 @@ def test_a_collect_replays_tap_for_tap_from_its_own_can_log(tmp_path: Path) -> N
     with EmulatedRig(Circle(PAPER_CIRCLE_RADIUS_MM), run_seed=4, channel=ch, sim=FINGER) as world:
         res = _collect_hil(world, tmp_path / "hw.h5", ch)
         assert res.exit_code == 0, res.output
-    rcx, z = FakeRCX(), FakeGrbl()
+    # a press that takes time: the reflex looks at the skin while it descends
+    rcx, z = FakeRCX(), FakeGrbl(seconds_per_mm=0.01)
     try:
         log = str(tmp_path / "hw.blf")
         res = runner.invoke(

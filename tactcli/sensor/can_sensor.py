@@ -412,8 +412,12 @@ class CanSensor:
         period), so a look that falls between a reading's two frames does not split it.
         They stay the tap's (the next `pressures` gives them first), so the tap is the
         same readings whether or not they were looked at. The pose is the simulated
-        skin's business; a real one reads what it feels."""
+        skin's business; a real one reads what it feels. A recorded log (`--can-interface
+        log`) is not watched: what had arrived at a moment of the press is not in it (its
+        markers say only where each tap began), and its taps are tested as they are read."""
         del xy, z_mm, press_mm
+        if isinstance(self.bus, LogBus):
+            return None
         new = []
         while True:
             msg = self._receive(0.0)
