@@ -108,6 +108,7 @@ def load() -> None:
         numba_cache.prepare()  # before numba reads its configuration
         import numba
 
+        _registries_without_blas_probe()
         numba_cache.announce()
         for d in _pending:
             d.dispatcher = numba.njit(**d.options)(d.py_func)
@@ -121,3 +122,31 @@ def load() -> None:
                     space[key] = swap[id(value)]
         _pending.clear()
         _ready = True
+
+
+#: numba's start-up probe for a BLAS imports this, and with it all of scipy.linalg
+_BLAS_PROBE = "scipy.linalg.cython_blas"
+
+
+def _registries_without_blas_probe() -> None:
+    """Load numba's CPU registries now, with its BLAS probe answered "none".
+
+    numba checks for a BLAS as its registries load by importing scipy.linalg: 0.35-0.5 s
+    of CPU in every command that computes. tactcli's kernels call no BLAS, and the
+    probe's answer only picks np.correlate's inner loop, which no kernel uses. The probe
+    is answered only while the registries load: a kernel that called np.dot would still
+    find scipy when it compiled. Where scipy.linalg is loaded already (`sim calibrate`'s
+    optimisers), or numba is not laid out as expected, nothing changes.
+    """
+    if _BLAS_PROBE in sys.modules or "scipy.linalg" in sys.modules:
+        return
+    sys.modules[_BLAS_PROBE] = None  # type: ignore[assignment]  # import fails: no BLAS
+    try:
+        from numba.core.registry import cpu_target
+
+        cpu_target.target_context.refresh()
+    except (ImportError, AttributeError):
+        pass  # another numba: its registries load at the first compile, probe and all
+    finally:
+        if sys.modules.get(_BLAS_PROBE, ...) is None:
+            del sys.modules[_BLAS_PROBE]

@@ -76,6 +76,26 @@ def test_a_compiled_function_runs_from_python_and_from_compiled_callers() -> Non
     np.testing.assert_allclose(angles.wrap_deg(np.array([540.0, -190.0])), [-180.0, 170.0])
 
 
+def test_numba_starts_without_importing_scipy_and_a_blas_kernel_still_compiles() -> None:
+    """numba's start-up BLAS probe would import scipy.linalg (0.35-0.5 s of every command
+    that computes); tactcli answers it "none" while the registries load. A kernel that
+    calls np.dot still finds scipy when it compiles, and scipy imports as usual after."""
+    code = """
+import sys
+import numpy as np
+from tactcli import angles, jit
+assert angles.wrap(190.0) == -170.0  # the first compiled call: numba and its registries
+assert "scipy.linalg" not in sys.modules and "scipy.linalg.cython_blas" not in sys.modules
+dot = jit.njit(cache=False)(lambda a, b: np.dot(a, b))
+assert dot(np.arange(3.0), np.arange(3.0)) == 5.0
+import scipy.linalg
+print(scipy.linalg.norm(np.array([3.0, 4.0])))
+"""
+    res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert res.returncode == 0, res.stderr
+    assert res.stdout.split() == ["5.0"]
+
+
 def test_the_first_compile_is_announced_once(
     tmp_path: object, monkeypatch: object, capsys: object
 ) -> None:
