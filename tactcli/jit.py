@@ -1,11 +1,12 @@
 """Compiled functions that cost nothing until one runs.
 
 `njit` is numba's decorator, deferred: a module that defines compiled functions imports
-no numba (0.5 s and scipy with it), so `tactcli --help`, `--version`, the option checks
-and every command that does not compute start at once. The first call of any compiled
-function imports numba and turns every deferred function into its dispatcher, in its own
-module and wherever it was imported by name, so a compiled caller finds compiled
-callees as numba requires. `.py_func` is the plain function, without numba.
+no numba (about a second with its registries), so `tactcli --help`, `--version`, the
+option checks and every command that does not compute start at once. The first call of
+any compiled function imports numba (without the scipy.linalg its BLAS probe would
+load) and turns every deferred function into its dispatcher, in its own module and
+wherever it was imported by name, so a compiled caller finds compiled callees as numba
+requires. `.py_func` is the plain function, without numba.
 """
 
 from __future__ import annotations
