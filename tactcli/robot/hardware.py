@@ -260,11 +260,9 @@ class HardwareRig(Rig):
         stay the tap's; the simulated skin's reading at that depth) is tested, and the
         first that fires holds the press there."""
         depth = self.z.depth_mm
-        sensor = self.sensor
-        assert isinstance(sensor, SimSkin | CanSensor)
 
         def watch(pos: tuple[float, float, float]) -> str | None:
-            got = sensor.during_press(np.array([x, y]), pos[2], depth)
+            got = self.sensor.during_press(np.array([x, y]), pos[2], depth)
             if got is None:
                 return None
             block = np.atleast_2d(got)

@@ -434,15 +434,10 @@ class CanSensor:
     def _partner(self) -> Any:
         """The frame completing this fingertip's half-read reading, waited for within the
         pairing window from its first frame's stamp; None if no frame waits for one."""
-        c = self.cfg
-        firsts = [
-            ts
-            for (_, board, tri), (ts, _) in self.reassembler.pending.items()
-            if (board, tri) == (c.board, c.triangle)
-        ]
-        if not firsts:
+        first = self.reassembler.waiting_since(self.cfg.board, self.cfg.triangle)
+        if first is None:
             return None
-        left = self.reassembler.max_gap_s - (time.time() - max(firsts))
+        left = self.reassembler.max_gap_s - (time.time() - first)
         return self._receive(left) if left > 0 else None
 
     def pressures(self, n: int | None = None) -> Iterator[np.ndarray]:

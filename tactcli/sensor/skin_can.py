@@ -145,6 +145,12 @@ class Reassembler:
         self.pending[key] = (timestamp, data)
         return None
 
+    def waiting_since(self, board: int, triangle: int) -> float | None:
+        """The stamp of the latest frame of (board, triangle) still waiting for its
+        partner, or None."""
+        stamps = [ts for (_, b, t), (ts, _) in self.pending.items() if (b, t) == (board, triangle)]
+        return max(stamps) if stamps else None
+
     def finish(self) -> None:
         """The end of the stream: a frame still waiting for its partner counts as a fault."""
         for _, data in self.pending.values():
