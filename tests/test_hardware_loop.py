@@ -434,8 +434,10 @@ def test_a_collect_replays_tap_for_tap_from_its_own_can_log(tmp_path: Path) -> N
     from tactcli.robot.emulators import FakeGrbl, FakeRCX
 
     ch = f"hil-{next(_channels)}"
+    # two taps a class 0.5 mm apart (72 taps, not 180): each replayed press takes its time
+    few = ["--position-step", "0.5", "--taps-per-class", "2"]
     with EmulatedRig(Circle(PAPER_CIRCLE_RADIUS_MM), run_seed=4, channel=ch, sim=FINGER) as world:
-        res = _collect_hil(world, tmp_path / "hw.h5", ch)
+        res = _collect_hil(world, tmp_path / "hw.h5", ch, *few)
         assert res.exit_code == 0, res.output
     # a press that takes time: the reflex looks at the skin while it descends
     rcx, z = FakeRCX(), FakeGrbl(seconds_per_mm=0.01)
@@ -445,7 +447,7 @@ def test_a_collect_replays_tap_for_tap_from_its_own_can_log(tmp_path: Path) -> N
             app,
             ["collect", "--out", str(tmp_path / "replay.h5"), "--seed", "4", *GRID,
              "--robot", "rcx", "--port", rcx.port, "--z-port", z.port,
-             "--can-interface", "log", "--can-channel", log],
+             "--can-interface", "log", "--can-channel", log, *few],
         )  # fmt: skip
         assert res.exit_code == 0, res.output
     finally:
