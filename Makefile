@@ -40,6 +40,7 @@ $(STAMP): pyproject.toml
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip
 	$(PY) -m pip install --quiet -e '.[dev]'
+	$(PY) -m compileall -q tactcli
 	$(PY) -m tactcli.warm
 	rm -f $(VENV)/.installed*
 	touch $@
@@ -55,8 +56,11 @@ install: $(STAMP)
 
 # The tests run after the lint, so CI (.ci/run: make test) checks both; two workers
 # (pytest-xdist), one a core. The kernels are compiled first if an edit made them stale
-# (4 s when they are not): else every test's subprocess compiles its own.
+# (4 s when they are not): else every test's subprocess compiles its own. So is the
+# bytecode (compileall): where PYTHONDONTWRITEBYTECODE is set, every process would
+# compile tactcli's modules from source again (~0.2 s each).
 test: lint $(RL_STAMP)
+	$(PY) -m compileall -q tactcli
 	$(PY) -m tactcli.warm
 	$(PY) -m pytest -q -n 2
 
@@ -68,6 +72,7 @@ lint: $(STAMP)
 # The study, stage by stage (pipelines/*.toml): unchanged stages are skipped, and a re-run
 # says why a stage ran again. The report lands in reports/REPORT.md.
 reproduce: $(STAMP)
+	$(PY) -m compileall -q tactcli
 	$(TACT) pipeline $(PIPELINE) $(SETTINGS)
 
 benchmark: $(STAMP)

@@ -30,6 +30,7 @@ class Compiled(Protocol, Generic[P, R]):
 
 
 _pending: list[Deferred] = []
+_dispatchers: list[Any] = []  # every dispatcher made so far (`preload_cached`)
 _lock = threading.Lock()
 _ready = False
 
@@ -113,6 +114,7 @@ def load() -> None:
         numba_cache.announce()
         for d in _pending:
             d.dispatcher = numba.njit(**d.options)(d.py_func)
+            _dispatchers.append(d.dispatcher)
         swap = {id(d): d.dispatcher for d in _pending}
         for name, mod in list(sys.modules.items()):
             if not name.startswith("tactcli") or mod is None:
@@ -151,3 +153,32 @@ def _registries_without_blas_probe() -> None:
     finally:
         if sys.modules.get(_BLAS_PROBE, ...) is None:
             del sys.modules[_BLAS_PROBE]
+
+
+def preload_cached() -> int:
+    """Load every overload numba's cache holds for this source's kernels (those whose
+    modules are imported), returning how many: a process that forks stages
+    (`tactcli.pipeline.launcher`) does it once instead of each stage at its first call.
+
+    Only what the cache already holds is loaded, never compiled: an index entry for
+    another numba, machine or function body is passed over. Uses numba's cache index,
+    which is not public API; on a numba laid out otherwise nothing is loaded and every
+    kernel loads at its first call, as before."""
+    load()
+    loaded = 0
+    for d in _dispatchers:
+        try:
+            cache = d._cache
+            index = cache._cache_file._load_index()
+            magic = d.targetctx.codegen().magic_tuple()
+            for key in index:
+                sig, machine = key[0], key[1]
+                if machine != magic or tuple(sig) in d.overloads:
+                    continue
+                if cache._index_key(sig, d.targetctx.codegen()) != key:
+                    continue  # another body of the function: its stale entry
+                d.compile(sig)
+                loaded += 1
+        except Exception:  # numba's internals moved: load at first call
+            continue
+    return loaded

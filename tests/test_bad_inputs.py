@@ -651,6 +651,7 @@ CASES: list[tuple[list[str], str]] = [
     (["pipeline", "{d}/escape.toml", "--set", "nonsense"], "--set"),
     (["pipeline", "{d}/no_stages.toml", "--jobs", "0"], "--jobs"),
     (["pipeline", "{d}/no_stages.toml", "--jobs", "many"], "--jobs"),
+    (["pipeline", "{d}/no_stages.toml", "--start", "spawn"], "--start"),
     # -- info
     (["info", "{d}/missing.h5"], "does not exist"),
     (["info", "{d}/folder"], ""),

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import time
+from enum import StrEnum
 from pathlib import Path
 from types import TracebackType
 from typing import Annotated, Any
@@ -12,6 +13,12 @@ from rich.console import Console
 from rich.progress import Progress, SpinnerColumn
 
 from tactcli.cli.common import bar_columns, handle_errors, out
+
+
+class StageStart(StrEnum):
+    fork = "fork"
+    fresh = "fresh"
+
 
 #: Without a terminal, a running stage's progress is printed at most this often (s).
 PLAIN_EVERY_S = 20.0
@@ -98,6 +105,14 @@ def pipeline(
             help="Run up to this many stages at once (a stage waits for those it reads).",
         ),
     ] = 1,
+    start: Annotated[
+        StageStart,
+        typer.Option(
+            help="How each stage's process starts: fork (from one process that loaded "
+            "tactcli once, saving ~1.5 s a stage; Linux) or fresh (a new `python -m "
+            "tactcli` each).",
+        ),
+    ] = StageStart.fork,
 ) -> None:
     """Run the study stage by stage and write <reports>/REPORT.md.
 
@@ -117,7 +132,14 @@ def pipeline(
         return
     t0 = time.perf_counter()
     with StageProgress(out) as shown:
-        results = runner.run(study, log=shown.log, force=force, on_progress=shown.update, jobs=jobs)
+        results = runner.run(
+            study,
+            log=shown.log,
+            force=force,
+            on_progress=shown.update,
+            jobs=jobs,
+            fork=start is StageStart.fork,
+        )
     existing = study.reports / "REPORT.md"
     if not any(r.ran for r in results) and existing.exists():
         out.print(f"every stage is up to date; {existing} is unchanged")

@@ -22,7 +22,7 @@ from typing import Any
 from tactcli.errors import StageError, UsageError
 from tactcli.formats import lock as output_lock
 from tactcli.formats.common import atomic_text, sha256_file
-from tactcli.pipeline import progress
+from tactcli.pipeline import launcher, progress
 from tactcli.pipeline.fingerprint import code_fingerprint
 from tactcli.pipeline.spec import Stage, Study, reads_from
 from tactcli.words import count
@@ -114,37 +114,78 @@ def plan(study: Study, force: bool = False) -> list[tuple[str, str | None]]:
 OnProgress = Callable[[str, int | None, int | None], None]
 
 
-def _run_stage(stage: Stage, on_progress: OnProgress | None) -> tuple[int, str, str]:
+class Starter:
+    """How each stage's process starts: forked from a stage launcher that has loaded
+    tactcli once (`pipeline.launcher`), or fresh (`python -m tactcli`, ~1.5 s of
+    start-up each). The launcher is started with the first stage that runs, which runs
+    fresh while it loads; one that fails to load leaves every stage fresh, said once."""
+
+    def __init__(self, fork: bool, log: Callable[[str], None]) -> None:
+        self.fork = fork and launcher.available()
+        self.log = log
+        self.env = {**os.environ, progress.ENV: progress.LINES}
+        self._launcher: launcher.Launcher | None = None
+        self._lock = threading.Lock()
+
+    def start(self, argv: list[str]) -> subprocess.Popen[str] | launcher.Stage:
+        with self._lock:
+            first = self.fork and self._launcher is None
+            if first:
+                self._launcher = launcher.Launcher(self.env)
+            forked = self._launcher
+        if forked is not None and not first:
+            if forked.ready():
+                return forked.start(argv)
+            with self._lock:
+                if self.fork:
+                    self.fork = False
+                    why = forked.failed
+                    self.log(f"stages start fresh: the stage launcher did not load ({why})")
+        return subprocess.Popen(
+            [sys.executable, "-m", "tactcli", *argv],
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            text=True,
+            env=self.env,
+            bufsize=1,
+        )
+
+    def close(self) -> None:
+        if self._launcher is not None:
+            self._launcher.close()
+
+
+def _run_stage(
+    stage: Stage, on_progress: OnProgress | None, starter: Starter
+) -> tuple[int, str, str]:
     """Run one stage's command, passing its progress lines to `on_progress` as they
     come; returns its exit code, stdout and the rest of its stderr."""
-    argv = [sys.executable, "-m", "tactcli", *stage.run, "--force"]
-    env = {**os.environ, progress.ENV: progress.LINES}
     stdout: list[str] = []
     rest: list[str] = []
-    with subprocess.Popen(
-        argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env, bufsize=1
-    ) as proc:
-        out, err = proc.stdout, proc.stderr
-        assert out is not None and err is not None
-        drain = threading.Thread(target=lambda: stdout.extend(out), daemon=True)
-        drain.start()
+    proc = starter.start([*stage.run, "--force"])
+    out, err = proc.stdout, proc.stderr
+    assert out is not None and err is not None
+    drain = threading.Thread(target=lambda: stdout.extend(out), daemon=True)
+    drain.start()
+    if on_progress is not None:
+        on_progress(stage.name, None, None)
+    try:
+        for line in err:
+            got = progress.parse_line(line)
+            if got is None:
+                rest.append(line)
+            elif on_progress is not None:
+                on_progress(stage.name, *got)
+        code = proc.wait()
+    finally:
+        if proc.poll() is None:  # Ctrl-C in the pipeline: the stage stops with it
+            proc.terminate()
+            proc.wait()
+        drain.join()
+        out.close()
+        err.close()
         if on_progress is not None:
-            on_progress(stage.name, None, None)
-        try:
-            for line in err:
-                got = progress.parse_line(line)
-                if got is None:
-                    rest.append(line)
-                elif on_progress is not None:
-                    on_progress(stage.name, *got)
-            code = proc.wait()
-        finally:
-            if proc.poll() is None:  # Ctrl-C in the pipeline: the stage stops with it
-                proc.terminate()
-                proc.wait()
-            drain.join()
-            if on_progress is not None:
-                on_progress(stage.name, -1, -1)
+            on_progress(stage.name, -1, -1)
     return code, "".join(stdout), "".join(rest)
 
 
@@ -187,6 +228,7 @@ def _stage(
     log: Callable[[str], None],
     force: bool,
     on_progress: OnProgress | None,
+    starter: Starter,
     overall: Overall | None = None,
 ) -> StageResult:
     """Run one stage if it is out of date (its inputs made), recording it in the lock."""
@@ -210,7 +252,7 @@ def _stage(
     for o in stage.outs:
         Path(o).parent.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
-    code, stdout, stderr = _run_stage(stage, on_progress)
+    code, stdout, stderr = _run_stage(stage, on_progress, starter)
     took = time.perf_counter() - t0
     if code != 0:
         tail = (stderr or stdout).strip().splitlines()[-1:] or ["(no output)"]
@@ -273,10 +315,12 @@ def run(
     force: bool = False,
     on_progress: OnProgress | None = None,
     jobs: int = 1,
+    fork: bool = True,
 ) -> list[StageResult]:
     """Run the study's stages, `jobs` at a time: a stage starts once every earlier stage
     whose outputs it reads has ended (in file order with one job). A failure stops new
-    stages from starting; those running finish, and the failure is raised."""
+    stages from starting; those running finish, and the failure is raised. `fork`:
+    stages are forked from a stage launcher where the machine can (`Starter`)."""
     check_folders(study)
     for what, folder in (("data", study.data), ("reports", study.reports)):
         _make_folder(what, folder)
@@ -285,7 +329,11 @@ def run(
         "it to finish or stop it, then run again"
     )
     with output_lock.writing(study.data / STUDY_LOCK, busy=busy):
-        return _run(study, log, force, on_progress, jobs)
+        starter = Starter(fork, log)
+        try:
+            return _run(study, log, force, on_progress, jobs, starter)
+        finally:
+            starter.close()
 
 
 def _run(
@@ -294,13 +342,15 @@ def _run(
     force: bool,
     on_progress: OnProgress | None,
     jobs: int,
+    starter: Starter,
 ) -> list[StageResult]:
     lock = read_lock(study)
     guard = threading.Lock()
     overall = Overall(study, lock)
     if jobs <= 1:
         return [
-            _stage(study, st, lock, guard, log, force, on_progress, overall) for st in study.stages
+            _stage(study, st, lock, guard, log, force, on_progress, starter, overall)
+            for st in study.stages
         ]
     wait = needs(study)
     results: dict[str, StageResult] = {}
@@ -315,7 +365,7 @@ def _run(
                         break
                     pending.remove(st)
                     job = pool.submit(
-                        _stage, study, st, lock, guard, log, force, on_progress, overall
+                        _stage, study, st, lock, guard, log, force, on_progress, starter, overall
                     )
                     running[job] = st.name
             if not running:
