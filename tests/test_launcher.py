@@ -251,3 +251,44 @@ def test_what_the_launcher_loads_is_there() -> None:
     for module in launcher.PRELOAD:
         importlib.import_module(module)
     assert set(launcher.COMMANDS) <= set(COMMANDS)
+
+
+def test_a_launcher_killed_between_stages_or_under_one_is_said_in_one_line(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Killed from outside once loaded: the stages after it start fresh, said once; a
+    stage it had forked ends the pipeline's wait in one line naming that stage's pid."""
+    forks = launcher.Launcher(ENV)
+    try:
+        assert forks.ready(), forks.failed
+        stage = forks.start(["emulate", "grbl"])
+        assert stage.stdout is not None and stage.stdout.readline().startswith("grbl on")
+        forks._proc.kill()
+        with pytest.raises(launcher.LauncherGone, match=f"process {stage.pid}"):
+            stage.wait()
+        os.kill(stage.pid, signal.SIGKILL)  # the orphan: no one is left to reap it
+        stage.stdout.close()
+        stage.stderr.close()  # type: ignore[union-attr]
+    finally:
+        forks.close()
+    made: list[launcher.Launcher] = []
+    real = launcher.Launcher
+
+    def recorded(env: dict[str, str]) -> launcher.Launcher:
+        made.append(real(env))
+        return made[-1]
+
+    monkeypatch.setattr(launcher, "Launcher", recorded)
+    log: list[str] = []
+
+    def kill_after_train(line: str) -> None:
+        log.append(line)
+        if line.startswith("[m] done"):  # loaded, and has forked train: now gone
+            assert made[0].ready()
+            made[0]._proc.kill()
+            made[0]._proc.wait()
+
+    results = runner.run(_study(tmp_path, "k", first=3), log=kill_after_train)
+    assert all(r.ran for r in results)
+    said = [line for line in log if "start fresh" in line]
+    assert len(said) == 1 and "the stage launcher ended" in said[0], log

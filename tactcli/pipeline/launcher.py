@@ -253,6 +253,11 @@ class Launcher:
                 socket.send_fds(
                     self._ctl, [json.dumps(argv).encode()], [theirs.fileno(), out_w, err_w]
                 )
+        except OSError:
+            mine.close()
+            os.close(out_r)
+            os.close(err_r)
+            raise
         finally:
             theirs.close()
             os.close(out_w)
@@ -274,6 +279,10 @@ class Launcher:
         self._log.close()
 
 
+class LauncherGone(OSError):
+    """The launcher ended (killed from outside) while a stage it forked ran."""
+
+
 class Stage:
     """One forked stage, as the pipeline sees a `subprocess.Popen`: its text streams,
     `wait()` for its exit code and `terminate()`."""
@@ -285,6 +294,8 @@ class Stage:
         self.returncode: int | None = None
         word, _, pid = self._answer.readline().partition(" ")
         if word != "pid":
+            for stream in (self._answer, stdout, stderr):
+                stream.close()
             raise OSError("the stage launcher ended before the stage started")
         self.pid = int(pid)
 
@@ -292,7 +303,11 @@ class Stage:
         if self.returncode is None:
             word, _, code = self._answer.readline().partition(" ")
             if word != "exit":
-                raise OSError("the stage launcher ended while the stage ran")
+                self._answer.close()
+                raise LauncherGone(
+                    f"the stage launcher ended while the stage ran (process {self.pid}); "
+                    "run the pipeline again (or with --start fresh)"
+                )
             self.returncode = int(code)
             self._answer.close()
         return self.returncode

@@ -133,14 +133,18 @@ class Starter:
             if first:
                 self._launcher = launcher.Launcher(self.env)
             forked = self._launcher
-        if forked is not None and not first:
+        if forked is not None and not first and self.fork:
             if forked.ready():
-                return forked.start(argv)
+                try:
+                    return forked.start(argv)
+                except OSError as e:  # it has ended since (killed from outside)
+                    why = f"ended ({e})"
+            else:
+                why = f"did not load ({forked.failed})"
             with self._lock:
                 if self.fork:
                     self.fork = False
-                    why = forked.failed
-                    self.log(f"stages start fresh: the stage launcher did not load ({why})")
+                    self.log(f"stages start fresh: the stage launcher {why}")
         return subprocess.Popen(
             [sys.executable, "-m", "tactcli", *argv],
             stdout=subprocess.PIPE,
@@ -252,7 +256,10 @@ def _stage(
     for o in stage.outs:
         Path(o).parent.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
-    code, stdout, stderr = _run_stage(stage, on_progress, starter)
+    try:
+        code, stdout, stderr = _run_stage(stage, on_progress, starter)
+    except launcher.LauncherGone as e:
+        raise StageError(f"stage {stage.name} ({' '.join(stage.run[:2])} ...): {e}") from e
     took = time.perf_counter() - t0
     if code != 0:
         tail = (stderr or stdout).strip().splitlines()[-1:] or ["(no output)"]
