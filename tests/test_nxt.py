@@ -227,3 +227,44 @@ def test_a_lift_after_a_press_cut_short_goes_up() -> None:
         z.close()
     finally:
         brick.close()
+
+
+def test_the_reflex_holds_a_4_mm_nxt_press_part_way_down() -> None:
+    """The reflex watches the NXT axis's descent as it watches a Grbl's: a 4 mm press
+    (the z limit) in full contact is held at a poll whose reading fires, within 0.5 mm of
+    the shallowest depth whose reading fires and short of 4 mm, then lifted."""
+    from tactcli.robot.hardware import RcxConfig, SensorKind, ZAxisKind, hardware_rig
+    from tactcli.sensor.sim_skin import SimSkinConfig
+    from tactcli.shapes import Circle
+
+    rcx, brick = FakeRCX(), FakeNxt()  # 10 degrees a second a unit of power: it takes time
+    rig = hardware_rig(
+        RcxConfig(
+            port=rcx.port,
+            z_port=brick.port,
+            sensor=SensorKind.sim,
+            z_axis=ZAxisKind.nxt,
+            nxt=NxtConfig(mm_per_degree=0.02, home_mm=5.0, timeout_s=20.0),
+            press_depth_mm=4.0,
+        ),
+        SimSkinConfig(Circle(10.0), run_seed=1),
+    )
+    inside = np.array([[0.0, 4.0]])  # 6 mm inside the edge: full contact
+    try:
+        fires = [
+            d
+            for d in np.arange(0.0, 4.0, 0.01)
+            if (p := rig.sensor.during_press(inside[0], -d, 4.0)) is not None
+            and rig.reflex.fires(p)
+        ]
+        assert fires and 0.5 < fires[0] < 3.5  # the condition is met part way down
+        with pytest.raises(RunError, match="the reflex fired during the press") as held:
+            rig.taps_at(inside, [np.random.default_rng(0)])
+        assert rig.z.height() > 0  # lifted
+    finally:
+        rig.close()
+        rcx.close()
+        brick.close()
+    assert not brick.powered  # the run ended with the motor off
+    z = float(str(held.value).split(" mm, z ")[1].split(" mm")[0])
+    assert fires[0] - 1e-9 <= -z <= fires[0] + 0.5 < 4.0, (z, fires[0])

@@ -232,10 +232,7 @@ class HardwareRig(Rig):
             self.sensor.start_tap(rng)  # real taps carry their own randomness; sim uses it
             tap = []
             try:
-                if isinstance(self.z, GrblZ):
-                    self.z.press(self._press_watch(x, y))  # the reflex watches the descent
-                else:
-                    self.z.press()
+                self.z.press(self._press_watch(x, y))  # the reflex watches the descent
                 for block in _reading_blocks(self.sensor, self.n_samples):
                     hot = self.reflex.first_firing(block)
                     if hot is not None:  # the reflex: lift at once

@@ -23,7 +23,7 @@ import time
 from dataclasses import dataclass, replace
 
 from tactcli.errors import RunError, UsageError
-from tactcli.robot.serial_line import TermiosError
+from tactcli.robot.serial_line import TermiosError, Watch
 
 # Direct-command telegram types and opcodes.
 DIRECT = 0x00  # a direct command, reply required
@@ -211,8 +211,11 @@ class NxtZ:
         """Where the axis is, mm above the contact height (negative: pressed)."""
         return self._height(self._state()[1])
 
-    def move_to(self, z_mm: float) -> None:
-        """A tacho-limited turn to `z_mm`, returning once the motor is idle there."""
+    def move_to(self, z_mm: float, watch: Watch | None = None) -> None:
+        """A tacho-limited turn to `z_mm`, returning once the motor is idle there.
+        `watch` sees the height at every poll of the turn (10 ms); when it says stop, the
+        motor is braked where it stands and its reason raised (RunError): the caller
+        lifts, as with a Grbl axis."""
         if not self.homed:
             raise RunError(
                 "the NXT z axis was asked to move before it was homed to its touch "
@@ -230,6 +233,9 @@ class NxtZ:
             run, now = self._state()
             if run == RUN_IDLE and abs(target - now) <= c.tolerance_deg:
                 return
+            if watch is not None and (why := watch((0.0, 0.0, self._height(now)))) is not None:
+                self._output(0, MOTOR_ON | BRAKE, RUN_IDLE, 0)  # held where it stands
+                raise RunError(why)
             if time.monotonic() > deadline:
                 self.off()
                 raise RunError(
@@ -243,8 +249,10 @@ class NxtZ:
         above contact (`home_mm`) becomes what this position says it is."""
         self.cfg = replace(self.cfg, home_mm=self.cfg.home_mm - self.height())
 
-    def press(self) -> None:
-        self.move_to(-self.depth_mm)
+    def press(self, watch: Watch | None = None) -> None:
+        """Press to the depth; `watch` (the reflex on the skin) sees each height on the
+        way down and can hold the press part way."""
+        self.move_to(-self.depth_mm, watch)
 
     def retract(self) -> None:
         self.move_to(self.clearance_mm)
