@@ -19,6 +19,7 @@ from tactcli.explore.run import random_starts
 from tactcli.explore.sources import ReplaySource
 from tactcli.explore.trace import FollowParams, Trace
 from tactcli.formats import dataset
+from tactcli.robot.hardware import HardwareRig
 from tactcli.shapes.library import load_shape
 
 ANGLES = np.arange(72) * 5.0  # the paper's grid of classes
@@ -141,3 +142,14 @@ def wait_until(state: Callable[[], bool], timeout_s: float = 30.0, what: str = "
         if time.monotonic() > deadline:
             raise AssertionError(f"waited {timeout_s:g} s for {what}")
         time.sleep(0.01)
+
+
+def firing_depths(rig: HardwareRig, xy: np.ndarray, press_mm: float = 4.0) -> list[float]:
+    """The depths (0.01 mm apart, down to `press_mm`) at which the rig's simulated skin
+    at `xy` gives a reading the reflex fires on: where a watched press should be held."""
+    found = []
+    for d in np.arange(0.0, press_mm, 0.01):
+        reading = rig.sensor.during_press(xy, -d, press_mm)
+        if reading is not None and rig.reflex.fires(reading):
+            found.append(float(d))
+    return found

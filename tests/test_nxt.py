@@ -15,6 +15,7 @@ from tactcli.formats import dataset
 from tactcli.robot import nxt
 from tactcli.robot.emulators import FakeNxt, FakeRCX
 from tactcli.robot.nxt import NxtConfig, NxtLink, NxtZ
+from tests.helpers import firing_depths
 
 runner = CliRunner()
 CFG = NxtConfig(mm_per_degree=0.02, home_mm=5.0, timeout_s=5.0)
@@ -251,12 +252,7 @@ def test_the_reflex_holds_a_4_mm_nxt_press_part_way_down() -> None:
     )
     inside = np.array([[0.0, 4.0]])  # 6 mm inside the edge: full contact
     try:
-        fires = [
-            d
-            for d in np.arange(0.0, 4.0, 0.01)
-            if (p := rig.sensor.during_press(inside[0], -d, 4.0)) is not None
-            and rig.reflex.fires(p)
-        ]
+        fires = firing_depths(rig, inside[0])
         assert fires and 0.5 < fires[0] < 3.5  # the condition is met part way down
         with pytest.raises(RunError, match="the reflex fired during the press") as held:
             rig.taps_at(inside, [np.random.default_rng(0)])

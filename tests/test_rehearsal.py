@@ -24,7 +24,7 @@ from tactcli.robot.hardware import GrblConfig, SensorKind, hardware_rig
 from tactcli.robot.serial_line import CartesianRobot, GrblDialect, LineDevice
 from tactcli.sensor.sim_skin import SimSkinConfig
 from tactcli.shapes import Circle
-from tests.helpers import ctrl_c_heard
+from tests.helpers import ctrl_c_heard, firing_depths
 
 runner = CliRunner()
 GRID = ["--angle-step", "90", "--n-angles", "2"]
@@ -124,12 +124,7 @@ def test_the_reflex_holds_a_4_mm_press_within_half_a_mm_of_where_it_first_fires(
     )
     inside = np.array([[0.0, 4.0]])  # 6 mm inside the edge: full contact
     try:
-        fires = [
-            d
-            for d in np.arange(0.0, 4.0, 0.01)
-            if (p := rig.sensor.during_press(inside[0], -d, 4.0)) is not None
-            and rig.reflex.fires(p)
-        ]
+        fires = firing_depths(rig, inside[0])
         assert fires and 0.5 < fires[0] < 3.5  # the condition is met part way down
         with pytest.raises(RunError, match="the reflex fired during the press"):
             rig.taps_at(inside, [np.random.default_rng(0)])
