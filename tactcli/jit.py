@@ -170,12 +170,13 @@ def preload_cached() -> int:
         try:
             cache = d._cache
             index = cache._cache_file._load_index()
-            magic = d.targetctx.codegen().magic_tuple()
+            codegen = d.targetctx.codegen()
+            magic = codegen.magic_tuple()
             for key in index:
                 sig, machine = key[0], key[1]
                 if machine != magic or tuple(sig) in d.overloads:
                     continue
-                if cache._index_key(sig, d.targetctx.codegen()) != key:
+                if cache._index_key(sig, codegen) != key:
                     continue  # another body of the function: its stale entry
                 d.compile(sig)
                 loaded += 1

@@ -109,7 +109,7 @@ def pipeline(
         StageStart,
         typer.Option(
             help="How each stage's process starts: fork (from one process that loaded "
-            "tactcli once, saving ~1.5 s a stage; Linux) or fresh (a new `python -m "
+            "tactcli once, saving ~1 s a stage; Linux) or fresh (a new `python -m "
             "tactcli` each).",
         ),
     ] = StageStart.fork,

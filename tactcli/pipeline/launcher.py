@@ -69,13 +69,11 @@ def available() -> bool:
 
 def preload() -> int:
     """Import what the stages import and load every cached kernel; how many kernels."""
-    from tactcli.cli import COMMANDS as CLI
     from tactcli.cli import load_command
 
-    for name in COMMANDS:
-        if name in CLI:
-            with contextlib.suppress(Exception):
-                load_command(name)
+    for name in COMMANDS:  # each a tactcli command (tests/test_launcher.py holds it so)
+        with contextlib.suppress(Exception):
+            load_command(name)
     for module in PRELOAD:
         with contextlib.suppress(ImportError):
             importlib.import_module(module)
@@ -203,7 +201,7 @@ def _exit(code: int) -> None:
 
 
 class Launcher:
-    """The pipeline's handle on a launcher process: `run` one stage in a fork of it."""
+    """The pipeline's handle on a launcher process: `start` one stage in a fork of it."""
 
     def __init__(self, env: dict[str, str]) -> None:
         self._ctl, theirs = socket.socketpair(socket.AF_UNIX, socket.SOCK_SEQPACKET)
